@@ -1,0 +1,35 @@
+"""Line-of-sight visibility over a spherical Earth (dissertation Eq. 5.3)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ssa_marl.physics.constants import EARTH_RADIUS_KM
+
+
+def visibility_map(
+    target_pos_km: np.ndarray, site_pos_km: np.ndarray, min_elevation_rad: float = 0.0
+) -> np.ndarray:
+    """Visibility function value ``v [N, M]`` (rad) of targets ``[N, 3]`` from sites ``[M, 3]``.
+
+    Eq. 5.3: ``v = acos(RE/|r_t|) + acos(RE/|r_s|) - angle(r_t, r_s)``, positive when the line of
+    sight clears the Earth. A minimum elevation ``e`` shrinks the target's horizon angle to
+    ``acos(RE cos(e) / |r_t|) - e``, so for ground sites ``v > 0`` exactly when the target is
+    more than ``e`` above the site's horizon (and ``e = 0`` gives Eq. 5.3 unchanged). For a site
+    above the ground the mask is applied from its geometric horizon (the dip angle
+    ``acos(RE/|r_s|)``). Positions below the surface (possible for poor estimates) are never
+    visible; both positions in the same (ECI or ECEF) frame.
+    """
+    rt = np.asarray(target_pos_km, dtype=float)
+    rs = np.asarray(site_pos_km, dtype=float)
+    nt = np.maximum(np.linalg.norm(rt, axis=-1), 1e-12)
+    ns = np.maximum(np.linalg.norm(rs, axis=-1), 1e-12)
+    cos_e = np.cos(min_elevation_rad)
+    target_horizon = np.arccos(np.clip(EARTH_RADIUS_KM * cos_e / nt, -1.0, 1.0)) - min_elevation_rad
+    site_horizon = np.arccos(np.clip(EARTH_RADIUS_KM / ns, -1.0, 1.0))
+    cos_sep = (rt @ rs.T) / (nt[:, None] * ns[None, :])
+    separation = np.arccos(np.clip(cos_sep, -1.0, 1.0))
+    v = target_horizon[:, None] + site_horizon[None, :] - separation
+    # A position inside the Earth sees nothing: v <= 0 whatever the geometry.
+    v = np.where((nt < EARTH_RADIUS_KM)[:, None], -separation - min_elevation_rad, v)
+    return v
