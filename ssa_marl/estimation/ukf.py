@@ -1,0 +1,308 @@
+"""A bank of unscented Kalman filters, one per target, stepped together as numpy batches.
+
+State ``x = [r, v]`` (km, km/s, ECI); covariance ``P`` in the same units. Every operation works
+on all targets at once: the sigma points of the whole catalogue are one ``[N, 2n+1, n]`` array
+pushed through the vectorised two-body propagator.
+
+Two square-root conventions (``square_root=``):
+
+``"cholesky"`` (default, correct)
+    Merwe scaled sigma points ``x +- gamma * L[:, k]`` from the *columns* of the lower Cholesky
+    factor ``L`` (``L L^T = P``), exactly as filterpy's ``MerweScaledSigmaPoints`` (which uses
+    the rows of the upper factor ``L^T``), so the points reconstruct ``P`` exactly. Because the
+    measurement is the full state (``h(x) = x``, linear), the sigma-point update equals the
+    Kalman update in closed form; it is computed in a Joseph form that stays symmetric
+    positive semi-definite even for ``R = 0`` or a hopeless prior (see :meth:`UKFBank.update`).
+
+``"dissertation"`` (compatibility)
+    Reproduces the dissertation's filter: offsets from the *columns of the upper* factor
+    ``U = L^T`` (the rows of ``L``), whose outer products sum to ``U U^T != P`` when ``P`` is not
+    diagonal; the update redraws those sigma points around the predicted mean and covariance
+    (as filterpy 2.0 does) and uses filterpy's ``P - K S K^T``; a target that is not measured
+    keeps the propagated central sigma point as its estimate instead of the weighted mean.
+
+Safeguards (each counted per target, never silent):
+
+* ``sqrt_fallbacks``: Cholesky failed, so the square root came from a symmetric eigen-
+  decomposition (exact for a singular PSD matrix, e.g. ``P = 0`` after an ``R = 0`` update).
+* ``psd_repairs``: ``P`` had a negative eigenvalue (beyond round-off) that was clipped to zero.
+* ``degenerate_propagations``: a sigma point could not be propagated by the Kepler solver and
+  moved on a straight line (see :mod:`ssa_marl.physics.kepler`).
+* ``reinitialisations``: an update produced a non-finite or uncertainty-increasing posterior, so
+  the track was re-initialised from the full-state measurement (``x = z``, ``P = R``).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ssa_marl.physics.kepler import propagate_counted
+
+SquareRoot = str  # "cholesky" | "dissertation"
+SQUARE_ROOTS = ("cholesky", "dissertation")
+Dynamics = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
+
+_STATE_ARRAYS = (
+    "x",
+    "P",
+    "_sqrt",
+    "x_mean",
+    "sqrt_fallbacks",
+    "psd_repairs",
+    "degenerate_propagations",
+    "reinitialisations",
+)
+_PSD_RTOL = 1e-9  # eigenvalues above -_PSD_RTOL * max|eig| count as round-off, not indefiniteness
+_PD_FLOOR_RTOL = 1e-12  # eigenvalue floor (relative) when a positive definite matrix is required
+
+
+@dataclass(frozen=True)
+class SigmaWeights:
+    """Merwe scaled sigma-point weights for an ``n``-dimensional state."""
+
+    n: int
+    alpha: float
+    beta: float
+    kappa: float
+    gamma: float = field(init=False)
+    wm: np.ndarray = field(init=False)  # [2n+1]
+    wc: np.ndarray = field(init=False)  # [2n+1]
+
+    def __post_init__(self) -> None:
+        n, a = self.n, self.alpha
+        lam = a * a * (n + self.kappa) - n
+        if not n + lam > 0:
+            raise ValueError(
+                f"sigma_points: alpha^2 (n + kappa) must be > 0 (alpha={a}, kappa={self.kappa})"
+            )
+        wm = np.full(2 * n + 1, 0.5 / (n + lam))
+        wc = wm.copy()
+        wm[0] = lam / (n + lam)
+        wc[0] = wm[0] + 1.0 - a * a + self.beta
+        object.__setattr__(self, "gamma", float(np.sqrt(n + lam)))
+        object.__setattr__(self, "wm", wm)
+        object.__setattr__(self, "wc", wc)
+
+
+def symmetrise(P: np.ndarray) -> np.ndarray:
+    """``(P + P^T) / 2`` over the last two axes."""
+    return 0.5 * (P + np.swapaxes(P, -1, -2))
+
+
+def psd_square_root(
+    P: np.ndarray, *, positive_definite: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Square roots ``S [N, n, n]`` with ``S S^T = P`` for a batch of symmetric matrices.
+
+    Lower Cholesky factors where Cholesky succeeds; otherwise a symmetric eigendecomposition with
+    negative eigenvalues clipped to zero (to a tiny positive floor, and then Cholesky, when
+    ``positive_definite``). Returns ``(S, P_used, fallback [N], repaired [N])``: ``P_used`` equals
+    ``P`` except where eigenvalues were clipped; ``fallback`` marks the eigendecomposition path,
+    ``repaired`` the matrices whose negative eigenvalues were beyond round-off.
+    """
+    count = P.shape[0]
+    no = np.zeros(count, dtype=bool)
+    try:
+        return np.linalg.cholesky(P), P, no, no
+    except np.linalg.LinAlgError:
+        pass
+    w, V = np.linalg.eigh(P)
+    scale = np.maximum(np.abs(w).max(axis=-1), np.finfo(float).tiny)
+    # Matrices whose smallest eigenvalue is comfortably positive keep their Cholesky factor.
+    fallback = w[:, 0] <= 1e3 * _PD_FLOOR_RTOL * scale
+    S = np.empty_like(P)
+    good = ~fallback
+    if good.any():
+        try:
+            S[good] = np.linalg.cholesky(P[good])
+        except np.linalg.LinAlgError:
+            fallback[:] = True
+            good[:] = False
+    repaired = fallback & (w[:, 0] < -_PSD_RTOL * scale)
+    P_used = P.copy()
+    if fallback.any():
+        wf, Vf = w[fallback], V[fallback]
+        floor = _PD_FLOOR_RTOL * scale[fallback, None] if positive_definite else 0.0
+        wf = np.maximum(wf, floor)
+        P_used[fallback] = symmetrise((Vf * wf[:, None, :]) @ np.swapaxes(Vf, -1, -2))
+        if positive_definite:
+            S[fallback] = np.linalg.cholesky(P_used[fallback])
+        else:
+            S[fallback] = Vf * np.sqrt(wf)[:, None, :]
+    return S, P_used, fallback, repaired
+
+
+class UKFBank:
+    """Unscented Kalman filters of ``N`` targets with full-state measurements ``h(x) = x``.
+
+    Parameters
+    ----------
+    x0 : ``[N, 6]`` initial estimates (km, km/s).
+    P0 : ``[N, 6, 6]`` initial covariances.
+    Q : ``[6, 6]`` or ``[N, 6, 6]`` process noise added at every :meth:`predict`.
+    alpha, beta, kappa : Merwe sigma-point parameters.
+    square_root : ``"cholesky"`` (correct, default) or ``"dissertation"`` (module docstring).
+    dynamics : ``f(states [..., 6], dt_s) -> (states, degenerate [...])``; two-body by default.
+
+    Attributes ``x [N, 6]``, ``P [N, 6, 6]`` are the current estimates; the counters
+    ``sqrt_fallbacks``, ``psd_repairs``, ``degenerate_propagations``, ``reinitialisations`` are
+    ``[N]`` integer arrays (module docstring).
+    """
+
+    def __init__(
+        self,
+        x0: np.ndarray,
+        P0: np.ndarray,
+        Q: np.ndarray,
+        *,
+        alpha: float,
+        beta: float,
+        kappa: float,
+        square_root: SquareRoot = "cholesky",
+        dynamics: Dynamics = propagate_counted,
+    ) -> None:
+        x0 = np.array(x0, dtype=float)
+        P0 = np.array(P0, dtype=float)
+        if x0.ndim != 2:
+            raise ValueError(f"x0 must be [N, n], got shape {x0.shape}")
+        count, n = x0.shape
+        if P0.shape != (count, n, n):
+            raise ValueError(f"P0 must be [N, n, n] = {(count, n, n)}, got {P0.shape}")
+        Q = np.array(Q, dtype=float)
+        if Q.shape not in ((n, n), (count, n, n)):
+            raise ValueError(f"Q must be [n, n] or [N, n, n], got {Q.shape}")
+        if square_root not in SQUARE_ROOTS:
+            raise ValueError(f"square_root must be one of {SQUARE_ROOTS}, got {square_root!r}")
+        self.weights = SigmaWeights(n, alpha, beta, kappa)
+        self.square_root = square_root
+        self.dynamics = dynamics
+        self.Q = Q
+        self.x = x0
+        self.sqrt_fallbacks = np.zeros(count, dtype=np.int64)
+        self.psd_repairs = np.zeros(count, dtype=np.int64)
+        self.degenerate_propagations = np.zeros(count, dtype=np.int64)
+        self.reinitialisations = np.zeros(count, dtype=np.int64)
+        self.P, self._sqrt = self._factor(symmetrise(P0), np.arange(count))
+        # Prior mean of the next update: the weighted sigma-point mean. Equal to ``x`` except in
+        # dissertation mode, where ``x`` of an unmeasured target is the central sigma point.
+        self.x_mean = self.x.copy()
+
+    # -- internals ---------------------------------------------------------------------------
+
+    @property
+    def count(self) -> int:
+        return self.x.shape[0]
+
+    def _factor(self, P: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Square roots of ``P`` (targets ``rows``), counting safeguards; returns ``(P, S)``."""
+        compat = self.square_root == "dissertation"
+        S, P_used, fallback, repaired = psd_square_root(P, positive_definite=compat)
+        np.add.at(self.sqrt_fallbacks, rows[fallback], 1)
+        np.add.at(self.psd_repairs, rows[repaired], 1)
+        return P_used, S
+
+    def _offsets(self, S: np.ndarray) -> np.ndarray:
+        """Sigma offsets ``[K, n, n]`` (offset k along axis 1) from square roots ``S``."""
+        if self.square_root == "dissertation":
+            return self.weights.gamma * S  # rows of L = columns of the upper factor L^T
+        return self.weights.gamma * np.swapaxes(S, -1, -2)  # columns of L
+
+    def sigma_points(self) -> np.ndarray:
+        """Current sigma points ``[N, 2n+1, n]`` (central point first, then +offsets, -offsets)."""
+        offsets = self._offsets(self._sqrt)
+        centre = self.x[:, None, :]
+        return np.concatenate([centre, centre + offsets, centre - offsets], axis=1)
+
+    def copy(self) -> UKFBank:
+        """An independent copy (state arrays copied, configuration shared)."""
+        new = copy.copy(self)
+        for name in _STATE_ARRAYS:
+            setattr(new, name, getattr(self, name).copy())
+        return new
+
+    # -- filter steps ------------------------------------------------------------------------
+
+    def predict(self, dt_s: float) -> None:
+        """Propagate every target's sigma points by ``dt_s`` and re-form mean and covariance."""
+        count, n = self.x.shape
+        w = self.weights
+        sigmas = self.sigma_points()
+        moved, degenerate = self.dynamics(sigmas.reshape(-1, n), dt_s)
+        moved = moved.reshape(count, 2 * n + 1, n)
+        self.degenerate_propagations += degenerate.reshape(count, -1).any(axis=1)
+        # Unscented transform about the propagated central point (mathematically the usual
+        # weighted mean and covariance; far less round-off when W0 ~ -1e6).
+        centre = moved[:, 0, :]
+        dev = moved - centre[:, None, :]
+        shift = np.einsum("s,nsj->nj", w.wm, dev)
+        err = dev - shift[:, None, :]
+        P = symmetrise((np.swapaxes(err, 1, 2) * w.wc) @ err + self.Q)
+        self.x_mean = centre + shift
+        self.x = centre.copy() if self.square_root == "dissertation" else self.x_mean.copy()
+        self.P, self._sqrt = self._factor(P, np.arange(count))
+
+    def update(self, indices: np.ndarray, z: np.ndarray, R: np.ndarray) -> None:
+        """Fuse full-state measurements ``z [k, n]`` of targets ``indices [k]`` (distinct).
+
+        ``R`` is ``[n, n]`` or ``[k, n, n]`` (may be singular, e.g. zero). Default mode, with
+        ``S = P + R``, ``K = P S^-1`` and ``I - K = R S^-1`` (exact because ``h`` is linear):
+        ``x+ = x + K (z - x)``, ``P+ = (R S^-1) P (R S^-1)^T + K R K^T`` (Joseph form written
+        without the cancellation in ``I - K``, so a prior of 1e13 km^2 against a 0.1 km^2
+        measurement still gives an accurate, PSD posterior). Dissertation mode: the sigma
+        covariance ``P~ = U U^T`` replaces ``P`` in ``S``, ``K`` and the cross covariance and
+        ``P+ = P - K S K^T`` (filterpy's formula).
+        """
+        idx = np.asarray(indices, dtype=np.intp).reshape(-1)
+        if idx.size == 0:
+            return
+        if np.unique(idx).size != idx.size:
+            raise ValueError("update indices must be distinct")
+        n = self.x.shape[1]
+        z = np.asarray(z, dtype=float).reshape(idx.size, n)
+        R = np.broadcast_to(np.asarray(R, dtype=float), (idx.size, n, n))
+        prior_x = self.x_mean[idx]
+        prior_P = self.P[idx]
+        if self.square_root == "dissertation":
+            S_root = self._sqrt[idx]
+            cross = np.swapaxes(S_root, -1, -2) @ S_root  # U U^T with U = L^T
+        else:
+            cross = prior_P
+        innov_cov = symmetrise(cross + R)
+        gain_t, resid_t = _solve_symmetric(innov_cov, cross, R)  # S^-1 P~, S^-1 R
+        gain = np.swapaxes(gain_t, -1, -2)  # K = P~ S^-1
+        x_post = prior_x + np.einsum("kij,kj->ki", gain, z - prior_x)
+        if self.square_root == "dissertation":
+            P_post = prior_P - gain @ innov_cov @ np.swapaxes(gain, -1, -2)
+        else:
+            a = np.swapaxes(resid_t, -1, -2)  # R S^-1 = I - K
+            P_post = a @ prior_P @ np.swapaxes(a, -1, -2) + gain @ R @ np.swapaxes(gain, -1, -2)
+        P_post = symmetrise(P_post)
+        tr_prior = np.trace(prior_P, axis1=1, axis2=2)
+        bad = ~(np.isfinite(x_post).all(axis=1) & np.isfinite(P_post).all(axis=(1, 2)))
+        if self.square_root == "cholesky":
+            # Information cannot increase uncertainty: a larger trace means numerical failure.
+            bad |= np.trace(P_post, axis1=1, axis2=2) > tr_prior * (1 + 1e-9) + 1e-12
+        if bad.any():
+            x_post[bad] = z[bad]
+            P_post[bad] = R[bad]
+            self.reinitialisations[idx[bad]] += 1
+        P_post, S_post = self._factor(P_post, idx)
+        self.x[idx] = x_post
+        self.x_mean[idx] = x_post
+        self.P[idx] = P_post
+        self._sqrt[idx] = S_post
+
+
+def _solve_symmetric(S: np.ndarray, *rhs: np.ndarray) -> list[np.ndarray]:
+    """``S^-1 B`` for each ``B`` in ``rhs`` (batched); pseudo-inverse where ``S`` is singular."""
+    stacked = np.concatenate(rhs, axis=-1)
+    try:
+        sol = np.linalg.solve(S, stacked)
+    except np.linalg.LinAlgError:
+        sol = np.linalg.pinv(S, hermitian=True) @ stacked
+    widths = np.cumsum([b.shape[-1] for b in rhs])[:-1]
+    return np.split(sol, widths, axis=-1)
