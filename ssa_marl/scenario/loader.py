@@ -1,0 +1,456 @@
+"""Reading scenarios: bundled names, YAML files, mappings; dotted-path overrides.
+
+Every failure is a :class:`~ssa_marl.scenario.schema.ScenarioError` naming the source, the
+YAML path and what is allowed; pydantic's error list is translated here, never shown raw.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import os
+import re
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import ValidationError
+
+import ssa_marl
+from ssa_marl.scenario.schema import (
+    CUSTOM_ERROR_TYPE,
+    Problem,
+    Scenario,
+    ScenarioError,
+    allowed_keys,
+    child_schema,
+    describe,
+    required_keys,
+    schema_at,
+)
+
+YAML_SUFFIXES = (".yaml", ".yml")
+OVERRIDES = "overrides"
+
+
+# --------------------------------------------------------------------------------------------
+# YAML
+
+
+class _Loader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that also reads ``1e-3`` as a float (YAML 1.2) and rejects
+    duplicate keys."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen: dict[Any, yaml.Node] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            try:
+                duplicate = key in seen
+            except TypeError:  # unhashable key: let the base class report it
+                break
+            if duplicate:
+                raise yaml.constructor.ConstructorError(
+                    "while constructing a mapping",
+                    node.start_mark,
+                    f"found duplicate key {key!r}",
+                    key_node.start_mark,
+                )
+            seen[key] = key_node
+        return super().construct_mapping(node, deep=deep)
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    """One-line description of a YAML error with its (1-based) line and column."""
+    if not isinstance(exc, yaml.MarkedYAMLError):
+        return f"invalid YAML: {exc}"
+    mark, problem = exc.problem_mark, exc.problem or "error"
+    if mark is None:
+        mark, problem = exc.context_mark, exc.context or problem
+    text = f"invalid YAML at line {mark.line + 1}, column {mark.column + 1}: {problem}"
+    ctx = exc.context_mark
+    if exc.context and ctx is not None and (ctx.line, ctx.column) != (mark.line, mark.column):
+        text += f" ({exc.context} at line {ctx.line + 1}, column {ctx.column + 1})"
+    elif exc.context and mark is exc.problem_mark:
+        text += f" ({exc.context})"
+    return text
+
+
+def _parse_yaml(text: str, source: str) -> Any:
+    try:
+        return yaml.load(text, Loader=_Loader)  # _Loader is a SafeLoader subclass
+    except yaml.YAMLError as exc:
+        raise ScenarioError([Problem(source, "", _yaml_problem(exc))]) from None
+
+
+# --------------------------------------------------------------------------------------------
+# Locating scenarios
+
+
+def bundled_scenarios() -> dict[str, Path]:
+    """Bundled scenario names -> files (repo ``scenarios/``, else ``<prefix>/share/...``)."""
+    for folder in (
+        Path(ssa_marl.__file__).resolve().parents[1] / "scenarios",
+        Path(sys.prefix) / "share" / "ssa_marl" / "scenarios",
+    ):
+        if folder.is_dir():
+            found = {p.stem: p for p in sorted(folder.iterdir()) if p.suffix in YAML_SUFFIXES}
+            if found:
+                return found
+    return {}
+
+
+def _label(source: str) -> str:
+    return f"scenario {source!r}"
+
+
+def _read_source(name_or_path: str | os.PathLike) -> tuple[str, Any]:
+    """-> (source label, parsed YAML document)."""
+    bundled = bundled_scenarios()
+    if isinstance(name_or_path, str) and name_or_path in bundled:
+        path, source = bundled[name_or_path], name_or_path
+    else:
+        path, source = Path(name_or_path), os.fspath(name_or_path)
+        looks_like_name = (
+            isinstance(name_or_path, str)
+            and path.suffix not in YAML_SUFFIXES
+            and len(path.parts) == 1
+            and not path.exists()
+        )
+        if looks_like_name:
+            names = ", ".join(bundled) or "(none found)"
+            raise ScenarioError(
+                [
+                    Problem(
+                        _label(source),
+                        "",
+                        f"unknown bundled scenario; bundled: {names}; or give a path to a "
+                        ".yaml file",
+                    )
+                ]
+            )
+    label = _label(source)
+    if path.is_dir():
+        raise ScenarioError([Problem(label, "", "is a directory; expected a .yaml file")])
+    if not path.exists():
+        raise ScenarioError([Problem(label, "", "file not found")])
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ScenarioError([Problem(label, "", "file is not UTF-8 text")]) from None
+    except OSError as exc:
+        raise ScenarioError([Problem(label, "", f"cannot read file: {exc.strerror}")]) from None
+    return label, _parse_yaml(text, label)
+
+
+def _check_document(data: Any, label: str) -> dict:
+    if data is None:
+        raise ScenarioError(
+            [Problem(label, "", "is empty; expected a mapping with keys " + _keys_text(Scenario))]
+        )
+    if not isinstance(data, Mapping):
+        raise ScenarioError(
+            [
+                Problem(
+                    label,
+                    "",
+                    f"got {describe(data)}; expected a mapping with keys " + _keys_text(Scenario),
+                )
+            ]
+        )
+    return copy.deepcopy(dict(data))
+
+
+# --------------------------------------------------------------------------------------------
+# Paths and messages
+
+
+def format_path(parts: tuple | list) -> str:
+    """``("sensors", "sites", 1, "lat_deg")`` -> ``"sensors.sites[1].lat_deg"``."""
+    out = ""
+    for part in parts:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += f".{part}" if out else str(part)
+    return out
+
+
+def _keys_text(node: Any) -> str:
+    return ", ".join(allowed_keys(node) or ())
+
+
+def _unknown_key_message(key: Any, node: Any, present: Any = ()) -> str:
+    keys = list(allowed_keys(node) or present)
+    hint = difflib.get_close_matches(str(key), keys, n=1)
+    did_you_mean = f" (did you mean {hint[0]!r}?)" if hint else ""
+    return f"unknown key {key!r}{did_you_mean}; allowed keys: {', '.join(keys)}"
+
+
+def _translate(exc: ValidationError, label: str, override_paths: list[str]) -> ScenarioError:
+    problems = []
+    for err in exc.errors(include_url=False):
+        loc = tuple(err["loc"])
+        base = format_path(loc)
+        etype = err["type"]
+        if etype == CUSTOM_ERROR_TYPE:
+            for sub, text in err["ctx"]["problems"]:
+                path = (base + sub) if base else sub.lstrip(".")
+                problems.append((path, text))
+        elif etype == "extra_forbidden":
+            problems.append((base, _unknown_key_message(loc[-1], schema_at(loc[:-1]))))
+        elif etype == "missing":
+            parent = schema_at(loc[:-1])
+            problems.append(
+                (
+                    base,
+                    f"missing required key {loc[-1]!r}; required keys here: "
+                    + ", ".join(required_keys(parent)),
+                )
+            )
+        elif etype in ("model_type", "model_attributes_type", "dict_type"):
+            node = schema_at(loc)
+            problems.append(
+                (
+                    base,
+                    f"got {describe(err['input'])}; allowed: a mapping with keys "
+                    + _keys_text(node),
+                )
+            )
+        elif etype in ("tuple_type", "list_type"):
+            problems.append((base, f"got {describe(err['input'])}; allowed: a list"))
+        else:  # pragma: no cover - all leaf checks raise the custom type
+            problems.append((base, f"got {describe(err.get('input'))}; {err['msg']}"))
+    return ScenarioError(
+        [Problem(_attribute(path, label, override_paths), path, text) for path, text in problems]
+    )
+
+
+def _attribute(path: str, label: str, override_paths: list[str]) -> str:
+    """``"overrides"`` if ``path`` was set by an override, else the scenario label (which then
+    mentions the overrides, as they can break rules across keys, e.g. list lengths)."""
+    for opath in override_paths:
+        if path == opath or path.startswith((opath + ".", opath + "[")):
+            return OVERRIDES
+    if not override_paths:
+        return label
+    shown = ", ".join(override_paths[:3]) + (", ..." if len(override_paths) > 3 else "")
+    return f"{label} (with overrides of {shown})"
+
+
+def _check_keys(data: Any, parts: tuple = ()) -> list[Problem]:
+    """Mapping keys must be strings (YAML ``yes:``, ``1:`` or ``null:`` are not)."""
+    problems = []
+    if isinstance(data, Mapping):
+        for key, value in data.items():
+            if not isinstance(key, str):
+                problems.append(
+                    (
+                        format_path(parts),
+                        f"key {describe(key)} is not a string; allowed keys: "
+                        + ", ".join(allowed_keys(schema_at(parts)) or ()),
+                    )
+                )
+            else:
+                problems.extend(_check_keys(value, (*parts, key)))
+    elif isinstance(data, list):
+        for i, value in enumerate(data):
+            problems.extend(_check_keys(value, (*parts, i)))
+    return problems
+
+
+# --------------------------------------------------------------------------------------------
+# Overrides
+
+
+def split_override_path(key: Any) -> list[str | int]:
+    """``"sensors.sites.0.lat_deg"`` or ``"sensors.sites[0].lat_deg"`` -> components."""
+    if not isinstance(key, str) or not key.strip():
+        raise ScenarioError(
+            [Problem(OVERRIDES, "", f"got key {describe(key)}; allowed: a dotted path string")]
+        )
+    text = re.sub(r"\[(\d+)\]", r".\1", key.strip())
+    parts = text.split(".")
+    if any(not p for p in parts):
+        raise ScenarioError(
+            [
+                Problem(
+                    OVERRIDES,
+                    key,
+                    "malformed path; allowed: dotted keys with integer list indices, "
+                    "e.g. sensors.sites.0.lat_deg",
+                )
+            ]
+        )
+    return [int(p) if p.isascii() and p.isdigit() else p for p in parts]
+
+
+def apply_overrides(data: dict, overrides: Mapping[str, Any]) -> tuple[dict, list[str]]:
+    """Apply dotted-path ``overrides`` to a copy of a raw mapping -> (data, normalised paths).
+
+    Unknown keys are errors listing the keys allowed at that level (from the schema, so keys
+    left to their defaults can be set too); integer components index lists.
+    """
+    if not isinstance(overrides, Mapping):
+        raise ScenarioError(
+            [Problem(OVERRIDES, "", f"got {describe(overrides)}; allowed: a mapping path -> value")]
+        )
+    problems: list[Problem] = []
+    paths = []
+    data = _plain(data)
+    for key, value in overrides.items():
+        parts = split_override_path(key)
+        try:
+            _set_path(data, parts, copy.deepcopy(value))
+        except ScenarioError as exc:
+            problems.extend(exc.problems)
+        paths.append(format_path(parts))
+    if problems:
+        raise ScenarioError(problems)
+    return data, paths
+
+
+def _plain(value: Any) -> Any:
+    """Copy with mappings as dicts and tuples as lists, so that paths can be walked and set."""
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _set_path(data: dict, parts: list[str | int], value: Any) -> None:
+    node: Any = data
+    schema: Any = Scenario
+    for depth, part in enumerate(parts):
+        last = depth == len(parts) - 1
+        here = format_path(parts[: depth + 1])
+        if isinstance(node, list):
+            if not isinstance(part, int) or part >= len(node):
+                allowed = f"0..{len(node) - 1}" if node else "none (the list is empty)"
+                raise ScenarioError(
+                    [Problem(OVERRIDES, here, f"no list item {part!r}; allowed indices: {allowed}")]
+                )
+        elif isinstance(node, dict):
+            keys = allowed_keys(schema)
+            if (keys is not None and part not in keys) or (keys is None and part not in node):
+                raise ScenarioError(
+                    [Problem(OVERRIDES, here, _unknown_key_message(part, schema, tuple(node)))]
+                )
+            if not last and node.get(part) is None:
+                if isinstance(child_schema(schema, part), type):
+                    node[part] = {}  # a section left to its defaults
+                else:
+                    raise ScenarioError(
+                        [Problem(OVERRIDES, here, "not set in the scenario; set it as a whole")]
+                    )
+        else:
+            where = format_path(parts[:depth])
+            raise ScenarioError(
+                [
+                    Problem(
+                        OVERRIDES,
+                        here,
+                        f"{where} is {describe(node)}, which has no key {part!r}",
+                    )
+                ]
+            )
+        if last:
+            node[part] = value
+        else:
+            node = node[part]
+            schema = child_schema(schema, part)
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """``"targets.count=40"`` -> ``("targets.count", 40)``; the value is read as YAML."""
+    if not isinstance(text, str) or "=" not in text:
+        raise ScenarioError(
+            [
+                Problem(
+                    OVERRIDES,
+                    "",
+                    f"--set {text!r}: expected key=value, e.g. targets.count=40 or "
+                    "filter.square_root=cholesky",
+                )
+            ]
+        )
+    key, _, raw = text.partition("=")
+    key = key.strip()
+    if not key:
+        raise ScenarioError(
+            [Problem(OVERRIDES, "", f"--set {text!r}: empty key; expected key=value")]
+        )
+    split_override_path(key)
+    try:
+        value = yaml.load(raw, Loader=_Loader)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(
+            [Problem(OVERRIDES, key, f"--set {text!r}: value is {_yaml_problem(exc)}")]
+        ) from None
+    return key, value
+
+
+# --------------------------------------------------------------------------------------------
+# Entry point
+
+
+def load_scenario(
+    name_or_path: str | os.PathLike | Mapping[str, Any] | Scenario,
+    overrides: Mapping[str, Any] | None = None,
+) -> Scenario:
+    """Load and validate a scenario.
+
+    ``name_or_path``: a bundled name (``"action_masking_study"``), a path to a YAML file, a
+    mapping, or a :class:`Scenario` (then ``overrides`` apply on top of it). ``overrides`` maps
+    dotted paths (``"targets.count"``, ``"sensors.sites.0.lat_deg"``) to values; they are
+    applied to the raw mapping before validation. Raises :class:`ScenarioError`.
+    """
+    if isinstance(name_or_path, Scenario):
+        if not overrides:
+            return name_or_path
+        source = name_or_path.source
+        label = _label(source)
+        data = name_or_path.to_dict()
+    elif isinstance(name_or_path, Mapping):
+        source = "<dict>"
+        label = _label(source)
+        data = _check_document(name_or_path, label)
+    elif isinstance(name_or_path, (str, os.PathLike)):
+        source = os.fspath(name_or_path)
+        label, doc = _read_source(name_or_path)
+        data = _check_document(doc, label)
+    else:
+        raise ScenarioError(
+            [
+                Problem(
+                    "scenario",
+                    "",
+                    f"got {describe(name_or_path)}; allowed: a bundled name, a path to a .yaml "
+                    "file, a mapping or a Scenario",
+                )
+            ]
+        )
+    override_paths: list[str] = []
+    if overrides:
+        data, override_paths = apply_overrides(data, overrides)
+    key_problems = _check_keys(data)
+    if key_problems:
+        raise ScenarioError(
+            [Problem(_attribute(p, label, override_paths), p, t) for p, t in key_problems]
+        )
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise _translate(exc, label, override_paths) from None
+    scenario._source = source
+    return scenario

@@ -1,0 +1,1 @@
+# Malformed scenario (tests/test_scenario.py): no YAML document at all.
