@@ -1,0 +1,58 @@
+"""Access-window forecasts (dissertation Algorithms 1 and 2), vectorised over targets.
+
+``visible[n, k]`` (Eq. 5.9's Theta) says whether target ``n``'s *estimated* position at step
+``k`` is visible to any sensor. From it:
+
+* windows remaining ``W[n, k] = sum_{j >= k} visible[n, j]`` (Eq. 5.4, Algorithm 1: the
+  reversed cumulative sum, the current step included);
+* time to next window ``U[n, k] = dt * (first j >= k with visible[n, j]) - k dt`` (Eq. 5.10,
+  Algorithm 2), ``inf`` when no window remains. (Algorithm 2 as printed initialises its counter
+  once for all targets, so one target's count leaks into the next; here each target starts
+  from "no window".)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ssa_marl.physics.frames import ecef_to_eci
+from ssa_marl.physics.kepler import propagate
+from ssa_marl.physics.visibility import visibility_map
+
+
+def forecast_visibility(
+    estimates: np.ndarray,
+    site_ecef_km: np.ndarray,
+    start_step: int,
+    horizon_steps: int,
+    dt_s: float,
+    min_elevation_rad: float,
+    greenwich_angle_rad: float,
+) -> np.ndarray:
+    """``visible [N, T+1]``: estimates ``[N, 6]`` at ``start_step`` moved to each later step.
+
+    Columns before ``start_step`` are ``False`` (the past is not forecast).
+    """
+    count = estimates.shape[0]
+    visible = np.zeros((count, horizon_steps + 1), dtype=bool)
+    x = estimates
+    for k in range(start_step, horizon_steps + 1):
+        if k > start_step:
+            x = propagate(x, dt_s)
+        sites = ecef_to_eci(site_ecef_km, k * dt_s, greenwich_angle_rad)
+        visible[:, k] = (visibility_map(x[:, :3], sites, min_elevation_rad) > 0).any(axis=1)
+    return visible
+
+
+def windows_remaining(visible: np.ndarray) -> np.ndarray:
+    """Algorithm 1: ``[N, K]`` int, number of visible steps from each step to the horizon."""
+    return np.cumsum(visible[:, ::-1], axis=1, dtype=np.int64)[:, ::-1]
+
+
+def time_to_next_window_s(visible: np.ndarray, dt_s: float) -> np.ndarray:
+    """Algorithm 2: ``[N, K]`` s until the next visible step (0: visible now, inf: none left)."""
+    steps = visible.shape[1]
+    idx = np.where(visible, np.arange(steps), steps)
+    nxt = np.minimum.accumulate(idx[:, ::-1], axis=1)[:, ::-1]
+    out = (nxt - np.arange(steps)) * float(dt_s)
+    return np.where(nxt >= steps, np.inf, out)

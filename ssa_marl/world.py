@@ -1,0 +1,351 @@
+"""World state and transition: the only place simulation state changes.
+
+A :class:`WorldState` holds everything needed to step the simulation: time, true states, the
+shared UKF bank, custody, staleness, forecast tables and counters. :func:`transition` advances
+it by one time step for a joint assignment of sensors to targets and returns the new state and
+the :class:`StepEvents` that rewards and metrics are computed from.
+
+Step order (time ``t`` to ``t + dt``):
+
+1. every sensor with ``assignment[m] = n + 1`` attempts target ``n`` at time ``t``; the attempt
+   fails (Eq. 5.30) if the target is *truly* not visible from that sensor;
+2. each target with at least one successful attempt yields one full-state measurement
+   ``z = x_true + N(0, R)`` (several sensors on one target still give one measurement, Sec 3.2;
+   the extra sensors are counted as duplicates);
+3. the measured targets are updated in the UKF bank;
+4. truth propagates and the bank predicts to ``t + dt``; custody, visibility and (closed-loop)
+   forecasts are refreshed there.
+
+(The dissertation's code advances time and truth first and measures at ``t + dt``; see
+``docs/design.md``.)
+
+Custody (Eq. 5.1): ``tr(P_pos) < rho``. With ``custody_sticky`` (the default, and what the
+custody mask implies) a lost target stays lost for the episode.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ssa_marl.estimation.ukf import UKFBank
+from ssa_marl.forecast import forecast_visibility, time_to_next_window_s, windows_remaining
+from ssa_marl.physics.frames import ecef_to_eci, geodetic_to_ecef
+from ssa_marl.physics.kepler import propagate_counted
+from ssa_marl.physics.visibility import visibility_map
+from ssa_marl.scenario import Scenario, sample_initial_conditions
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Static, per-episode configuration derived from a scenario."""
+
+    dt_s: float
+    horizon_steps: int
+    site_names: tuple[str, ...]
+    site_ecef_km: np.ndarray  # [M, 3]
+    min_elevation_rad: float
+    greenwich_angle_rad: float
+    Q: np.ndarray  # [6, 6] process noise per step
+    R: np.ndarray  # [6, 6] measurement noise
+    alpha: float
+    beta: float
+    kappa: float
+    square_root: str
+    custody_threshold_km2: float | None
+    custody_sticky: bool
+    closed_loop_forecast: bool
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, *, custody_sticky: bool = True) -> WorldConfig:
+        sites = scenario.sensors.sites
+        ecef = geodetic_to_ecef(
+            np.radians([s.lat_deg for s in sites]),
+            np.radians([s.lon_deg for s in sites]),
+            np.array([s.alt_km for s in sites], dtype=float),
+        )
+        f = scenario.filter
+        return cls(
+            dt_s=float(scenario.time_step_s),
+            horizon_steps=int(scenario.horizon_steps),
+            site_names=tuple(s.name for s in sites),
+            site_ecef_km=ecef,
+            min_elevation_rad=float(np.radians(scenario.sensors.min_elevation_deg)),
+            greenwich_angle_rad=float(np.radians(scenario.greenwich_angle_deg)),
+            Q=np.diag(np.asarray(f.process_noise_diag, dtype=float)),
+            R=np.diag(np.asarray(f.measurement_noise_diag, dtype=float)),
+            alpha=float(f.sigma_points.alpha),
+            beta=float(f.sigma_points.beta),
+            kappa=float(f.sigma_points.kappa),
+            square_root=f.square_root,
+            custody_threshold_km2=scenario.custody_threshold_km2,
+            custody_sticky=custody_sticky,
+            closed_loop_forecast=scenario.forecast == "closed_loop",
+        )
+
+    @property
+    def num_sensors(self) -> int:
+        return self.site_ecef_km.shape[0]
+
+    def site_eci_km(self, time_s: float) -> np.ndarray:
+        """Sensor positions ``[M, 3]`` in ECI at ``time_s``."""
+        return ecef_to_eci(self.site_ecef_km, time_s, self.greenwich_angle_rad)
+
+    def visibility(self, pos_km: np.ndarray, time_s: float) -> np.ndarray:
+        """Visibility values ``[N, M]`` (Eq. 5.3, > 0 visible) of ECI positions ``[N, 3]``."""
+        return visibility_map(pos_km, self.site_eci_km(time_s), self.min_elevation_rad)
+
+    def forecast(self, estimates: np.ndarray, start_step: int) -> tuple[np.ndarray, np.ndarray]:
+        """Windows remaining ``[N, T+1]`` and time to next window ``[N, T+1]`` (s)."""
+        visible = forecast_visibility(
+            estimates,
+            self.site_ecef_km,
+            start_step,
+            self.horizon_steps,
+            self.dt_s,
+            self.min_elevation_rad,
+            self.greenwich_angle_rad,
+        )
+        return windows_remaining(visible), time_to_next_window_s(visible, self.dt_s)
+
+
+@dataclass(frozen=True)
+class WorldState:
+    """Everything needed to step the simulation (treat as immutable; :func:`transition` copies)."""
+
+    config: WorldConfig
+    step: int  # steps taken so far, 0..horizon_steps
+    time_s: float  # step * dt_s
+    truth: np.ndarray  # [N, 6] true ECI states, km and km/s
+    bank: UKFBank  # estimates bank.x [N, 6], covariances bank.P [N, 6, 6]
+    est_visibility: np.ndarray  # [N, M] Eq. 5.3 value from the estimates at time_s
+    true_visibility: np.ndarray  # [N, M] Eq. 5.3 value from the truth at time_s
+    prev_est_visibility: np.ndarray  # [N, M] est_visibility one step earlier (= current at 0)
+    prev_covariance_diag: np.ndarray  # [N, 6] diag(P) one step earlier (= current at 0)
+    custody: np.ndarray  # [N] bool, Eq. 5.1 (all True when custody is not tracked)
+    last_measurement_s: np.ndarray  # [N] time of the last measurement (0: initial estimate)
+    windows_remaining: np.ndarray  # [N, T+1] int, Algorithm 1 lookup table
+    time_to_window_s: np.ndarray  # [N, T+1] float, Algorithm 2 lookup table (inf: none left)
+    measurements: np.ndarray  # [N] int, measurements made of each target so far
+    failed_observations: int  # attempts on truly non-visible targets so far
+    duplicate_taskings: int  # extra sensors on an already-tasked target so far
+
+    @property
+    def num_targets(self) -> int:
+        return self.truth.shape[0]
+
+    @property
+    def estimates(self) -> np.ndarray:
+        """``[N, 6]`` current state estimates."""
+        return self.bank.x
+
+    @property
+    def covariances(self) -> np.ndarray:
+        """``[N, 6, 6]`` current covariances."""
+        return self.bank.P
+
+    @property
+    def trace_pos_km2(self) -> np.ndarray:
+        """``[N]`` trace of positional covariance ``tr(P_1:3)`` (km^2)."""
+        return trace_pos(self.bank.P)
+
+    @property
+    def done(self) -> bool:
+        return self.step >= self.config.horizon_steps
+
+    def windows_now(self) -> tuple[np.ndarray, np.ndarray]:
+        """Forecast lookups at the current step: windows remaining ``[N]``, time to next ``[N]``."""
+        k = min(self.step, self.config.horizon_steps)
+        return self.windows_remaining[:, k], self.time_to_window_s[:, k]
+
+
+@dataclass(frozen=True)
+class StepEvents:
+    """What happened in one :func:`transition` (arrays by sensor ``[M]`` or target ``[N]``)."""
+
+    step: int  # index of the step taken (the state's step before the transition)
+    time_s: float  # time of the measurements
+    assignment: np.ndarray  # [M] int, 0 = null, n + 1 = target n
+    active: np.ndarray  # [M] bool, sensor tasked a target
+    failed: np.ndarray  # [M] bool, tasked target truly not visible (Eq. 5.30)
+    duplicate: np.ndarray  # [M] bool, a lower-numbered sensor tasked the same target
+    measured: np.ndarray  # [N] bool, target measured this step
+    est_visibility: np.ndarray  # [N, M] what the sensors believed at time_s (Eq. 5.3)
+    true_visibility: np.ndarray  # [N, M] truth at time_s
+    prior_covariance: np.ndarray  # [N, 6, 6] P before the update (a priori of the step)
+    posterior_covariance: np.ndarray  # [N, 6, 6] P after the update, before prediction
+    information_gain_nats: np.ndarray  # [N] Eq. 5.23 term 0.5 ln(|P-| / |P+|); 0 if unmeasured
+    degenerate_propagations: int  # true states or sigma points moved on a straight line
+
+
+def trace_pos(P: np.ndarray) -> np.ndarray:
+    """Trace of the positional block ``[..., 6, 6] -> [...]``."""
+    return P[..., 0, 0] + P[..., 1, 1] + P[..., 2, 2]
+
+
+def information_gain_nats(prior: np.ndarray, posterior: np.ndarray) -> np.ndarray:
+    """Eq. 5.23 per matrix: ``0.5 ln(|P-| / |P+|)`` (nats); ``inf`` for a singular posterior."""
+    _, logdet_a = np.linalg.slogdet(prior)
+    sign_b, logdet_b = np.linalg.slogdet(posterior)
+    gain = 0.5 * (logdet_a - logdet_b)
+    return np.where(sign_b > 0, gain, np.inf)
+
+
+def initial_world(
+    scenario: Scenario, rng: np.random.Generator, *, custody_sticky: bool = True
+) -> WorldState:
+    """Sample initial conditions from ``scenario`` with ``rng`` and build the step-0 state."""
+    config = WorldConfig.from_scenario(scenario, custody_sticky=custody_sticky)
+    ic = sample_initial_conditions(scenario, rng)
+    bank = UKFBank(
+        ic.estimates,
+        ic.covariances,
+        config.Q,
+        alpha=config.alpha,
+        beta=config.beta,
+        kappa=config.kappa,
+        square_root=config.square_root,
+    )
+    count = ic.true_states.shape[0]
+    est_vis = config.visibility(bank.x[:, :3], 0.0)
+    windows, time_to = config.forecast(bank.x, 0)
+    return WorldState(
+        config=config,
+        step=0,
+        time_s=0.0,
+        truth=ic.true_states.copy(),
+        bank=bank,
+        est_visibility=est_vis,
+        true_visibility=config.visibility(ic.true_states[:, :3], 0.0),
+        prev_est_visibility=est_vis,
+        prev_covariance_diag=np.diagonal(bank.P, axis1=1, axis2=2).copy(),
+        custody=_custody(config, bank.P, np.ones(count, dtype=bool)),
+        last_measurement_s=np.zeros(count),
+        windows_remaining=windows,
+        time_to_window_s=time_to,
+        measurements=np.zeros(count, dtype=np.int64),
+        failed_observations=0,
+        duplicate_taskings=0,
+    )
+
+
+def _custody(config: WorldConfig, P: np.ndarray, previous: np.ndarray) -> np.ndarray:
+    if config.custody_threshold_km2 is None:
+        return np.ones(P.shape[0], dtype=bool)
+    now = trace_pos(P) < config.custody_threshold_km2
+    return now & previous if config.custody_sticky else now
+
+
+def validate_assignment(assignment: np.ndarray, num_sensors: int, num_targets: int) -> np.ndarray:
+    """``[M]`` int64 copy of ``assignment``; ValueError naming the sensor if out of ``0..N``."""
+    a = np.asarray(assignment)
+    if a.shape != (num_sensors,):
+        raise ValueError(f"assignment must have shape ({num_sensors},), got {a.shape}")
+    if not (
+        np.issubdtype(a.dtype, np.integer) or (a.dtype.kind == "f" and np.all(a == np.round(a)))
+    ):
+        raise ValueError(f"assignment must be integers in 0..{num_targets}, got {a.tolist()}")
+    a = a.astype(np.int64)
+    bad = np.flatnonzero((a < 0) | (a > num_targets))
+    if bad.size:
+        m = int(bad[0])
+        raise ValueError(
+            f"assignment[{m}] = {int(a[m])} is out of range: allowed 0 (null) .. {num_targets}"
+        )
+    return a
+
+
+def transition(
+    state: WorldState, assignment: np.ndarray, rng: np.random.Generator
+) -> tuple[WorldState, StepEvents]:
+    """Advance ``state`` by one step for ``assignment [M]`` (0 = null, n + 1 = target n).
+
+    ``rng`` draws the measurement noise. Returns the new state (the input is not modified)
+    and the step's events. See the module docstring for the order of operations.
+    """
+    cfg = state.config
+    count = state.num_targets
+    a = validate_assignment(assignment, cfg.num_sensors, count)
+    if state.done:
+        raise ValueError(f"episode is over: step {state.step} of {cfg.horizon_steps}")
+
+    active = a > 0
+    target = a - 1
+    sensors = np.arange(cfg.num_sensors)
+    truly_visible = np.zeros(cfg.num_sensors, dtype=bool)
+    truly_visible[active] = state.true_visibility[target[active], sensors[active]] > 0
+    failed = active & ~truly_visible
+    # Duplicate: an earlier sensor in the list already tasked this target.
+    first = np.full(count + 1, cfg.num_sensors)
+    np.minimum.at(first, a, sensors)
+    duplicate = active & (first[a] < sensors)
+
+    measured = np.zeros(count, dtype=bool)
+    measured[target[active & truly_visible]] = True
+    idx = np.flatnonzero(measured)
+
+    bank = state.bank.copy()
+    prior = bank.P.copy()
+    if idx.size:
+        noise = rng.standard_normal((idx.size, 6)) * np.sqrt(np.diagonal(cfg.R))
+        bank.update(idx, state.truth[idx] + noise, cfg.R)
+    posterior = bank.P.copy()
+    gain = np.zeros(count)
+    if idx.size:
+        gain[idx] = information_gain_nats(prior[idx], posterior[idx])
+
+    truth, truth_degenerate = propagate_counted(state.truth, cfg.dt_s)
+    degenerate_before = int(bank.degenerate_propagations.sum())
+    bank.predict(cfg.dt_s)
+    step = state.step + 1
+    time_s = step * cfg.dt_s
+    last = state.last_measurement_s.copy()
+    last[idx] = state.time_s
+
+    windows, time_to = state.windows_remaining, state.time_to_window_s
+    if cfg.closed_loop_forecast and step <= cfg.horizon_steps:
+        windows, time_to = windows.copy(), time_to.copy()
+        w_new, u_new = cfg.forecast(bank.x, step)
+        windows[:, step:] = w_new[:, step:]
+        time_to[:, step:] = u_new[:, step:]
+
+    measurements = state.measurements.copy()
+    measurements[idx] += 1
+    new_state = dataclasses.replace(
+        state,
+        step=step,
+        time_s=time_s,
+        truth=truth,
+        bank=bank,
+        est_visibility=cfg.visibility(bank.x[:, :3], time_s),
+        true_visibility=cfg.visibility(truth[:, :3], time_s),
+        prev_est_visibility=state.est_visibility,
+        prev_covariance_diag=np.diagonal(state.bank.P, axis1=1, axis2=2).copy(),
+        custody=_custody(cfg, bank.P, state.custody),
+        last_measurement_s=last,
+        windows_remaining=windows,
+        time_to_window_s=time_to,
+        measurements=measurements,
+        failed_observations=state.failed_observations + int(failed.sum()),
+        duplicate_taskings=state.duplicate_taskings + int(duplicate.sum()),
+    )
+    events = StepEvents(
+        step=state.step,
+        time_s=state.time_s,
+        assignment=a,
+        active=active,
+        failed=failed,
+        duplicate=duplicate,
+        measured=measured,
+        est_visibility=state.est_visibility,
+        true_visibility=state.true_visibility,
+        prior_covariance=prior,
+        posterior_covariance=posterior,
+        information_gain_nats=gain,
+        degenerate_propagations=int(truth_degenerate.sum())
+        + int(bank.degenerate_propagations.sum())
+        - degenerate_before,
+    )
+    return new_state, events
