@@ -1,0 +1,85 @@
+"""Smoke runs of the command line on tiny budgets, and its error handling."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from ssa_marl.cli import main
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "ssa_marl.cli", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_simulate_prints_progress_and_summary(capsys):
+    code = main(
+        [
+            "simulate",
+            "action_masking_study",
+            "--seed",
+            "1",
+            "--set",
+            "targets.count=8",
+            "--set",
+            "horizon_steps=6",
+        ]
+    )
+    out = capsys.readouterr().out
+    assert code == 0
+    assert out.count("step ") == 6
+    for phrase in (
+        "mean   tr(P_pos) at T",
+        "median tr(P_pos) at T",
+        "measurements made",
+        "failed observations",
+        "square-root fallbacks",
+    ):
+        assert phrase in out
+
+
+def test_simulate_is_deterministic(capsys):
+    args = [
+        "simulate",
+        "environment_encoding_study",
+        "--seed",
+        "4",
+        "--every",
+        "0",
+        "--set",
+        "horizon_steps=20",
+    ]
+    main(args)
+    first = capsys.readouterr().out
+    main(args)
+    assert capsys.readouterr().out == first
+    assert "custody fraction at T" in first
+
+
+@pytest.mark.parametrize(
+    ("args", "phrase"),
+    [
+        (["simulate", "no_such_scenario"], "no_such_scenario"),
+        (["simulate", "missing_file.yaml"], "missing_file.yaml"),
+        (["simulate", "action_masking_study", "--set", "targets.count=0"], "targets.count"),
+        (["simulate", "action_masking_study", "--set", "targets.cont=4"], "targets.cont"),
+        (["simulate", "action_masking_study", "--set", "no_equals_sign"], "no_equals_sign"),
+        (["simulate", "action_masking_study", "--set", "filter.square_root=chol"], "square_root"),
+    ],
+)
+def test_bad_input_exits_2_with_one_message(args, phrase):
+    result = run_cli(*args)
+    assert result.returncode == 2
+    assert phrase in result.stderr
+    assert "Traceback" not in result.stderr
+    assert result.stdout == ""
+
+
+def test_bad_argument_type_is_a_usage_error():
+    result = run_cli("simulate", "action_masking_study", "--every", "-1")
+    assert result.returncode == 2
+    assert "--every" in result.stderr and "Traceback" not in result.stderr
