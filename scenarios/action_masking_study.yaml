@@ -33,3 +33,21 @@ filter:                             # Table 3.1: UKF parameters
   square_root: cholesky             # cholesky (correct) | dissertation
 custody_threshold_km2: null         # Chapter 3 does not track custody
 forecast: open_loop                 # open_loop | closed_loop
+observation:                        # Table 3.2: diag(P) (6N) and the discrete visibility map (NM)
+  features: [covariance_diagonals, visibility_discrete]
+  scale: {covariance_diagonals: 1.0e-4}   # Sec. 3.5 preprocessor
+  share_other_sensors: false
+masks:                              # Eq. 3.8: null always allowed, targets by estimated visibility
+  visibility: true
+  wasted_action: false
+  custody: false
+  enforce: true                     # the masking scheme; false = the penalty scheme (Eq. 3.9)
+  on_invalid_action: raise
+reward:                             # Eq. 3.3, Table 3.3
+  components:
+    - {name: mean_trace_sigmoid, x0: 5.0e3, k: -1.0e-5}   # r_base, Eq. 3.4-3.6
+    - {name: active_action_subsidy, epsilon: 0.1}        # r_subsidy, Eq. 3.7
+    - {name: invalid_action_penalty, epsilon: 0.1}       # r_penalty, Eq. 3.9 (0 under masking)
+  combine: sum
+  credit: team
+terminate_when_all_lost: false

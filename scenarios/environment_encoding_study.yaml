@@ -32,3 +32,23 @@ filter:                             # Table 5.8
   square_root: cholesky             # cholesky (correct) | dissertation
 custody_threshold_km2: 4000         # Table 5.4: custody threshold rho (Eq. 5.1)
 forecast: open_loop                 # open_loop | closed_loop
+observation:                        # Table 5.1 features, Table 5.7 scaling
+  features: [action_mask, visibility, visibility_rate, windows_remaining, time_to_next_window,
+             custody_proximity, custody_proximity_rate, staleness, covariance_trace,
+             covariance_trace_rate]
+  scale: dissertation
+  share_other_sensors: false
+masks:                              # Eq. 5.15: visibility x wasted action x custody
+  visibility: true
+  wasted_action: true
+  custody: true
+  enforce: true
+  on_invalid_action: raise
+reward:                             # Eq. 5.24: z-scored sum, coefficients of Table 5.6
+  components:
+    - {name: median_trace_sigmoid, x0: 1.0e4, k: -1.0e-4, scale: 1, mean: -0.59, std: 1.11}  # Eq. 5.21, Table 5.3
+    - {name: custody_fraction, mean: 0.31, std: 0.15}      # Eq. 5.22
+    - {name: information_gain, mean: 4.45, std: 5.13}      # Eq. 5.23
+  combine: zscore
+  credit: team
+terminate_when_all_lost: false      # Sec. 6.2.1 truncated training episodes when all were lost

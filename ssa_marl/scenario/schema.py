@@ -389,6 +389,132 @@ OptionalPositive = Annotated[
 ]
 
 
+def _bool_validator(value: Any) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        _fail(("", f"got {describe(value)}; allowed: true | false"))
+    return bool(value)
+
+
+Flag = Annotated[bool, PlainValidator(_bool_validator)]
+
+# --------------------------------------------------------------------------------------------
+# Names of observation features and reward components (implemented in ssa_marl.features and
+# ssa_marl.rewards; a test checks that the registries there match these lists).
+
+CATALOGUE_FEATURES = (
+    "covariance_diagonals",  # Table 3.2: diag(P), [N, 6]
+    "windows_remaining",  # Table 5.1, Eq. 5.4
+    "time_to_next_window",  # Table 5.1, Eq. 5.10 (s)
+    "custody_proximity",  # Table 5.1, Eq. 5.13 (km^2)
+    "custody_proximity_rate",  # its time derivative (km^2/s)
+    "staleness",  # Table 5.1, Eq. 5.14 (s)
+    "covariance_trace",  # Table 5.1: tr(P_1:3) (km^2)
+    "covariance_trace_rate",  # its time derivative (km^2/s)
+    "custody",  # Eq. 5.1, binary
+)
+SENSOR_FEATURES = (
+    "visibility_discrete",  # Table 3.2, Eq. 3.1: estimated visibility map, binary
+    "visibility",  # Table 5.1, Eq. 5.2-5.3: continuous estimated visibility (rad)
+    "visibility_rate",  # its time derivative (rad/s)
+    "action_mask",  # Table 5.1: the agent's action mask column, N + 1 values
+)
+FEATURE_NAMES = CATALOGUE_FEATURES + SENSOR_FEATURES
+CUSTODY_FEATURES = ("custody_proximity", "custody_proximity_rate", "custody")
+
+DISSERTATION_SCALE = {
+    "covariance_diagonals": 1.0e-4,  # Sec. 3.5 preprocessor
+    "action_mask": 1.0,  # Table 5.7 from here on
+    "visibility": 1.0,
+    "visibility_rate": 1.0e-3,
+    "windows_remaining": 1.0e-1,
+    "time_to_next_window": 1.0e-3,
+    "custody_proximity": 1.0e-3,
+    "custody_proximity_rate": 1.0,
+    "staleness": 1.0e-3,
+    "covariance_trace": 1.0e-3,
+    "covariance_trace_rate": 1.0e-1,
+}
+"""Feature scale factors of the dissertation: Table 5.7, and 1e-4 on diag(P) (Sec. 3.5)."""
+
+REWARD_PARAMETERS: dict[str, dict[str, float]] = {
+    "mean_trace_sigmoid": {"x0": 5.0e3, "k": -1.0e-5, "scale": 1.0},  # Eq. 3.4-3.6, Table 3.3
+    "median_trace_sigmoid": {"x0": 1.0e4, "k": -1.0e-4, "scale": 1.0},  # Eq. 5.21, Table 5.3
+    "active_action_subsidy": {"epsilon": 0.1},  # Eq. 3.7, Table 3.3
+    "invalid_action_penalty": {"epsilon": 0.1},  # Eq. 3.9, Table 3.3
+    "custody_fraction": {},  # Eq. 5.22
+    "information_gain": {},  # Eq. 5.23 (nats)
+}
+"""Reward components and their parameters with defaults (dissertation tables)."""
+REWARD_COMPONENTS = tuple(REWARD_PARAMETERS)
+PER_SENSOR_COMPONENTS = ("active_action_subsidy", "invalid_action_penalty", "information_gain")
+
+
+def _feature_list_validator(value: Any) -> tuple[str, ...]:
+    items = _as_list(value)
+    allowed = " | ".join(FEATURE_NAMES)
+    if items is None or not items:
+        _fail(("", f"got {describe(value)}; allowed: a non-empty list of {allowed}"))
+    problems = []
+    for i, item in enumerate(items):
+        if not isinstance(item, str) or item not in FEATURE_NAMES:
+            got = repr(item) if isinstance(item, str) else describe(item)
+            problems.append((f"[{i}]", f"got {got}; allowed: {allowed}"))
+        elif item in items[:i]:
+            problems.append((f"[{i}]", f"got {item!r} twice; allowed: each feature once"))
+    if problems:
+        _fail(*problems)
+    return tuple(items)
+
+
+def _scale_validator(value: Any) -> str | tuple[tuple[str, float], ...]:
+    allowed = "'none' | 'dissertation' | a mapping of feature name to a positive factor"
+    if isinstance(value, str):
+        if value not in ("none", "dissertation"):
+            _fail(("", f"got {value!r}; allowed: {allowed}"))
+        return value
+    if isinstance(value, tuple):  # already validated (a frozen mapping)
+        value = dict(value)
+    if not isinstance(value, dict):
+        _fail(("", f"got {describe(value)}; allowed: {allowed}"))
+    problems, out = [], []
+    for key, factor in value.items():
+        if key not in FEATURE_NAMES:
+            problems.append(
+                (f".{key}", f"unknown feature {key!r}; allowed: {' | '.join(FEATURE_NAMES)}")
+            )
+            continue
+        try:
+            out.append((key, _check_number(factor, POSITIVE, f".{key}")))
+        except PydanticCustomError as exc:
+            problems.extend(exc.context["problems"])
+    if problems:
+        _fail(*problems)
+    return tuple(out)
+
+
+def _scale_serializer(value: str | tuple[tuple[str, float], ...]) -> Any:
+    return value if isinstance(value, str) else dict(value)
+
+
+FeatureList = Annotated[
+    tuple[str, ...], PlainValidator(_feature_list_validator), PlainSerializer(list)
+]
+Scale = Annotated[
+    str | tuple[tuple[str, float], ...],
+    PlainValidator(_scale_validator),
+    PlainSerializer(_scale_serializer),
+]
+Transform = choice_field("linear", "symlog")
+InvalidActionHandling = choice_field("raise", "null")
+ComponentName = choice_field(*REWARD_COMPONENTS)
+Combine = choice_field("sum", "zscore")
+Credit = choice_field("team", "local")
+OptionalNumber = Annotated[
+    float | None, PlainValidator(lambda v: None if v is None else _check_number(v, ANY))
+]
+OptionalPositiveStd = OptionalPositive
+
+
 # --------------------------------------------------------------------------------------------
 # Sections
 
@@ -506,6 +632,108 @@ class Filter(Section):
     square_root: SquareRoot = "cholesky"
 
 
+class Observation(Section):
+    """What each sensor agent observes (Tables 3.2, 5.1, 5.7); see docs/environment.md."""
+
+    features: FeatureList = ("covariance_diagonals", "visibility_discrete")
+    scale: Scale = "none"
+    share_other_sensors: Flag = False
+    transform: Transform = "linear"
+    clip: PositiveNumber = 1.0e30
+
+    def scale_factors(self) -> dict[str, float]:
+        """Factor per selected feature (1 where the scale does not name it)."""
+        if self.scale == "dissertation":
+            table = DISSERTATION_SCALE
+        elif self.scale == "none":
+            table = {}
+        else:
+            table = dict(self.scale)
+        return {name: float(table.get(name, 1.0)) for name in self.features}
+
+
+class Masks(Section):
+    """Action-mask layers (Eq. 3.8, 5.15-5.18) and how masked actions are handled."""
+
+    visibility: Flag = True
+    wasted_action: Flag = False
+    custody: Flag = False
+    enforce: Flag = True
+    on_invalid_action: InvalidActionHandling = "raise"
+
+
+class RewardComponent(Section):
+    """One reward component with its parameters; unset parameters take the defaults of
+    :data:`REWARD_PARAMETERS`. ``mean`` and ``std`` are the z-score coefficients (Eq. 5.24)."""
+
+    name: ComponentName
+    x0: OptionalNumber = None
+    k: OptionalNumber = None
+    scale: OptionalNumber = None
+    epsilon: OptionalNumber = None
+    mean: OptionalNumber = None
+    std: OptionalPositiveStd = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_name(cls, value: Any) -> Any:
+        return {"name": value} if isinstance(value, str) else value
+
+    @model_validator(mode="after")
+    def _check_parameters(self) -> RewardComponent:
+        allowed = (*REWARD_PARAMETERS[self.name], "mean", "std")
+        for key in ("x0", "k", "scale", "epsilon"):
+            if getattr(self, key) is not None and key not in allowed:
+                _fail(
+                    (
+                        f".{key}",
+                        f"{self.name} takes no parameter {key!r}; allowed: "
+                        + ", ".join(("name", *allowed)),
+                    )
+                )
+        return self
+
+    def param(self, key: str) -> float:
+        value = getattr(self, key)
+        return float(REWARD_PARAMETERS[self.name][key] if value is None else value)
+
+
+class Reward(Section):
+    """Reward components and how they are combined (Eq. 3.3, 5.24) and credited."""
+
+    components: tuple[RewardComponent, ...] = (
+        RewardComponent(name="mean_trace_sigmoid"),
+        RewardComponent(name="active_action_subsidy"),
+    )
+    combine: Combine = "sum"
+    credit: Credit = "team"
+
+    @model_validator(mode="after")
+    def _check_components(self) -> Reward:
+        problems = []
+        if not self.components:
+            problems.append((".components", "got an empty list; allowed: at least one component"))
+        names = [c.name for c in self.components]
+        for i, name in enumerate(names):
+            if name in names[:i]:
+                problems.append(
+                    (f".components[{i}].name", f"got {name!r} twice; allowed: each once")
+                )
+            if self.combine == "zscore" and (
+                self.components[i].mean is None or self.components[i].std is None
+            ):
+                problems.append(
+                    (
+                        f".components[{i}]",
+                        f"{name} has no mean/std; allowed: combine: zscore needs mean and "
+                        "std (> 0) on every component (Eq. 5.24)",
+                    )
+                )
+        if problems:
+            _fail(*problems)
+        return self
+
+
 # --------------------------------------------------------------------------------------------
 # The scenario
 
@@ -529,6 +757,10 @@ class Scenario(Section):
     filter: Filter
     custody_threshold_km2: OptionalPositive = None
     forecast: Forecast = "open_loop"
+    observation: Observation = Observation()
+    masks: Masks = Masks()
+    reward: Reward = Reward()
+    terminate_when_all_lost: Flag = False
 
     _source: str = PrivateAttr(default="<python>")
 
@@ -570,9 +802,54 @@ class Scenario(Section):
                     f"list of targets.count = {self.targets.count} values",
                 )
             )
+        problems.extend(self._environment_problems())
         if problems:
             _fail(*problems)
         return self
+
+    def _environment_problems(self) -> list[tuple[str, str]]:
+        """Cross-section checks of the observation, mask and reward settings."""
+        problems = []
+        need_custody = "allowed: set custody_threshold_km2 (rho of Eq. 5.1)"
+        if self.custody_threshold_km2 is None:
+            for i, name in enumerate(self.observation.features):
+                if name in CUSTODY_FEATURES:
+                    problems.append(
+                        (
+                            f"observation.features[{i}]",
+                            f"{name} needs custody tracking; {need_custody}",
+                        )
+                    )
+            if self.masks.custody:
+                problems.append(
+                    ("masks.custody", f"the custody mask needs custody tracking; {need_custody}")
+                )
+            for i, comp in enumerate(self.reward.components):
+                if comp.name == "custody_fraction":
+                    problems.append(
+                        (
+                            f"reward.components[{i}].name",
+                            f"custody_fraction needs custody tracking; {need_custody}",
+                        )
+                    )
+            if self.terminate_when_all_lost:
+                problems.append(
+                    (
+                        "terminate_when_all_lost",
+                        f"termination on lost custody needs custody tracking; {need_custody}",
+                    )
+                )
+        if min(self.filter.measurement_noise_diag) <= 0:
+            for i, comp in enumerate(self.reward.components):
+                if comp.name == "information_gain":
+                    problems.append(
+                        (
+                            f"reward.components[{i}].name",
+                            "information_gain is infinite with a singular measurement noise; "
+                            "allowed: filter.measurement_noise_diag all > 0",
+                        )
+                    )
+        return problems
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Scenario):
@@ -668,10 +945,21 @@ def schema_at(path: Sequence[str | int]) -> Any:
 
 
 __all__ = [
+    "CATALOGUE_FEATURES",
+    "DISSERTATION_SCALE",
     "ELEMENT_KEYS",
+    "FEATURE_NAMES",
+    "PER_SENSOR_COMPONENTS",
+    "REWARD_COMPONENTS",
+    "REWARD_PARAMETERS",
+    "SENSOR_FEATURES",
     "Elements",
     "Filter",
+    "Masks",
+    "Observation",
     "Problem",
+    "Reward",
+    "RewardComponent",
     "Scenario",
     "ScenarioError",
     "Section",
