@@ -1,0 +1,288 @@
+"""SSA sensor tasking as a PettingZoo parallel environment: one agent per sensor.
+
+All sensors share one simulated world: one catalogue of N targets whose estimates live in one
+UKF bank. A step of the environment is one :func:`ssa_marl.world.transition` of that world with
+the joint assignment of every sensor.
+
+Creating
+    ``ssa_marl.parallel_env(scenario="action_masking_study", render_mode=None, **overrides)``
+    returns the parallel env; ``ssa_marl.env(...)`` the AEC version (``parallel_to_aec``).
+    ``scenario`` is a bundled name, a YAML path or a :class:`~ssa_marl.scenario.Scenario`;
+    overrides use the scenario's dotted keys, as keywords (``**{"targets.count": 40}``) or as
+    a dict (``overrides={...}``).
+
+Agents
+    ``sensor_0 ... sensor_{M-1}`` in the scenario's site order (the site name is in every info
+    as ``"site"``). No agent leaves before the episode ends; at the end all leave together.
+
+Action space
+    ``Discrete(N + 1)`` per agent: 0 is the null action, ``n + 1`` tasks target ``n``.
+    Out-of-range, non-integer, missing or unknown-agent actions raise ``ValueError``.
+
+Observation space
+    ``Dict({"observation": Box(float32, (D,)), "action_mask": Box(0, 1, (N + 1,), int8)})``,
+    the same for every agent, ``D`` set by the scenario's ``observation`` section (features,
+    scale, ``share_other_sensors``; see ``docs/environment.md``). ``state()`` / ``state_space``
+    give the global observation (every catalogue feature and every sensor's column) for
+    centralised training. ``infos[agent]["action_mask"]`` repeats the mask.
+
+Action masks
+    The ``masks`` section selects the layers ``visibility`` (Eq. 3.8 / 5.16), ``wasted_action``
+    (Eq. 5.17) and ``custody`` (Eq. 5.18); the null action is allowed when nothing else is.
+    ``enforce: true`` rejects a masked action (``on_invalid_action: raise`` -> ``ValueError``
+    naming agent, action and reason; ``null`` -> replaced by the null action). ``enforce:
+    false`` is the penalty scheme: any in-range action is executed, masked ones are counted
+    (``infos[agent]["invalid_action"]``) and penalised by ``invalid_action_penalty``.
+
+Rewards
+    The ``reward`` section: components ``mean_trace_sigmoid`` (Eq. 3.4-3.6),
+    ``median_trace_sigmoid`` (5.21), ``active_action_subsidy`` (3.7), ``invalid_action_penalty``
+    (3.9), ``custody_fraction`` (5.22), ``information_gain`` (5.23); ``combine: sum | zscore``
+    (5.24); ``credit: team`` (every agent gets the network reward) or ``local`` (own subsidy,
+    penalty and information gain plus an equal share of the rest). ``infos[agent]
+    ["reward_components"]`` has the raw network value of each component.
+
+Episode end
+    Truncation at ``horizon_steps``; with ``terminate_when_all_lost: true`` termination once
+    every target is out of custody (Sec. 6.2.1). Infos carry ``"TimeLimit.truncated"``.
+
+Version history
+    ``ssa_marl_v0``: first release.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import gymnasium
+import numpy as np
+from gymnasium.utils import seeding
+from pettingzoo import ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
+
+from ssa_marl.features import ObservationBuilder
+from ssa_marl.masks import action_mask, masked_reason
+from ssa_marl.rewards import StepOutcome, step_rewards
+from ssa_marl.scenario import Scenario, load_scenario
+from ssa_marl.world import StepEvents, WorldState, initial_world, transition
+
+
+class SSAParallelEnv(ParallelEnv):
+    """PettingZoo parallel env over one shared SSA world (module docstring)."""
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "name": "ssa_marl_v0",
+        "render_modes": ["human", "rgb_array"],
+        "is_parallelizable": True,
+        "render_fps": 4,
+    }
+
+    def __init__(
+        self,
+        scenario: str | Scenario | Mapping = "action_masking_study",
+        render_mode: str | None = None,
+        overrides: Mapping[str, Any] | None = None,
+        **more_overrides: Any,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
+        merged = {**(overrides or {}), **more_overrides}
+        self.scenario: Scenario = load_scenario(scenario, merged or None)
+        self.render_mode = render_mode
+        sc = self.scenario
+        self.num_targets = sc.num_targets
+        self.num_sensors = sc.num_sensors
+        self.possible_agents = [f"sensor_{m}" for m in range(self.num_sensors)]
+        self.agents: list[str] = []
+        self._index = {a: m for m, a in enumerate(self.possible_agents)}
+        self._builder = ObservationBuilder(sc.observation, self.num_targets, self.num_sensors)
+        clip = np.float32(sc.observation.clip)
+        self._obs_box = gymnasium.spaces.Box(-clip, clip, (self._builder.agent_size,), np.float32)
+        self._mask_box = gymnasium.spaces.Box(0, 1, (self.num_targets + 1,), np.int8)
+        self._observation_space = gymnasium.spaces.Dict(
+            {"observation": self._obs_box, "action_mask": self._mask_box}
+        )
+        self.state_space = gymnasium.spaces.Box(
+            -clip, clip, (self._builder.state_size,), np.float32
+        )
+        self._action_spaces = {
+            a: gymnasium.spaces.Discrete(self.num_targets + 1) for a in self.possible_agents
+        }
+        self._observation_spaces = {a: self._observation_space for a in self.possible_agents}
+        self.np_random: np.random.Generator | None = None
+        self.world: WorldState | None = None
+        self.mask: np.ndarray | None = None  # [(N+1), M] mask of the current state
+        self.last_events: StepEvents | None = None
+        self.last_team_reward = 0.0
+        self.invalid_actions = 0
+        self._global_state: np.ndarray | None = None
+        self._renderer = None
+
+    # -- spaces ------------------------------------------------------------------------------
+
+    def observation_space(self, agent: str) -> gymnasium.spaces.Dict:
+        """The (cached, shared) observation space; the same object on every call."""
+        return self._observation_spaces[agent]
+
+    def action_space(self, agent: str) -> gymnasium.spaces.Discrete:
+        return self._action_spaces[agent]
+
+    # -- episode -----------------------------------------------------------------------------
+
+    def reset(
+        self, seed: int | None = None, options: dict | None = None
+    ) -> tuple[dict[str, dict], dict[str, dict]]:
+        if seed is not None or self.np_random is None:
+            self.np_random, self.np_random_seed = seeding.np_random(seed)
+        # Custody lost under the custody mask can never be regained (Sec. 5.3.3).
+        self.world = initial_world(
+            self.scenario, self.np_random, custody_sticky=self.scenario.masks.custody
+        )
+        self.agents = list(self.possible_agents)
+        self.last_events = None
+        self.last_team_reward = 0.0
+        self.invalid_actions = 0
+        observations, infos = self._observe(executed=None, invalid=None, components=None)
+        return observations, infos
+
+    def step(self, actions: Mapping[str, Any]):
+        if self.world is None or not self.agents:
+            raise RuntimeError("call reset() before step() (and after the episode has ended)")
+        requested = self._parse_actions(actions)
+        allowed = self.mask[requested, np.arange(self.num_sensors)]
+        invalid = ~allowed
+        executed = requested.copy()
+        masks = self.scenario.masks
+        if masks.enforce and invalid.any():
+            m = int(np.flatnonzero(invalid)[0])
+            if masks.on_invalid_action == "raise":
+                reason = masked_reason(self.world, masks, int(requested[m]), m)
+                raise ValueError(
+                    f"{self.possible_agents[m]}: action {int(requested[m])} is masked: {reason}"
+                    " (masks.enforce is true; use on_invalid_action: null to replace masked"
+                    " actions by the null action)"
+                )
+            executed[invalid] = 0
+        self.invalid_actions += int(invalid.sum())
+        self.world, events = transition(self.world, executed, self.np_random)
+        self.last_events = events
+        outcome = StepOutcome(self.world, events, executed, invalid)
+        agent_rewards, team, components = step_rewards(self.scenario.reward, outcome)
+        self.last_team_reward = team
+        truncated = self.world.done
+        terminated = bool(self.scenario.terminate_when_all_lost and not self.world.custody.any())
+        observations, infos = self._observe(executed, invalid, components)
+        rewards = {a: float(agent_rewards[m]) for m, a in enumerate(self.possible_agents)}
+        terminations = dict.fromkeys(self.possible_agents, terminated)
+        truncations = dict.fromkeys(self.possible_agents, truncated and not terminated)
+        for info in infos.values():
+            info["TimeLimit.truncated"] = truncated and not terminated
+        if terminated or truncated:
+            self.agents = []
+        if self.render_mode == "human":
+            self.render()
+        return observations, rewards, terminations, truncations, infos
+
+    def _parse_actions(self, actions: Mapping[str, Any]) -> np.ndarray:
+        if not isinstance(actions, Mapping):
+            raise ValueError(
+                f"actions must be a dict {{agent: action}} for agents {self.agents}, "
+                f"got {type(actions).__name__}"
+            )
+        unknown = sorted(set(actions) - set(self.agents), key=str)
+        missing = [a for a in self.agents if a not in actions]
+        if unknown:
+            raise ValueError(f"unknown agent(s) {unknown}; agents are {self.agents}")
+        if missing:
+            raise ValueError(f"missing action(s) for {missing}; every live agent must act")
+        out = np.empty(self.num_sensors, dtype=np.int64)
+        limit = self.num_targets
+        for agent, m in self._index.items():
+            value = actions[agent]
+            arr = np.asarray(value)
+            ok = arr.shape == () and (
+                np.issubdtype(arr.dtype, np.integer)
+                or (arr.dtype.kind == "f" and float(arr) == round(float(arr)))
+            )
+            if not ok or isinstance(value, bool) or not 0 <= int(arr) <= limit:
+                raise ValueError(
+                    f"{agent}: action must be an integer in 0..{limit} (0 = null, n + 1 = "
+                    f"target n), got {value!r}"
+                )
+            out[m] = int(arr)
+        return out
+
+    def _observe(self, executed, invalid, components):
+        self.mask = action_mask(self.world, self.scenario.masks)
+        obs, self._global_state = self._builder.build(self.world, self.mask)
+        mask_int = self.mask.T.astype(np.int8)  # [M, N+1]
+        observations, infos = {}, {}
+        ev = self.last_events
+        for m, agent in enumerate(self.possible_agents):
+            observations[agent] = {"observation": obs[m], "action_mask": mask_int[m]}
+            info = {
+                "action_mask": mask_int[m],
+                "site": self.scenario.site_names[m],
+                "step": self.world.step,
+                "time_s": self.world.time_s,
+            }
+            if ev is not None:
+                info.update(
+                    action=int(executed[m]),
+                    invalid_action=bool(invalid[m]),
+                    failed_observation=bool(ev.failed[m]),
+                    duplicate_tasking=bool(ev.duplicate[m]),
+                    reward_components=components,
+                    team_reward=self.last_team_reward,
+                )
+            infos[agent] = info
+        return observations, infos
+
+    def state(self) -> np.ndarray:
+        """Global observation (all catalogue features, then each sensor's column), float32."""
+        if self._global_state is None:
+            raise RuntimeError("call reset() first")
+        return self._global_state
+
+    # -- rendering ---------------------------------------------------------------------------
+
+    def render(self):
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; nothing to render")
+            return None
+        if self.world is None:
+            raise RuntimeError("call reset() before render()")
+        from ssa_marl.render import Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self.scenario, human=self.render_mode == "human")
+        return self._renderer.draw(self.world, self.last_events)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def parallel_env(
+    scenario: str | Scenario | Mapping = "action_masking_study",
+    render_mode: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    **more_overrides: Any,
+) -> SSAParallelEnv:
+    """The parallel environment (see the module docstring)."""
+    return SSAParallelEnv(scenario, render_mode, overrides, **more_overrides)
+
+
+def env(
+    scenario: str | Scenario | Mapping = "action_masking_study",
+    render_mode: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    **more_overrides: Any,
+):
+    """The AEC version of :func:`parallel_env` (PettingZoo's ``parallel_to_aec``)."""
+    return parallel_to_aec(parallel_env(scenario, render_mode, overrides, **more_overrides))

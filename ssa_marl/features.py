@@ -1,0 +1,182 @@
+"""Observation features (Tables 3.2, 5.1) as named pure functions of the world state.
+
+Two kinds:
+
+* **catalogue** features describe each target and are shared by every sensor: an ``[N]`` or
+  ``[N, k]`` array, flattened target-major;
+* **sensor** features have one column per sensor, ``[N, M]`` (or ``[N + 1, M]`` for the action
+  mask); a sensor agent sees its own column and, with ``share_other_sensors``, the columns of
+  the other sensors after it (in sensor order, its own excluded).
+
+Rates are discrete time derivatives, ``(x(t) - x(t - dt)) / dt`` per second (0 at reset).
+The value of every feature is multiplied by its scale factor, then optionally ``symlog``
+transformed (``sign(x) log(1 + |x|)``), then clipped to ``[-clip, clip]`` and cast to float32, so
+an observation is always finite even when a covariance diverges to 1e40 km^2.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ssa_marl.scenario import Observation
+from ssa_marl.scenario.schema import CATALOGUE_FEATURES, SENSOR_FEATURES
+from ssa_marl.world import WorldState
+
+FeatureFn = Callable[[WorldState, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Feature:
+    name: str
+    per_sensor: bool  # [K, M] sensor columns (True) or [N, k] catalogue values (False)
+    units: str
+    source: str  # where it is defined in the dissertation
+    compute: FeatureFn  # (state, mask [(N+1), M]) -> array
+
+
+def _custody_proximity(trace_km2: np.ndarray, rho: float) -> np.ndarray:
+    return np.clip(rho - trace_km2, 0.0, rho)  # Eq. 5.13
+
+
+def _prev_trace_pos(state: WorldState) -> np.ndarray:
+    return state.prev_covariance_diag[:, :3].sum(axis=1)
+
+
+def _rho(state: WorldState) -> float:
+    return float(state.config.custody_threshold_km2)
+
+
+def _time_to_next_window(state: WorldState, _mask: np.ndarray) -> np.ndarray:
+    # "No window left" is inf in the world; here a finite time beyond the horizon.
+    never = (state.config.horizon_steps + 1) * state.config.dt_s
+    return np.minimum(state.windows_now()[1], never)
+
+
+FEATURES: dict[str, Feature] = {
+    f.name: f
+    for f in (
+        Feature(
+            "covariance_diagonals",
+            False,
+            "km^2, km^2/s^2",
+            "Table 3.2",
+            lambda s, _m: np.diagonal(s.bank.P, axis1=1, axis2=2),
+        ),
+        Feature(
+            "windows_remaining",
+            False,
+            "steps",
+            "Eq. 5.4, Algorithm 1",
+            lambda s, _m: s.windows_now()[0].astype(float),
+        ),
+        Feature("time_to_next_window", False, "s", "Eq. 5.10, Algorithm 2", _time_to_next_window),
+        Feature(
+            "custody_proximity",
+            False,
+            "km^2",
+            "Eq. 5.13",
+            lambda s, _m: _custody_proximity(s.trace_pos_km2, _rho(s)),
+        ),
+        Feature(
+            "custody_proximity_rate",
+            False,
+            "km^2/s",
+            "Sec. 5.3.2.4",
+            lambda s, _m: (
+                (
+                    _custody_proximity(s.trace_pos_km2, _rho(s))
+                    - _custody_proximity(_prev_trace_pos(s), _rho(s))
+                )
+                / s.config.dt_s
+            ),
+        ),
+        Feature("staleness", False, "s", "Eq. 5.14", lambda s, _m: s.time_s - s.last_measurement_s),
+        Feature("covariance_trace", False, "km^2", "Table 5.1", lambda s, _m: s.trace_pos_km2),
+        Feature(
+            "covariance_trace_rate",
+            False,
+            "km^2/s",
+            "Table 5.1",
+            lambda s, _m: (s.trace_pos_km2 - _prev_trace_pos(s)) / s.config.dt_s,
+        ),
+        Feature("custody", False, "1", "Eq. 5.1", lambda s, _m: s.custody.astype(float)),
+        Feature(
+            "visibility_discrete",
+            True,
+            "1",
+            "Eq. 3.1",
+            lambda s, _m: (s.est_visibility > 0).astype(float),
+        ),
+        Feature("visibility", True, "rad", "Eq. 5.2-5.3", lambda s, _m: s.est_visibility),
+        Feature(
+            "visibility_rate",
+            True,
+            "rad/s",
+            "Sec. 5.3.2.2",
+            lambda s, _m: (s.est_visibility - s.prev_est_visibility) / s.config.dt_s,
+        ),
+        Feature("action_mask", True, "1", "Eq. 5.15", lambda _s, m: m.astype(float)),
+    )
+}
+assert tuple(n for n, f in FEATURES.items() if not f.per_sensor) == CATALOGUE_FEATURES
+assert tuple(n for n, f in FEATURES.items() if f.per_sensor) == SENSOR_FEATURES
+
+
+class ObservationBuilder:
+    """Turns a world state and its mask into per-agent observations and the global state.
+
+    ``agent_size``: length of one agent's observation; ``state_size``: length of the global
+    state (all catalogue features, then every sensor's column in sensor order).
+    """
+
+    def __init__(self, config: Observation, num_targets: int, num_sensors: int) -> None:
+        self.config = config
+        self.num_sensors = num_sensors
+        factors = config.scale_factors()
+        self.catalogue = [
+            (FEATURES[n], factors[n]) for n in config.features if not FEATURES[n].per_sensor
+        ]
+        self.sensor = [(FEATURES[n], factors[n]) for n in config.features if FEATURES[n].per_sensor]
+        special = {"covariance_diagonals": 6 * num_targets, "action_mask": num_targets + 1}
+        self._widths = {n: special.get(n, num_targets) for n in config.features}
+        self.catalogue_size = sum(self._widths[f.name] for f, _ in self.catalogue)
+        self.column_size = sum(self._widths[f.name] for f, _ in self.sensor)
+        columns = num_sensors if config.share_other_sensors else 1
+        self.agent_size = self.catalogue_size + columns * self.column_size
+        self.state_size = self.catalogue_size + num_sensors * self.column_size
+        # Column order seen by agent m: its own, then the others in sensor order.
+        self._column_order = np.array(
+            [[m, *[k for k in range(num_sensors) if k != m]] for m in range(num_sensors)]
+        )
+
+    def _finish(self, x: np.ndarray) -> np.ndarray:
+        if self.config.transform == "symlog":
+            x = np.sign(x) * np.log1p(np.abs(x))
+        return np.clip(x, -self.config.clip, self.config.clip).astype(np.float32)
+
+    def build(self, state: WorldState, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(observations [M, agent_size], global_state [state_size])``, float32."""
+        parts = [np.ravel(f.compute(state, mask)) * s for f, s in self.catalogue]
+        catalogue = np.concatenate(parts) if parts else np.zeros(0)
+        columns = [f.compute(state, mask) * s for f, s in self.sensor]
+        sensor = np.concatenate(columns, axis=0) if columns else np.zeros((0, self.num_sensors))
+        global_state = self._finish(np.concatenate([catalogue, sensor.T.ravel()]))
+        cat = global_state[: self.catalogue_size]
+        per_sensor = global_state[self.catalogue_size :].reshape(self.num_sensors, self.column_size)
+        if self.config.share_other_sensors:
+            own = per_sensor[self._column_order].reshape(self.num_sensors, -1)
+        else:
+            own = per_sensor
+        obs = np.concatenate([np.broadcast_to(cat, (self.num_sensors, cat.size)), own], axis=1)
+        return obs, global_state
+
+    def layout(self) -> list[tuple[str, int, int]]:
+        """``(feature, start, stop)`` slices of one agent's observation (own column only)."""
+        out, start = [], 0
+        for f, _ in self.catalogue + self.sensor:
+            out.append((f.name, start, start + self._widths[f.name]))
+            start += self._widths[f.name]
+        return out
