@@ -7,20 +7,30 @@
 ['sensor_0', 'sensor_1', 'sensor_2']
 >>> observations["sensor_0"]["action_mask"].shape
 (21,)
+
+The environment names are imported lazily, so ``import ssa_marl.physics`` (or
+``ssa_marl.estimation``) loads no RL library.
 """
 
-from ssa_marl.env import SSAParallelEnv, env, parallel_env
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
 from ssa_marl.scenario import Scenario, ScenarioError, load_scenario
-from ssa_marl.tasker import CentralisedTasker
 
 __version__ = "0.1.0"
-__all__ = [
-    "CentralisedTasker",
-    "SSAParallelEnv",
-    "Scenario",
-    "ScenarioError",
-    "__version__",
-    "env",
-    "load_scenario",
-    "parallel_env",
-]
+
+_LAZY = {
+    "SSAParallelEnv": "ssa_marl.env",
+    "env": "ssa_marl.env",
+    "parallel_env": "ssa_marl.env",
+    "CentralisedTasker": "ssa_marl.tasker",
+}
+__all__ = ["Scenario", "ScenarioError", "__version__", "load_scenario", *_LAZY]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'ssa_marl' has no attribute {name!r}")
