@@ -22,9 +22,9 @@ from ssa_marl.scenario import Scenario, ScenarioError, load_scenario
 __version__ = "0.1.0"
 
 _LAZY = {
-    "SSAParallelEnv": "ssa_marl.env",
-    "env": "ssa_marl.env",
-    "parallel_env": "ssa_marl.env",
+    "SSAParallelEnv": "ssa_marl.environment",
+    "env": "ssa_marl.environment",
+    "parallel_env": "ssa_marl.environment",
     "CentralisedTasker": "ssa_marl.tasker",
 }
 __all__ = ["Scenario", "ScenarioError", "__version__", "load_scenario", *_LAZY]
