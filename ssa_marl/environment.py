@@ -118,6 +118,8 @@ class SSAParallelEnv(ParallelEnv):
         self.mask: np.ndarray | None = None  # [(N+1), M] mask of the current state
         self.last_events: StepEvents | None = None
         self.last_team_reward = 0.0
+        self.last_rewards: dict[str, float] = {}
+        self.last_reward_components: dict[str, float] = {}
         self.invalid_actions = 0
         self._global_state: np.ndarray | None = None
         self._renderer = None
@@ -173,10 +175,12 @@ class SSAParallelEnv(ParallelEnv):
         outcome = StepOutcome(self.world, events, executed, invalid)
         agent_rewards, team, components = step_rewards(self.scenario.reward, outcome)
         self.last_team_reward = team
+        self.last_reward_components = components
         truncated = self.world.done
         terminated = bool(self.scenario.terminate_when_all_lost and not self.world.custody.any())
         observations, infos = self._observe(executed, invalid, components)
         rewards = {a: float(agent_rewards[m]) for m, a in enumerate(self.possible_agents)}
+        self.last_rewards = rewards
         terminations = dict.fromkeys(self.possible_agents, terminated)
         truncations = dict.fromkeys(self.possible_agents, truncated and not terminated)
         for info in infos.values():
