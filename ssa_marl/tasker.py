@@ -2,10 +2,11 @@
 
 ``CentralisedTasker(parallel_env)`` is a ``gymnasium.Env`` that drives every sensor of an
 :class:`~ssa_marl.environment.SSAParallelEnv` with one ``MultiDiscrete([N + 1] * M)`` action
-(Eq. 3.2): ``a[m]`` is sensor ``m``'s action. Its observation is the parallel env's global state (one flat
-``Box``; with ``dict_observation=True`` a ``Dict`` with the flat mask as well), its reward the
-network (team) reward, and :meth:`action_masks` gives the flat ``[M * (N + 1)]`` boolean mask in
-the layout sb3-contrib's ``MaskablePPO`` expects (sensor 0's ``N + 1`` entries first).
+(Eq. 3.2): ``a[m]`` is sensor ``m``'s action. Its observation is the parallel env's global
+state (one flat ``Box``; with ``dict_observation=True`` a ``Dict`` with the flat mask as well),
+its reward the network (team) reward, and :meth:`action_masks` gives the flat
+``[M * (N + 1)]`` boolean mask in the layout sb3-contrib's ``MaskablePPO`` expects (sensor 0's
+``N + 1`` entries first).
 
 Because it steps the very same world, driving it with ``a`` and the parallel env with
 ``{sensor_m: a[m]}`` from the same seed gives identical trajectories (tested).

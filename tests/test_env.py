@@ -208,9 +208,7 @@ def test_masked_action_raise_null_and_penalty_schemes():
 
     env = make("action_masking_study", **{"masks.on_invalid_action": "null"})
     env.reset(seed=1)
-    _, rewards, _, _, infos = env.step(
-        {"sensor_0": hidden_target(env), "sensor_1": 0, "sensor_2": 0}
-    )
+    _, _, _, _, infos = env.step({"sensor_0": hidden_target(env), "sensor_1": 0, "sensor_2": 0})
     assert infos["sensor_0"]["invalid_action"] and infos["sensor_0"]["action"] == 0
     assert env.last_events.assignment.tolist() == [0, 0, 0]
 
