@@ -8,7 +8,8 @@ the :class:`StepEvents` that rewards and metrics are computed from.
 Step order (time ``t`` to ``t + dt``):
 
 1. every sensor with ``assignment[m] = n + 1`` attempts target ``n`` at time ``t``; the attempt
-   fails (Eq. 5.30) if the target is *truly* not visible from that sensor;
+   fails (Eq. 5.30) if the target is *truly* not visible from that sensor (unless the scenario
+   sets ``sensors.measurement_requires_visibility: false``, as the dissertation's Ch. 3 code);
 2. each target with at least one successful attempt yields one full-state measurement
    ``z = x_true + N(0, R)`` (several sensors on one target still give one measurement, Sec 3.2;
    the extra sensors are counted as duplicates);
@@ -47,6 +48,7 @@ class WorldConfig:
     site_names: tuple[str, ...]
     site_ecef_km: np.ndarray  # [M, 3]
     min_elevation_rad: float
+    measurement_requires_visibility: bool
     greenwich_angle_rad: float
     Q: np.ndarray  # [6, 6] process noise per step
     R: np.ndarray  # [6, 6] measurement noise
@@ -73,6 +75,7 @@ class WorldConfig:
             site_names=tuple(s.name for s in sites),
             site_ecef_km=ecef,
             min_elevation_rad=float(np.radians(scenario.sensors.min_elevation_deg)),
+            measurement_requires_visibility=scenario.sensors.measurement_requires_visibility,
             greenwich_angle_rad=float(np.radians(scenario.greenwich_angle_deg)),
             Q=np.diag(np.asarray(f.process_noise_diag, dtype=float)),
             R=np.diag(np.asarray(f.measurement_noise_diag, dtype=float)),
@@ -276,6 +279,8 @@ def transition(
     sensors = np.arange(cfg.num_sensors)
     truly_visible = np.zeros(cfg.num_sensors, dtype=bool)
     truly_visible[active] = state.true_visibility[target[active], sensors[active]] > 0
+    if not cfg.measurement_requires_visibility:  # the dissertation's Ch. 3 code
+        truly_visible[active] = True
     failed = active & ~truly_visible
     # Duplicate: an earlier sensor in the list already tasked this target.
     first = np.full(count + 1, cfg.num_sensors)

@@ -173,7 +173,10 @@ FILE_CASES = {
     "inf_value": ("filter.process_noise_diag[0]", "got inf"),
     "missing_required_key": ("targets.elements.sma_km", "missing required key"),
     "missing_section": ("filter", "missing required key"),
-    "section_not_mapping": ("sensors", "a mapping with keys min_elevation_deg, sites"),
+    "section_not_mapping": (
+        "sensors",
+        "a mapping with keys min_elevation_deg, measurement_requires_visibility, sites",
+    ),
     "empty_name": ("name", "non-empty string"),
     "non_string_key": ("", "is not a string"),
     "empty_file": ("", "is empty"),

@@ -535,9 +535,14 @@ class Site(Section):
 
 
 class Sensors(Section):
-    """Ground sensors; a target is visible above ``min_elevation_deg`` (0 = horizon)."""
+    """Ground sensors; a target is visible above ``min_elevation_deg`` (0 = horizon).
+
+    ``measurement_requires_visibility: false`` reproduces the dissertation's Chapter 3 code, in
+    which a tasked target is measured even when it is truly below the horizon.
+    """
 
     min_elevation_deg: Elevation = 0.0
+    measurement_requires_visibility: Flag = True
     sites: tuple[Site, ...]
 
     @model_validator(mode="after")
