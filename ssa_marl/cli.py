@@ -73,6 +73,140 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _policy_list(text: str) -> list[str]:
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    if not names:
+        raise UsageError("--policies needs at least one policy name")
+    return names
+
+
+def _schemes(text: str) -> list[str]:
+    from ssa_marl.experiments import SCHEMES
+
+    if text == "both":
+        return list(SCHEMES)
+    if text not in SCHEMES:
+        raise UsageError(f"--scheme must be decentralised, centralised or both, got {text!r}")
+    return [text]
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from ssa_marl.experiments import ExperimentError, compare
+
+    scenario = _scenario_from_args(args)
+    try:
+        result = compare(
+            scenario,
+            _policy_list(args.policies),
+            _schemes(args.scheme),
+            args.episodes,
+            args.seed,
+            args.out,
+            workers=args.workers,
+            command=["ssa-marl", *sys.argv[1:]],
+            progress=not args.quiet,
+        )
+    except (ExperimentError, ValueError) as exc:
+        raise UsageError(str(exc)) from exc
+    except KeyboardInterrupt:
+        print(
+            f"interrupted: finished episodes are in {args.out}/episodes.jsonl; "
+            "re-run the same command to resume",
+            file=sys.stderr,
+        )
+        return 130
+    for policy, scheme in result["unsupported"]:
+        print(f"note: {policy} is centralised only; skipped in the {scheme} scheme")
+    print(f"ran {result['ran']} episodes ({result['skipped_finished']} already finished)")
+    print(f"report: {result['report']}")
+    return 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from ssa_marl.experiments import ExperimentError, run_episode
+
+    scenario = _scenario_from_args(args)
+    frames: list[np.ndarray] = []
+
+    def trace(env, actions) -> None:
+        w, ev = env.world, env.last_events
+        tr = w.trace_pos_km2
+        if args.every and (w.step % args.every == 0 or w.done):
+            print(
+                f"step {w.step:4d}  actions={actions.tolist()}  measured={int(ev.measured.sum())} "
+                f"failed={int(ev.failed.sum())}  mean tr={tr.mean():.4g}  median tr="
+                f"{np.median(tr):.4g} km^2  custody={w.custody.mean():.2f}  "
+                f"reward={env.last_team_reward:+.4f}"
+            )
+        if args.render:
+            frames.append(env.render())
+
+    try:
+        metrics, _ = run_episode(
+            scenario,
+            args.policy,
+            args.scheme,
+            args.seed,
+            on_step=trace,
+            render_mode="rgb_array" if args.render else None,
+        )
+    except (ExperimentError, ValueError) as exc:
+        raise UsageError(str(exc)) from exc
+    print(f"{args.policy} ({args.scheme}) on {scenario.name}, seed {args.seed}:")
+    for key, value in metrics.items():
+        print(f"  {key:32s} {value if value is None or isinstance(value, int) else f'{value:.6g}'}")
+    if args.render:
+        print(f"rendered {len(frames)} frames to {_save_frames(frames, args.render)}")
+    return 0
+
+
+def _save_frames(frames: list[np.ndarray], target: str) -> str:
+    from pathlib import Path
+
+    from PIL import Image
+
+    path = Path(target)
+    if path.suffix.lower() == ".gif":
+        path.parent.mkdir(parents=True, exist_ok=True)
+        images = [Image.fromarray(f) for f in frames]
+        images[0].save(path, save_all=True, append_images=images[1:], duration=250, loop=0)
+    else:
+        path.mkdir(parents=True, exist_ok=True)
+        for k, frame in enumerate(frames, start=1):
+            Image.fromarray(frame).save(path / f"frame_{k:04d}.png")
+    return str(path)
+
+
+def cmd_calibrate_reward(args: argparse.Namespace) -> int:
+    import yaml
+
+    from ssa_marl.experiments import calibrate_reward, calibrated_scenario
+
+    scenario = _scenario_from_args(args)
+    policies = _policy_list(args.policies)
+    coefficients = calibrate_reward(scenario, policies, args.episodes, args.seed)
+    print(
+        f"reward coefficients of {scenario.name} from {args.episodes} episode(s) each of "
+        f"{', '.join(policies)} (Sec. 5.5.5, Eq. 5.24):"
+    )
+    print(f"  {'component':24s} {'mean m_i':>12s} {'std s_i':>12s} {'samples':>8s}")
+    for name, c in coefficients.items():
+        print(f"  {name:24s} {c['mean']:12.4g} {c['std']:12.4g} {c['samples']:8d}")
+    if args.write:
+        from pathlib import Path
+
+        out = Path(args.write)
+        if out.exists() and not args.force:
+            raise UsageError(f"{out} exists; use --force to overwrite")
+        data = calibrated_scenario(scenario, coefficients)
+        out.write_text(
+            f"# {scenario.name} with reward coefficients from ssa-marl calibrate-reward\n"
+            + yaml.safe_dump(data, sort_keys=False)
+        )
+        print(f"wrote {out}")
+    return 0
+
+
 def _non_negative_int(text: str) -> int:
     try:
         value = int(text)
@@ -80,6 +214,13 @@ def _non_negative_int(text: str) -> int:
         value = -1
     if value < 0:
         raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    value = _non_negative_int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
     return value
 
 
@@ -95,14 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run one seeded episode of SCENARIO: every sensor tasks its estimated-"
         "visible target with the largest trace of positional covariance.",
     )
-    sim.add_argument("scenario", help="bundled scenario name or path to a YAML file")
-    sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    sim.add_argument(
-        "--set",
-        action="append",
-        metavar="KEY=VALUE",
-        help="override a scenario key, e.g. --set targets.count=40 (repeatable)",
-    )
+    _common(sim)
     sim.add_argument(
         "--every",
         type=_non_negative_int,
@@ -111,7 +245,72 @@ def build_parser() -> argparse.ArgumentParser:
         help="print a progress line every K steps (0: summary only; default 1)",
     )
     sim.set_defaults(func=cmd_simulate)
+
+    cmp_ = sub.add_parser(
+        "compare",
+        help="Monte Carlo comparison of policies and schemes, with report",
+        description="Run every policy in the chosen schemes for --episodes episodes (episode k "
+        "of every policy uses seed + k: a paired comparison), in --workers processes, writing "
+        "DIR/episodes.jsonl, DIR/timeseries/, DIR/summary.csv, DIR/report.md and figures. "
+        "Re-running the same command resumes.",
+    )
+    _common(cmp_)
+    cmp_.add_argument(
+        "--policies",
+        default="random,greedy,coordinated_greedy,forecast_greedy",
+        help="comma-separated policy names or module:Class (default: the four benchmarks)",
+    )
+    cmp_.add_argument("--scheme", default="both", help="decentralised | centralised | both")
+    cmp_.add_argument("--episodes", type=_positive_int, default=100)
+    cmp_.add_argument("--workers", type=_positive_int, default=2)
+    cmp_.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    cmp_.add_argument("--quiet", action="store_true", help="no progress bar")
+    cmp_.set_defaults(func=cmd_compare)
+
+    run = sub.add_parser(
+        "run",
+        help="one episode of one policy with a per-step trace",
+        description="Run one episode of --policy and print a per-step trace and its metrics.",
+    )
+    _common(run)
+    run.add_argument("--policy", default="greedy", help="policy name or module:Class")
+    run.add_argument("--scheme", default="decentralised", choices=["decentralised", "centralised"])
+    run.add_argument(
+        "--every",
+        type=_non_negative_int,
+        default=1,
+        metavar="K",
+        help="print every K steps (0: metrics only)",
+    )
+    run.add_argument(
+        "--render", metavar="OUT", help="render the episode to OUT.gif or to a folder of PNGs"
+    )
+    run.set_defaults(func=cmd_run)
+
+    cal = sub.add_parser(
+        "calibrate-reward",
+        help="z-score coefficients of the reward components (Sec. 5.5.5)",
+        description="Run greedy and random episodes and print the mean and std of each reward "
+        "component of the scenario; --write saves a copy of the scenario using them.",
+    )
+    _common(cal)
+    cal.add_argument("--policies", default="greedy,random")
+    cal.add_argument("--episodes", type=_positive_int, default=1, help="episodes per policy")
+    cal.add_argument("--write", metavar="PATH", help="write the calibrated scenario YAML here")
+    cal.add_argument("--force", action="store_true", help="overwrite --write PATH")
+    cal.set_defaults(func=cmd_calibrate_reward)
     return parser
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="bundled scenario name or path to a YAML file")
+    p.add_argument("--seed", type=int, default=0, help="base random seed (default 0)")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a scenario key, e.g. --set targets.count=40 (repeatable)",
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:

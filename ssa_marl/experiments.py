@@ -1,0 +1,340 @@
+"""Monte Carlo comparisons of tasking policies in the decentralised and centralised schemes.
+
+* :func:`run_episode` plays one episode of one policy in one scheme and returns its metrics and
+  time series. Decentralised: one policy instance per sensor, each seeing its own observation and
+  mask (the parallel env). Centralised: one instance choosing the joint action (the tasker).
+* :func:`compare` runs ``policies x schemes x episodes`` in worker processes. Episode ``k`` of
+  every policy uses the environment seed ``seed + k``, so all policies face the same initial
+  catalogues (a paired comparison). Each finished episode is appended at once to
+  ``DIR/episodes.jsonl`` (its time series first, atomically, to ``DIR/timeseries/``); re-running
+  the same command skips finished episodes and redoes a corrupt trailing line.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import os
+import time
+import warnings
+import zlib
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from policies import CatalogueView, resolve_policy
+from ssa_marl.environment import SSAParallelEnv
+from ssa_marl.metrics import EpisodeRecorder
+from ssa_marl.scenario import Scenario, load_scenario
+from ssa_marl.tasker import CentralisedTasker
+
+SCHEMES = ("decentralised", "centralised")
+
+
+class ExperimentError(ValueError):
+    """Bad experiment arguments or an output directory of another run."""
+
+
+@dataclass(frozen=True)
+class Job:
+    policy: str
+    scheme: str
+    episode: int
+    seed: int  # environment seed: base seed + episode (paired across policies)
+
+    @property
+    def key(self) -> tuple[str, str, int]:
+        return (self.policy, self.scheme, self.episode)
+
+
+def policy_seed(seed: int, policy: str, scheme: str) -> np.random.SeedSequence:
+    """Seed of a policy's own randomness: independent of the environment's, fixed per job."""
+    return np.random.SeedSequence([seed, zlib.crc32(f"{policy}/{scheme}".encode())])
+
+
+def supports(policy: str, scheme: str) -> bool:
+    """Whether ``policy`` can run in ``scheme`` (centralised-only policies cannot decentralise)."""
+    return not (
+        scheme == "decentralised" and getattr(resolve_policy(policy), "centralised_only", False)
+    )
+
+
+def run_episode(
+    scenario: Scenario,
+    policy: str,
+    scheme: str,
+    seed: int,
+    on_step: Callable[[SSAParallelEnv, np.ndarray], None] | None = None,
+    render_mode: str | None = None,
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Play one episode; returns ``(metrics, time series)``. ``on_step(env, actions)`` is called
+    after every step (for traces and rendering)."""
+    if scheme not in SCHEMES:
+        raise ExperimentError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
+    if not supports(policy, scheme):
+        raise ExperimentError(f"policy {policy!r} is centralised only (scheme {scheme!r})")
+    cls = resolve_policy(policy)
+    penv = SSAParallelEnv(scenario, render_mode=render_mode)
+    recorder = EpisodeRecorder(scenario.custody_threshold_km2 is not None)
+    m_count = penv.num_sensors
+    sequence = policy_seed(seed, policy, scheme)
+    if scheme == "decentralised":
+        instances = [cls() for _ in range(m_count)]
+        for instance, child in zip(instances, sequence.spawn(m_count), strict=True):
+            instance.reset(child)
+        observations, infos = penv.reset(seed=seed)
+    else:
+        instance = cls()
+        instance.reset(sequence)
+        tasker = CentralisedTasker(penv)
+        observation, tinfo = tasker.reset(seed=seed)
+    recorder.start(penv.world)
+    while penv.agents:
+        view = CatalogueView.from_world(penv.world)
+        mask = penv.mask.copy()
+        if scheme == "decentralised":
+            actions = {}
+            for m, agent in enumerate(penv.possible_agents):
+                info = {**infos[agent], "view": view, "sensor": m}
+                obs = observations[agent]
+                mask_m = obs["action_mask"] > 0
+                actions[agent] = int(instances[m].act(obs["observation"], mask_m, info))
+            observations, _, _, _, infos = penv.step(actions)
+            invalid = np.array([infos[a]["invalid_action"] for a in penv.possible_agents])
+            joint = np.array([actions[a] for a in penv.possible_agents])
+        else:
+            masks = mask.T  # [M, N+1]
+            joint = np.asarray(instance.act_joint(observation, masks, {**tinfo, "view": view}))
+            observation, _, _, _, tinfo = tasker.step(joint)
+            invalid = np.array([tinfo["agents"][a]["invalid_action"] for a in penv.possible_agents])
+        recorder.record(mask, penv.last_events, invalid, penv.world, penv.last_team_reward)
+        if on_step is not None:
+            on_step(penv, joint)
+    penv.close()
+    return recorder.metrics(), recorder.timeseries()
+
+
+# -- the comparison -------------------------------------------------------------------------
+
+
+def plan(
+    policies: Sequence[str], schemes: Sequence[str], episodes: int, seed: int
+) -> tuple[list[Job], list[tuple[str, str]]]:
+    """All jobs, and the (policy, scheme) pairs skipped because the policy cannot run there."""
+    jobs, skipped = [], []
+    for policy in policies:
+        for scheme in schemes:
+            if not supports(policy, scheme):
+                skipped.append((policy, scheme))
+                continue
+            jobs.extend(Job(policy, scheme, k, seed + k) for k in range(episodes))
+    return jobs, skipped
+
+
+def read_finished(path: Path) -> dict[tuple[str, str, int], dict]:
+    """Finished episodes of ``episodes.jsonl``; a corrupt or partial line (a killed run) is
+    dropped from the file so that its episode is run again."""
+    if not path.exists():
+        return {}
+    done: dict[tuple[str, str, int], dict] = {}
+    good_lines: list[str] = []
+    dropped = 0
+    for line in path.read_text().splitlines(keepends=True):
+        try:
+            if not line.endswith("\n"):
+                raise ValueError("partial line")
+            record = json.loads(line)
+            key = (record["policy"], record["scheme"], int(record["episode"]))
+        except (ValueError, KeyError, TypeError):
+            dropped += 1
+            continue
+        done[key] = record
+        good_lines.append(line)
+    if dropped:
+        warnings.warn(
+            f"{path}: dropped {dropped} corrupt line(s); their episodes are re-run", stacklevel=2
+        )
+        tmp = path.with_suffix(".jsonl.tmp")
+        tmp.write_text("".join(good_lines))
+        os.replace(tmp, path)
+    return done
+
+
+def _episode_job(scenario_dict: dict, job: Job) -> tuple[Job, dict, dict]:
+    t0 = time.perf_counter()
+    scenario = load_scenario(scenario_dict)
+    metrics, series = run_episode(scenario, job.policy, job.scheme, job.seed)
+    metrics["wall_time_s"] = time.perf_counter() - t0
+    return job, metrics, series
+
+
+def timeseries_path(out_dir: Path, job: Job) -> Path:
+    return (
+        out_dir
+        / "timeseries"
+        / f"{job.policy.replace(':', '.')}__{job.scheme}"
+        / f"episode_{job.episode:05d}.npz"
+    )
+
+
+def _write_result(out_dir: Path, handle, job: Job, metrics: dict, series: dict) -> None:
+    path = timeseries_path(out_dir, job)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp.npz")
+    np.savez_compressed(tmp, **series)
+    os.replace(tmp, path)
+    record = {
+        "policy": job.policy,
+        "scheme": job.scheme,
+        "episode": job.episode,
+        "seed": job.seed,
+        **metrics,
+    }
+    handle.write(json.dumps(record) + "\n")
+    handle.flush()
+    os.fsync(handle.fileno())
+
+
+def _check_config(out_dir: Path, config: dict) -> None:
+    path = out_dir / "config.yaml"
+    if path.exists():
+        old = yaml.safe_load(path.read_text()) or {}
+        for key in ("scenario", "seed"):
+            if old.get(key) != config[key]:
+                raise ExperimentError(
+                    f"{out_dir} holds a run with a different {key}; resume only with the same "
+                    "scenario, overrides and --seed, or choose another --out"
+                )
+        config = {
+            **config,
+            "policies": list(dict.fromkeys([*old.get("policies", []), *config["policies"]])),
+        }
+    tmp = path.with_suffix(".yaml.tmp")
+    tmp.write_text(yaml.safe_dump(config, sort_keys=False))
+    os.replace(tmp, path)
+
+
+def compare(
+    scenario: Scenario,
+    policies: Sequence[str],
+    schemes: Sequence[str],
+    episodes: int,
+    seed: int,
+    out_dir: str | Path,
+    workers: int = 1,
+    command: Iterable[str] = (),
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run the comparison into ``out_dir`` (resuming), then write the report.
+
+    Returns ``{"report": path, "ran": n, "skipped_finished": n, "unsupported": [...]}``.
+    """
+    for p in policies:
+        resolve_policy(p)  # fail early on unknown names
+    for s in schemes:
+        if s not in SCHEMES:
+            raise ExperimentError(f"scheme must be one of {SCHEMES}, got {s!r}")
+    if episodes < 1 or workers < 1:
+        raise ExperimentError("--episodes and --workers must be >= 1")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    scenario_dict = scenario.to_dict()
+    config = {
+        "command": list(command),
+        "scenario": scenario_dict,
+        "policies": list(policies),
+        "scheme": "both" if len(schemes) == 2 else schemes[0],
+        "schemes": list(schemes),
+        "episodes": episodes,
+        "seed": seed,
+    }
+    _check_config(out, config)
+    jobs, unsupported = plan(policies, schemes, episodes, seed)
+    finished = read_finished(out / "episodes.jsonl")
+    todo = [j for j in jobs if j.key not in finished]
+    bar = _progress(len(jobs), len(jobs) - len(todo), progress)
+    try:
+        with open(out / "episodes.jsonl", "a") as handle:
+            if workers == 1 or len(todo) <= 1:
+                for job in todo:
+                    _write_result(out, handle, *_episode_job(scenario_dict, job))
+                    bar.update(1)
+            else:
+                with cf.ProcessPoolExecutor(max_workers=workers) as pool:
+                    futures = [pool.submit(_episode_job, scenario_dict, job) for job in todo]
+                    try:
+                        for future in cf.as_completed(futures):
+                            _write_result(out, handle, *future.result())
+                            bar.update(1)
+                    except BaseException:
+                        for f in futures:
+                            f.cancel()
+                        raise
+    finally:
+        bar.close()
+    from ssa_marl.report import write_report
+
+    report = write_report(out)
+    return {
+        "report": report,
+        "ran": len(todo),
+        "skipped_finished": len(jobs) - len(todo),
+        "unsupported": unsupported,
+    }
+
+
+class _NoBar:
+    def update(self, n: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress(total: int, initial: int, enabled: bool):
+    if not enabled:
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="episode", desc="compare", dynamic_ncols=True)
+
+
+# -- reward calibration (Sec. 5.5.5) ----------------------------------------------------------
+
+
+def calibrate_reward(
+    scenario: Scenario,
+    policies: Sequence[str] = ("greedy", "random"),
+    episodes: int = 1,
+    seed: int = 0,
+) -> dict[str, dict[str, float]]:
+    """Mean and standard deviation of each reward component's raw network value over the steps
+    of ``episodes`` episodes of each policy (decentralised), pooled (Sec. 5.5.5, Table 5.6)."""
+    samples: dict[str, list[float]] = {c.name: [] for c in scenario.reward.components}
+
+    def collect(env: SSAParallelEnv, _actions) -> None:
+        for name, value in env.last_reward_components.items():
+            samples[name].append(value)
+
+    for policy in policies:
+        for k in range(episodes):
+            run_episode(scenario, policy, "decentralised", seed + k, on_step=collect)
+    return {
+        name: {"mean": float(np.mean(v)), "std": float(np.std(v)), "samples": len(v)}
+        for name, v in samples.items()
+    }
+
+
+def calibrated_scenario(scenario: Scenario, coefficients: dict[str, dict[str, float]]) -> dict:
+    """A copy of ``scenario`` (as a mapping) with ``combine: zscore`` and the coefficients."""
+    data = scenario.to_dict()
+    for comp in data["reward"]["components"]:
+        c = coefficients[comp["name"]]
+        comp["mean"] = c["mean"]
+        comp["std"] = c["std"] if c["std"] > 0 else 1.0
+    data["reward"]["combine"] = "zscore"
+    return data
