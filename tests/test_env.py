@@ -19,9 +19,11 @@ CUSTOM = str(Path(__file__).parent / "data" / "small_custom.yaml")
 SCENARIOS = {
     "action_masking_study": {"targets.count": 30, "horizon_steps": 25},
     "environment_encoding_study": {"horizon_steps": 25},
+    "action_masking_study_corrected": {"targets.count": 30, "horizon_steps": 25},
+    "environment_encoding_study_corrected": {"horizon_steps": 25},
     CUSTOM: {},
 }
-IDS = ["masking", "encoding", "custom"]
+IDS = ["masking", "encoding", "masking_corrected", "encoding_corrected", "custom"]
 
 
 def make(name, **extra):

@@ -150,10 +150,17 @@ def median_final_trace(scenario, policy, episodes=6):
     return float(np.median(values))
 
 
-def test_greedy_beats_random_beats_null_in_compatibility_mode():
-    scenario = load_scenario(
-        "action_masking_study",
-        {"targets.count": 30, "horizon_steps": 120, "filter.square_root": "dissertation"},
-    )
+@pytest.mark.parametrize(
+    ("name", "overrides"),
+    [
+        ("action_masking_study", {"filter.square_root": "dissertation"}),
+        ("action_masking_study_corrected", {}),
+        ("environment_encoding_study_corrected", {"targets.count": 10}),
+    ],
+)
+def test_greedy_beats_random_beats_null(name, overrides):
+    """On P-bar(T), median of paired episodes, small catalogues."""
+    small = {"targets.count": 30, "horizon_steps": 120} if "masking" in name else {}
+    scenario = load_scenario(name, {**small, **overrides})
     greedy, random, null = (median_final_trace(scenario, p) for p in ("greedy", "random", "null"))
     assert greedy < random < null

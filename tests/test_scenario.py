@@ -256,7 +256,7 @@ def test_malformed_override(masking: Scenario, overrides: dict, path: str, phras
 @pytest.mark.parametrize(
     ("source", "phrase"),
     [
-        ("no_such_scenario", "bundled: action_masking_study, environment_encoding_study"),
+        ("no_such_scenario", "bundled: action_masking_study, action_masking_study_corrected"),
         ("missing.yaml", "file not found"),
         (CORPUS, "is a directory"),
         (42, "allowed: a bundled name"),

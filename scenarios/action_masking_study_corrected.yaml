@@ -1,0 +1,61 @@
+# Action masking study (Table 3.1) with parameters that keep a CORRECT filter meaningful.
+# With the dissertation's P0 (velocity sigma 316 m/s), Q (velocity 1e-5 km^2/s^2 per step, a
+# random acceleration of 0.03 m/s^2) and R = 0, a filter whose sigma points reconstruct P sees
+# unobserved covariances grow without bound (mean trace ~1e16 km^2 at T): the published numbers
+# depend on the dissertation's square-root error (docs/reproduction.md). Changes, all else kept:
+#   P0 = diag(1 km^2 x3, 1e-6 km^2/s^2 x3): 1 km and 1 m/s, a fresh orbit determination;
+#   Q  = diag(1e-3 km^2 x3, 1e-9 km^2/s^2 x3): velocity random walk 3 cm/s per step;
+#   R  = diag(0.1 km^2 x3, 1e-6 km^2/s^2 x3): 316 m and 1 m/s full-state fixes (R = 0 is a
+#        perfect measurement, which no sensor makes);
+#   reward sigmoid centred on the corrected scale (x0 500 km^2, k -5e-3).
+# Greedy, random and null then end at about 6e1, 7e2 and 2e4 km^2 (docs/reproduction.md).
+name: action_masking_study_corrected
+time_step_s: 100                    # Table 3.1: time step 100 s
+horizon_steps: 288                  # Table 3.1: horizon T = 288 steps
+greenwich_angle_deg: 0              # Earth rotation angle at t = 0 (not given; 0)
+sensors:
+  min_elevation_deg: 0              # Sec. 3.2: elevation limit is the horizon
+  sites:                            # Table 3.1: sensor locations (deg N, deg E)
+    - {name: s0, lat_deg: 0,  lon_deg: 0,  alt_km: 0}
+    - {name: s1, lat_deg: 0,  lon_deg: 45, alt_km: 0}
+    - {name: s2, lat_deg: 45, lon_deg: 0,  alt_km: 0}
+targets:
+  count: 100                        # Table 3.1: N = 100 RSOs
+  elements:                         # Table 3.1: RSO distribution (R_E = 6378.1363 km)
+    sma_km: {uniform: [6778.1363, 7178.1363]}   # U(R_E + 400, R_E + 800) km
+    ecc: 0
+    inc_deg: {uniform: [0, 90]}                 # U(0, pi/2) rad
+    raan_deg: {uniform: [0, 360]}               # U(0, 2 pi) rad
+    argp_deg: 0
+    arg_lat_deg: {uniform: [0, 360]}            # AL: U(0, 2 pi) rad (true anomaly + argp)
+filter:                             # Table 3.1: UKF parameters
+  # Q = 1e-3 I6 [1, 1, 1, 1e-2, 1e-2, 1e-2]  (km^2, km^2/s^2 per step)
+  process_noise_diag: [1.0e-3, 1.0e-3, 1.0e-3, 1.0e-9, 1.0e-9, 1.0e-9]
+  # R = 0 (6 x 6)
+  measurement_noise_diag: [0.1, 0.1, 0.1, 1.0e-6, 1.0e-6, 1.0e-6]
+  # P0 = 10 I6 [1, 1, 1, 1e-2, 1e-2, 1e-2]
+  initial_covariance_diag: [1, 1, 1, 1.0e-6, 1.0e-6, 1.0e-6]
+  initial_covariance_scale: 1
+  initial_estimate_error: sampled   # sampled from N(0, P0) | none
+  sigma_points: {alpha: 1.0e-3, beta: 2, kappa: -3}
+  square_root: cholesky             # cholesky (correct) | dissertation
+custody_threshold_km2: null         # Chapter 3 does not track custody
+forecast: open_loop                 # open_loop | closed_loop
+observation:                        # Table 3.2: diag(P) (6N) and the discrete visibility map (NM)
+  features: [covariance_diagonals, visibility_discrete]
+  scale: {covariance_diagonals: 1.0e-4}   # Sec. 3.5 preprocessor
+  share_other_sensors: false
+masks:                              # Eq. 3.8: null always allowed, targets by estimated visibility
+  visibility: true
+  wasted_action: false
+  custody: false
+  enforce: true                     # the masking scheme; false = the penalty scheme (Eq. 3.9)
+  on_invalid_action: raise
+reward:                             # Eq. 3.3, Table 3.3
+  components:
+    - {name: mean_trace_sigmoid, x0: 500, k: -5.0e-3}   # r_base, Eq. 3.4-3.6
+    - {name: active_action_subsidy, epsilon: 0.1}        # r_subsidy, Eq. 3.7
+    - {name: invalid_action_penalty, epsilon: 0.1}       # r_penalty, Eq. 3.9 (0 under masking)
+  combine: sum
+  credit: team
+terminate_when_all_lost: false
