@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench reproduce clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -19,8 +19,12 @@ $(VENV)/.installed-demo: $(BIN)/python pyproject.toml
 	$(BIN)/pip install -e '.[plot]'
 	touch $@
 
+# The main job: every benchmark policy in both schemes on the action masking study, paired
+# Monte Carlo (10 episodes each), ending with the path of the report.
+DEMO_POLICIES := random,greedy,coordinated_greedy,forecast_greedy,null
 demo: $(VENV)/.installed-demo
-	$(BIN)/ssa-marl simulate action_masking_study --seed 0
+	$(BIN)/ssa-marl compare action_masking_study --policies $(DEMO_POLICIES) --scheme both \
+		--episodes 10 --seed 0 --workers 2 --out runs/demo
 
 test: $(VENV)/.installed-dev
 	$(BIN)/ruff check .
@@ -32,6 +36,10 @@ lint: $(VENV)/.installed-dev
 
 bench: $(VENV)/.installed-dev
 	$(BIN)/python benchmarks/step_cost.py
+	$(BIN)/python benchmarks/env_steps.py
+
+reproduce: $(VENV)/.installed-dev
+	$(BIN)/python scripts/reproduce.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info
