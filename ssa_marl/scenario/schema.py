@@ -179,6 +179,19 @@ def _check_number(value: Any, interval: Interval, sub: str = "") -> float:
     return x
 
 
+def _check_numbers(items: list, interval: Interval, prefix: str = "") -> tuple[float, ...]:
+    """Check every item, reporting all bad ones (paths ``prefix[i]``)."""
+    problems, out = [], []
+    for i, item in enumerate(items):
+        try:
+            out.append(_check_number(item, interval, f"{prefix}[{i}]"))
+        except PydanticCustomError as exc:
+            problems.extend(exc.context["problems"])
+    if problems:
+        _fail(*problems)
+    return tuple(out)
+
+
 def _number_validator(interval: Interval) -> Callable[[Any], float]:
     def validate(value: Any) -> float:
         return _check_number(value, interval)
@@ -228,16 +241,7 @@ def _vector_validator(length: int, interval: Interval) -> Callable[[Any], tuple[
                     "(x, y, z, vx, vy, vz)",
                 )
             )
-        problems = []
-        out = []
-        for i, item in enumerate(items):
-            try:
-                out.append(_check_number(item, interval, f"[{i}]"))
-            except PydanticCustomError as exc:
-                problems.extend(exc.context["problems"])
-        if problems:
-            _fail(*problems)
-        return tuple(out)
+        return _check_numbers(items, interval)
 
     return validate
 
@@ -289,15 +293,7 @@ def _spec_validator(interval: Interval) -> Callable[[Any], ElementSpec]:
             _fail(("", f"got {describe(value)}; allowed: {SPEC_ALLOWED}"))
         if not items:
             _fail(("", f"got an empty list; allowed: {SPEC_ALLOWED}"))
-        problems, out = [], []
-        for i, item in enumerate(items):
-            try:
-                out.append(_check_number(item, interval, f"[{i}]"))
-            except PydanticCustomError as exc:
-                problems.extend(exc.context["problems"])
-        if problems:
-            _fail(*problems)
-        return tuple(out)
+        return _check_numbers(items, interval)
 
     return validate
 
@@ -312,15 +308,7 @@ def _check_uniform(value: dict, interval: Interval) -> Uniform:
     if bounds is None or len(bounds) != 2:
         got = describe(value["uniform"])
         _fail((".uniform", f"got {got}; allowed: exactly 2 numbers [lo, hi] with lo <= hi"))
-    problems = []
-    for i, b in enumerate(bounds):
-        try:
-            _check_number(b, interval, f".uniform[{i}]")
-        except PydanticCustomError as exc:
-            problems.extend(exc.context["problems"])
-    if problems:
-        _fail(*problems)
-    lo, hi = float(bounds[0]), float(bounds[1])
+    lo, hi = _check_numbers(bounds, interval, ".uniform")
     if lo > hi:
         _fail((".uniform", f"got [{_fmt_num(lo)}, {_fmt_num(hi)}]; allowed: lo <= hi"))
     return Uniform(lo, hi)
