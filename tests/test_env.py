@@ -90,6 +90,30 @@ def test_whole_episode_is_bit_identical_for_a_seed(name):
     assert not np.array_equal(first[-1][-1], other[-1][-1])
 
 
+@pytest.mark.parametrize("name", SCENARIOS, ids=IDS)
+def test_tasker_whole_episode_is_bit_identical_for_a_seed(name):
+    def run(seed):
+        tasker = CentralisedTasker(make(name))
+        obs, info = tasker.reset(seed=seed)
+        rng = np.random.default_rng(0)
+        record = [(obs, info)]
+        done = False
+        while not done:
+            masks = tasker.action_masks().reshape(tasker.parallel_env.num_sensors, -1)
+            action = np.array([rng.choice(np.flatnonzero(m)) for m in masks])
+            obs, reward, terminated, truncated, info = tasker.step(action)
+            record.append((obs, reward, terminated, truncated, info))
+            done = terminated or truncated
+        return record
+
+    first, second = run(7), run(7)
+    assert len(first) == len(second) > 1
+    for k, (x, y) in enumerate(zip(first, second, strict=True)):
+        for i, (u, v) in enumerate(zip(x, y, strict=True)):
+            assert_same(u, v, f"step {k} item {i}")
+    assert not np.array_equal(first[-1][0], run(8)[-1][0])
+
+
 def test_reset_without_seed_continues_the_stream():
     env = make("action_masking_study")
     a, _ = env.reset(seed=3)
