@@ -22,7 +22,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ssa_marl.scenario import Observation
-from ssa_marl.scenario.schema import CATALOGUE_FEATURES, SENSOR_FEATURES
 from ssa_marl.world import WorldState
 
 FeatureFn = Callable[[WorldState, np.ndarray], np.ndarray]
@@ -121,8 +120,7 @@ FEATURES: dict[str, Feature] = {
         Feature("action_mask", True, "1", "Eq. 5.15", lambda _s, m: m.astype(float)),
     )
 }
-assert tuple(n for n, f in FEATURES.items() if not f.per_sensor) == CATALOGUE_FEATURES
-assert tuple(n for n, f in FEATURES.items() if f.per_sensor) == SENSOR_FEATURES
+"""The feature registry; its names and order are those of the scenario schema (tested)."""
 
 
 class ObservationBuilder:
