@@ -11,6 +11,7 @@ import argparse
 import time
 
 import numpy as np
+from common import sites
 
 import ssa_marl
 from ssa_marl.scenario import load_scenario
@@ -23,14 +24,6 @@ CH5_SETTINGS = {
     "custody_threshold_km2": 4000.0,
     "filter.measurement_noise_diag": list(CH5.filter.measurement_noise_diag),
 }
-
-
-def sites(count: int) -> list[dict]:
-    lon = np.linspace(-180.0, 180.0, count, endpoint=False)
-    lat = np.tile([0.0, 40.0, -40.0], count)[:count]
-    return [
-        {"name": f"s{i}", "lat_deg": float(lat[i]), "lon_deg": float(lon[i])} for i in range(count)
-    ]
 
 
 CONFIGS = [

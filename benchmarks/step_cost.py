@@ -12,21 +12,13 @@ import argparse
 import time
 
 import numpy as np
+from common import sites
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
 from ssa_marl.cli import max_trace_visible_assignment
 from ssa_marl.physics import propagate
 from ssa_marl.scenario import load_scenario
 from ssa_marl.world import initial_world, transition
-
-
-def sites(count: int) -> list[dict]:
-    lon = np.linspace(-180.0, 180.0, count, endpoint=False)
-    lat = np.tile([0.0, 40.0, -40.0], count)[:count]
-    return [
-        {"name": f"s{i}", "lat_deg": float(lat[i]), "lon_deg": float(lon[i]), "alt_km": 0.0}
-        for i in range(count)
-    ]
 
 
 def scenario(targets: int, sensors: int, horizon_steps: int):
