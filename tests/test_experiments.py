@@ -224,6 +224,12 @@ def test_cli_compare_run_and_calibrate(tmp_path, capsys):
     text = capsys.readouterr().out
     assert text.count("step ") == 8 and "mean_trace_pos_final_km2" in text
     assert gif.exists() and gif.read_bytes()[:3] == b"GIF"
+    frames = tmp_path / "frames"
+    assert (
+        main(["run", "action_masking_study", *args, "--every", "0", "--render", str(frames)]) == 0
+    )
+    assert len(list(frames.glob("frame_*.png"))) == 8
+    capsys.readouterr()
 
     written = tmp_path / "calibrated.yaml"
     assert (
