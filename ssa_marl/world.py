@@ -192,7 +192,8 @@ def information_gain_nats(prior: np.ndarray, posterior: np.ndarray) -> np.ndarra
     """Eq. 5.23 per matrix: ``0.5 ln(|P-| / |P+|)`` (nats); ``inf`` for a singular posterior."""
     _, logdet_a = np.linalg.slogdet(prior)
     sign_b, logdet_b = np.linalg.slogdet(posterior)
-    gain = 0.5 * (logdet_a - logdet_b)
+    with np.errstate(invalid="ignore"):  # -inf - -inf when both are singular: inf below
+        gain = 0.5 * (logdet_a - logdet_b)
     return np.where(sign_b > 0, gain, np.inf)
 
 
