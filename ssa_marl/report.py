@@ -868,6 +868,10 @@ def _times(ratio: float) -> str:
     return f"{ratio:#.3g}".rstrip(".") + " times"
 
 
+DIVERGED_KM2 = 1.0e10
+"""Median P̄(T) above which the report warns that the catalogue diverged (sigma > 50,000 km)."""
+
+
 def _reading_section(
     config: dict[str, Any],
     by_group: dict[Group, list[dict[str, Any]]],
@@ -942,6 +946,18 @@ def _reading_section(
     if custody:
         sentences.extend(_custody_sentences(config, by_group))
     lines.append(" ".join(sentences))
+
+    diverged = [g for g in ranked if medians[g] > DIVERGED_KM2]
+    if diverged:
+        lines += [
+            "",
+            f"**Warning: the catalogue diverged** for {', '.join(_label(g) for g in diverged)}: "
+            f"a median P̄(T) above {format_number(DIVERGED_KM2)} {unit} means position sigmas "
+            "larger than the orbits themselves, so the estimates no longer locate the targets "
+            "and the trace is not a meaningful performance measure. With the dissertation's "
+            "filter parameters this is what a correct filter does; see docs/reproduction.md "
+            "and the `*_corrected` scenarios, or `filter.square_root: dissertation`.",
+        ]
 
     paired = _paired_sentences(ranked[0], by_group)
     if paired:

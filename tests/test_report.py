@@ -377,3 +377,20 @@ def test_all_equal_reading(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> N
     assert "All 4 policy x scheme combinations have the same median P̄(T), 1 km²" in text
     assert "beat random (centralised) in 0 of 5 paired episodes (tied in 5)" in text
     assert "All policy x scheme combinations have the same median t_0.9, 1 steps" in text
+
+
+def test_divergence_warning(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(report, "make_figures", lambda *args, **kwargs: [])  # text only
+    calm = report.write_report(_write_run(tmp_path / "calm", _records(), timeseries=False))
+    assert "diverged" not in calm.read_text(encoding="utf-8")
+    records = _records()
+    for r in records:
+        if r["policy"] == "random":
+            r["mean_trace_pos_final_km2"] = 3e15
+    text = report.write_report(_write_run(tmp_path / "wild", records, timeseries=False))
+    text = text.read_text(encoding="utf-8")
+    assert (
+        "**Warning: the catalogue diverged** for random (decentralised), random (centralised)"
+        in text
+    )
+    assert "greedy (decentralised), " not in text.split("diverged** for")[1].split(":")[0]
