@@ -44,9 +44,11 @@ class CatalogueView:
             "windows_remaining": world.windows_remaining,
             "time_to_window_s": world.time_to_window_s,
         }
-        for a in arrays.values():
-            a.flags.writeable = False
-        return cls(world.step, world.config.dt_s, world.config.horizon_steps, **arrays)
+        views = {}
+        for name, array in arrays.items():  # read-only views; the world's arrays stay as they are
+            views[name] = array.view()
+            views[name].flags.writeable = False
+        return cls(world.step, world.config.dt_s, world.config.horizon_steps, **views)
 
 
 class Policy:

@@ -95,7 +95,7 @@ def run_episode(
     recorder.start(penv.world)
     while penv.agents:
         view = CatalogueView.from_world(penv.world)
-        mask = penv.mask.copy()
+        mask = penv.mask  # rebuilt (a new array) by every step
         if scheme == "decentralised":
             actions = {}
             for m, agent in enumerate(penv.possible_agents):

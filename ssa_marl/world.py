@@ -293,7 +293,7 @@ def transition(
     idx = np.flatnonzero(measured)
 
     bank = state.bank.copy()
-    prior = bank.P.copy()
+    prior = state.bank.P  # the input state is never modified: no copy needed
     if idx.size:
         noise = rng.standard_normal((idx.size, 6)) * np.sqrt(np.diagonal(cfg.R))
         bank.update(idx, state.truth[idx] + noise, cfg.R)
