@@ -50,7 +50,7 @@ masks:                              # Eq. 3.8: null always allowed, targets by e
   wasted_action: false
   custody: false
   enforce: true                     # the masking scheme; false = the penalty scheme (Eq. 3.9)
-  on_invalid_action: raise
+  on_invalid_action: null           # null: a masked action is not executed (counted) | raise
 reward:                             # Eq. 3.3, Table 3.3
   components:
     - {name: mean_trace_sigmoid, x0: 500, k: -5.0e-3}   # r_base, Eq. 3.4-3.6

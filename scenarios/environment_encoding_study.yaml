@@ -43,7 +43,7 @@ masks:                              # Eq. 5.15: visibility x wasted action x cus
   wasted_action: true
   custody: true
   enforce: true
-  on_invalid_action: raise
+  on_invalid_action: null           # null: a masked action is not executed (counted) | raise
 reward:                             # Eq. 5.24: z-scored sum, coefficients of Table 5.6
   components:
     - {name: median_trace_sigmoid, x0: 1.0e4, k: -1.0e-4, scale: 1, mean: -0.59, std: 1.11}  # Eq. 5.21, Table 5.3

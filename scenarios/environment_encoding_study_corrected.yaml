@@ -47,7 +47,7 @@ masks:                              # Eq. 5.15: visibility x wasted action x cus
   wasted_action: true
   custody: true
   enforce: true
-  on_invalid_action: raise
+  on_invalid_action: null           # null: a masked action is not executed (counted) | raise
 reward:                             # Eq. 5.24; coefficients: ssa-marl calibrate-reward --episodes 3
   components:
     - {name: median_trace_sigmoid, x0: 1.0e4, k: -1.0e-4, scale: 1, mean: 0.7213, std: 0.01877}

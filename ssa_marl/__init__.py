@@ -9,7 +9,9 @@
 (21,)
 
 The environment names are imported lazily, so ``import ssa_marl.physics`` (or
-``ssa_marl.estimation``) loads no RL library.
+``ssa_marl.estimation``) loads no RL library. After ``import ssa_marl``,
+``gymnasium.make("ssa_marl/CentralisedTasker-v0", scenario=..., overrides={...})`` builds the
+centralised tasker.
 """
 
 from __future__ import annotations
@@ -17,17 +19,22 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from ssa_marl import _registration
 from ssa_marl.scenario import Scenario, ScenarioError, load_scenario
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 _LAZY = {
     "SSAParallelEnv": "ssa_marl.environment",
     "env": "ssa_marl.environment",
     "parallel_env": "ssa_marl.environment",
     "CentralisedTasker": "ssa_marl.tasker",
+    "centralised_tasker": "ssa_marl.tasker",
 }
 __all__ = ["Scenario", "ScenarioError", "__version__", "load_scenario", *_LAZY]
+
+
+_registration.install()
 
 
 def __getattr__(name: str) -> Any:

@@ -5,15 +5,19 @@ UKF bank. A step of the environment is one :func:`ssa_marl.world.transition` of 
 the joint assignment of every sensor.
 
 Creating
-    ``ssa_marl.parallel_env(scenario="action_masking_study", render_mode=None, **overrides)``
-    returns the parallel env; ``ssa_marl.env(...)`` the AEC version (``parallel_to_aec``).
-    ``scenario`` is a bundled name, a YAML path or a :class:`~ssa_marl.scenario.Scenario`;
-    overrides use the scenario's dotted keys, as keywords (``**{"targets.count": 40}``) or as
-    a dict (``overrides={...}``).
+    ``ssa_marl.parallel_env(scenario="action_masking_study_corrected", render_mode=None,
+    overrides=None, catalogue_view=True, **overrides)`` returns the parallel env;
+    ``ssa_marl.env(...)`` the AEC version (``parallel_to_aec``). ``scenario`` is a bundled
+    name, a YAML path or a :class:`~ssa_marl.scenario.Scenario` (the default is the corrected
+    action masking study, whose filter stays consistent and whose observations stay of order
+    one); overrides use the scenario's dotted keys, as keywords (``**{"targets.count": 40}``)
+    or as a dict (``overrides={...}``). ``catalogue_view=False`` leaves ``"view"`` out of the
+    infos (the training vector envs do, to keep infos small across processes).
 
 Agents
     ``sensor_0 ... sensor_{M-1}`` in the scenario's site order (the site name is in every info
-    as ``"site"``). No agent leaves before the episode ends; at the end all leave together.
+    as ``"site"``, the index as ``"sensor"``). No agent leaves before the episode ends; at the
+    end all leave together.
 
 Action space
     ``Discrete(N + 1)`` per agent: 0 is the null action, ``n + 1`` tasks target ``n``.
@@ -22,17 +26,20 @@ Action space
 Observation space
     ``Dict({"observation": Box(float32, (D,)), "action_mask": Box(0, 1, (N + 1,), int8)})``,
     the same for every agent, ``D`` set by the scenario's ``observation`` section (features,
-    scale, ``share_other_sensors``; see ``docs/environment.md``). ``state()`` / ``state_space``
-    give the global observation (every catalogue feature and every sensor's column) for
-    centralised training. ``infos[agent]["action_mask"]`` repeats the mask.
+    scale, transform, ``share_other_sensors``; see ``docs/environment.md``). ``state()`` /
+    ``state_space`` give the global observation (every catalogue feature and every sensor's
+    column) for centralised training; ``agent_observations()`` the ``[M, D]`` stack of the
+    agents' vectors. ``infos[agent]["action_mask"]`` repeats the mask.
 
 Action masks
     The ``masks`` section selects the layers ``visibility`` (Eq. 3.8 / 5.16), ``wasted_action``
     (Eq. 5.17) and ``custody`` (Eq. 5.18); the null action is allowed when nothing else is.
-    ``enforce: true`` rejects a masked action (``on_invalid_action: raise`` -> ``ValueError``
-    naming agent, action and reason; ``null`` -> replaced by the null action). ``enforce:
-    false`` is the penalty scheme: any in-range action is executed, masked ones are counted
-    (``infos[agent]["invalid_action"]``) and penalised by ``invalid_action_penalty``.
+    ``enforce: true`` refuses a masked action: with ``on_invalid_action: null`` (the default)
+    it is not executed (that sensor does nothing this step) and is counted
+    (``infos[agent]["invalid_action"]``), so clients that sample unmasked actions work
+    unmodified; with ``raise`` it raises ``ValueError`` naming agent, action and reason.
+    ``enforce: false`` is the penalty scheme: any in-range action is executed. Either way the
+    reward section decides whether a masked request is penalised (``invalid_action_penalty``).
 
 Rewards
     The ``reward`` section: components ``mean_trace_sigmoid`` (Eq. 3.4-3.6),
@@ -42,12 +49,21 @@ Rewards
     penalty and information gain plus an equal share of the rest). ``infos[agent]
     ["reward_components"]`` has the raw network value of each component.
 
+Infos
+    Every step: ``action_mask``, ``site``, ``sensor``, ``step``, ``time_s``, the catalogue's
+    ``mean_trace_pos_km2``, ``median_trace_pos_km2`` and ``custody_fraction`` (1 when custody
+    is not tracked) and ``view``, a :class:`~ssa_marl.view.CatalogueView` of the estimated
+    catalogue (what the heuristics read). After a step also ``action`` (executed),
+    ``invalid_action``, ``failed_observation``, ``duplicate_tasking``, ``reward_components``,
+    ``team_reward`` and ``TimeLimit.truncated``.
+
 Episode end
     Truncation at ``horizon_steps``; with ``terminate_when_all_lost: true`` termination once
-    every target is out of custody (Sec. 6.2.1). Infos carry ``"TimeLimit.truncated"``.
+    every target is out of custody (Sec. 6.2.1).
 
 Version history
-    ``ssa_marl_v0``: first release.
+    ``ssa_marl_v0``: first release. Before 0.2: ``on_invalid_action`` defaulted to ``raise``
+    and the default scenario was the (diverging) dissertation action masking study.
 """
 
 from __future__ import annotations
@@ -65,7 +81,11 @@ from ssa_marl.features import ObservationBuilder
 from ssa_marl.masks import action_mask, masked_reason
 from ssa_marl.rewards import StepOutcome, step_rewards
 from ssa_marl.scenario import Scenario, load_scenario
+from ssa_marl.view import CatalogueView
 from ssa_marl.world import StepEvents, WorldState, initial_world, transition
+
+DEFAULT_SCENARIO = "action_masking_study_corrected"
+"""The scenario of ``parallel_env()`` with no arguments: fit for learning (module docstring)."""
 
 
 class SSAParallelEnv(ParallelEnv):
@@ -80,9 +100,11 @@ class SSAParallelEnv(ParallelEnv):
 
     def __init__(
         self,
-        scenario: str | Scenario | Mapping = "action_masking_study",
+        scenario: str | Scenario | Mapping = DEFAULT_SCENARIO,
         render_mode: str | None = None,
         overrides: Mapping[str, Any] | None = None,
+        *,
+        catalogue_view: bool = True,
         **more_overrides: Any,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -93,6 +115,7 @@ class SSAParallelEnv(ParallelEnv):
         merged = {**(overrides or {}), **more_overrides}
         self.scenario: Scenario = load_scenario(scenario, merged or None)
         self.render_mode = render_mode
+        self.catalogue_view = catalogue_view
         sc = self.scenario
         self.num_targets = sc.num_targets
         self.num_sensors = sc.num_sensors
@@ -122,6 +145,7 @@ class SSAParallelEnv(ParallelEnv):
         self.last_reward_components: dict[str, float] = {}
         self.invalid_actions = 0
         self._global_state: np.ndarray | None = None
+        self._agent_observations: np.ndarray | None = None
         self._renderer = None
 
     # -- spaces ------------------------------------------------------------------------------
@@ -221,18 +245,30 @@ class SSAParallelEnv(ParallelEnv):
         return out
 
     def _observe(self, executed, invalid, components):
-        self.mask = action_mask(self.world, self.scenario.masks)
-        obs, self._global_state = self._builder.build(self.world, self.mask)
+        world = self.world
+        self.mask = action_mask(world, self.scenario.masks)
+        obs, self._global_state = self._builder.build(world, self.mask)
+        self._agent_observations = obs
         mask_int = self.mask.T.astype(np.int8)  # [M, N+1]
         observations, infos = {}, {}
         ev = self.last_events
+        trace = world.trace_pos_km2
+        shared = {
+            "step": world.step,
+            "time_s": world.time_s,
+            "mean_trace_pos_km2": float(trace.mean()),
+            "median_trace_pos_km2": float(np.median(trace)),
+            "custody_fraction": float(world.custody.mean()),
+        }
+        if self.catalogue_view:
+            shared["view"] = CatalogueView.from_world(world)
         for m, agent in enumerate(self.possible_agents):
             observations[agent] = {"observation": obs[m], "action_mask": mask_int[m]}
             info = {
                 "action_mask": mask_int[m],
                 "site": self.scenario.site_names[m],
-                "step": self.world.step,
-                "time_s": self.world.time_s,
+                "sensor": m,
+                **shared,
             }
             if ev is not None:
                 info.update(
@@ -251,6 +287,12 @@ class SSAParallelEnv(ParallelEnv):
         if self._global_state is None:
             raise RuntimeError("call reset() first")
         return self._global_state
+
+    def agent_observations(self) -> np.ndarray:
+        """``[M, D]`` float32: row ``m`` is agent ``sensor_m``'s ``"observation"`` vector."""
+        if self._agent_observations is None:
+            raise RuntimeError("call reset() first")
+        return self._agent_observations
 
     # -- rendering ---------------------------------------------------------------------------
 
@@ -272,21 +314,38 @@ class SSAParallelEnv(ParallelEnv):
             self._renderer = None
 
 
+def with_agent_ids(observations: np.ndarray) -> np.ndarray:
+    """``[M, D]`` agent vectors -> ``[M, D + M]``: each followed by its one-hot sensor id (what a
+    parameter-shared policy trained with ``agent_id=True`` sees)."""
+    num_agents = observations.shape[0]
+    return np.concatenate([observations, np.eye(num_agents, dtype=observations.dtype)], axis=1)
+
+
 def parallel_env(
-    scenario: str | Scenario | Mapping = "action_masking_study",
+    scenario: str | Scenario | Mapping = DEFAULT_SCENARIO,
     render_mode: str | None = None,
     overrides: Mapping[str, Any] | None = None,
+    *,
+    catalogue_view: bool = True,
     **more_overrides: Any,
 ) -> SSAParallelEnv:
     """The parallel environment (see the module docstring)."""
-    return SSAParallelEnv(scenario, render_mode, overrides, **more_overrides)
+    return SSAParallelEnv(
+        scenario, render_mode, overrides, catalogue_view=catalogue_view, **more_overrides
+    )
 
 
 def env(
-    scenario: str | Scenario | Mapping = "action_masking_study",
+    scenario: str | Scenario | Mapping = DEFAULT_SCENARIO,
     render_mode: str | None = None,
     overrides: Mapping[str, Any] | None = None,
+    *,
+    catalogue_view: bool = True,
     **more_overrides: Any,
 ):
     """The AEC version of :func:`parallel_env` (PettingZoo's ``parallel_to_aec``)."""
-    return parallel_to_aec(parallel_env(scenario, render_mode, overrides, **more_overrides))
+    return parallel_to_aec(
+        parallel_env(
+            scenario, render_mode, overrides, catalogue_view=catalogue_view, **more_overrides
+        )
+    )

@@ -6,7 +6,13 @@
 state (one flat ``Box``; with ``dict_observation=True`` a ``Dict`` with the flat mask as well),
 its reward the network (team) reward, and :meth:`action_masks` gives the flat
 ``[M * (N + 1)]`` boolean mask in the layout sb3-contrib's ``MaskablePPO`` expects (sensor 0's
-``N + 1`` entries first).
+``N + 1`` entries first). Its info holds ``action_mask`` (flat), ``agents`` (every agent's
+info), ``agent_observations`` (the ``[M, D]`` per-agent vectors, so that a policy trained per
+sensor can drive the joint action), and ``view``, ``mean_trace_pos_km2``,
+``median_trace_pos_km2`` and ``custody_fraction`` as in the parallel env's infos.
+
+``centralised_tasker(scenario, overrides=None, ...)`` builds one from a scenario; it is also
+``gymnasium.make("ssa_marl/CentralisedTasker-v0", scenario=..., overrides={...})``.
 
 Because it steps the very same world, driving it with ``a`` and the parallel env with
 ``{sensor_m: a[m]}`` from the same seed gives identical trajectories (tested).
@@ -14,12 +20,16 @@ Because it steps the very same world, driving it with ``a`` and the parallel env
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import gymnasium
 import numpy as np
 
-from ssa_marl.environment import SSAParallelEnv
+from ssa_marl.environment import DEFAULT_SCENARIO, SSAParallelEnv, parallel_env
+from ssa_marl.scenario import Scenario
+
+SHARED_INFO_KEYS = ("view", "mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction")
 
 
 class CentralisedTasker(gymnasium.Env):
@@ -59,10 +69,18 @@ class CentralisedTasker(gymnasium.Env):
         return state
 
     def _info(self, infos: dict[str, dict]) -> dict[str, Any]:
-        return {"action_mask": self.action_masks(), "agents": infos}
+        first = infos[self.parallel_env.possible_agents[0]]
+        return {
+            "action_mask": self.action_masks(),
+            "agents": infos,
+            "agent_observations": self.parallel_env.agent_observations(),
+            **{key: first[key] for key in SHARED_INFO_KEYS if key in first},
+        }
 
     def action_masks(self) -> np.ndarray:
         """Flat boolean mask ``[M * (N + 1)]``: sensor 0's actions, then sensor 1's, ..."""
+        if self.parallel_env.mask is None:
+            raise RuntimeError("call reset() before action_masks()")
         return self.parallel_env.mask.T.ravel().copy()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -89,3 +107,20 @@ class CentralisedTasker(gymnasium.Env):
 
     def close(self) -> None:
         self.parallel_env.close()
+
+
+def centralised_tasker(
+    scenario: str | Scenario | Mapping = DEFAULT_SCENARIO,
+    overrides: Mapping[str, Any] | None = None,
+    render_mode: str | None = None,
+    *,
+    dict_observation: bool = False,
+    catalogue_view: bool = True,
+    **more_overrides: Any,
+) -> CentralisedTasker:
+    """A :class:`CentralisedTasker` over a new parallel env of ``scenario`` (the entry point of
+    ``gymnasium.make("ssa_marl/CentralisedTasker-v0", ...)``)."""
+    penv = parallel_env(
+        scenario, render_mode, overrides, catalogue_view=catalogue_view, **more_overrides
+    )
+    return CentralisedTasker(penv, dict_observation=dict_observation)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import warnings
 from pathlib import Path
 
@@ -13,6 +15,7 @@ from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
 
 import ssa_marl
 from ssa_marl import CentralisedTasker, ScenarioError
+from ssa_marl.scenario import bundled_scenarios
 
 CUSTOM = str(Path(__file__).parent / "data" / "small_custom.yaml")
 # Every bundled scenario (shortened) and a small custom one with N != M.
@@ -37,22 +40,44 @@ def masked_random_actions(env, observations, rng):
     }
 
 
-@pytest.mark.parametrize("name", SCENARIOS, ids=IDS)
+# The stock checkers run on every bundled scenario exactly as shipped (no overrides: they
+# sample unmasked actions, which the default on_invalid_action: null must accept) and on the
+# small custom one.
+UNMODIFIED = [*sorted(bundled_scenarios()), CUSTOM]
+UNMODIFIED_IDS = [*sorted(bundled_scenarios()), "custom"]
+
+
+@pytest.mark.parametrize("name", UNMODIFIED, ids=UNMODIFIED_IDS)
 def test_pettingzoo_parallel_api(name):
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # the API test reports problems as warnings
-        parallel_api_test(make(name), num_cycles=40)
+        parallel_api_test(ssa_marl.parallel_env(name), num_cycles=40)
 
 
-@pytest.mark.parametrize("name", SCENARIOS, ids=IDS)
+@pytest.mark.parametrize("name", UNMODIFIED, ids=UNMODIFIED_IDS)
 def test_pettingzoo_parallel_seed(name):
-    # Upstream samples unmasked actions, so masked ones are replaced by null here.
-    parallel_seed_test(lambda: make(name, **{"masks.on_invalid_action": "null"}), num_cycles=30)
+    parallel_seed_test(lambda: ssa_marl.parallel_env(name), num_cycles=300)
 
 
-@pytest.mark.parametrize("name", SCENARIOS, ids=IDS)
+@pytest.mark.parametrize("name", UNMODIFIED, ids=UNMODIFIED_IDS)
 def test_pettingzoo_aec_api(name):
-    api_test(ssa_marl.env(name, **SCENARIOS[name]), num_cycles=30)
+    api_test(ssa_marl.env(name), num_cycles=30)
+
+
+def test_default_env_is_the_corrected_masking_study_and_samples_unmasked_actions():
+    env = ssa_marl.parallel_env()
+    assert env.scenario.name == "action_masking_study_corrected"
+    assert env.scenario.masks.on_invalid_action == "null"
+    env.reset(seed=0)
+    invalid = 0
+    while env.agents:
+        actions = {a: env.action_space(a).sample() for a in env.agents}
+        _, _, _, _, infos = env.step(actions)
+        invalid += sum(info["invalid_action"] for info in infos.values())
+        for a in env.possible_agents:  # a refused action is not executed
+            if infos[a]["invalid_action"]:
+                assert infos[a]["action"] == 0
+    assert invalid == env.invalid_actions > 100  # most unmasked samples are masked targets
 
 
 def assert_same(a, b, where=""):
@@ -151,17 +176,14 @@ def test_tasker_equals_parallel_env(name):
     assert ttrunc
 
 
-@pytest.mark.parametrize("name", SCENARIOS, ids=IDS)
+@pytest.mark.parametrize("name", UNMODIFIED, ids=UNMODIFIED_IDS)
 def test_tasker_passes_gymnasium_and_sb3_checkers(name):
-    from stable_baselines3.common.env_checker import check_env as sb3_check_env
-
-    # The checkers sample unmasked actions: masked ones are replaced by null.
-    null = {"masks.on_invalid_action": "null"}
-    gym_check_env(CentralisedTasker(make(name, **null)), skip_render_check=True)
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    gym_check_env(ssa_marl.centralised_tasker(name), skip_render_check=True)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # SB3 advises normalising unbounded observations
-        sb3_check_env(CentralisedTasker(make(name, **null)))
-        sb3_check_env(CentralisedTasker(make(name, **null), dict_observation=True))
+        sb3_checker.check_env(ssa_marl.centralised_tasker(name))
+        sb3_checker.check_env(ssa_marl.centralised_tasker(name, dict_observation=True))
 
 
 def test_spaces_are_cached_and_shaped_as_documented():
@@ -223,7 +245,7 @@ def hidden_target(env, sensor=0):
 
 
 def test_masked_action_raise_null_and_penalty_schemes():
-    env = make("action_masking_study")
+    env = make("action_masking_study", **{"masks.on_invalid_action": "raise"})
     env.reset(seed=1)
     bad = hidden_target(env)
     with pytest.raises(
@@ -232,11 +254,14 @@ def test_masked_action_raise_null_and_penalty_schemes():
     ):
         env.step({"sensor_0": bad, "sensor_1": 0, "sensor_2": 0})
 
-    env = make("action_masking_study", **{"masks.on_invalid_action": "null"})
+    env = make("action_masking_study")  # on_invalid_action: null, the default
     env.reset(seed=1)
     _, _, _, _, infos = env.step({"sensor_0": hidden_target(env), "sensor_1": 0, "sensor_2": 0})
     assert infos["sensor_0"]["invalid_action"] and infos["sensor_0"]["action"] == 0
     assert env.last_events.assignment.tolist() == [0, 0, 0]
+    # The masking study's reward penalises the masked request, though it was not executed.
+    assert infos["sensor_0"]["reward_components"]["invalid_action_penalty"] == pytest.approx(-0.1)
+    assert infos["sensor_0"]["reward_components"]["active_action_subsidy"] == 0
 
     env = make("action_masking_study", **{"masks.enforce": False})
     env.reset(seed=1)
@@ -305,3 +330,33 @@ def test_rgb_render_draws_the_map():
     assert frame.std() > 10  # not a blank canvas
     env.close()
     assert make("action_masking_study").render() is None  # no render_mode: warns, no image
+
+
+@pytest.mark.parametrize("first", ["ssa_marl", "gymnasium"])
+def test_gymnasium_make_after_import_ssa_marl(first):
+    """Registration works in either import order and leaves no checker warning."""
+    second = "gymnasium" if first == "ssa_marl" else "ssa_marl"
+    code = f"""
+import warnings
+warnings.simplefilter("error")
+import {first}
+import {second}
+import gymnasium
+env = gymnasium.make("ssa_marl/CentralisedTasker-v0", scenario="action_masking_study",
+                     overrides={{"targets.count": 12, "horizon_steps": 4}})
+assert env.spec.id == "ssa_marl/CentralisedTasker-v0"
+obs, info = env.reset(seed=0)
+assert env.action_space.nvec.tolist() == [13] * 3
+done = False
+while not done:
+    obs, r, term, trunc, info = env.step(env.action_space.sample())
+    done = term or trunc
+assert env.unwrapped.scenario.num_targets == 12 and trunc
+"""
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_gymnasium_make_defaults_to_the_corrected_masking_study():
+    env = gymnasium.make("ssa_marl/CentralisedTasker-v0")
+    assert env.unwrapped.scenario.name == "action_masking_study_corrected"
+    assert env.observation_space.shape == env.unwrapped.parallel_env.state_space.shape

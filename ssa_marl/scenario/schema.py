@@ -493,7 +493,17 @@ Scale = Annotated[
     PlainSerializer(_scale_serializer),
 ]
 Transform = choice_field("linear", "symlog")
-InvalidActionHandling = choice_field("raise", "null")
+_invalid_action_choice = _choice_validator("raise", "null")
+
+
+def _invalid_action_validator(value: Any) -> str:
+    # YAML reads a bare ``null`` (``on_invalid_action: null``, ``--set ...=null``) as None.
+    return "null" if value is None else _invalid_action_choice(value)
+
+
+InvalidActionHandling = Annotated[
+    Literal["raise", "null"], PlainValidator(_invalid_action_validator)
+]
 ComponentName = choice_field(*REWARD_COMPONENTS)
 Combine = choice_field("sum", "zscore")
 Credit = choice_field("team", "local")
@@ -652,7 +662,7 @@ class Masks(Section):
     wasted_action: Flag = False
     custody: Flag = False
     enforce: Flag = True
-    on_invalid_action: InvalidActionHandling = "raise"
+    on_invalid_action: InvalidActionHandling = "null"
 
 
 class RewardComponent(Section):
