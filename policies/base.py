@@ -1,54 +1,35 @@
-"""The policy interface and the estimated-catalogue view that heuristics read.
+"""The policy interface.
 
 A policy decides for one sensor (:meth:`Policy.act`) and/or for the whole network
 (:meth:`Policy.act_joint`). ``mask`` is a boolean array over the actions (index 0 = null,
-``n + 1`` = target ``n``); ``info`` is the environment's info plus:
+``n + 1`` = target ``n``); ``info`` is what the environment gives, unchanged:
 
-* ``info["view"]``: a :class:`CatalogueView` of *estimated* quantities (never the truth);
-* ``info["sensor"]``: the sensor index ``m`` the decision is for (in :meth:`act`).
+* :meth:`act`: the parallel env's ``infos[agent]``, whose ``"view"`` is a
+  :class:`~ssa_marl.view.CatalogueView` of *estimated* quantities (never the truth) and whose
+  ``"sensor"`` is the index ``m`` the decision is for;
+* :meth:`act_joint`: the centralised tasker's info, with the same ``"view"`` and
+  ``"agent_observations"`` (``[M, D]``, every agent's observation vector).
 
-Decentralised scheme: one instance per sensor, each calling :meth:`act` with that sensor's
-observation and mask. Centralised scheme: one instance calling :meth:`act_joint` with every
-sensor's mask ``[M, N + 1]`` (the default loops :meth:`act` over the sensors).
+So ``GreedyPolicy().act(obs["observation"], obs["action_mask"] > 0, infos[agent])`` works on
+a raw ``parallel_env`` step. Decentralised scheme: one instance per sensor, each calling
+:meth:`act` with that sensor's observation and mask. Centralised scheme: one instance calling
+:meth:`act_joint` with every sensor's mask ``[M, N + 1]`` (the default calls :meth:`act` per
+sensor with that sensor's observation vector and ``info["sensor"] = m``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ssa_marl.world import WorldState
+from ssa_marl.view import CatalogueView
+
+__all__ = ["CatalogueView", "Policy", "PolicyError", "argmax_random_tie"]
 
 
-@dataclass(frozen=True)
-class CatalogueView:
-    """Estimated catalogue quantities at the current step (arrays are read-only views)."""
-
-    step: int
-    dt_s: float
-    horizon_steps: int
-    trace_pos_km2: np.ndarray  # [N] tr(P_1:3) of the estimates
-    est_visibility: np.ndarray  # [N, M] Eq. 5.3 value from the estimates (> 0 visible)
-    custody: np.ndarray  # [N] bool
-    windows_remaining: np.ndarray  # [N, T+1] Algorithm 1 table (from estimates)
-    time_to_window_s: np.ndarray  # [N, T+1] Algorithm 2 table (from estimates; inf: none)
-
-    @classmethod
-    def from_world(cls, world: WorldState) -> CatalogueView:
-        arrays = {
-            "trace_pos_km2": world.trace_pos_km2,
-            "est_visibility": world.est_visibility,
-            "custody": world.custody,
-            "windows_remaining": world.windows_remaining,
-            "time_to_window_s": world.time_to_window_s,
-        }
-        views = {}
-        for name, array in arrays.items():  # read-only views; the world's arrays stay as they are
-            views[name] = array.view()
-            views[name].flags.writeable = False
-        return cls(world.step, world.config.dt_s, world.config.horizon_steps, **views)
+class PolicyError(ValueError):
+    """A policy spec that cannot be built, or a policy that cannot run a scenario or scheme."""
 
 
 class Policy:
@@ -67,10 +48,20 @@ class Policy:
     def act(self, observation: np.ndarray, mask: np.ndarray, info: dict[str, Any]) -> int:
         raise NotImplementedError(f"{self.name} does not decide for a single sensor")
 
+    def check(self, scenario, scheme: str) -> None:
+        """Raise :class:`PolicyError` if this policy cannot run ``scenario`` in ``scheme``
+        (e.g. a trained model of another observation size); the default accepts everything."""
+
     def act_joint(self, observations: Any, masks: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         """``[M]`` actions for all sensors; ``masks`` is ``[M, N + 1]`` bool."""
+        agents = info.get("agent_observations")
         return np.array(
-            [self.act(observations, masks[m], {**info, "sensor": m}) for m in range(len(masks))],
+            [
+                self.act(
+                    observations if agents is None else agents[m], masks[m], {**info, "sensor": m}
+                )
+                for m in range(len(masks))
+            ],
             dtype=np.int64,
         )
 

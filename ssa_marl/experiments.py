@@ -26,9 +26,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from policies import CatalogueView, resolve_policy
+from policies import PolicyError, check_policy, make_policy
 from ssa_marl.environment import SSAParallelEnv
 from ssa_marl.metrics import EpisodeRecorder
+from ssa_marl.report import timeseries_folder
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.tasker import CentralisedTasker
 
@@ -37,6 +38,11 @@ SCHEMES = ("decentralised", "centralised")
 
 class ExperimentError(ValueError):
     """Bad experiment arguments or an output directory of another run."""
+
+
+class EpisodeError(RuntimeError):
+    """An episode failed (a policy or the environment raised); names policy, scheme, episode
+    and seed."""
 
 
 @dataclass(frozen=True)
@@ -56,13 +62,6 @@ def policy_seed(seed: int, policy: str, scheme: str) -> np.random.SeedSequence:
     return np.random.SeedSequence([seed, zlib.crc32(f"{policy}/{scheme}".encode())])
 
 
-def supports(policy: str, scheme: str) -> bool:
-    """Whether ``policy`` can run in ``scheme`` (centralised-only policies cannot decentralise)."""
-    return not (
-        scheme == "decentralised" and getattr(resolve_policy(policy), "centralised_only", False)
-    )
-
-
 def run_episode(
     scenario: Scenario,
     policy: str,
@@ -71,44 +70,42 @@ def run_episode(
     on_step: Callable[[SSAParallelEnv, np.ndarray], None] | None = None,
     render_mode: str | None = None,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """Play one episode; returns ``(metrics, time series)``. ``on_step(env, actions)`` is called
-    after every step (for traces and rendering)."""
+    """Play one episode of the policy spec ``policy``; returns ``(metrics, time series)``.
+    ``on_step(env, actions)`` is called after every step (for traces and rendering).
+    :class:`~policies.PolicyError` if the policy cannot run ``scenario`` in ``scheme``."""
     if scheme not in SCHEMES:
         raise ExperimentError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
-    if not supports(policy, scheme):
-        raise ExperimentError(f"policy {policy!r} is centralised only (scheme {scheme!r})")
-    cls = resolve_policy(policy)
     penv = SSAParallelEnv(scenario, render_mode=render_mode)
     recorder = EpisodeRecorder(scenario.custody_threshold_km2 is not None)
     m_count = penv.num_sensors
     sequence = policy_seed(seed, policy, scheme)
     if scheme == "decentralised":
-        instances = [cls() for _ in range(m_count)]
+        instances = [make_policy(policy) for _ in range(m_count)]
+        check_policy(instances[0], policy, scenario, scheme)
         for instance, child in zip(instances, sequence.spawn(m_count), strict=True):
             instance.reset(child)
         observations, infos = penv.reset(seed=seed)
     else:
-        instance = cls()
+        instance = make_policy(policy)
+        check_policy(instance, policy, scenario, scheme)
         instance.reset(sequence)
         tasker = CentralisedTasker(penv)
         observation, tinfo = tasker.reset(seed=seed)
     recorder.start(penv.world)
     while penv.agents:
-        view = CatalogueView.from_world(penv.world)
         mask = penv.mask  # rebuilt (a new array) by every step
         if scheme == "decentralised":
             actions = {}
             for m, agent in enumerate(penv.possible_agents):
-                info = {**infos[agent], "view": view, "sensor": m}
                 obs = observations[agent]
                 mask_m = obs["action_mask"] > 0
-                actions[agent] = int(instances[m].act(obs["observation"], mask_m, info))
+                actions[agent] = int(instances[m].act(obs["observation"], mask_m, infos[agent]))
             observations, _, _, _, infos = penv.step(actions)
             invalid = np.array([infos[a]["invalid_action"] for a in penv.possible_agents])
             joint = np.array([actions[a] for a in penv.possible_agents])
         else:
             masks = mask.T  # [M, N+1]
-            joint = np.asarray(instance.act_joint(observation, masks, {**tinfo, "view": view}))
+            joint = np.asarray(instance.act_joint(observation, masks, tinfo))
             observation, _, _, _, tinfo = tasker.step(joint)
             invalid = np.array([tinfo["agents"][a]["invalid_action"] for a in penv.possible_agents])
         recorder.record(mask, penv.last_events, invalid, penv.world, penv.last_team_reward)
@@ -122,16 +119,27 @@ def run_episode(
 
 
 def plan(
-    policies: Sequence[str], schemes: Sequence[str], episodes: int, seed: int
+    scenario: Scenario, policies: Sequence[str], schemes: Sequence[str], episodes: int, seed: int
 ) -> tuple[list[Job], list[tuple[str, str]]]:
-    """All jobs, and the (policy, scheme) pairs skipped because the policy cannot run there."""
+    """All jobs, and the (policy, scheme) pairs skipped because the policy is centralised only
+    (with both schemes asked for). Every policy is built once here, so a bad spec, a scheme it
+    cannot run alone, or a model that does not fit ``scenario`` fails before any episode."""
     jobs, skipped = [], []
     for policy in policies:
-        for scheme in schemes:
-            if not supports(policy, scheme):
-                skipped.append((policy, scheme))
-                continue
-            jobs.extend(Job(policy, scheme, k, seed + k) for k in range(episodes))
+        try:
+            instance = make_policy(policy)
+            for scheme in schemes:
+                if (
+                    len(schemes) > 1
+                    and scheme == "decentralised"
+                    and getattr(instance, "centralised_only", False)
+                ):
+                    skipped.append((policy, scheme))
+                    continue
+                check_policy(instance, policy, scenario, scheme)
+                jobs.extend(Job(policy, scheme, k, seed + k) for k in range(episodes))
+        except PolicyError as exc:
+            raise ExperimentError(str(exc)) from None
     return jobs, skipped
 
 
@@ -167,18 +175,20 @@ def read_finished(path: Path) -> dict[tuple[str, str, int], dict]:
 def _episode_job(scenario_dict: dict, job: Job) -> tuple[Job, dict, dict]:
     t0 = time.perf_counter()
     scenario = load_scenario(scenario_dict)
-    metrics, series = run_episode(scenario, job.policy, job.scheme, job.seed)
+    try:
+        metrics, series = run_episode(scenario, job.policy, job.scheme, job.seed)
+    except Exception as exc:
+        raise EpisodeError(
+            f"policy {job.policy!r} ({job.scheme}) failed in episode {job.episode} "
+            f"(environment seed {job.seed}): {type(exc).__name__}: {exc}"
+        ) from exc
     metrics["wall_time_s"] = time.perf_counter() - t0
     return job, metrics, series
 
 
 def timeseries_path(out_dir: Path, job: Job) -> Path:
-    return (
-        out_dir
-        / "timeseries"
-        / f"{job.policy.replace(':', '.')}__{job.scheme}"
-        / f"episode_{job.episode:05d}.npz"
-    )
+    folder = f"{timeseries_folder(job.policy)}__{job.scheme}"
+    return out_dir / "timeseries" / folder / f"episode_{job.episode:05d}.npz"
 
 
 def _write_result(out_dir: Path, handle, job: Job, metrics: dict, series: dict) -> None:
@@ -233,13 +243,12 @@ def compare(
 
     Returns ``{"report": path, "ran": n, "skipped_finished": n, "unsupported": [...]}``.
     """
-    for p in policies:
-        resolve_policy(p)  # fail early on unknown names
     for s in schemes:
         if s not in SCHEMES:
             raise ExperimentError(f"scheme must be one of {SCHEMES}, got {s!r}")
     if episodes < 1 or workers < 1:
         raise ExperimentError("--episodes and --workers must be >= 1")
+    jobs, unsupported = plan(scenario, policies, schemes, episodes, seed)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     scenario_dict = scenario.to_dict()
@@ -253,7 +262,6 @@ def compare(
         "seed": seed,
     }
     _check_config(out, config)
-    jobs, unsupported = plan(policies, schemes, episodes, seed)
     finished = read_finished(out / "episodes.jsonl")
     todo = [j for j in jobs if j.key not in finished]
     bar = _progress(len(jobs), len(jobs) - len(todo), progress)
@@ -266,14 +274,26 @@ def compare(
             else:
                 with cf.ProcessPoolExecutor(max_workers=workers) as pool:
                     futures = [pool.submit(_episode_job, scenario_dict, job) for job in todo]
+                    failure: BaseException | None = None
                     try:
                         for future in cf.as_completed(futures):
-                            _write_result(out, handle, *future.result())
+                            try:
+                                result = future.result()
+                            except EpisodeError as exc:  # keep what the others finish
+                                failure = failure or exc
+                                for f in futures:
+                                    f.cancel()
+                                continue
+                            except cf.CancelledError:
+                                continue
+                            _write_result(out, handle, *result)
                             bar.update(1)
                     except BaseException:
                         for f in futures:
                             f.cancel()
                         raise
+                    if failure is not None:
+                        raise failure
     finally:
         bar.close()
     from ssa_marl.report import write_report

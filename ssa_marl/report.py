@@ -36,6 +36,7 @@ import math
 import re
 import shlex
 import warnings
+import zlib
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -250,6 +251,15 @@ def _read_episodes(path: Path) -> tuple[list[dict[str, Any]], int]:
     return episodes, skipped
 
 
+def timeseries_folder(policy: str) -> str:
+    """Folder name of a policy spec under ``DIR/timeseries/`` (``:`` as ``.``; a spec with other
+    characters unsafe in a file name, e.g. ``sb3:runs/a?deterministic=false``, gets them as
+    ``_`` plus a checksum of the spec, so that different specs never share a folder)."""
+    name = policy.replace(":", ".")
+    safe = re.sub(r"[^A-Za-z0-9._-]", "_", name)
+    return safe if safe == name else f"{safe}-{zlib.crc32(policy.encode()):08x}"
+
+
 def load_timeseries(
     out_dir: str | Path, policy: str, scheme: str, episodes: Iterable[int] | None = None
 ) -> dict[str, Any]:
@@ -266,7 +276,8 @@ def load_timeseries(
     import numpy as np
 
     root = Path(out_dir) / "timeseries"
-    folders = [root / f"{name}__{scheme}" for name in (policy, policy.replace(":", "."))]
+    names = (timeseries_folder(policy), policy)
+    folders = [root / f"{name}__{scheme}" for name in names]
     folder = next((f for f in folders if f.is_dir()), folders[0])
     wanted = None if episodes is None else set(episodes)
     files = []

@@ -1,0 +1,232 @@
+"""Trained Stable-Baselines3 models as tasking policies (``sb3:PATH``), and the layout of a
+training directory.
+
+``ssa-marl train ... --out DIR`` leaves ``DIR/model.zip``, ``DIR/train.yaml`` (the resolved
+scenario, scheme, algorithm, hyper-parameters, seeds and versions) and ``DIR/checkpoints/``.
+``sb3:DIR`` (or ``sb3:DIR/model.zip``, or a checkpoint ``.zip``) loads the model together with
+``train.yaml``, so the policy knows the observation settings it was trained on:
+
+* a model trained **decentralised** (one shared per-sensor policy) runs in both schemes; in the
+  centralised one it decides every sensor from ``info["agent_observations"]``;
+* a model trained **centralised** (the joint ``MultiDiscrete`` action) runs only centralised;
+* a scenario whose observation settings or spaces differ from the training run's is refused
+  with a :class:`~policies.base.PolicyError` naming both.
+
+Actions are chosen from the policy network's logits with the mask applied (masked logits set to
+``-inf``): ``deterministic=true`` (the default) takes the most probable allowed action,
+``false`` samples with the policy's seeded generator (``sb3:DIR?deterministic=false``). A model
+trained without masks (plain PPO) is masked the same way at evaluation. torch runs on the CPU
+with ``threads`` threads (default 1).
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from policies.base import Policy, PolicyError
+
+MODEL_FILE = "model.zip"
+CONFIG_FILE = "train.yaml"
+CHECKPOINT_DIR = "checkpoints"
+
+ALGORITHMS = {
+    "ppo": "stable_baselines3:PPO",
+    "maskable_ppo": "sb3_contrib:MaskablePPO",
+}
+"""``ssa-marl train --algo`` names and the classes that implement (and load) them."""
+
+
+def algorithm_class(name: str) -> type:
+    """The SB3 class of an algorithm name of :data:`ALGORITHMS`."""
+    if name not in ALGORITHMS:
+        raise PolicyError(f"unknown algorithm {name!r}; allowed: {', '.join(ALGORITHMS)}")
+    module, _, attr = ALGORITHMS[name].partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+@dataclass(frozen=True)
+class TrainedRun:
+    """A model file and the ``train.yaml`` of the run that produced it."""
+
+    model_path: Path
+    config: dict[str, Any]
+
+    @classmethod
+    def from_path(cls, path: str | Path) -> TrainedRun:
+        """``path``: a training directory (its ``model.zip``) or a ``.zip`` inside one (the
+        directory itself or its ``checkpoints/``)."""
+        path = Path(path)
+        if path.is_dir():
+            model = path / MODEL_FILE
+            if not model.exists():
+                raise PolicyError(
+                    f"sb3:{path}: no {MODEL_FILE} (an unfinished run? give a checkpoint, e.g. "
+                    f"sb3:{path / CHECKPOINT_DIR}/<file>.zip, or resume the training)"
+                )
+        elif path.suffix == ".zip" and path.exists():
+            model = path
+        else:
+            raise PolicyError(f"sb3:{path}: not found (expected a training directory or a .zip)")
+        folder = model.parent
+        if folder.name == CHECKPOINT_DIR and not (folder / CONFIG_FILE).exists():
+            folder = folder.parent
+        config_path = folder / CONFIG_FILE
+        if not config_path.exists():
+            raise PolicyError(
+                f"sb3:{path}: no {CONFIG_FILE} beside the model; sb3: loads models trained by "
+                "ssa-marl train (train.yaml holds the observation settings the model needs)"
+            )
+        return cls(model, yaml.safe_load(config_path.read_text()))
+
+    @property
+    def scheme(self) -> str:
+        return self.config["scheme"]
+
+    @property
+    def agent_id(self) -> bool:
+        return bool(self.config.get("agent_id", False))
+
+
+_MODELS: dict[tuple[str, float], Any] = {}
+
+
+def load_model(run: TrainedRun, threads: int = 1):
+    """The SB3 model of ``run`` on the CPU, loaded once per process (cached by path and mtime)."""
+    import torch
+
+    torch.set_num_threads(threads)
+    key = (str(run.model_path.resolve()), run.model_path.stat().st_mtime)
+    if key not in _MODELS:
+        _MODELS[key] = algorithm_class(run.config["algo"]).load(run.model_path, device="cpu")
+    return _MODELS[key]
+
+
+def policy_logits(policy, observations: np.ndarray) -> np.ndarray:
+    """Raw action logits ``[B, sum of action sizes]`` of an SB3 actor-critic policy."""
+    import torch
+
+    if hasattr(policy, "action_logits"):  # networks of ours expose their logits directly
+        with torch.no_grad():
+            return policy.action_logits(policy.obs_to_tensor(observations)[0]).cpu().numpy()
+    with torch.no_grad():
+        obs, _ = policy.obs_to_tensor(observations)
+        features = policy.extract_features(obs)
+        if isinstance(features, tuple):  # separate actor and critic feature extractors
+            features = features[0]
+        latent = policy.mlp_extractor.forward_actor(features)
+        return policy.action_net(latent).cpu().numpy()
+
+
+def masked_choice(
+    logits: np.ndarray, masks: np.ndarray, deterministic: bool, rng: np.random.Generator
+) -> np.ndarray:
+    """One action per row of ``logits [B, K]`` among the allowed ``masks [B, K]``: the largest
+    allowed logit, or a draw from the masked softmax."""
+    masked = np.where(masks, logits.astype(np.float64), -np.inf)
+    if deterministic:
+        return masked.argmax(axis=1)
+    z = np.exp(masked - masked.max(axis=1, keepdims=True))
+    cumulative = np.cumsum(z / z.sum(axis=1, keepdims=True), axis=1)
+    draws = rng.random((masked.shape[0], 1))
+    return np.minimum((cumulative < draws).sum(axis=1), masked.shape[1] - 1)
+
+
+class SB3Policy(Policy):
+    """A model trained by ``ssa-marl train`` (module docstring)."""
+
+    name = "sb3"
+
+    def __init__(self, path: str, deterministic: bool = True, threads: int = 1) -> None:
+        super().__init__()
+        if not isinstance(deterministic, bool):
+            raise PolicyError(f"sb3:{path}: deterministic must be true or false")
+        self.path = path
+        self.deterministic = deterministic
+        self.run = TrainedRun.from_path(path)
+        self.model = load_model(self.run, threads)
+
+    @property
+    def centralised_only(self) -> bool:
+        return self.run.scheme == "centralised"
+
+    # -- compatibility ------------------------------------------------------------------------
+
+    def expected_spaces(self, scenario) -> tuple[tuple[int, ...], list[int]]:
+        """(observation shape, action sizes) the model needs on ``scenario``."""
+        from ssa_marl.features import ObservationBuilder
+
+        n, m = scenario.num_targets, scenario.num_sensors
+        builder = ObservationBuilder(scenario.observation, n, m)
+        if self.run.scheme == "centralised":
+            return (builder.state_size,), [n + 1] * m
+        return (builder.agent_size + (m if self.run.agent_id else 0),), [n + 1]
+
+    def model_spaces(self) -> tuple[tuple[int, ...], list[int]]:
+        space = self.model.action_space
+        sizes = [int(space.n)] if hasattr(space, "n") else [int(k) for k in space.nvec]
+        return tuple(self.model.observation_space.shape), sizes
+
+    def check(self, scenario, scheme: str) -> None:
+        trained = self.run.config.get("scenario", {})
+        trained_obs = trained.get("observation")
+        given_obs = scenario.to_dict()["observation"]
+        model_obs, model_actions = self.model_spaces()
+        obs_shape, actions = self.expected_spaces(scenario)
+        problems = []
+        if trained_obs != given_obs:
+            problems.append(
+                f"observation settings: trained with {trained_obs}, the scenario has {given_obs}"
+            )
+        if (model_obs, model_actions) != (obs_shape, actions):
+            t_sensors = len(trained.get("sensors", {}).get("sites", [])) or "?"
+            t_targets = trained.get("targets", {}).get("count", "?")
+            problems.append(
+                f"spaces: the model takes observations {model_obs} and actions {model_actions} "
+                f"(trained with N = {t_targets} targets, M = {t_sensors} sensors); the scenario "
+                f"gives observations {obs_shape} and actions {actions} (N = "
+                f"{scenario.num_targets}, M = {scenario.num_sensors})"
+            )
+        if problems:
+            raise PolicyError(
+                f"sb3:{self.path} (trained on {trained.get('name', '?')!r}, "
+                f"{self.run.scheme}) does not match scenario {scenario.name!r}: "
+                + "; ".join(problems)
+            )
+
+    # -- acting -------------------------------------------------------------------------------
+
+    def _decentralised_actions(
+        self, observations: np.ndarray, masks: np.ndarray, sensors: np.ndarray
+    ) -> np.ndarray:
+        """Actions of the agents ``sensors [B]`` from their vectors ``[B, D]``."""
+        if self.run.agent_id:
+            ids = np.eye(self.num_sensors, dtype=np.float32)[sensors]
+            observations = np.concatenate([observations, ids], axis=1)
+        logits = policy_logits(self.model.policy, observations)
+        return masked_choice(logits, masks, self.deterministic, self.rng)
+
+    @property
+    def num_sensors(self) -> int:
+        return len(self.run.config["scenario"]["sensors"]["sites"])
+
+    def act(self, observation, mask, info) -> int:
+        if self.centralised_only:
+            raise PolicyError(f"sb3:{self.path} was trained centralised: it has no act()")
+        sensor = np.array([int(info.get("sensor", 0))])
+        return int(
+            self._decentralised_actions(np.asarray(observation)[None], mask[None], sensor)[0]
+        )
+
+    def act_joint(self, observations, masks: np.ndarray, info) -> np.ndarray:
+        masks = np.asarray(masks, dtype=bool)
+        if not self.centralised_only:
+            agents = np.asarray(info["agent_observations"])
+            return self._decentralised_actions(agents, masks, np.arange(len(masks)))
+        logits = policy_logits(self.model.policy, np.asarray(observations)[None])
+        return masked_choice(logits.reshape(masks.shape), masks, self.deterministic, self.rng)
