@@ -91,7 +91,7 @@ def _schemes(text: str) -> list[str]:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from ssa_marl.experiments import ExperimentError, compare
+    from ssa_marl.experiments import EpisodeError, ExperimentError, compare
 
     scenario = _scenario_from_args(args)
     try:
@@ -106,6 +106,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
             command=["ssa-marl", *sys.argv[1:]],
             progress=not args.quiet,
         )
+    except EpisodeError as exc:
+        print(
+            f"ssa-marl compare: error: {exc}\nfinished episodes are kept in "
+            f"{args.out}/episodes.jsonl; re-run the same command to resume",
+            file=sys.stderr,
+        )
+        return 1
     except (ExperimentError, ValueError) as exc:
         raise UsageError(str(exc)) from exc
     except KeyboardInterrupt:
@@ -207,6 +214,71 @@ def cmd_calibrate_reward(args: argparse.Namespace) -> int:
     return 0
 
 
+def _key_values(items: list[str] | None, flag: str) -> dict:
+    import yaml
+
+    out = {}
+    for text in items or []:
+        key, sep, raw = text.partition("=")
+        if not sep or not key.strip():
+            raise UsageError(f"{flag} {text!r}: expected key=value, e.g. learning_rate=3e-4")
+        try:
+            out[key.strip()] = yaml.safe_load(raw)
+        except yaml.YAMLError as exc:
+            raise UsageError(f"{flag} {text!r}: value is not YAML: {exc}") from None
+    return out
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    try:
+        from ssa_marl.training.config import PRESET_TIMESTEPS, TrainConfig, TrainingError
+        from ssa_marl.training.train import TrainingInterrupted, train
+    except ImportError as exc:
+        raise UsageError(
+            f"training needs the train extra ({exc}); pip install -e '.[train]' (install "
+            "torch==2.13.0 first for the CPU build)"
+        ) from None
+    overrides = dict(parse_override(text) for text in args.set or [])
+    timesteps = args.timesteps or PRESET_TIMESTEPS.get(args.preset, 100_000)
+    try:
+        config = TrainConfig(
+            scenario=args.scenario,
+            scheme=args.scheme,
+            algo=args.algo,
+            timesteps=timesteps,
+            seed=args.seed,
+            n_envs=args.n_envs,
+            overrides=overrides,
+            hyper=_key_values(args.hyper, "--hyper"),
+            preset=args.preset,
+            agent_id=args.agent_id,
+            subprocess=args.subprocess,
+            checkpoint_every=args.checkpoint_every,
+            threads=args.threads,
+        )
+        result = train(
+            config,
+            args.out,
+            resume=args.resume,
+            progress=not args.quiet,
+            command=["ssa-marl", *sys.argv[1:]],
+        )
+    except TrainingError as exc:
+        raise UsageError(str(exc)) from exc
+    except TrainingInterrupted as exc:
+        print(f"{exc}\nresume with the same command and --resume", file=sys.stderr)
+        return 130
+    if result.wall_time_s == 0.0:
+        print(f"{args.out} already holds this finished run ({result.env_steps} steps)")
+    else:
+        print(
+            f"trained {result.env_steps} environment steps in {result.wall_time_s:.0f} s"
+            + (f" (resumed from {result.resumed_from})" if result.resumed_from else "")
+        )
+    print(f"model: {result.model}  (use it as --policies sb3:{args.out})")
+    return 0
+
+
 def _non_negative_int(text: str) -> int:
     try:
         value = int(text)
@@ -299,6 +371,42 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--write", metavar="PATH", help="write the calibrated scenario YAML here")
     cal.add_argument("--force", action="store_true", help="overwrite --write PATH")
     cal.set_defaults(func=cmd_calibrate_reward)
+
+    tr = sub.add_parser(
+        "train",
+        help="train a policy with Stable-Baselines3 (the train extra)",
+        description="Train PPO or MaskablePPO on SCENARIO in the centralised scheme (one joint "
+        "action) or the decentralised one (a policy shared by every sensor agent), writing "
+        "DIR/model.zip, train.yaml, progress.csv, tensorboard/, learning_curve.png and "
+        "checkpoints/. Budgets count environment steps. See docs/training.md.",
+    )
+    _common(tr)
+    tr.add_argument("--scheme", required=True, help="centralised | decentralised")
+    tr.add_argument("--algo", default="maskable_ppo", help="ppo | maskable_ppo (default)")
+    tr.add_argument(
+        "--timesteps",
+        type=_positive_int,
+        metavar="N",
+        help="environment steps to train (default: the preset's budget, else 100000)",
+    )
+    tr.add_argument("--n-envs", type=_positive_int, default=1, help="copies of the world")
+    tr.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    tr.add_argument(
+        "--hyper",
+        action="append",
+        metavar="KEY=VALUE",
+        help="a hyper-parameter, e.g. --hyper learning_rate=1e-4 --hyper net_arch=[128,128]",
+    )
+    tr.add_argument(
+        "--preset", help="dissertation_ch3 (Tables 3.4-3.5) | dissertation_ch5 (5.9-5.10)"
+    )
+    tr.add_argument("--agent-id", action="store_true", help="decentralised: one-hot sensor id")
+    tr.add_argument("--subprocess", action="store_true", help="copies in worker processes")
+    tr.add_argument("--checkpoint-every", type=_positive_int, metavar="K", help="environment steps")
+    tr.add_argument("--threads", type=_positive_int, default=1, help="torch threads (1)")
+    tr.add_argument("--resume", action="store_true", help="continue DIR's last checkpoint")
+    tr.add_argument("--quiet", action="store_true", help="no progress bar")
+    tr.set_defaults(func=cmd_train)
     return parser
 
 

@@ -1,0 +1,8 @@
+"""Collection of the doctests in the package: modules of an optional extra that is not
+installed are skipped, as their tests are."""
+
+import importlib.util
+
+collect_ignore = []
+if importlib.util.find_spec("stable_baselines3") is None:  # the train extra
+    collect_ignore.append("ssa_marl/training")

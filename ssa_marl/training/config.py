@@ -1,0 +1,200 @@
+"""What a training run is: its arguments, hyper-parameters and presets.
+
+:class:`TrainConfig` holds every argument of ``ssa-marl train`` (CleanRL style, one dataclass).
+Hyper-parameters are Stable-Baselines3's own PPO keyword names, plus
+
+* ``net_arch``: hidden layer sizes of the policy and value networks, e.g. ``[64, 64]``;
+* ``activation``: ``tanh`` | ``relu``;
+* ``rollout_steps``: environment steps per policy update, summed over the ``n_envs`` copies
+  (the dissertation's "training batch size"); SB3's ``n_steps`` (steps per copy and update)
+  is ``ceil(rollout_steps / n_envs)`` unless ``n_steps`` is given.
+
+The values come from :data:`DEFAULT_HYPER`, then the preset, then ``--hyper key=value``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from policies.sb3 import ALGORITHMS
+from ssa_marl.training.vec_env import SCHEMES
+
+
+class TrainingError(ValueError):
+    """Bad training arguments, or an output directory of another run."""
+
+
+def _positive(kind: type) -> Callable[[Any], bool]:
+    return lambda v: isinstance(v, kind) and not isinstance(v, bool) and v > 0
+
+
+def _fraction(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v <= 1
+
+
+def _non_negative(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0
+
+
+def _layers(v: Any) -> bool:
+    return isinstance(v, list) and all(_positive(int)(x) for x in v)
+
+
+HYPER_KEYS: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "learning_rate": (_positive(float), "a number > 0"),
+    "rollout_steps": (_positive(int), "an integer >= 1"),
+    "n_steps": (_positive(int), "an integer >= 1"),
+    "batch_size": (_positive(int), "an integer >= 1"),
+    "n_epochs": (_positive(int), "an integer >= 1"),
+    "gamma": (_fraction, "a number in [0, 1]"),
+    "gae_lambda": (_fraction, "a number in [0, 1]"),
+    "clip_range": (_positive(float), "a number > 0"),
+    "ent_coef": (_non_negative, "a number >= 0"),
+    "vf_coef": (_non_negative, "a number >= 0"),
+    "max_grad_norm": (_positive(float), "a number > 0"),
+    "normalize_advantage": (lambda v: isinstance(v, bool), "true | false"),
+    "net_arch": (_layers, "a list of layer sizes, e.g. [64, 64]"),
+    "activation": (lambda v: v in ("tanh", "relu"), "tanh | relu"),
+}
+"""Accepted ``--hyper`` keys: (check, what is allowed)."""
+
+DEFAULT_HYPER: dict[str, Any] = {
+    "learning_rate": 3.0e-4,
+    "rollout_steps": 2048,
+    "batch_size": 256,
+    "n_epochs": 5,
+    "gamma": 0.99,
+    "gae_lambda": 0.95,
+    "clip_range": 0.2,
+    "ent_coef": 0.01,
+    "vf_coef": 0.5,
+    "max_grad_norm": 0.5,
+    "normalize_advantage": True,
+    "net_arch": [64, 64],
+    "activation": "tanh",
+}
+"""Our defaults (docs/training.md: the recipes that learn)."""
+
+PRESETS: dict[str, dict[str, Any]] = {
+    # Tables 3.4-3.5 (RLlib PPO: train batch 4000, SGD minibatch 128; RLlib's defaults for the
+    # rest: 30 SGD iterations, lambda 1, no entropy bonus).
+    "dissertation_ch3": {
+        "net_arch": [450],
+        "activation": "tanh",
+        "clip_range": 0.3,
+        "gamma": 0.9,
+        "learning_rate": 1.0e-5,
+        "rollout_steps": 4000,
+        "batch_size": 128,
+        "n_epochs": 30,
+        "gae_lambda": 1.0,
+        "ent_coef": 0.0,
+        "vf_coef": 1.0,
+    },
+    # Tables 5.9-5.10, one point of the grid (lr 1e-5, tanh, FC [250, 100]); the LSTM layer
+    # comes with the recurrent algorithm.
+    "dissertation_ch5": {
+        "net_arch": [250, 100],
+        "activation": "tanh",
+        "clip_range": 0.3,
+        "gamma": 0.9,
+        "learning_rate": 1.0e-5,
+        "rollout_steps": 4000,
+        "batch_size": 128,
+        "n_epochs": 30,
+        "gae_lambda": 1.0,
+        "ent_coef": 0.0,
+        "vf_coef": 1.0,
+    },
+}
+PRESET_TIMESTEPS = {"dissertation_ch3": 200 * 4000, "dissertation_ch5": 20 * 4000}
+"""The dissertation's budgets (training iterations x batch), in environment steps."""
+
+
+def check_hyper(values: Mapping[str, Any], source: str = "--hyper") -> dict[str, Any]:
+    """Validated copy of ``values``; :class:`TrainingError` naming the key and what is allowed."""
+    out = {}
+    for key, value in values.items():
+        if key not in HYPER_KEYS:
+            hint = difflib.get_close_matches(key, HYPER_KEYS, n=1)
+            did_you_mean = f" (did you mean {hint[0]!r}?)" if hint else ""
+            raise TrainingError(
+                f"{source}: unknown hyper-parameter {key!r}{did_you_mean}; allowed: "
+                + ", ".join(HYPER_KEYS)
+            )
+        check, allowed = HYPER_KEYS[key]
+        if isinstance(value, int) and not isinstance(value, bool) and key in _FLOAT_KEYS:
+            value = float(value)
+        if not check(value):
+            raise TrainingError(f"{source}: {key}: got {value!r}; allowed: {allowed}")
+        out[key] = value
+    return out
+
+
+_FLOAT_KEYS = ("learning_rate", "clip_range", "max_grad_norm", "ent_coef", "vf_coef")
+
+
+def resolve_hyper(preset: str | None, hyper: Mapping[str, Any]) -> dict[str, Any]:
+    """Defaults, then the preset, then ``hyper`` (validated)."""
+    if preset is not None and preset not in PRESETS:
+        raise TrainingError(f"unknown preset {preset!r}; allowed: {', '.join(PRESETS)}")
+    return {**DEFAULT_HYPER, **PRESETS.get(preset, {}), **check_hyper(hyper)}
+
+
+@dataclass
+class TrainConfig:
+    """Every argument of one training run (``ssa-marl train``)."""
+
+    scenario: str  # bundled name or YAML path, as given
+    scheme: str  # centralised | decentralised
+    algo: str = "maskable_ppo"  # ppo | maskable_ppo
+    timesteps: int = 100_000  # environment steps (world transitions), in both schemes
+    seed: int = 0
+    n_envs: int = 1
+    overrides: dict[str, Any] = field(default_factory=dict)  # --set
+    hyper: dict[str, Any] = field(default_factory=dict)  # --hyper, before defaults/preset
+    preset: str | None = None
+    agent_id: bool = False  # decentralised: one-hot sensor id after each observation
+    subprocess: bool = False  # step the copies in worker processes
+    checkpoint_every: int | None = None  # environment steps; None: 10 checkpoints per run
+    threads: int = 1  # torch threads
+
+    def __post_init__(self) -> None:
+        if self.scheme not in SCHEMES:
+            raise TrainingError(
+                f"--scheme must be one of {', '.join(SCHEMES)}, got {self.scheme!r}"
+            )
+        if self.algo not in ALGORITHMS:
+            raise TrainingError(f"--algo must be one of {', '.join(ALGORITHMS)}, got {self.algo!r}")
+        if self.agent_id and self.scheme != "decentralised":
+            raise TrainingError("--agent-id applies to the decentralised scheme only")
+        for name in ("timesteps", "n_envs", "threads"):
+            if getattr(self, name) < 1:
+                raise TrainingError(f"--{name.replace('_', '-')} must be >= 1")
+        if self.checkpoint_every is not None and self.checkpoint_every < 1:
+            raise TrainingError("--checkpoint-every must be >= 1")
+        self.resolved_hyper = resolve_hyper(self.preset, self.hyper)
+
+    def n_steps(self) -> int:
+        """SB3's steps per entry and update."""
+        h = self.resolved_hyper
+        return int(h.get("n_steps") or math.ceil(h["rollout_steps"] / self.n_envs))
+
+    def every(self) -> int:
+        """Environment steps between checkpoints."""
+        return self.checkpoint_every or max(1, self.timesteps // 10)
+
+    def identity(self) -> dict[str, Any]:
+        """The settings (besides the resolved scenario) that a resumed run must share with the
+        original: not the budget, the checkpoint interval, threads or processes."""
+        data = {key: getattr(self, key) for key in IDENTITY_KEYS if key != "scenario"}
+        return {**data, "net": "mlp", "hyper": self.resolved_hyper}
+
+
+IDENTITY_KEYS = ("scenario", "scheme", "algo", "net", "hyper", "preset", "agent_id", "seed",
+                 "n_envs")  # fmt: skip
+"""``train.yaml`` keys that define a run (compared on ``--resume``)."""

@@ -1,0 +1,232 @@
+"""Stable-Baselines3 vector environments for both tasking schemes.
+
+:func:`make_vec_env` builds ``n_envs`` copies of one scenario's world, each a
+:class:`CopyEnv` (a thin ``gymnasium.Wrapper`` over the :class:`~ssa_marl.CentralisedTasker`),
+stepped by SB3's ``DummyVecEnv`` (or ``SubprocVecEnv`` with ``subprocess=True``):
+
+* ``scheme="centralised"``: one entry per copy; observation ``env.state()``, action
+  ``MultiDiscrete([N + 1] * M)``, reward the network reward, flat ``[M * (N + 1)]`` masks.
+* ``scheme="decentralised"``: parameter sharing; :class:`SharedPolicyVecEnv` fans every copy
+  out into one entry per sensor agent (entry ``i * M + m`` is agent ``m`` of copy ``i``), each
+  with that agent's ``"observation"`` vector (with ``agent_id=True`` followed by a one-hot
+  sensor id), action ``Discrete(N + 1)``, the agent's own reward (``credit: team`` gives every
+  agent the network reward) and its ``[N + 1]`` mask.
+
+Both answer ``seed`` (copy ``i`` gets ``seed + i`` at its next reset, SB3's convention),
+``env_method("action_masks")`` and ``action_masks()`` (what sb3-contrib's ``MaskablePPO``
+calls), ``get_attr`` / ``set_attr`` / ``has_attr`` (attributes of the copies) and set
+``TimeLimit.truncated`` and ``terminal_observation`` at episode ends. Episode statistics
+(``info["episode"]``, SB3's ``rollout/ep_rew_mean``) are the network return and the final
+``mean_trace_pos_km2``, ``median_trace_pos_km2`` and ``custody_fraction``, once per copy
+episode in both schemes (in the decentralised scheme on the entry of agent 0).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import gymnasium
+import numpy as np
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+
+from ssa_marl.environment import parallel_env, with_agent_ids
+from ssa_marl.scenario import Scenario, load_scenario
+from ssa_marl.tasker import CentralisedTasker
+
+SCHEMES = ("centralised", "decentralised")
+EPISODE_KEYS = ("mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction")
+"""Final values recorded with each finished episode (``info["episode"]``)."""
+
+
+class CopyEnv(gymnasium.Wrapper):
+    """One copy of the world for training, with lean infos.
+
+    ``observation="state"``: the tasker's global state ``[G]``; ``"agents"``: the agents'
+    vectors stacked ``[M, D]`` (``[M, D + M]`` with ``agent_id``). The reward is the network
+    reward; ``info["agent_rewards"]`` ``[M]`` has each agent's. ``invalid_actions`` counts the
+    masked actions requested over the copy's lifetime.
+    """
+
+    def __init__(self, tasker: CentralisedTasker, observation: str, agent_id: bool = False):
+        super().__init__(tasker)
+        if observation not in ("state", "agents"):
+            raise ValueError(f"observation must be 'state' or 'agents', got {observation!r}")
+        self.penv = tasker.parallel_env
+        self.agents_observation = observation == "agents"
+        self.agent_id = agent_id
+        self.invalid_actions = 0
+        if self.agents_observation:
+            box = self.penv.observation_space(self.penv.possible_agents[0])["observation"]
+            width = box.shape[0] + (self.penv.num_sensors if agent_id else 0)
+            self.observation_space = gymnasium.spaces.Box(
+                box.low.flat[0], box.high.flat[0], (self.penv.num_sensors, width), np.float32
+            )
+
+    def _observation(self, state: np.ndarray) -> np.ndarray:
+        if not self.agents_observation:
+            return state
+        obs = self.penv.agent_observations()
+        return with_agent_ids(obs) if self.agent_id else obs
+
+    def _info(self, info: dict[str, Any], agent_rewards: np.ndarray) -> dict[str, Any]:
+        return {"agent_rewards": agent_rewards, **{key: info[key] for key in EPISODE_KEYS}}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        state, info = self.env.reset(seed=seed, options=options)
+        return self._observation(state), self._info(info, np.zeros(self.penv.num_sensors))
+
+    def step(self, action):
+        before = self.penv.invalid_actions
+        state, reward, terminated, truncated, info = self.env.step(action)
+        self.invalid_actions += self.penv.invalid_actions - before
+        rewards = np.array([self.penv.last_rewards[a] for a in self.penv.possible_agents])
+        return self._observation(state), reward, terminated, truncated, self._info(info, rewards)
+
+    def action_masks(self) -> np.ndarray:
+        """Flat ``[M * (N + 1)]`` boolean mask (sensor 0's actions first)."""
+        return self.env.action_masks()
+
+
+class SharedPolicyVecEnv(VecEnv):
+    """Fans a VecEnv of ``n`` :class:`CopyEnv` copies (agents observation) out into ``n * M``
+    single-agent entries for a parameter-shared policy (module docstring)."""
+
+    def __init__(self, copies: VecEnv, num_agents: int, num_actions: int) -> None:
+        self.copies = copies
+        self.num_agents = num_agents
+        stacked = copies.observation_space
+        observation_space = gymnasium.spaces.Box(
+            stacked.low[0], stacked.high[0], stacked.shape[1:], np.float32
+        )
+        super().__init__(
+            copies.num_envs * num_agents, observation_space, gymnasium.spaces.Discrete(num_actions)
+        )
+        self._actions: np.ndarray | None = None
+
+    def _flat(self, stacked: np.ndarray) -> np.ndarray:
+        return stacked.reshape(self.num_envs, *stacked.shape[2:])
+
+    def reset(self) -> np.ndarray:
+        obs = self.copies.reset()
+        self.reset_infos = [
+            dict(info) for info in self.copies.reset_infos for _ in range(self.num_agents)
+        ]
+        return self._flat(obs)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        actions = np.asarray(actions).reshape(self.copies.num_envs, self.num_agents)
+        self.copies.step_async(actions)
+
+    def step_wait(self):
+        obs, _, dones, copy_infos = self.copies.step_wait()
+        rewards = np.concatenate([info["agent_rewards"] for info in copy_infos]).astype(np.float32)
+        infos = []
+        for info in copy_infos:
+            terminal = info.get("terminal_observation")
+            for m in range(self.num_agents):
+                entry = {
+                    "TimeLimit.truncated": info.get("TimeLimit.truncated", False),
+                    **{key: info[key] for key in EPISODE_KEYS},
+                }
+                if terminal is not None:
+                    entry["terminal_observation"] = terminal[m]
+                if m == 0 and "episode" in info:
+                    entry["episode"] = info["episode"]
+                infos.append(entry)
+        return self._flat(obs), rewards, np.repeat(dones, self.num_agents), infos
+
+    # -- masks, seeds, attributes ---------------------------------------------------------
+
+    def action_masks(self) -> np.ndarray:
+        """``[n * M, N + 1]`` boolean masks, entry ``i * M + m`` = agent ``m`` of copy ``i``."""
+        flat = np.stack(self.copies.env_method("action_masks"))
+        return flat.reshape(self.num_envs, -1)
+
+    def _copy_indices(self, indices) -> list[int]:
+        return [i // self.num_agents for i in self._get_indices(indices)]
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
+        if method_name == "action_masks" and not method_args and not method_kwargs:
+            masks = self.action_masks()
+            return [masks[i] for i in self._get_indices(indices)]
+        results = self.copies.env_method(method_name, *method_args, **method_kwargs)
+        return [results[c] for c in self._copy_indices(indices)]
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        values = self.copies.get_attr(attr_name)
+        return [values[c] for c in self._copy_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        self.copies.set_attr(attr_name, value, sorted(set(self._copy_indices(indices))))
+
+    def has_attr(self, attr_name: str) -> bool:
+        return attr_name == "action_masks" or self.copies.has_attr(attr_name)
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        wrapped = self.copies.env_is_wrapped(wrapper_class)
+        return [wrapped[c] for c in self._copy_indices(indices)]
+
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
+        """Copy ``i`` gets ``seed + i`` at its next reset; returns one seed per entry."""
+        seeds = self.copies.seed(seed)
+        return [seeds[c] for c in self._copy_indices(None)]
+
+    def set_options(self, options=None) -> None:
+        self.copies.set_options(options)
+
+    def get_images(self):
+        return self.copies.get_images()
+
+    def close(self) -> None:
+        self.copies.close()
+
+
+def _copy_factory(scenario: dict, observation: str, agent_id: bool):
+    def make() -> Monitor:
+        penv = parallel_env(scenario, catalogue_view=False)
+        return Monitor(
+            CopyEnv(CentralisedTasker(penv), observation, agent_id), info_keywords=EPISODE_KEYS
+        )
+
+    return make
+
+
+def make_vec_env(
+    scenario: str | Scenario | Mapping,
+    *,
+    scheme: str,
+    n_envs: int = 1,
+    seed: int = 0,
+    overrides: Mapping[str, Any] | None = None,
+    agent_id: bool = False,
+    subprocess: bool = False,
+) -> VecEnv:
+    """A Stable-Baselines3 ``VecEnv`` of ``n_envs`` copies of ``scenario`` (module docstring).
+
+    >>> vec = make_vec_env("action_masking_study_corrected", scheme="decentralised", n_envs=2,
+    ...                    overrides={"targets.count": 10})
+    >>> observations = vec.reset()
+    >>> vec.num_envs, observations.shape, vec.action_masks().shape
+    (6, (6, 70), (6, 11))
+    >>> vec.close()
+    """
+    if scheme not in SCHEMES:
+        raise ValueError(f"scheme must be one of {', '.join(SCHEMES)}, got {scheme!r}")
+    if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
+        raise ValueError(f"n_envs must be an integer >= 1, got {n_envs!r}")
+    if agent_id and scheme == "centralised":
+        raise ValueError("agent_id applies to the decentralised scheme only")
+    resolved = load_scenario(scenario, dict(overrides) if overrides else None)
+    observation = "state" if scheme == "centralised" else "agents"
+    factory = _copy_factory(resolved.to_dict(), observation, agent_id)
+    fns = [factory for _ in range(n_envs)]
+    copies: VecEnv = SubprocVecEnv(fns) if subprocess else DummyVecEnv(fns)
+    vec = (
+        copies
+        if scheme == "centralised"
+        else SharedPolicyVecEnv(copies, resolved.num_sensors, resolved.num_targets + 1)
+    )
+    vec.seed(seed)
+    return vec
