@@ -255,6 +255,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             subprocess=args.subprocess,
             checkpoint_every=args.checkpoint_every,
             threads=args.threads,
+            net=args.net,
         )
         result = train(
             config,
@@ -390,6 +391,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="environment steps to train (default: the preset's budget, else 100000)",
     )
     tr.add_argument("--n-envs", type=_positive_int, default=1, help="copies of the world")
+    tr.add_argument("--net", default="mlp", help="policy network: mlp (default)")
     tr.add_argument("--out", required=True, metavar="DIR", help="output directory")
     tr.add_argument(
         "--hyper",

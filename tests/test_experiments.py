@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -257,3 +258,47 @@ def test_cli_usage_errors(argv, phrase, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main(argv) == 2
     assert phrase in capsys.readouterr().err
+
+
+FAILING = """
+from policies import GreedyPolicy
+
+
+class FailsLate(GreedyPolicy):
+    name = "fails_late"
+
+    def act(self, observation, mask, info):
+        if info["step"] == 5 and info["sensor"] == 0:
+            raise RuntimeError("boom")
+        return super().act(observation, mask, info)
+"""
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_failing_policy_stops_compare_naming_its_episode(tmp_path, monkeypatch, capsys, workers):
+    (tmp_path / "failing_policies.py").write_text(FAILING)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    out = tmp_path / "run"
+    argv = ["compare", "action_masking_study", "--set", "targets.count=8", "--set",
+            "horizon_steps=12", "--policies", "greedy,failing_policies:FailsLate", "--scheme",
+            "decentralised", "--episodes", "3", "--seed", "4", "--workers", str(workers),
+            "--quiet", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert re.search(
+        r"policy 'failing_policies:FailsLate' \(decentralised\) failed in episode ([0-2]) "
+        r"\(environment seed [4-6]\): RuntimeError: boom",
+        err,
+    )
+    assert "finished episodes are kept" in err
+    kept = {r["policy"] for r in records(out)}
+    assert "greedy" in kept and "failing_policies:FailsLate" not in kept
+    assert len([r for r in records(out) if r["policy"] == "greedy"]) == 3
+
+
+def test_nothing_to_run_is_a_usage_error(capsys, tmp_path):
+    argv = ["compare", "action_masking_study", "--policies", "coordinated_greedy", "--scheme",
+            "decentralised", "--out", str(tmp_path / "x")]  # fmt: skip
+    assert main(argv) == 2
+    assert "centralised only" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()

@@ -8,6 +8,7 @@ import itertools
 import numpy as np
 import pytest
 
+import ssa_marl
 from policies import (
     POLICIES,
     CatalogueView,
@@ -15,8 +16,10 @@ from policies import (
     ForecastGreedyPolicy,
     GreedyPolicy,
     NullPolicy,
+    PolicyError,
     RandomPolicy,
     make_policy,
+    parse_spec,
 )
 from ssa_marl.experiments import run_episode
 from ssa_marl.scenario import load_scenario
@@ -164,3 +167,73 @@ def test_greedy_beats_random_beats_null(name, overrides):
     scenario = load_scenario(name, {**small, **overrides})
     greedy, random, null = (median_final_trace(scenario, p) for p in ("greedy", "random", "null"))
     assert greedy < random < null
+
+
+def test_heuristics_decide_from_a_raw_parallel_env_step():
+    """What the env gives is enough: infos carry the catalogue view and the sensor index."""
+    env = ssa_marl.parallel_env("action_masking_study_corrected", **{"targets.count": 30})
+    observations, infos = env.reset(seed=2)
+    for name in ("greedy", "forecast_greedy", "random", "null"):
+        policy = make_policy(name)
+        for agent in env.agents:
+            obs = observations[agent]
+            action = policy.act(obs["observation"], obs["action_mask"] > 0, infos[agent])
+            assert obs["action_mask"][action]
+    greedy = GreedyPolicy()
+    for _ in range(5):  # let the traces differ (they start equal)
+        observations, _, _, _, infos = env.step(
+            {a: int(np.flatnonzero(observations[a]["action_mask"])[-1]) for a in env.agents}
+        )
+    sensor = infos["sensor_1"]["sensor"]
+    visible = np.flatnonzero(env.mask[1:, sensor])
+    best = visible[np.argmax(env.world.trace_pos_km2[visible])] + 1
+    obs = observations["sensor_1"]
+    assert greedy.act(obs["observation"], obs["action_mask"] > 0, infos["sensor_1"]) == best
+    tasker = ssa_marl.CentralisedTasker(env)
+    state, info = tasker.reset(seed=2)
+    joint = CoordinatedGreedyPolicy().act_joint(state, tasker.action_masks().reshape(3, -1), info)
+    assert tasker.action_masks().reshape(3, -1)[np.arange(3), joint].all()
+
+
+SCALED = '''
+import numpy as np
+from policies import Policy
+
+
+class Scaled(Policy):
+    """Greedy on trace ** power; fails at step fail_at (for the compare failure test)."""
+
+    name = "scaled"
+
+    def __init__(self, power=1.0, fail_at=None):
+        super().__init__()
+        self.power, self.fail_at = power, fail_at
+
+    def act(self, observation, mask, info):
+        if self.fail_at is not None and info["step"] == self.fail_at:
+            raise RuntimeError("boom")
+        values = np.where(mask[1:], info["view"].trace_pos_km2 ** self.power, -np.inf)
+        return int(np.argmax(np.concatenate([[1e-300 if mask[0] else -np.inf], values])))
+'''
+
+
+@pytest.fixture
+def user_module(tmp_path, monkeypatch):
+    (tmp_path / "my_policies.py").write_text(SCALED)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    return "my_policies:Scaled"
+
+
+def test_policy_specs_take_arguments(user_module):
+    assert parse_spec("sb3:runs/a?deterministic=false&threads=2") == (
+        "sb3:runs/a",
+        {"deterministic": False, "threads": 2},
+    )
+    policy = make_policy(f"{user_module}?power=2&fail_at=7")
+    assert (policy.power, policy.fail_at) == (2, 7)
+    with pytest.raises(PolicyError, match=r"bad arguments \['colour'\]"):
+        make_policy(f"{user_module}?colour=red")
+    with pytest.raises(PolicyError, match="not key=value"):
+        make_policy(f"{user_module}?power")
+    with pytest.raises(PolicyError, match="bad arguments"):
+        make_policy("greedy?x=1")

@@ -23,6 +23,9 @@ from typing import Any
 from policies.sb3 import ALGORITHMS
 from ssa_marl.training.vec_env import SCHEMES
 
+NETWORKS = ("mlp",)
+"""Policy networks: ``mlp`` is SB3's ``MlpPolicy`` (``net_arch``, ``activation``)."""
+
 
 class TrainingError(ValueError):
     """Bad training arguments, or an output directory of another run."""
@@ -162,8 +165,11 @@ class TrainConfig:
     subprocess: bool = False  # step the copies in worker processes
     checkpoint_every: int | None = None  # environment steps; None: 10 checkpoints per run
     threads: int = 1  # torch threads
+    net: str = "mlp"  # the policy network (NETWORKS)
 
     def __post_init__(self) -> None:
+        if self.net not in NETWORKS:
+            raise TrainingError(f"--net must be one of {', '.join(NETWORKS)}, got {self.net!r}")
         if self.scheme not in SCHEMES:
             raise TrainingError(
                 f"--scheme must be one of {', '.join(SCHEMES)}, got {self.scheme!r}"
@@ -192,7 +198,7 @@ class TrainConfig:
         """The settings (besides the resolved scenario) that a resumed run must share with the
         original: not the budget, the checkpoint interval, threads or processes."""
         data = {key: getattr(self, key) for key in IDENTITY_KEYS if key != "scenario"}
-        return {**data, "net": "mlp", "hyper": self.resolved_hyper}
+        return {**data, "hyper": self.resolved_hyper}
 
 
 IDENTITY_KEYS = ("scenario", "scheme", "algo", "net", "hyper", "preset", "agent_id", "seed",

@@ -231,7 +231,8 @@ class _RunCallback(BaseCallback):
 # -- the run -----------------------------------------------------------------------------------
 
 
-def _build_model(config: TrainConfig, vec, seed: int):
+def build_model(config: TrainConfig, vec, seed: int):
+    """A new model of ``config`` on ``vec`` (MlpPolicy with the resolved hyper-parameters)."""
     hyper = dict(config.resolved_hyper)
     activation = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[hyper.pop("activation")]
     net_arch = hyper.pop("net_arch")
@@ -294,7 +295,7 @@ def train(
         model = algorithm_class(config.algo).load(checkpoint, env=vec, device="cpu")
         vec.seed(config.seed + model.num_timesteps)  # fresh episodes, not the first ones again
     else:
-        model = _build_model(config, vec, config.seed)
+        model = build_model(config, vec, config.seed)
     start_steps = model.num_timesteps // entries
     save_record(start_steps)
     model.set_logger(
@@ -325,6 +326,9 @@ def train(
             callback.bar.close()
         vec.close()
     env_steps = model.num_timesteps // entries
+    found = checkpoints(out)
+    if not found or found[-1][0] < env_steps:  # --resume of a finished run starts here
+        callback.save_checkpoint()
     model.save(out / MODEL_FILE)
     save_record(env_steps, "finished")
     write_learning_curve(out)
