@@ -19,12 +19,13 @@ $(VENV)/.installed-demo: $(BIN)/python pyproject.toml
 	$(BIN)/pip install -e '.[plot]'
 	touch $@
 
-# The main job: every benchmark policy in both schemes on the action masking study, paired
-# Monte Carlo (10 episodes each), ending with the path of the report.
+# The main job: every benchmark policy in both schemes on the corrected action masking study
+# (a consistent filter; the dissertation's own parameters: `make reproduce`), paired Monte Carlo
+# (10 episodes each), ending with the path of the report.
 DEMO_POLICIES := random,greedy,coordinated_greedy,forecast_greedy,null
 demo: $(VENV)/.installed-demo
-	$(BIN)/ssa-marl compare action_masking_study --policies $(DEMO_POLICIES) --scheme both \
-		--episodes 10 --seed 0 --workers 2 --out runs/demo
+	$(BIN)/ssa-marl compare action_masking_study_corrected --policies $(DEMO_POLICIES) \
+		--scheme both --episodes 10 --seed 0 --workers 2 --out runs/demo
 
 test: $(VENV)/.installed-dev
 	$(BIN)/ruff check .

@@ -395,3 +395,19 @@ def test_sb3_errors_name_both_sides(trained, capsys, tmp_path):
     assert "centralised only" in capsys.readouterr().err
     assert main(["run", MASKING, "--policy", f"sb3:{tmp_path / 'nothing'}"]) == 2
     assert "not found" in capsys.readouterr().err
+
+
+def test_ppo_through_supersuit_on_the_default_env():
+    """The stock supersuit recipe: unmasked PPO samples are refused (null), never an error."""
+    supersuit = pytest.importorskip("supersuit")
+    penv = ssa_marl.parallel_env(overrides=SMALL)
+    flat = supersuit.observation_lambda_v0(
+        penv, lambda obs, _space: obs["observation"], lambda space: space["observation"]
+    )
+    vec = supersuit.pettingzoo_env_to_vec_env_v1(flat)
+    vec = supersuit.concat_vec_envs_v1(vec, 2, num_cpus=0, base_class="stable_baselines3")
+    model = PPO("MlpPolicy", vec, n_steps=32, batch_size=32, n_epochs=1)
+    model.learn(total_timesteps=256)
+    actions, _ = model.predict(vec.reset())
+    assert actions.shape == (6,) and np.all((actions >= 0) & (actions <= 10))
+    vec.close()

@@ -19,6 +19,7 @@ own counter counts one per VecEnv entry, i.e. ``M`` per environment step when de
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import os
 import platform
@@ -231,6 +232,19 @@ class _RunCallback(BaseCallback):
 # -- the run -----------------------------------------------------------------------------------
 
 
+@contextlib.contextmanager
+def _no_distribution_validation():
+    """torch.distributions' argument checks off while training: SB3 builds its distributions
+    from network logits, and the checks cost 20-45 % of a training step here
+    (benchmarks/train_throughput.py)."""
+    previous = torch.distributions.Distribution._validate_args
+    torch.distributions.Distribution.set_default_validate_args(False)
+    try:
+        yield
+    finally:
+        torch.distributions.Distribution.set_default_validate_args(previous)
+
+
 def build_model(config: TrainConfig, vec, seed: int):
     """A new model of ``config`` on ``vec`` (MlpPolicy with the resolved hyper-parameters)."""
     hyper = dict(config.resolved_hyper)
@@ -311,11 +325,12 @@ def train(
     t0 = time.perf_counter()
     try:
         if start_steps < config.timesteps:
-            model.learn(
-                total_timesteps=config.timesteps * entries,
-                callback=callback,
-                reset_num_timesteps=checkpoint is None,
-            )
+            with _no_distribution_validation():
+                model.learn(
+                    total_timesteps=config.timesteps * entries,
+                    callback=callback,
+                    reset_num_timesteps=checkpoint is None,
+                )
     except KeyboardInterrupt:
         callback.model = model
         saved = callback.save_checkpoint()
