@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 import ssa_marl
+from ssa_marl.experiments import run_episode
 from ssa_marl.features import FEATURES
 from ssa_marl.rewards import credited_information_gain
+from ssa_marl.scenario import bundled_scenarios, load_scenario
 from ssa_marl.scenario.schema import (
     CATALOGUE_FEATURES,
     DISSERTATION_SCALE,
@@ -258,3 +260,23 @@ def test_information_gain_is_credited_once_per_target():
     gains = credited_information_gain(env.last_events)
     assert gains[0] > 0 and gains[1] == 0 and gains[2] == 0
     assert gains[0] == env.last_events.information_gain_nats[target]
+
+
+CORRECTED = sorted(name for name in bundled_scenarios() if name.endswith("_corrected"))
+
+
+@pytest.mark.parametrize("policy", ["null", "random", "greedy"])
+@pytest.mark.parametrize("name", CORRECTED)
+def test_corrected_scenarios_observe_values_of_order_one(name, policy):
+    """As bundled, over a whole episode: every observation entry finite and at most 1e3 in
+    magnitude (null lets every covariance grow the most)."""
+    largest = [0.0]
+
+    def track(env, _actions):
+        values = np.concatenate([env.state(), env.agent_observations().ravel()])
+        assert np.isfinite(values).all()
+        largest[0] = max(largest[0], float(np.abs(values).max()))
+
+    scenario = load_scenario(name)
+    run_episode(scenario, policy, "decentralised", seed=3, on_step=track)
+    assert 0.5 < largest[0] <= 1e3

@@ -411,3 +411,37 @@ def test_ppo_through_supersuit_on_the_default_env():
     actions, _ = model.predict(vec.reset())
     assert actions.shape == (6,) and np.all((actions >= 0) & (actions <= 10))
     vec.close()
+
+
+def test_ctrl_c_on_the_cli_leaves_a_usable_checkpoint(tmp_path):
+    """SIGINT to a running `ssa-marl train`: exit 130, status interrupted, a loadable checkpoint
+    from which --resume continues."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    argv = [sys.executable, "-m", "ssa_marl.cli", "train", MASKING, "--scheme", "centralised",
+            "--set", "targets.count=10", "--set", "horizon_steps=20", "--timesteps", "200000",
+            "--hyper", "rollout_steps=64", "--hyper", "batch_size=64", "--hyper", "n_epochs=1",
+            "--quiet", "--out", str(out)]  # fmt: skip
+    process = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not (out / "progress.csv").exists() and time.monotonic() < deadline:
+        time.sleep(0.2)  # training is under way once the first update is logged
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    assert "resume with the same command and --resume" in err
+    record = yaml.safe_load((out / "train.yaml").read_text())
+    assert record["status"] == "interrupted"
+    (steps, path), *_ = reversed(checkpoints(out))
+    assert steps == record["env_steps"] > 0
+    MaskablePPO.load(path)
+    resumed = subprocess.run(
+        [*argv[:argv.index("200000")], str(steps + 64), *argv[argv.index("200000") + 1 :],
+         "--resume"], capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"resumed from {path}" in resumed.stdout
