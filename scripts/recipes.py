@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -101,9 +100,8 @@ def paired(episodes: list[dict], a: str, b: str, metric: str, better: str) -> tu
 
 def run(recipe: Recipe, out: Path, episodes: int, eval_seed: int, workers: int) -> dict:
     model_dir = out / recipe.name / "model"
-    t0 = time.perf_counter()
     result = train(recipe.config(), model_dir, resume=model_dir.exists(), progress=True)
-    wall = time.perf_counter() - t0 if result.wall_time_s else None
+    wall = None if result.already_finished or result.resumed_from else result.wall_time_s
     shutil.copy(model_dir / CURVE_FILE, REPO / "docs" / "figures" / f"recipe_{recipe.name}.png")
     scenario = load_scenario(recipe.scenario, recipe.overrides or None)
     deterministic, stochastic = f"sb3:{model_dir}", f"sb3:{model_dir}?deterministic=false"

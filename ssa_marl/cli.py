@@ -269,7 +269,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     except TrainingInterrupted as exc:
         print(f"{exc}\nresume with the same command and --resume", file=sys.stderr)
         return 130
-    if result.wall_time_s == 0.0:
+    if result.already_finished:
         print(f"{args.out} already holds this finished run ({result.env_steps} steps)")
     else:
         print(

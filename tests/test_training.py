@@ -211,7 +211,7 @@ def test_resume_continues_and_other_configurations_are_refused(tmp_path):
     train(small_config(timesteps=64), out, progress=False)
     with pytest.raises(TrainingError, match=r"another configuration.*gamma"):
         train(small_config(hyper={**TINY_HYPER, "gamma": 0.5}), out, progress=False)
-    assert train(small_config(timesteps=64), out, progress=False).wall_time_s == 0.0  # done
+    assert train(small_config(timesteps=64), out, progress=False).already_finished
     result = train(small_config(timesteps=192), out, resume=True, progress=False)
     assert result.resumed_from is not None and result.env_steps >= 192
     rows = (out / "progress.csv").read_text().splitlines()[1:]

@@ -82,38 +82,27 @@ DEFAULT_HYPER: dict[str, Any] = {
 }
 """Our defaults (docs/training.md: the recipes that learn)."""
 
+_RLLIB_PPO = {
+    # Tables 3.5 / 5.10 (RLlib PPO: train batch 4000, SGD minibatch 128, clip 0.3, gamma 0.9)
+    # and RLlib's defaults for the rest: 30 SGD iterations, lambda 1, no entropy bonus.
+    "clip_range": 0.3,
+    "gamma": 0.9,
+    "rollout_steps": 4000,
+    "batch_size": 128,
+    "n_epochs": 30,
+    "gae_lambda": 1.0,
+    "ent_coef": 0.0,
+    "vf_coef": 1.0,
+}
 PRESETS: dict[str, dict[str, Any]] = {
-    # Tables 3.4-3.5 (RLlib PPO: train batch 4000, SGD minibatch 128; RLlib's defaults for the
-    # rest: 30 SGD iterations, lambda 1, no entropy bonus).
-    "dissertation_ch3": {
-        "net_arch": [450],
-        "activation": "tanh",
-        "clip_range": 0.3,
-        "gamma": 0.9,
-        "learning_rate": 1.0e-5,
-        "rollout_steps": 4000,
-        "batch_size": 128,
-        "n_epochs": 30,
-        "gae_lambda": 1.0,
-        "ent_coef": 0.0,
-        "vf_coef": 1.0,
-    },
+    # Table 3.4: FC [450], tanh; Table 3.5: learning rate 1e-5.
+    "dissertation_ch3": {**_RLLIB_PPO, "net_arch": [450], "activation": "tanh",
+                         "learning_rate": 1.0e-5},
     # Tables 5.9-5.10, one point of the grid (lr 1e-5, tanh, FC [250, 100]); the LSTM layer
     # comes with the recurrent algorithm.
-    "dissertation_ch5": {
-        "net_arch": [250, 100],
-        "activation": "tanh",
-        "clip_range": 0.3,
-        "gamma": 0.9,
-        "learning_rate": 1.0e-5,
-        "rollout_steps": 4000,
-        "batch_size": 128,
-        "n_epochs": 30,
-        "gae_lambda": 1.0,
-        "ent_coef": 0.0,
-        "vf_coef": 1.0,
-    },
-}
+    "dissertation_ch5": {**_RLLIB_PPO, "net_arch": [250, 100], "activation": "tanh",
+                         "learning_rate": 1.0e-5},
+}  # fmt: skip
 PRESET_TIMESTEPS = {"dissertation_ch3": 200 * 4000, "dissertation_ch5": 20 * 4000}
 """The dissertation's budgets (training iterations x batch), in environment steps."""
 

@@ -70,9 +70,10 @@ class TrainingInterrupted(KeyboardInterrupt):
 class TrainResult:
     out: Path
     model: Path
-    env_steps: int
-    wall_time_s: float
-    resumed_from: Path | None
+    env_steps: int  # done in total
+    wall_time_s: float  # of this call
+    resumed_from: Path | None  # the checkpoint this call continued
+    already_finished: bool = False  # nothing to do: the same run had finished
 
 
 # -- the run directory ------------------------------------------------------------------------
@@ -279,7 +280,7 @@ def train(
     identity = {"scenario": scenario.to_dict(), **config.identity()}
     checkpoint, old = prepare_run_dir(out, identity, resume)
     if old is not None and old.get("status") == "finished" and not resume:
-        return TrainResult(out, out / MODEL_FILE, int(old["env_steps"]), 0.0, None)
+        return TrainResult(out, out / MODEL_FILE, int(old["env_steps"]), 0.0, None, True)
     out.mkdir(parents=True, exist_ok=True)
     record = {
         **identity,
