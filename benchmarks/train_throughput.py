@@ -17,6 +17,7 @@ import torch
 
 import ssa_marl
 from policies.sb3 import algorithm_class
+from ssa_marl.scenario import load_scenario
 from ssa_marl.training import make_vec_env
 from ssa_marl.training.config import TrainConfig
 from ssa_marl.training.train import build_model
@@ -57,7 +58,7 @@ def raw_vec_env(scheme: str, n_envs: int, steps: int) -> float:
 def training(algo: str, scheme: str, n_envs: int, steps: int) -> float:
     config = TrainConfig(SCENARIO, scheme, algo=algo, n_envs=n_envs, timesteps=steps)
     vec = make_vec_env(SCENARIO, scheme=scheme, n_envs=n_envs)
-    model = build_model(config, vec, seed=0)
+    model = build_model(config, vec, 0, load_scenario(SCENARIO))
     entries = 3 if scheme == "decentralised" else 1
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps * entries)

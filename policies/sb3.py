@@ -10,7 +10,9 @@ scenario, scheme, algorithm, hyper-parameters, seeds and versions) and ``DIR/che
   centralised one it decides every sensor from ``info["agent_observations"]``;
 * a model trained **centralised** (the joint ``MultiDiscrete`` action) runs only centralised;
 * a scenario whose observation settings or spaces differ from the training run's is refused
-  with a :class:`~policies.base.PolicyError` naming both.
+  with a :class:`~policies.base.PolicyError` naming both; a ``target_scoring`` network runs at
+  any catalogue size (only the observation settings, and the number of sensors where its inputs
+  depend on it, must match).
 
 Actions are chosen from the policy network's logits with the mask applied (masked logits set to
 ``-inf``): ``deterministic=true`` (the default) takes the most probable allowed action,
@@ -111,9 +113,9 @@ def policy_logits(policy, observations: np.ndarray) -> np.ndarray:
     """Raw action logits ``[B, sum of action sizes]`` of an SB3 actor-critic policy."""
     import torch
 
-    if hasattr(policy, "action_logits"):  # networks of ours expose their logits directly
+    if hasattr(policy, "action_logits"):  # ours, at any catalogue size: no space check
         with torch.no_grad():
-            return policy.action_logits(policy.obs_to_tensor(observations)[0]).cpu().numpy()
+            return policy.action_logits(observations).cpu().numpy()
     with torch.no_grad():
         obs, _ = policy.obs_to_tensor(observations)
         features = policy.extract_features(obs)
@@ -155,6 +157,11 @@ class SB3Policy(Policy):
     def centralised_only(self) -> bool:
         return self.run.scheme == "centralised"
 
+    @property
+    def size_free(self) -> bool:
+        """Whether the network runs at any catalogue size (``--net target_scoring``)."""
+        return self.run.config.get("net", "mlp") == "target_scoring"
+
     # -- compatibility ------------------------------------------------------------------------
 
     def expected_spaces(self, scenario) -> tuple[tuple[int, ...], list[int]]:
@@ -183,7 +190,19 @@ class SB3Policy(Policy):
             problems.append(
                 f"observation settings: trained with {trained_obs}, the scenario has {given_obs}"
             )
-        if (model_obs, model_actions) != (obs_shape, actions):
+        if self.size_free:  # the same weights score any number of targets
+            trained_sensors = len(trained.get("sensors", {}).get("sites", []))
+            needs_sensors = (
+                self.run.scheme == "centralised"
+                or self.run.agent_id
+                or ((trained_obs or {}).get("share_other_sensors", False))
+            )
+            if needs_sensors and trained_sensors != scenario.num_sensors:
+                problems.append(
+                    f"sensors: trained with M = {trained_sensors}, the scenario has M = "
+                    f"{scenario.num_sensors} (this model's inputs depend on M)"
+                )
+        elif (model_obs, model_actions) != (obs_shape, actions):
             t_sensors = len(trained.get("sensors", {}).get("sites", [])) or "?"
             t_targets = trained.get("targets", {}).get("count", "?")
             problems.append(

@@ -29,7 +29,9 @@ Observation space
     scale, transform, ``share_other_sensors``; see ``docs/environment.md``). ``state()`` /
     ``state_space`` give the global observation (every catalogue feature and every sensor's
     column) for centralised training; ``agent_observations()`` the ``[M, D]`` stack of the
-    agents' vectors. ``infos[agent]["action_mask"]`` repeats the mask.
+    agents' vectors; ``observation_layout()`` / ``state_layout()`` say which positions belong to
+    which target (for networks that score targets with shared weights).
+    ``infos[agent]["action_mask"]`` repeats the mask.
 
 Action masks
     The ``masks`` section selects the layers ``visibility`` (Eq. 3.8 / 5.16), ``wasted_action``
@@ -287,6 +289,17 @@ class SSAParallelEnv(ParallelEnv):
         if self._global_state is None:
             raise RuntimeError("call reset() first")
         return self._global_state
+
+    def observation_layout(self, agent_id: bool = False):
+        """Which positions of an agent's ``"observation"`` vector belong to which target, and
+        which to none (:class:`~ssa_marl.features.ObservationLayout`; ``agent_id``: of the
+        vector followed by the one-hot sensor id)."""
+        return self._builder.agent_layout(agent_id)
+
+    def state_layout(self):
+        """The :class:`~ssa_marl.features.ObservationLayout` of ``state()`` (one view per
+        sensor)."""
+        return self._builder.state_layout()
 
     def agent_observations(self) -> np.ndarray:
         """``[M, D]`` float32: row ``m`` is agent ``sensor_m``'s ``"observation"`` vector."""

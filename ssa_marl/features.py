@@ -123,6 +123,35 @@ FEATURES: dict[str, Feature] = {
 """The feature registry; its names and order are those of the scenario schema (tested)."""
 
 
+@dataclass(frozen=True)
+class ObservationLayout:
+    """Where each target's values sit in a flat observation vector, for networks that score
+    targets with shared weights (``ObservationBuilder.agent_layout`` / ``state_layout``).
+
+    ``C`` views ("columns"): 1 for an agent's observation (its own decision), ``M`` for the
+    global state (one per sensor). For view ``c``, target ``n`` is described by the ``F``
+    values ``x[target_index[c, n]]`` (its catalogue features, then its entries in the sensor
+    columns the view sees); ``x[context_index[c]]`` are the ``E`` values of the view that belong
+    to no target (the null action's mask entry, the one-hot sensor id). Names say which is which:
+    ``covariance_diagonals[3]`` is diag(P)[3], ``visibility@1`` the next sensor's column.
+    """
+
+    size: int  # length of the flat vector
+    num_targets: int  # N
+    target_index: np.ndarray  # [C, N, F] int positions in the vector
+    context_index: np.ndarray  # [C, E] int positions in the vector
+    feature_names: tuple[str, ...]  # F
+    context_names: tuple[str, ...]  # E
+
+    def targets(self, x: np.ndarray) -> np.ndarray:
+        """``x [..., size]`` -> ``[..., C, N, F]``."""
+        return x[..., self.target_index]
+
+    def context(self, x: np.ndarray) -> np.ndarray:
+        """``x [..., size]`` -> ``[..., C, E]``."""
+        return x[..., self.context_index]
+
+
 class ObservationBuilder:
     """Turns a world state and its mask into per-agent observations and the global state.
 
@@ -133,6 +162,7 @@ class ObservationBuilder:
     def __init__(self, config: Observation, num_targets: int, num_sensors: int) -> None:
         self.config = config
         self.num_sensors = num_sensors
+        self._num_targets = num_targets
         factors = config.scale_factors()
         self.catalogue = [
             (FEATURES[n], factors[n]) for n in config.features if not FEATURES[n].per_sensor
@@ -178,3 +208,65 @@ class ObservationBuilder:
             out.append((f.name, start, start + self._widths[f.name]))
             start += self._widths[f.name]
         return out
+
+    def _catalogue_layout(self) -> tuple[list[np.ndarray], list[str]]:
+        """Per-target positions ``[N, k]`` and names of the catalogue features."""
+        n = self._num_targets
+        parts, names, start = [], [], 0
+        for f, _ in self.catalogue:
+            width = self._widths[f.name] // n
+            parts.append(start + np.arange(n * width).reshape(n, width))
+            names += [f"{f.name}[{i}]" for i in range(width)] if width > 1 else [f.name]
+            start += self._widths[f.name]
+        return parts, names
+
+    def _column_layout(self, start: int, suffix: str):
+        """Per-target positions ``[N, k]``, names and context positions of one sensor column
+        starting at ``start``."""
+        n = self._num_targets
+        parts, names, context, context_names = [], [], [], []
+        for f, _ in self.sensor:
+            if f.name == "action_mask":
+                context.append(start)
+                context_names.append(f"action_mask[null]{suffix}")
+                parts.append((start + 1 + np.arange(n))[:, None])
+            else:
+                parts.append((start + np.arange(n))[:, None])
+            names.append(f.name + suffix)
+            start += self._widths[f.name]
+        return parts, names, context, context_names
+
+    def _layout(self, columns: list[list[int]], size: int, extra: list[tuple[int, str]] = ()):
+        cat_parts, cat_names = self._catalogue_layout()
+        target_index, context_index = [], []
+        for starts in columns:  # one view: the column starts it sees, own first
+            parts, names, ctx, ctx_names = list(cat_parts), list(cat_names), [], []
+            for k, start in enumerate(starts):
+                p, nm, c, cn = self._column_layout(start, "" if k == 0 else f"@{k}")
+                parts, names, ctx, ctx_names = parts + p, names + nm, ctx + c, ctx_names + cn
+            target_index.append(np.concatenate(parts, axis=1))
+            context_index.append(ctx + [pos for pos, _ in extra])
+            ctx_names += [name for _, name in extra]
+        return ObservationLayout(
+            size=size,
+            num_targets=self._num_targets,
+            target_index=np.stack(target_index).astype(np.int64),
+            context_index=np.array(context_index, dtype=np.int64).reshape(len(columns), -1),
+            feature_names=tuple(names),
+            context_names=tuple(ctx_names),
+        )
+
+    def agent_layout(self, agent_id: bool = False) -> ObservationLayout:
+        """Layout of one agent's observation (``C = 1``); with ``agent_id`` followed by the
+        one-hot sensor id (``M`` context values), as the training vector envs give it."""
+        seen = self.num_sensors if self.config.share_other_sensors else 1
+        starts = [self.catalogue_size + k * self.column_size for k in range(seen)]
+        size = self.agent_size
+        extra = [(size + m, f"agent_id[{m}]") for m in range(self.num_sensors)] if agent_id else []
+        return self._layout([starts], size + len(extra), extra)
+
+    def state_layout(self) -> ObservationLayout:
+        """Layout of the global state (``C = M``: view ``m`` sees the catalogue and sensor
+        ``m``'s column)."""
+        columns = [[self.catalogue_size + m * self.column_size] for m in range(self.num_sensors)]
+        return self._layout(columns, self.state_size)

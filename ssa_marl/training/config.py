@@ -23,8 +23,11 @@ from typing import Any
 from policies.sb3 import ALGORITHMS
 from ssa_marl.training.vec_env import SCHEMES
 
-NETWORKS = ("mlp",)
-"""Policy networks: ``mlp`` is SB3's ``MlpPolicy`` (``net_arch``, ``activation``)."""
+NETWORKS = ("mlp", "target_scoring")
+"""Policy networks: ``mlp`` is SB3's ``MlpPolicy`` over the flat observation;
+``target_scoring`` scores every target with one shared network
+(:class:`~ssa_marl.training.networks.TargetScoringPolicy`; ``net_arch`` sizes its per-target
+encoder). ``activation`` applies to both."""
 
 
 class TrainingError(ValueError):

@@ -37,7 +37,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import KVWriter, Logger, TensorBoardOutputFormat
 
 from policies.sb3 import CHECKPOINT_DIR, CONFIG_FILE, MODEL_FILE, algorithm_class
-from ssa_marl.scenario import load_scenario
+from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.training.config import IDENTITY_KEYS, TrainConfig, TrainingError
 from ssa_marl.training.vec_env import make_vec_env
 
@@ -246,21 +246,26 @@ def _no_distribution_validation():
         torch.distributions.Distribution.set_default_validate_args(previous)
 
 
-def build_model(config: TrainConfig, vec, seed: int):
-    """A new model of ``config`` on ``vec`` (MlpPolicy with the resolved hyper-parameters)."""
+def build_model(config: TrainConfig, vec, seed: int, scenario: Scenario):
+    """A new model of ``config`` on ``vec`` with the resolved hyper-parameters."""
     hyper = dict(config.resolved_hyper)
     activation = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[hyper.pop("activation")]
-    net_arch = hyper.pop("net_arch")
+    policy_kwargs = {"net_arch": hyper.pop("net_arch"), "activation_fn": activation}
     hyper.pop("rollout_steps")
     hyper["n_steps"] = config.n_steps()
+    policy: str | type = "MlpPolicy"
+    if config.net == "target_scoring":
+        from ssa_marl.training import networks
+
+        policy = {"ppo": networks.TargetScoringPPOPolicy}.get(
+            config.algo, networks.TargetScoringPolicy
+        )
+        view = "state" if config.scheme == "centralised" else "agent"
+        policy_kwargs["layout"] = networks.layout_spec(
+            scenario.observation, scenario.num_sensors, view, config.agent_id
+        )
     return algorithm_class(config.algo)(
-        "MlpPolicy",
-        vec,
-        policy_kwargs={"net_arch": net_arch, "activation_fn": activation},
-        seed=seed,
-        device="cpu",
-        verbose=0,
-        **hyper,
+        policy, vec, policy_kwargs=policy_kwargs, seed=seed, device="cpu", verbose=0, **hyper
     )
 
 
@@ -310,7 +315,7 @@ def train(
         model = algorithm_class(config.algo).load(checkpoint, env=vec, device="cpu")
         vec.seed(config.seed + model.num_timesteps)  # fresh episodes, not the first ones again
     else:
-        model = build_model(config, vec, config.seed)
+        model = build_model(config, vec, config.seed, scenario)
     start_steps = model.num_timesteps // entries
     save_record(start_steps)
     model.set_logger(

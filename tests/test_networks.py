@@ -1,0 +1,143 @@
+"""The per-target observation layout and the target-scoring network (the `train` extra for the
+network): positions, permutation equivariance, any catalogue size."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import ssa_marl
+
+MASKING = "action_masking_study_corrected"
+ENCODING = "environment_encoding_study_corrected"
+
+
+def world_observation(name, overrides, seed=2, steps=6):
+    env = ssa_marl.parallel_env(name, overrides=overrides)
+    observations, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(0)
+    for _ in range(steps):
+        observations, *_ = env.step(
+            {a: int(rng.choice(np.flatnonzero(observations[a]["action_mask"]))) for a in env.agents}
+        )
+    return env
+
+
+@pytest.mark.parametrize(
+    ("name", "overrides"),
+    [
+        (MASKING, {"targets.count": 7}),
+        (MASKING, {"targets.count": 5, "observation.share_other_sensors": True}),
+        (ENCODING, {"targets.count": 6}),
+        ("action_masking_study", {"targets.count": 4, "observation.features": ["action_mask",
+         "covariance_trace", "visibility"], "sensors.sites": [{"name": "a", "lat_deg": 0,
+         "lon_deg": 0}, {"name": "b", "lat_deg": 10, "lon_deg": 20}]}),
+    ],
+)  # fmt: skip
+def test_the_agent_layout_partitions_the_vector(name, overrides):
+    env = world_observation(name, overrides)
+    for agent_id in (False, True):
+        layout = env.observation_layout(agent_id)
+        n = env.num_targets
+        assert layout.target_index.shape[:2] == (1, n)
+        used = np.concatenate([layout.target_index.ravel(), layout.context_index.ravel()])
+        assert sorted(used.tolist()) == list(range(layout.size))  # every position exactly once
+        assert len(layout.feature_names) == layout.target_index.shape[2]
+        assert len(layout.context_names) == layout.context_index.shape[1]
+    width = env.observation_space("sensor_0")["observation"].shape[0]
+    assert env.observation_layout().size == width
+    assert env.observation_layout(agent_id=True).size == width + env.num_sensors
+
+
+def test_layout_positions_hold_each_targets_own_values():
+    env = world_observation(MASKING, {"targets.count": 9, "observation.share_other_sensors": True})
+    layout = env.observation_layout()
+    names = list(layout.feature_names)
+    diag = np.diagonal(env.world.bank.P, axis1=1, axis2=2)  # [N, 6]
+    visible = (env.world.est_visibility > 0).astype(np.float32)  # [N, M]
+    symlog = env.scenario.observation.transform == "symlog"
+    scale = env.scenario.observation.scale_factors()["covariance_diagonals"]
+    for m in range(3):
+        per_target = layout.targets(env.agent_observations()[m])[0]  # [N, F]
+        for i in range(6):
+            expected = diag[:, i] * scale
+            expected = np.sign(expected) * np.log1p(np.abs(expected)) if symlog else expected
+            column = per_target[:, names.index(f"covariance_diagonals[{i}]")]
+            np.testing.assert_allclose(column, expected.astype(np.float32), rtol=1e-6)
+        others = [k for k in range(3) if k != m]
+        np.testing.assert_array_equal(per_target[:, names.index("visibility_discrete")],
+                                      visible[:, m])  # fmt: skip
+        for j, k in enumerate(others, start=1):
+            np.testing.assert_array_equal(per_target[:, names.index(f"visibility_discrete@{j}")],
+                                          visible[:, k])  # fmt: skip
+    state = env.state_layout()
+    assert state.target_index.shape[:2] == (3, 9)
+    for m in range(3):  # view m: the catalogue and sensor m's column
+        per_target = state.targets(env.state())[m]
+        np.testing.assert_array_equal(per_target[:, -1], visible[:, m])
+
+
+def test_the_encoding_layout_keeps_the_null_mask_as_context():
+    env = world_observation(ENCODING, {"targets.count": 5})
+    layout = env.observation_layout(agent_id=True)
+    obs = env.agent_observations()[0]
+    mask = env.mask[:, 0].astype(np.float32)
+    names = list(layout.feature_names)
+    assert layout.context_names == ("action_mask[null]", "agent_id[0]")
+    x = np.concatenate([obs, [1.0]])
+    np.testing.assert_array_equal(layout.context(x)[0], [mask[0], 1.0])
+    np.testing.assert_array_equal(layout.targets(x)[0][:, names.index("action_mask")], mask[1:])
+
+
+# -- the network ---------------------------------------------------------------------------------
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("sb3_contrib")
+
+
+def extractor(name, overrides, view, agent_id=False, seed=0):
+    from ssa_marl.scenario import load_scenario
+    from ssa_marl.training.networks import TargetScoringExtractor, layout_spec
+
+    torch.manual_seed(seed)
+    scenario = load_scenario(name, overrides)
+    spec = layout_spec(scenario.observation, scenario.num_sensors, view, agent_id)
+    net = TargetScoringExtractor(spec, [16, 16], [16], torch.nn.Tanh)
+    for p in net.parameters():  # larger weights than the (near-uniform) initial policy
+        torch.nn.init.normal_(p, std=0.5)
+    return net
+
+
+@pytest.mark.parametrize("view", ["agent", "state"])
+def test_scores_are_equivariant_to_permuting_the_targets(view):
+    overrides = {"targets.count": 8}
+    env = world_observation(MASKING, overrides, steps=10)
+    layout = env.observation_layout() if view == "agent" else env.state_layout()
+    x = env.agent_observations()[:1] if view == "agent" else env.state()[None]
+    net = extractor(MASKING, overrides, view)
+    perm = np.random.default_rng(3).permutation(8)
+    permuted = x.copy()
+    # Move every target's values to the positions of target perm[n].
+    for c in range(layout.target_index.shape[0]):
+        permuted[:, layout.target_index[c, perm]] = x[:, layout.target_index[c]]
+    with torch.no_grad():
+        a = net.forward_actor(torch.as_tensor(x)).reshape(-1, 9).numpy()
+        b = net.forward_actor(torch.as_tensor(permuted)).reshape(-1, 9).numpy()
+        va = net.forward_critic(torch.as_tensor(x)).numpy()
+        vb = net.forward_critic(torch.as_tensor(permuted)).numpy()
+    np.testing.assert_allclose(b[:, 0], a[:, 0], rtol=1e-5, atol=1e-6)  # null
+    np.testing.assert_allclose(b[:, 1 + perm], a[:, 1:], rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(vb, va, rtol=1e-5, atol=1e-6)
+    assert np.ptp(a[:, 1:]) > 1e-3  # the scores do depend on the targets
+
+
+def test_the_same_weights_score_any_catalogue_size():
+    net = extractor(ENCODING, {"targets.count": 4}, "agent", agent_id=True)
+    for n in (2, 4, 25):
+        env = world_observation(ENCODING, {"targets.count": n})
+        x = np.concatenate([env.agent_observations(), np.ones((1, 1), np.float32)], axis=1)
+        with torch.no_grad():
+            assert net.forward_actor(torch.as_tensor(x)).shape == (1, n + 1)
+            assert net.forward_critic(torch.as_tensor(x)).shape == (1, 16)
+    with pytest.raises(ValueError, match="no catalogue size"):
+        net.forward_actor(torch.zeros(1, 7))
