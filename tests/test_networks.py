@@ -91,11 +91,17 @@ def test_the_encoding_layout_keeps_the_null_mask_as_context():
 
 # -- the network ---------------------------------------------------------------------------------
 
-torch = pytest.importorskip("torch")
-pytest.importorskip("sb3_contrib")
+@pytest.fixture
+def torch():
+    pytest.importorskip("sb3_contrib")  # the train extra
+    import torch
+
+    return torch
 
 
 def extractor(name, overrides, view, agent_id=False, seed=0):
+    import torch
+
     from ssa_marl.scenario import load_scenario
     from ssa_marl.training.networks import TargetScoringExtractor, layout_spec
 
@@ -109,7 +115,7 @@ def extractor(name, overrides, view, agent_id=False, seed=0):
 
 
 @pytest.mark.parametrize("view", ["agent", "state"])
-def test_scores_are_equivariant_to_permuting_the_targets(view):
+def test_scores_are_equivariant_to_permuting_the_targets(view, torch):
     overrides = {"targets.count": 8}
     env = world_observation(MASKING, overrides, steps=10)
     layout = env.observation_layout() if view == "agent" else env.state_layout()
@@ -131,7 +137,7 @@ def test_scores_are_equivariant_to_permuting_the_targets(view):
     assert np.ptp(a[:, 1:]) > 1e-3  # the scores do depend on the targets
 
 
-def test_the_same_weights_score_any_catalogue_size():
+def test_the_same_weights_score_any_catalogue_size(torch):
     net = extractor(ENCODING, {"targets.count": 4}, "agent", agent_id=True)
     for n in (2, 4, 25):
         env = world_observation(ENCODING, {"targets.count": n})
