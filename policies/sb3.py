@@ -172,7 +172,10 @@ class SB3Policy(Policy):
         builder = ObservationBuilder(scenario.observation, n, m)
         if self.run.scheme == "centralised":
             return (builder.state_size,), [n + 1] * m
-        return (builder.agent_size + (m if self.run.agent_id else 0),), [n + 1]
+        size = builder.agent_size + (m if self.run.agent_id else 0)
+        if self.run.config.get("critic", "local") == "state":  # the state follows, for the critic
+            size += builder.state_size
+        return (size,), [n + 1]
 
     def model_spaces(self) -> tuple[tuple[int, ...], list[int]]:
         space = self.model.action_space

@@ -256,6 +256,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             checkpoint_every=args.checkpoint_every,
             threads=args.threads,
             net=args.net,
+            critic=args.critic,
         )
         result = train(
             config,
@@ -391,7 +392,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="environment steps to train (default: the preset's budget, else 100000)",
     )
     tr.add_argument("--n-envs", type=_positive_int, default=1, help="copies of the world")
-    tr.add_argument("--net", default="mlp", help="policy network: mlp (default)")
+    tr.add_argument("--net", default="mlp", help="policy network: mlp (default) | target_scoring")
+    tr.add_argument(
+        "--critic",
+        default="local",
+        help="what the value function sees: local (default) | state (decentralised: env.state())",
+    )
     tr.add_argument("--out", required=True, metavar="DIR", help="output directory")
     tr.add_argument(
         "--hyper",

@@ -91,6 +91,7 @@ def test_the_encoding_layout_keeps_the_null_mask_as_context():
 
 # -- the network ---------------------------------------------------------------------------------
 
+
 @pytest.fixture
 def torch():
     pytest.importorskip("sb3_contrib")  # the train extra

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from policies.sb3 import ALGORITHMS
-from ssa_marl.training.vec_env import SCHEMES
+from ssa_marl.training.vec_env import CRITICS, SCHEMES
 
 NETWORKS = ("mlp", "target_scoring")
 """Policy networks: ``mlp`` is SB3's ``MlpPolicy`` over the flat observation;
@@ -158,6 +158,7 @@ class TrainConfig:
     checkpoint_every: int | None = None  # environment steps; None: 10 checkpoints per run
     threads: int = 1  # torch threads
     net: str = "mlp"  # the policy network (NETWORKS)
+    critic: str = "local"  # what the value function sees: local | state (decentralised)
 
     def __post_init__(self) -> None:
         if self.net not in NETWORKS:
@@ -170,6 +171,15 @@ class TrainConfig:
             raise TrainingError(f"--algo must be one of {', '.join(ALGORITHMS)}, got {self.algo!r}")
         if self.agent_id and self.scheme != "decentralised":
             raise TrainingError("--agent-id applies to the decentralised scheme only")
+        if self.critic not in CRITICS:
+            raise TrainingError(
+                f"--critic must be one of {', '.join(CRITICS)}, got {self.critic!r}"
+            )
+        if self.critic == "state" and self.scheme != "decentralised":
+            raise TrainingError(
+                "--critic state applies to the decentralised scheme (the centralised policy's "
+                "critic already sees the state)"
+            )
         for name in ("timesteps", "n_envs", "threads"):
             if getattr(self, name) < 1:
                 raise TrainingError(f"--{name.replace('_', '-')} must be >= 1")
@@ -193,6 +203,6 @@ class TrainConfig:
         return {**data, "hyper": self.resolved_hyper}
 
 
-IDENTITY_KEYS = ("scenario", "scheme", "algo", "net", "hyper", "preset", "agent_id", "seed",
-                 "n_envs")  # fmt: skip
+IDENTITY_KEYS = ("scenario", "scheme", "algo", "net", "critic", "hyper", "preset", "agent_id",
+                 "seed", "n_envs")  # fmt: skip
 """``train.yaml`` keys that define a run (compared on ``--resume``)."""

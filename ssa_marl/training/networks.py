@@ -37,49 +37,80 @@ SENSOR_EMBEDDING = 8
 """Width of the learned sensor embedding of the centralised view."""
 
 
-def layout_spec(observation: Observation, num_sensors: int, view: str, agent_id: bool) -> dict:
-    """What a network needs to find the layout of any catalogue size (stored with the model)."""
+def layout_spec(
+    observation: Observation, num_sensors: int, view: str, agent_id: bool, critic: str = "local"
+) -> dict:
+    """What a network needs to find the layout of any catalogue size (stored with the model).
+    ``critic="state"``: each vector is the agent's, then the global state (for the critic)."""
     if view not in ("agent", "state"):
         raise ValueError(f"view must be 'agent' or 'state', got {view!r}")
+    if critic not in ("local", "state") or (critic == "state" and view != "agent"):
+        raise ValueError(f"critic must be 'local', or 'state' with the agent view; got {critic!r}")
     return {
         "observation": observation.model_dump(mode="json"),
         "num_sensors": int(num_sensors),
         "view": view,
         "agent_id": bool(agent_id),
+        "critic": critic,
     }
 
 
 class _Layouts:
-    """The layout of ``spec`` for the catalogue size implied by a vector length (cached)."""
+    """The layouts of ``spec`` for the catalogue size implied by a vector length (cached):
+    the actor's view and, with a state critic, the state appended after it."""
 
     def __init__(self, spec: dict) -> None:
         self.spec = spec
         self.config = Observation.model_validate(spec["observation"])
-        self._cache: dict[int, tuple[ObservationLayout, torch.Tensor, torch.Tensor]] = {}
-        small, large = (self._layout(n).size for n in (1, 2))
-        self.per_target, self.fixed = large - small, 2 * small - large
+        self.state_critic = spec.get("critic", "local") == "state"
+        self._cache: dict[tuple[int, bool], tuple] = {}
+        self.actor_line = self._line(lambda n: self._actor(n).size)
+        self.full_line = self._line(lambda n: self._full_size(n))
 
-    def _layout(self, num_targets: int) -> ObservationLayout:
-        builder = ObservationBuilder(self.config, num_targets, self.spec["num_sensors"])
+    @staticmethod
+    def _line(size_of) -> tuple[int, int]:
+        """``(per target, fixed)``: vector lengths are affine in the catalogue size."""
+        small, large = size_of(1), size_of(2)
+        return large - small, 2 * small - large
+
+    def _builder(self, n: int) -> ObservationBuilder:
+        return ObservationBuilder(self.config, n, self.spec["num_sensors"])
+
+    def _actor(self, n: int) -> ObservationLayout:
         if self.spec["view"] == "state":
-            return builder.state_layout()
-        return builder.agent_layout(self.spec["agent_id"])
+            return self._builder(n).state_layout()
+        return self._builder(n).agent_layout(self.spec["agent_id"])
 
-    def __call__(self, size: int) -> tuple[ObservationLayout, torch.Tensor, torch.Tensor]:
-        if size not in self._cache:
-            n, rest = divmod(size - self.fixed, self.per_target)
+    def _full_size(self, n: int) -> int:
+        size = self._actor(n).size
+        return size + self._builder(n).state_size if self.state_critic else size
+
+    def __call__(self, size: int, actor_only: bool = False) -> tuple:
+        """``(N, actor size, actor target index, actor context index, critic target index,
+        critic context index)`` for a vector of length ``size`` (the actor's part alone with
+        ``actor_only``)."""
+        key = (size, actor_only or not self.state_critic)
+        if key not in self._cache:
+            per_target, fixed = self.actor_line if key[1] else self.full_line
+            n, rest = divmod(size - fixed, per_target)
             if rest or n < 1:
                 raise ValueError(
                     f"an observation of length {size} is no catalogue size of this layout "
-                    f"({self.per_target} values per target + {self.fixed})"
+                    f"({per_target} values per target + {fixed})"
                 )
-            layout = self._layout(n)
-            self._cache[size] = (
-                layout,
-                torch.as_tensor(layout.target_index),
-                torch.as_tensor(layout.context_index),
+            actor = self._actor(n)
+            critic_target, critic_context = actor.target_index, actor.context_index
+            if self.state_critic:
+                state = self._builder(n).state_layout()
+                critic_target = state.target_index + actor.size
+                critic_context = state.context_index + actor.size
+            self._cache[key] = (
+                n,
+                actor.size,
+                *(torch.as_tensor(a) for a in (actor.target_index, actor.context_index)),
+                *(torch.as_tensor(a) for a in (critic_target, critic_context)),
             )
-        return self._cache[size]
+        return self._cache[key]
 
 
 def _mlp(sizes: Sequence[int], activation: type[nn.Module], last_activation: bool) -> nn.Sequential:
@@ -101,21 +132,26 @@ class TargetScoringExtractor(nn.Module):
     ) -> None:
         super().__init__()
         self.layouts = _Layouts(spec)
-        probe, _, _ = self.layouts(self.layouts.fixed + self.layouts.per_target)
-        views, _, features = probe.target_index.shape
-        context = probe.context_index.shape[1]
-        self.views = views
+        _, _, a_target, a_context, c_target, c_context = self.layouts(sum(self.layouts.full_line))
+        views, features, context = a_target.shape[0], a_target.shape[2], a_context.shape[1]
+        c_views, c_features, c_context_width = (
+            c_target.shape[0],
+            c_target.shape[2],
+            c_context.shape[1],
+        )
+        # A learned embedding tells the sensors of a multi-view (state) layout apart.
         self.embedding = nn.Embedding(views, SENSOR_EMBEDDING) if views > 1 else None
-        width = features + (SENSOR_EMBEDDING if self.embedding is not None else 0)
-        ctx = context + (SENSOR_EMBEDDING if self.embedding is not None else 0)
+        self.critic_embedding = nn.Embedding(c_views, SENSOR_EMBEDDING) if c_views > 1 else None
+        extra = SENSOR_EMBEDDING if views > 1 else 0
+        c_extra = SENSOR_EMBEDDING if c_views > 1 else 0
         actor, critic = list(actor) or [64], list(critic) or [64]
         h, hv = actor[-1], critic[-1]
-        self.actor_encoder = _mlp([width, *actor], activation, last_activation=True)
-        self.score = _mlp([h + 2 * h + ctx, h, 1], activation, last_activation=False)
-        self.null = _mlp([2 * h + ctx, h, 1], activation, last_activation=False)
-        self.critic_encoder = _mlp([width, *critic], activation, last_activation=True)
-        self.critic_head = _mlp([2 * hv + ctx, hv], activation, last_activation=True)
-        self.latent_dim_pi = views * (probe.num_targets + 1)  # unused: action_net is identity
+        self.actor_encoder = _mlp([features + extra, *actor], activation, last_activation=True)
+        self.score = _mlp([3 * h + context + extra, h, 1], activation, last_activation=False)
+        self.null = _mlp([2 * h + context + extra, h, 1], activation, last_activation=False)
+        self.critic_encoder = _mlp([c_features + c_extra, *critic], activation, True)
+        self.critic_head = _mlp([2 * hv + c_context_width + c_extra, hv], activation, True)
+        self.latent_dim_pi = views * 2  # unused: the policy's action_net is the identity
         self.latent_dim_vf = hv
 
     def reset_heads(self) -> None:
@@ -124,12 +160,12 @@ class TargetScoringExtractor(nn.Module):
             nn.init.orthogonal_(head[-1].weight, gain=0.01)
             nn.init.zeros_(head[-1].bias)
 
-    def _inputs(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    @staticmethod
+    def _inputs(obs, target_index, context_index, embedding) -> tuple[torch.Tensor, torch.Tensor]:
         """``([B, C, N, F'], [B, C, E'])``: per-target features and the views' context."""
-        _, target_index, context_index = self.layouts(obs.shape[-1])
         targets, context = obs[:, target_index], obs[:, context_index]
-        if self.embedding is not None:
-            emb = self.embedding.weight  # [C, K]
+        if embedding is not None:
+            emb = embedding.weight  # [C, K]
             b, c, n, _ = targets.shape
             targets = torch.cat([targets, emb[None, :, None].expand(b, c, n, -1)], dim=-1)
             context = torch.cat([context, emb[None].expand(b, c, -1)], dim=-1)
@@ -139,8 +175,11 @@ class TargetScoringExtractor(nn.Module):
     def _pool(h: torch.Tensor, dims: tuple[int, ...]) -> torch.Tensor:
         return torch.cat([h.mean(dim=dims), h.amax(dim=dims)], dim=-1)
 
-    def forward_actor(self, obs: torch.Tensor) -> torch.Tensor:
-        targets, context = self._inputs(obs)
+    def forward_actor(self, obs: torch.Tensor, actor_only: bool = False) -> torch.Tensor:
+        """Logits ``[B, C * (N + 1)]``; ``actor_only``: ``obs`` is the actor's part alone (a
+        state critic's state not appended)."""
+        _, _, target_index, context_index, _, _ = self.layouts(obs.shape[-1], actor_only)
+        targets, context = self._inputs(obs, target_index, context_index, self.embedding)
         h = self.actor_encoder(targets)  # [B, C, N, H]
         pooled = self._pool(h, (2,))  # [B, C, 2H]
         n = h.shape[2]
@@ -150,12 +189,18 @@ class TargetScoringExtractor(nn.Module):
         return logits.flatten(1)
 
     def forward_critic(self, obs: torch.Tensor) -> torch.Tensor:
-        targets, context = self._inputs(obs)
+        _, _, _, _, target_index, context_index = self.layouts(obs.shape[-1])
+        targets, context = self._inputs(obs, target_index, context_index, self.critic_embedding)
         g = self.critic_encoder(targets)  # [B, C, N, H]
         return self.critic_head(torch.cat([self._pool(g, (1, 2)), context.mean(dim=1)], dim=-1))
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         return self.forward_actor(obs), self.forward_critic(obs)
+
+
+def _as_batch(obs: np.ndarray | torch.Tensor) -> torch.Tensor:
+    x = obs if torch.is_tensor(obs) else torch.as_tensor(np.asarray(obs, dtype=np.float32))
+    return x.reshape(-1, x.shape[-1]).float()
 
 
 class _TargetScoring:
@@ -182,9 +227,10 @@ class _TargetScoring:
         return {**super()._get_constructor_parameters(), "layout": self.layout}
 
     def action_logits(self, obs: np.ndarray | torch.Tensor) -> torch.Tensor:
-        """Logits ``[B, C * (N + 1)]`` of observations ``[B, D]`` of any catalogue size."""
-        x = torch.as_tensor(np.asarray(obs, dtype=np.float32) if not torch.is_tensor(obs) else obs)
-        return self.mlp_extractor.forward_actor(x.reshape(-1, x.shape[-1]).float())
+        """Logits ``[B, C * (N + 1)]`` of the actor's observations ``[B, D]`` (no state
+        appended) of any catalogue size."""
+        x = _as_batch(obs)
+        return self.mlp_extractor.forward_actor(x, actor_only=True)
 
 
 class TargetScoringPolicy(_TargetScoring, MaskableActorCriticPolicy):
@@ -193,3 +239,65 @@ class TargetScoringPolicy(_TargetScoring, MaskableActorCriticPolicy):
 
 class TargetScoringPPOPolicy(_TargetScoring, ActorCriticPolicy):
     """The target-scoring policy for SB3's ``PPO``."""
+
+
+# -- a flat MLP actor with a state critic (MAPPO-style) ------------------------------------------
+
+
+class StateCriticExtractor(nn.Module):
+    """SB3's ``mlp_extractor`` slot for vectors ``[agent observation, global state]``: the actor
+    MLP reads the first ``actor_size`` values, the critic MLP the state after them."""
+
+    def __init__(
+        self,
+        actor_size: int,
+        critic_size: int,
+        actor: Sequence[int],
+        critic: Sequence[int],
+        activation: type[nn.Module],
+    ) -> None:
+        super().__init__()
+        self.actor_size = actor_size
+        self.policy_net = _mlp([actor_size, *actor], activation, last_activation=True)
+        self.value_net = _mlp([critic_size, *critic], activation, last_activation=True)
+        self.latent_dim_pi, self.latent_dim_vf = actor[-1], critic[-1]
+
+    def forward_actor(self, obs: torch.Tensor, actor_only: bool = False) -> torch.Tensor:
+        return self.policy_net(obs if actor_only else obs[:, : self.actor_size])
+
+    def forward_critic(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.value_net(obs[:, self.actor_size :])
+
+    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.forward_actor(obs), self.forward_critic(obs)
+
+
+class _StateCritic:
+    """An SB3 actor-critic policy whose critic sees the global state (``--critic state``)."""
+
+    def __init__(self, *args: Any, actor_size: int, **kwargs: Any) -> None:
+        self.actor_size = actor_size
+        super().__init__(*args, **kwargs)
+
+    def _build_mlp_extractor(self) -> None:
+        arch = self.net_arch
+        actor, critic = (arch["pi"], arch["vf"]) if isinstance(arch, dict) else (arch, arch)
+        critic_size = self.features_dim - self.actor_size
+        self.mlp_extractor = StateCriticExtractor(
+            self.actor_size, critic_size, actor, critic, self.activation_fn
+        )
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        return {**super()._get_constructor_parameters(), "actor_size": self.actor_size}
+
+    def action_logits(self, obs: np.ndarray | torch.Tensor) -> torch.Tensor:
+        """Logits of the actor's observations ``[B, actor_size]`` (no state appended)."""
+        return self.action_net(self.mlp_extractor.forward_actor(_as_batch(obs), actor_only=True))
+
+
+class StateCriticPolicy(_StateCritic, MaskableActorCriticPolicy):
+    """MLP actor on the agent's observation, MLP critic on the global state (``MaskablePPO``)."""
+
+
+class StateCriticPPOPolicy(_StateCritic, ActorCriticPolicy):
+    """The same for SB3's ``PPO``."""

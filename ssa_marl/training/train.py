@@ -37,6 +37,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import KVWriter, Logger, TensorBoardOutputFormat
 
 from policies.sb3 import CHECKPOINT_DIR, CONFIG_FILE, MODEL_FILE, algorithm_class
+from ssa_marl.features import ObservationBuilder
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.training.config import IDENTITY_KEYS, TrainConfig, TrainingError
 from ssa_marl.training.vec_env import make_vec_env
@@ -254,16 +255,23 @@ def build_model(config: TrainConfig, vec, seed: int, scenario: Scenario):
     hyper.pop("rollout_steps")
     hyper["n_steps"] = config.n_steps()
     policy: str | type = "MlpPolicy"
+    masked = config.algo != "ppo"
     if config.net == "target_scoring":
         from ssa_marl.training import networks
 
-        policy = {"ppo": networks.TargetScoringPPOPolicy}.get(
-            config.algo, networks.TargetScoringPolicy
-        )
+        policy = networks.TargetScoringPolicy if masked else networks.TargetScoringPPOPolicy
         view = "state" if config.scheme == "centralised" else "agent"
         policy_kwargs["layout"] = networks.layout_spec(
-            scenario.observation, scenario.num_sensors, view, config.agent_id
+            scenario.observation, scenario.num_sensors, view, config.agent_id, config.critic
         )
+    elif config.critic == "state":
+        from ssa_marl.training import networks
+
+        policy = networks.StateCriticPolicy if masked else networks.StateCriticPPOPolicy
+        state_size = ObservationBuilder(
+            scenario.observation, scenario.num_targets, scenario.num_sensors
+        ).state_size
+        policy_kwargs["actor_size"] = vec.observation_space.shape[0] - state_size
     return algorithm_class(config.algo)(
         policy, vec, policy_kwargs=policy_kwargs, seed=seed, device="cpu", verbose=0, **hyper
     )
@@ -310,6 +318,7 @@ def train(
         seed=config.seed,
         agent_id=config.agent_id,
         subprocess=config.subprocess,
+        critic=config.critic,
     )
     if checkpoint is not None:
         model = algorithm_class(config.algo).load(checkpoint, env=vec, device="cpu")

@@ -10,7 +10,9 @@ stepped by SB3's ``DummyVecEnv`` (or ``SubprocVecEnv`` with ``subprocess=True``)
   out into one entry per sensor agent (entry ``i * M + m`` is agent ``m`` of copy ``i``), each
   with that agent's ``"observation"`` vector (with ``agent_id=True`` followed by a one-hot
   sensor id), action ``Discrete(N + 1)``, the agent's own reward (``credit: team`` gives every
-  agent the network reward) and its ``[N + 1]`` mask.
+  agent the network reward) and its ``[N + 1]`` mask. ``critic="state"`` appends the global
+  state ``env.state()`` to every agent's vector, for a critic that sees it (MAPPO-style
+  centralised training, decentralised execution: the actor reads only the agent's part).
 
 Both answer ``seed`` (copy ``i`` gets ``seed + i`` at its next reset, SB3's convention),
 ``env_method("action_masks")`` and ``action_masks()`` (what sb3-contrib's ``MaskablePPO``
@@ -36,6 +38,8 @@ from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.tasker import CentralisedTasker
 
 SCHEMES = ("centralised", "decentralised")
+CRITICS = ("local", "state")
+"""What the value function sees: the agent's own observation, or the global state after it."""
 EPISODE_KEYS = ("mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction")
 """Final values recorded with each finished episode (``info["episode"]``)."""
 
@@ -44,22 +48,31 @@ class CopyEnv(gymnasium.Wrapper):
     """One copy of the world for training, with lean infos.
 
     ``observation="state"``: the tasker's global state ``[G]``; ``"agents"``: the agents'
-    vectors stacked ``[M, D]`` (``[M, D + M]`` with ``agent_id``). The reward is the network
+    vectors stacked ``[M, D]`` (``[M, D + M]`` with ``agent_id``; each row followed by the global
+    state ``[G]`` with ``with_state``). The reward is the network
     reward; ``info["agent_rewards"]`` ``[M]`` has each agent's. ``invalid_actions`` counts the
     masked actions requested over the copy's lifetime.
     """
 
-    def __init__(self, tasker: CentralisedTasker, observation: str, agent_id: bool = False):
+    def __init__(
+        self,
+        tasker: CentralisedTasker,
+        observation: str,
+        agent_id: bool = False,
+        with_state: bool = False,
+    ):
         super().__init__(tasker)
         if observation not in ("state", "agents"):
             raise ValueError(f"observation must be 'state' or 'agents', got {observation!r}")
         self.penv = tasker.parallel_env
         self.agents_observation = observation == "agents"
         self.agent_id = agent_id
+        self.with_state = with_state
         self.invalid_actions = 0
         if self.agents_observation:
             box = self.penv.observation_space(self.penv.possible_agents[0])["observation"]
             width = box.shape[0] + (self.penv.num_sensors if agent_id else 0)
+            width += self.penv.state_space.shape[0] if with_state else 0
             self.observation_space = gymnasium.spaces.Box(
                 box.low.flat[0], box.high.flat[0], (self.penv.num_sensors, width), np.float32
             )
@@ -68,7 +81,10 @@ class CopyEnv(gymnasium.Wrapper):
         if not self.agents_observation:
             return state
         obs = self.penv.agent_observations()
-        return with_agent_ids(obs) if self.agent_id else obs
+        obs = with_agent_ids(obs) if self.agent_id else obs
+        if self.with_state:  # for a critic that sees the global state
+            obs = np.concatenate([obs, np.broadcast_to(state, (obs.shape[0], state.size))], 1)
+        return obs
 
     def _info(self, info: dict[str, Any], agent_rewards: np.ndarray) -> dict[str, Any]:
         return {"agent_rewards": agent_rewards, **{key: info[key] for key in EPISODE_KEYS}}
@@ -183,12 +199,11 @@ class SharedPolicyVecEnv(VecEnv):
         self.copies.close()
 
 
-def _copy_factory(scenario: dict, observation: str, agent_id: bool):
+def _copy_factory(scenario: dict, observation: str, agent_id: bool, with_state: bool):
     def make() -> Monitor:
         penv = parallel_env(scenario, catalogue_view=False)
-        return Monitor(
-            CopyEnv(CentralisedTasker(penv), observation, agent_id), info_keywords=EPISODE_KEYS
-        )
+        copy = CopyEnv(CentralisedTasker(penv), observation, agent_id, with_state)
+        return Monitor(copy, info_keywords=EPISODE_KEYS)
 
     return make
 
@@ -202,6 +217,7 @@ def make_vec_env(
     overrides: Mapping[str, Any] | None = None,
     agent_id: bool = False,
     subprocess: bool = False,
+    critic: str = "local",
 ) -> VecEnv:
     """A Stable-Baselines3 ``VecEnv`` of ``n_envs`` copies of ``scenario`` (module docstring).
 
@@ -218,9 +234,14 @@ def make_vec_env(
         raise ValueError(f"n_envs must be an integer >= 1, got {n_envs!r}")
     if agent_id and scheme == "centralised":
         raise ValueError("agent_id applies to the decentralised scheme only")
+    if critic not in CRITICS or (critic == "state" and scheme == "centralised"):
+        raise ValueError(
+            f"critic must be one of {', '.join(CRITICS)} ('state': decentralised only), "
+            f"got {critic!r}"
+        )
     resolved = load_scenario(scenario, dict(overrides) if overrides else None)
     observation = "state" if scheme == "centralised" else "agents"
-    factory = _copy_factory(resolved.to_dict(), observation, agent_id)
+    factory = _copy_factory(resolved.to_dict(), observation, agent_id, critic == "state")
     fns = [factory for _ in range(n_envs)]
     copies: VecEnv = SubprocVecEnv(fns) if subprocess else DummyVecEnv(fns)
     vec = (
