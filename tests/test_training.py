@@ -445,3 +445,30 @@ def test_ctrl_c_on_the_cli_leaves_a_usable_checkpoint(tmp_path):
     )  # fmt: skip
     assert resumed.returncode == 0, resumed.stderr
     assert f"resumed from {path}" in resumed.stdout
+
+
+@pytest.mark.parametrize("net", ["mlp", "target_scoring"])
+def test_a_state_critic_sees_the_state_and_the_actor_does_not(net, tmp_path):
+    out = tmp_path / net
+    train(small_config(net=net, critic="state", timesteps=64), out, progress=False)
+    model = MaskablePPO.load(out / "model.zip", device="cpu")
+    penv = ssa_marl.parallel_env(MASKING, overrides=SMALL)
+    penv.reset(seed=0)
+    agents, state = penv.agent_observations(), penv.state()
+    full = torch.as_tensor(np.concatenate([agents, np.broadcast_to(state, (3, state.size))], 1))
+    other = full.clone()
+    other[:, agents.shape[1] :] += 1.0  # another global state, the same agent observations
+    policy = model.policy
+    with torch.no_grad():
+        assert torch.equal(policy.get_distribution(full).distribution.logits,
+                           policy.get_distribution(other).distribution.logits)  # fmt: skip
+        assert not torch.allclose(policy.predict_values(full), policy.predict_values(other))
+        logits = policy.action_logits(agents)  # the actor alone, as sb3: policies call it
+        np.testing.assert_allclose(  # torch's Categorical keeps normalised logits
+            torch.log_softmax(logits, -1).numpy(),
+            policy.get_distribution(full).distribution.logits.numpy(),
+            atol=1e-5,
+        )
+    scenario = load_scenario(MASKING, SMALL)
+    for scheme in ("decentralised", "centralised"):
+        assert run_episode(scenario, f"sb3:{out}", scheme, seed=1)[0]["steps"] == 20
