@@ -7,7 +7,10 @@
 #   Q  = diag(1e-3 km^2 x3, 1e-9 km^2/s^2 x3): velocity random walk 3 cm/s per step;
 #   R  = diag(0.1 km^2 x3, 1e-6 km^2/s^2 x3): 316 m and 1 m/s full-state fixes (R = 0 is a
 #        perfect measurement, which no sensor makes);
-#   reward sigmoid centred on the corrected scale (x0 500 km^2, k -5e-3).
+#   reward sigmoid centred where good policies end (x0 100 km^2, k -0.02: gradient between
+#        about 20 and 300 km^2; centred at 500 km^2 it saturated above the good policies);
+#   observation of order one: diag(P) unscaled, symlog (sign(x) ln(1 + |x|)), so 0.1 km^2 and
+#        100 km^2 read 0.1 and 4.6 (the Sec. 3.5 factor 1e-4 would make them 1e-5 and 1e-2).
 # Greedy, random and null then end at about 6e1, 7e2 and 2e4 km^2 (docs/reproduction.md).
 name: action_masking_study_corrected
 time_step_s: 100                    # Table 3.1: time step 100 s
@@ -43,7 +46,8 @@ custody_threshold_km2: null         # Chapter 3 does not track custody
 forecast: open_loop                 # open_loop | closed_loop
 observation:                        # Table 3.2: diag(P) (6N) and the discrete visibility map (NM)
   features: [covariance_diagonals, visibility_discrete]
-  scale: {covariance_diagonals: 1.0e-4}   # Sec. 3.5 preprocessor
+  scale: none                       # (Sec. 3.5 scales diag(P) by 1e-4; see the header)
+  transform: symlog
   share_other_sensors: false
 masks:                              # Eq. 3.8: null always allowed, targets by estimated visibility
   visibility: true
@@ -53,7 +57,7 @@ masks:                              # Eq. 3.8: null always allowed, targets by e
   on_invalid_action: null           # null: a masked action is not executed (counted) | raise
 reward:                             # Eq. 3.3, Table 3.3
   components:
-    - {name: mean_trace_sigmoid, x0: 500, k: -5.0e-3}   # r_base, Eq. 3.4-3.6
+    - {name: mean_trace_sigmoid, x0: 100, k: -0.02}     # r_base, Eq. 3.4-3.6 (see the header)
     - {name: active_action_subsidy, epsilon: 0.1}        # r_subsidy, Eq. 3.7
     - {name: invalid_action_penalty, epsilon: 0.1}       # r_penalty, Eq. 3.9 (0 under masking)
   combine: sum

@@ -6,7 +6,8 @@
 #   Q  = diag(1e-3 km^2 x3, 1e-9 km^2/s^2 x3);
 #   R  = diag(0.1 km^2 x3, 1e-6 km^2/s^2 x3): Table 5.8's position noise, 1 m/s in velocity
 #        (Table 5.8's 100 m/s velocity noise makes a velocity measurement worthless);
-#   z-score coefficients regenerated for this scenario with ssa-marl calibrate-reward.
+#   z-score coefficients regenerated for this scenario with ssa-marl calibrate-reward;
+#   observation of order one: Table 5.7 scaling, then symlog (sign(x) ln(1 + |x|)).
 # Unmeasured targets then leave custody after about 60-90 steps; greedy, random and null
 # separate from about N = 5 (docs/reproduction.md).
 name: environment_encoding_study_corrected
@@ -41,6 +42,7 @@ observation:                        # Table 5.1 features, Table 5.7 scaling
              custody_proximity, custody_proximity_rate, staleness, covariance_trace,
              covariance_trace_rate]
   scale: dissertation
+  transform: symlog
   share_other_sensors: false
 masks:                              # Eq. 5.15: visibility x wasted action x custody
   visibility: true

@@ -70,7 +70,7 @@ HYPER_KEYS: dict[str, tuple[Callable[[Any], bool], str]] = {
 
 DEFAULT_HYPER: dict[str, Any] = {
     "learning_rate": 3.0e-4,
-    "rollout_steps": 2048,
+    "rollout_steps": 1024,
     "batch_size": 256,
     "n_epochs": 5,
     "gamma": 0.99,
@@ -80,7 +80,7 @@ DEFAULT_HYPER: dict[str, Any] = {
     "vf_coef": 0.5,
     "max_grad_norm": 0.5,
     "normalize_advantage": True,
-    "net_arch": [64, 64],
+    "net_arch": [256, 256],
     "activation": "tanh",
 }
 """Our defaults (docs/training.md: the recipes that learn)."""
