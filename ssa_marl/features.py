@@ -10,8 +10,9 @@ Two kinds:
 
 Rates are discrete time derivatives, ``(x(t) - x(t - dt)) / dt`` per second (0 at reset).
 The value of every feature is multiplied by its scale factor, then optionally ``symlog``
-transformed (``sign(x) log(1 + |x|)``), then clipped to ``[-clip, clip]`` and cast to float32, so
-an observation is always finite even when a covariance diverges to 1e40 km^2.
+transformed (``sign(x) log(1 + |x|)``; not the 0/1 indicators ``custody``,
+``visibility_discrete`` and ``action_mask``), then clipped to ``[-clip, clip]`` and cast to
+float32, so an observation is always finite even when a covariance diverges to 1e40 km^2.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ class Feature:
     units: str
     source: str  # where it is defined in the dissertation
     compute: FeatureFn  # (state, mask [(N+1), M]) -> array
+    binary: bool = False  # 0/1 indicator: never transformed
 
 
 def _custody_proximity(trace_km2: np.ndarray, rho: float) -> np.ndarray:
@@ -101,13 +103,14 @@ FEATURES: dict[str, Feature] = {
             "Table 5.1",
             lambda s, _m: (s.trace_pos_km2 - _prev_trace_pos(s)) / s.config.dt_s,
         ),
-        Feature("custody", False, "1", "Eq. 5.1", lambda s, _m: s.custody.astype(float)),
+        Feature("custody", False, "1", "Eq. 5.1", lambda s, _m: s.custody.astype(float), True),
         Feature(
             "visibility_discrete",
             True,
             "1",
             "Eq. 3.1",
             lambda s, _m: (s.est_visibility > 0).astype(float),
+            True,
         ),
         Feature("visibility", True, "rad", "Eq. 5.2-5.3", lambda s, _m: s.est_visibility),
         Feature(
@@ -117,7 +120,7 @@ FEATURES: dict[str, Feature] = {
             "Sec. 5.3.2.2",
             lambda s, _m: (s.est_visibility - s.prev_est_visibility) / s.config.dt_s,
         ),
-        Feature("action_mask", True, "1", "Eq. 5.15", lambda _s, m: m.astype(float)),
+        Feature("action_mask", True, "1", "Eq. 5.15", lambda _s, m: m.astype(float), True),
     )
 }
 """The feature registry; its names and order are those of the scenario schema (tested)."""
@@ -175,6 +178,9 @@ class ObservationBuilder:
         columns = num_sensors if config.share_other_sensors else 1
         self.agent_size = self.catalogue_size + columns * self.column_size
         self.state_size = self.catalogue_size + num_sensors * self.column_size
+        binary = [np.full(self._widths[f.name], f.binary) for f, _ in self.catalogue]
+        column = [np.full(self._widths[f.name], f.binary) for f, _ in self.sensor]
+        self._binary = np.concatenate([*binary, *column * num_sensors, np.zeros(0, bool)])
         # Column order seen by agent m: its own, then the others in sensor order.
         self._column_order = np.array(
             [[m, *[k for k in range(num_sensors) if k != m]] for m in range(num_sensors)]
@@ -182,7 +188,7 @@ class ObservationBuilder:
 
     def _finish(self, x: np.ndarray) -> np.ndarray:
         if self.config.transform == "symlog":
-            x = np.sign(x) * np.log1p(np.abs(x))
+            x = np.where(self._binary, x, np.sign(x) * np.log1p(np.abs(x)))
         return np.clip(x, -self.config.clip, self.config.clip).astype(np.float32)
 
     def build(self, state: WorldState, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

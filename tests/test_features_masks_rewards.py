@@ -113,7 +113,8 @@ def test_feature_values_in_the_observation():
             obs = observations[agent]["observation"]
             for name, start, stop in layout:
                 value = {**expected_catalogue, **sensor_expected}[name] * factors[name]
-                value = np.sign(value) * np.log1p(np.abs(value))  # transform: symlog
+                if name not in ("custody", "visibility_discrete", "action_mask"):  # 0/1 kept
+                    value = np.sign(value) * np.log1p(np.abs(value))  # transform: symlog
                 np.testing.assert_allclose(
                     obs[start:stop],
                     value.astype(np.float32),

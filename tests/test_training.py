@@ -377,8 +377,8 @@ def test_sb3_policies_run_in_both_schemes_and_refuse_what_does_not_fit(trained, 
                  "decentralised", "--out", str(tmp_path / "a")]) == 2  # fmt: skip
     assert main(["compare", MASKING, *common, "--policies", spec, "--set", "targets.count=11",
                  "--out", str(tmp_path / "b")]) == 2  # fmt: skip
-    symlog = ["--set", "observation.transform=symlog"]
-    assert main(["compare", MASKING, *common, *symlog, "--policies", spec,
+    linear = ["--set", "observation.transform=linear"]  # trained with symlog
+    assert main(["compare", MASKING, *common, *linear, "--policies", spec,
                  "--out", str(tmp_path / "c")]) == 2  # fmt: skip
     assert main(["compare", MASKING, *common, "--policies", f"{spec},{central},greedy",
                  "--out", str(tmp_path / "d")]) == 0  # fmt: skip
