@@ -17,8 +17,10 @@ scenario, scheme, algorithm, hyper-parameters, seeds and versions) and ``DIR/che
 Actions are chosen from the policy network's logits with the mask applied (masked logits set to
 ``-inf``): ``deterministic=true`` (the default) takes the most probable allowed action,
 ``false`` samples with the policy's seeded generator (``sb3:DIR?deterministic=false``). A model
-trained without masks (plain PPO) is masked the same way at evaluation. torch runs on the CPU
-with ``threads`` threads (default 1).
+trained without masks (plain PPO) is masked the same way at evaluation. A recurrent model
+(``maskable_recurrent_ppo``) keeps its LSTM state across the steps of an episode (one state per
+instance: per sensor in the decentralised scheme) and starts afresh at ``reset``. torch runs on
+the CPU with ``threads`` threads (default 1).
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ CHECKPOINT_DIR = "checkpoints"
 ALGORITHMS = {
     "ppo": "stable_baselines3:PPO",
     "maskable_ppo": "sb3_contrib:MaskablePPO",
+    "maskable_recurrent_ppo": "ssa_marl.training.recurrent:MaskableRecurrentPPO",
 }
 """``ssa-marl train --algo`` names and the classes that implement (and load) them."""
 
@@ -109,6 +112,25 @@ def load_model(run: TrainedRun, threads: int = 1):
     return _MODELS[key]
 
 
+def recurrent_logits(policy, observations: np.ndarray, state):
+    """``(logits [B, K], new state)`` of a recurrent SB3 policy; ``state`` ``None`` starts an
+    episode (zero LSTM state)."""
+    import torch
+
+    obs, _ = policy.obs_to_tensor(observations)
+    n = obs.shape[0]
+    with torch.no_grad():
+        if state is None:
+            zeros = torch.zeros((policy.lstm_actor.num_layers, n, policy.lstm_actor.hidden_size))
+            state = (zeros, zeros.clone())
+        starts = torch.zeros(n)
+        features = policy.extract_features(obs)
+        features = features[0] if isinstance(features, tuple) else features
+        latent, state = policy._process_sequence(features, state, starts, policy.lstm_actor)
+        logits = policy.action_net(policy.mlp_extractor.forward_actor(latent))
+    return logits.cpu().numpy(), state
+
+
 def policy_logits(policy, observations: np.ndarray) -> np.ndarray:
     """Raw action logits ``[B, sum of action sizes]`` of an SB3 actor-critic policy."""
     import torch
@@ -152,6 +174,12 @@ class SB3Policy(Policy):
         self.deterministic = deterministic
         self.run = TrainedRun.from_path(path)
         self.model = load_model(self.run, threads)
+        self.recurrent = hasattr(self.model.policy, "lstm_actor")
+        self._state = None  # LSTM state, kept across the steps of an episode
+
+    def reset(self, seed=None) -> None:
+        super().reset(seed)
+        self._state = None
 
     @property
     def centralised_only(self) -> bool:
@@ -230,8 +258,13 @@ class SB3Policy(Policy):
         if self.run.agent_id:
             ids = np.eye(self.num_sensors, dtype=np.float32)[sensors]
             observations = np.concatenate([observations, ids], axis=1)
-        logits = policy_logits(self.model.policy, observations)
-        return masked_choice(logits, masks, self.deterministic, self.rng)
+        return masked_choice(self._logits(observations), masks, self.deterministic, self.rng)
+
+    def _logits(self, observations: np.ndarray) -> np.ndarray:
+        if not self.recurrent:
+            return policy_logits(self.model.policy, observations)
+        logits, self._state = recurrent_logits(self.model.policy, observations, self._state)
+        return logits
 
     @property
     def num_sensors(self) -> int:
@@ -250,5 +283,5 @@ class SB3Policy(Policy):
         if not self.centralised_only:
             agents = np.asarray(info["agent_observations"])
             return self._decentralised_actions(agents, masks, np.arange(len(masks)))
-        logits = policy_logits(self.model.policy, np.asarray(observations)[None])
+        logits = self._logits(np.asarray(observations)[None])
         return masked_choice(logits.reshape(masks.shape), masks, self.deterministic, self.rng)

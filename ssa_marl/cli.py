@@ -384,7 +384,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _common(tr)
     tr.add_argument("--scheme", required=True, help="centralised | decentralised")
-    tr.add_argument("--algo", default="maskable_ppo", help="ppo | maskable_ppo (default)")
+    tr.add_argument(
+        "--algo",
+        default="maskable_ppo",
+        help="ppo | maskable_ppo (default) | maskable_recurrent_ppo",
+    )
     tr.add_argument(
         "--timesteps",
         type=_positive_int,

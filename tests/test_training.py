@@ -250,13 +250,18 @@ def test_interrupted_training_leaves_a_checkpoint_that_resumes(tmp_path, monkeyp
 @pytest.mark.parametrize(
     ("argv", "phrase"),
     [
-        (["--algo", "dqn"], "--algo must be one of ppo, maskable_ppo"),
+        (["--algo", "dqn"], "--algo must be one of ppo, maskable_ppo, maskable_recurrent_ppo"),
         (["--preset", "ch9"], "unknown preset 'ch9'; allowed: dissertation_ch3"),
         (["--hyper", "learning_rat=1e-3"], "did you mean 'learning_rate'"),
         (["--hyper", "gamma=2"], "gamma: got 2; allowed: a number in [0, 1]"),
         (["--hyper", "gamma"], "expected key=value"),
         (["--scheme", "both"], "--scheme must be one of centralised, decentralised"),
         (["--scheme", "centralised", "--agent-id"], "decentralised scheme only"),
+        (["--net", "cnn"], "--net must be one of mlp, target_scoring"),
+        (["--critic", "global"], "--critic must be one of local, state"),
+        (["--scheme", "centralised", "--critic", "state"], "applies to the decentralised"),
+        (["--hyper", "lstm_hidden_size=8"], "lstm_hidden_size needs a recurrent algorithm"),
+        (["--algo", "maskable_recurrent_ppo", "--net", "target_scoring"], "need ppo or maskable"),
     ],
 )
 def test_train_usage_errors(argv, phrase, tmp_path, capsys):

@@ -3,7 +3,9 @@
 :class:`TrainConfig` holds every argument of ``ssa-marl train`` (CleanRL style, one dataclass).
 Hyper-parameters are Stable-Baselines3's own PPO keyword names, plus
 
-* ``net_arch``: hidden layer sizes of the policy and value networks, e.g. ``[64, 64]``;
+* ``net_arch``: hidden layer sizes of the policy and value networks, e.g. ``[64, 64]`` (with
+  the recurrent algorithm: the fully connected layers before the LSTM, Fig. 5.2);
+* ``lstm_hidden_size``: the LSTM's width (recurrent algorithm only; default 64);
 * ``activation``: ``tanh`` | ``relu``;
 * ``rollout_steps``: environment steps per policy update, summed over the ``n_envs`` copies
   (the dissertation's "training batch size"); SB3's ``n_steps`` (steps per copy and update)
@@ -65,6 +67,7 @@ HYPER_KEYS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "normalize_advantage": (lambda v: isinstance(v, bool), "true | false"),
     "net_arch": (_layers, "a list of layer sizes, e.g. [64, 64]"),
     "activation": (lambda v: v in ("tanh", "relu"), "tanh | relu"),
+    "lstm_hidden_size": (_positive(int), "an integer >= 1 (maskable_recurrent_ppo only)"),
 }
 """Accepted ``--hyper`` keys: (check, what is allowed)."""
 
@@ -101,8 +104,9 @@ PRESETS: dict[str, dict[str, Any]] = {
     # Table 3.4: FC [450], tanh; Table 3.5: learning rate 1e-5.
     "dissertation_ch3": {**_RLLIB_PPO, "net_arch": [450], "activation": "tanh",
                          "learning_rate": 1.0e-5},
-    # Tables 5.9-5.10, one point of the grid (lr 1e-5, tanh, FC [250, 100]); the LSTM layer
-    # comes with the recurrent algorithm.
+    # Tables 5.9-5.10, one point of the grid (lr 1e-5, tanh, FC [250, 100]); with
+    # --algo maskable_recurrent_ppo the FC layers feed an LSTM of lstm_hidden_size (64) as in
+    # Fig. 5.2.
     "dissertation_ch5": {**_RLLIB_PPO, "net_arch": [250, 100], "activation": "tanh",
                          "learning_rate": 1.0e-5},
 }  # fmt: skip
@@ -133,11 +137,24 @@ def check_hyper(values: Mapping[str, Any], source: str = "--hyper") -> dict[str,
 _FLOAT_KEYS = ("learning_rate", "clip_range", "max_grad_norm", "ent_coef", "vf_coef")
 
 
-def resolve_hyper(preset: str | None, hyper: Mapping[str, Any]) -> dict[str, Any]:
+RECURRENT = ("maskable_recurrent_ppo",)
+"""Algorithms with an LSTM (``lstm_hidden_size``, default 64, Table 5.9's larger size)."""
+
+
+def resolve_hyper(
+    preset: str | None, hyper: Mapping[str, Any], algo: str = "maskable_ppo"
+) -> dict[str, Any]:
     """Defaults, then the preset, then ``hyper`` (validated)."""
     if preset is not None and preset not in PRESETS:
         raise TrainingError(f"unknown preset {preset!r}; allowed: {', '.join(PRESETS)}")
-    return {**DEFAULT_HYPER, **PRESETS.get(preset, {}), **check_hyper(hyper)}
+    given = check_hyper(hyper)
+    if "lstm_hidden_size" in given and algo not in RECURRENT:
+        raise TrainingError(
+            f"--hyper lstm_hidden_size needs a recurrent algorithm ({', '.join(RECURRENT)}); "
+            f"--algo is {algo}"
+        )
+    recurrent = {"lstm_hidden_size": 64} if algo in RECURRENT else {}
+    return {**DEFAULT_HYPER, **recurrent, **PRESETS.get(preset, {}), **given}
 
 
 @dataclass
@@ -185,7 +202,12 @@ class TrainConfig:
                 raise TrainingError(f"--{name.replace('_', '-')} must be >= 1")
         if self.checkpoint_every is not None and self.checkpoint_every < 1:
             raise TrainingError("--checkpoint-every must be >= 1")
-        self.resolved_hyper = resolve_hyper(self.preset, self.hyper)
+        if self.algo in RECURRENT and (self.net != "mlp" or self.critic != "local"):
+            raise TrainingError(
+                f"--algo {self.algo} runs the MLP + LSTM network with a local critic; "
+                "--net target_scoring and --critic state need ppo or maskable_ppo"
+            )
+        self.resolved_hyper = resolve_hyper(self.preset, self.hyper, self.algo)
 
     def n_steps(self) -> int:
         """SB3's steps per entry and update."""

@@ -256,7 +256,18 @@ def build_model(config: TrainConfig, vec, seed: int, scenario: Scenario):
     hyper["n_steps"] = config.n_steps()
     policy: str | type = "MlpPolicy"
     masked = config.algo != "ppo"
-    if config.net == "target_scoring":
+    if "lstm_hidden_size" in hyper:  # the recurrent algorithm: FC -> LSTM -> mask (Fig. 5.2)
+        from ssa_marl.training.recurrent import FCFeatures
+
+        policy = "MlpLstmPolicy"
+        policy_kwargs = {
+            "features_extractor_class": FCFeatures,
+            "features_extractor_kwargs": {"layers": policy_kwargs["net_arch"],
+                                          "activation": activation},
+            "net_arch": [],
+            "lstm_hidden_size": hyper.pop("lstm_hidden_size"),
+        }  # fmt: skip
+    elif config.net == "target_scoring":
         from ssa_marl.training import networks
 
         policy = networks.TargetScoringPolicy if masked else networks.TargetScoringPPOPolicy
