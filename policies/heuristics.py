@@ -11,6 +11,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from policies.base import CatalogueView, Policy, argmax_random_tie
+from ssa_marl.forecast import pass_structure
 
 NULL_ACTION_SUBSIDY = np.nextafter(0.0, 1.0)
 """epsilon_na of Eq. 3.12: the smallest positive float, so null wins only when nothing else can."""
@@ -105,18 +106,7 @@ class ForecastGreedyPolicy(Policy):
 
     @staticmethod
     def scores(view: CatalogueView) -> np.ndarray:
-        k, horizon, dt = view.step, view.horizon_steps, view.dt_s
-        table = view.windows_remaining  # [N, T+1]
-        visible = np.diff(table[:, ::-1], axis=1, prepend=0)[:, ::-1] > 0  # [N, T+1]
-        ahead = visible[:, k:]
-        steps = ahead.shape[1]
-        # First step >= k that is not visible: end of the current pass (steps if never).
-        idx = np.where(~ahead, np.arange(steps), steps)
-        end = idx.min(axis=1)
-        run = np.maximum(end, 1)
-        end_step = k + end  # first step after the pass (> horizon: the pass outlasts the episode)
-        after = np.minimum(end_step, horizon)
-        next_in = view.time_to_window_s[np.arange(table.shape[0]), after]
-        until_end = (horizon - end_step + 1) * dt
-        gap = np.where(end_step > horizon, 0.0, np.where(np.isfinite(next_in), next_in, until_end))
-        return view.trace_pos_km2 * (gap + dt) / run
+        run, gap = pass_structure(
+            view.windows_remaining, view.time_to_window_s, view.step, view.horizon_steps, view.dt_s
+        )
+        return view.trace_pos_km2 * (gap + view.dt_s) / np.maximum(run, 1)

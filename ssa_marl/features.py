@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ssa_marl.forecast import pass_structure
 from ssa_marl.scenario import Observation
 from ssa_marl.world import WorldState
 
@@ -48,6 +49,14 @@ def _prev_trace_pos(state: WorldState) -> np.ndarray:
 
 def _rho(state: WorldState) -> float:
     return float(state.config.custody_threshold_km2)
+
+
+def _pass(state: WorldState) -> tuple[np.ndarray, np.ndarray]:
+    cfg = state.config
+    k = min(state.step, cfg.horizon_steps)
+    return pass_structure(
+        state.windows_remaining, state.time_to_window_s, k, cfg.horizon_steps, cfg.dt_s
+    )
 
 
 def _time_to_next_window(state: WorldState, _mask: np.ndarray) -> np.ndarray:
@@ -104,6 +113,16 @@ FEATURES: dict[str, Feature] = {
             lambda s, _m: (s.trace_pos_km2 - _prev_trace_pos(s)) / s.config.dt_s,
         ),
         Feature("custody", False, "1", "Eq. 5.1", lambda s, _m: s.custody.astype(float), True),
+        Feature(
+            "pass_steps_remaining",
+            False,
+            "steps",
+            "new (forecast_greedy's r_n)",
+            lambda s, _m: _pass(s)[0].astype(float),
+        ),
+        Feature(
+            "gap_after_pass", False, "s", "new (forecast_greedy's gap_n)", lambda s, _m: _pass(s)[1]
+        ),
         Feature(
             "visibility_discrete",
             True,

@@ -6,9 +6,11 @@
 * windows remaining ``W[n, k] = sum_{j >= k} visible[n, j]`` (Eq. 5.4, Algorithm 1: the
   reversed cumulative sum, the current step included);
 * time to next window ``U[n, k] = dt * (first j >= k with visible[n, j]) - k dt`` (Eq. 5.10,
-  Algorithm 2), ``inf`` when no window remains. (Algorithm 2 as printed initialises its counter
+  Algorithm 2), ``inf`` when no window remains (Algorithm 2 as printed initialises its counter
   once for all targets, so one target's count leaks into the next; here each target starts
-  from "no window".)
+  from "no window");
+* and, from both at one step, the pass structure: the forecast steps left in the current pass
+  and the gap that follows it (:func:`pass_structure`, what ``forecast_greedy`` weighs).
 """
 
 from __future__ import annotations
@@ -56,3 +58,24 @@ def time_to_next_window_s(visible: np.ndarray, dt_s: float) -> np.ndarray:
     nxt = np.minimum.accumulate(idx[:, ::-1], axis=1)[:, ::-1]
     out = (nxt - np.arange(steps)) * float(dt_s)
     return np.where(nxt >= steps, np.inf, out)
+
+
+def pass_structure(
+    windows: np.ndarray, time_to_s: np.ndarray, step: int, horizon_steps: int, dt_s: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The current pass of every target at ``step``, from the tables ``[N, T+1]``:
+
+    * ``run [N]`` int: forecast steps left in the current pass, this one included (0 when the
+      forecast does not see the target now);
+    * ``gap_s [N]``: forecast time from the end of that pass (from now, if not in view) to the
+      next window; until the end of the episode if none; 0 if the pass outlasts the episode.
+    """
+    visible = np.diff(windows[:, ::-1], axis=1, prepend=0)[:, ::-1] > 0  # [N, T+1]
+    ahead = visible[:, step:]
+    steps = ahead.shape[1]
+    run = np.where(~ahead, np.arange(steps), steps).min(axis=1)  # first step out of view
+    end_step = step + run  # first step after the pass (> horizon: it outlasts the episode)
+    next_in = time_to_s[np.arange(windows.shape[0]), np.minimum(end_step, horizon_steps)]
+    until_end = (horizon_steps - end_step + 1) * dt_s
+    gap = np.where(np.isfinite(next_in), next_in, until_end)
+    return run, np.where(end_step > horizon_steps, 0.0, gap)

@@ -281,3 +281,42 @@ def test_corrected_scenarios_observe_values_of_order_one(name, policy):
     scenario = load_scenario(name)
     run_episode(scenario, policy, "decentralised", seed=3, on_step=track)
     assert 0.5 < largest[0] <= 1e3
+
+
+def test_pass_features_against_a_step_by_step_walk_of_the_forecast():
+    """pass_steps_remaining and gap_after_pass, recomputed target by target from the forecast
+    visibility (windows_remaining differences) by walking the steps."""
+    env = ssa_marl.parallel_env(
+        "action_masking_study_corrected",
+        **{
+            "targets.count": 25,
+            "horizon_steps": 60,
+            "observation.features": ["pass_steps_remaining", "gap_after_pass"],
+            "observation.transform": "linear",
+        },
+    )
+    env.reset(seed=5)
+    rng = np.random.default_rng(1)
+    checked_in_view = 0
+    for _ in range(40):
+        w = env.world
+        horizon, dt, k = w.config.horizon_steps, w.config.dt_s, w.step
+        table = w.windows_remaining
+        visible = table - np.concatenate([table[:, 1:], np.zeros((25, 1), int)], axis=1) > 0
+        obs = env.agent_observations()[0]
+        for n in range(25):
+            j = k
+            while j <= horizon and visible[n, j]:
+                j += 1
+            run = j - k
+            if j > horizon:
+                gap = 0.0
+            else:
+                later = [i for i in range(j, horizon + 1) if visible[n, i]]
+                gap = (later[0] - j) * dt if later else (horizon - j + 1) * dt
+            assert obs[n] == run, (k, n)
+            assert obs[25 + n] == pytest.approx(gap), (k, n)
+            checked_in_view += run > 0
+        env.step({a: int(rng.choice(np.flatnonzero(env.mask[:, m]))) for m, a in
+                  enumerate(env.agents)})  # fmt: skip
+    assert checked_in_view > 20  # targets in view were among those checked

@@ -399,6 +399,8 @@ CATALOGUE_FEATURES = (
     "covariance_trace",  # Table 5.1: tr(P_1:3) (km^2)
     "covariance_trace_rate",  # its time derivative (km^2/s)
     "custody",  # Eq. 5.1, binary
+    "pass_steps_remaining",  # forecast steps left in the current pass (new; forecast_greedy)
+    "gap_after_pass",  # forecast time from the end of that pass to the next window (s; new)
 )
 SENSOR_FEATURES = (
     "visibility_discrete",  # Table 3.2, Eq. 3.1: estimated visibility map, binary
