@@ -37,7 +37,8 @@ class Recipe:
     scheme: str
     timesteps: int
     overrides: dict = field(default_factory=dict)
-    hyper: dict = field(default_factory=dict)
+    hyper: dict = field(default_factory=lambda: {"net_arch": [64, 64]})
+    net: str = "target_scoring"
     n_envs: int = 2
     metric: str = "mean_trace_pos_final_km2"  # lower is better
     better: str = "lower"
@@ -52,14 +53,16 @@ class Recipe:
             n_envs=self.n_envs,
             overrides=dict(self.overrides),
             hyper=dict(self.hyper),
+            net=self.net,
         )
 
     def command(self, out: Path) -> str:
         sets = "".join(f" --set {k}={v}" for k, v in self.overrides.items())
-        hyper = "".join(f" --hyper {k}={v}" for k, v in self.hyper.items())
+        hyper = "".join(f" --hyper {k}={v}".replace(" ", "") for k, v in self.hyper.items())
+        hyper = hyper.replace("--hyper", " --hyper ")
         return (
-            f"ssa-marl train {self.scenario} --scheme {self.scheme} --timesteps {self.timesteps}"
-            f" --n-envs {self.n_envs}{sets}{hyper} --out {out}"
+            f"ssa-marl train {self.scenario} --scheme {self.scheme} --net {self.net} --timesteps "
+            f"{self.timesteps} --n-envs {self.n_envs}{sets}{hyper} --out {out}"
         )
 
 
