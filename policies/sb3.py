@@ -17,7 +17,9 @@ scenario, scheme, algorithm, hyper-parameters, seeds and versions) and ``DIR/che
 Actions are chosen from the policy network's logits with the mask applied (masked logits set to
 ``-inf``): ``deterministic=true`` (the default) takes the most probable allowed action,
 ``false`` samples with the policy's seeded generator (``sb3:DIR?deterministic=false``). A model
-trained without masks (plain PPO) is masked the same way at evaluation. A recurrent model
+trained without masks (plain PPO) is masked the same way at evaluation, unless ``masked=false``
+(the dissertation's penalty policies act unmasked: their masked requests are then refused or,
+with ``masks.enforce: false``, executed and penalised). A recurrent model
 (``maskable_recurrent_ppo``) keeps its LSTM state across the steps of an episode (one state per
 instance: per sensor in the decentralised scheme) and starts afresh at ``reset``. torch runs on
 the CPU with ``threads`` threads (default 1).
@@ -35,6 +37,7 @@ import yaml
 
 from policies.base import Policy, PolicyError
 
+REPO = Path(__file__).resolve().parents[1]
 MODEL_FILE = "model.zip"
 CONFIG_FILE = "train.yaml"
 CHECKPOINT_DIR = "checkpoints"
@@ -67,6 +70,8 @@ class TrainedRun:
         """``path``: a training directory (its ``model.zip``) or a ``.zip`` inside one (the
         directory itself or its ``checkpoints/``)."""
         path = Path(path)
+        if not path.exists() and not path.is_absolute() and (REPO / path).exists():
+            path = REPO / path  # e.g. sb3:zoo/NAME from outside the repository
         if path.is_dir():
             model = path / MODEL_FILE
             if not model.exists():
@@ -166,12 +171,16 @@ class SB3Policy(Policy):
 
     name = "sb3"
 
-    def __init__(self, path: str, deterministic: bool = True, threads: int = 1) -> None:
+    def __init__(
+        self, path: str, deterministic: bool = True, masked: bool = True, threads: int = 1
+    ) -> None:
         super().__init__()
-        if not isinstance(deterministic, bool):
-            raise PolicyError(f"sb3:{path}: deterministic must be true or false")
+        for name, value in (("deterministic", deterministic), ("masked", masked)):
+            if not isinstance(value, bool):
+                raise PolicyError(f"sb3:{path}: {name} must be true or false, got {value!r}")
         self.path = path
         self.deterministic = deterministic
+        self.masked = masked
         self.run = TrainedRun.from_path(path)
         self.model = load_model(self.run, threads)
         self.recurrent = hasattr(self.model.policy, "lstm_actor")
@@ -258,6 +267,7 @@ class SB3Policy(Policy):
         if self.run.agent_id:
             ids = np.eye(self.num_sensors, dtype=np.float32)[sensors]
             observations = np.concatenate([observations, ids], axis=1)
+        masks = masks if self.masked else np.ones_like(masks)
         return masked_choice(self._logits(observations), masks, self.deterministic, self.rng)
 
     def _logits(self, observations: np.ndarray) -> np.ndarray:
@@ -284,4 +294,5 @@ class SB3Policy(Policy):
             agents = np.asarray(info["agent_observations"])
             return self._decentralised_actions(agents, masks, np.arange(len(masks)))
         logits = self._logits(np.asarray(observations)[None])
+        masks = masks if self.masked else np.ones_like(masks)
         return masked_choice(logits.reshape(masks.shape), masks, self.deterministic, self.rng)

@@ -86,22 +86,22 @@ def chapter4(out: Path, fraction: float, episodes: int, workers: int) -> str:
             # Penalty policies act in the penalty scheme, so each needs its own comparison.
             label = run.name.split(f"ch4_{variant}_")[1]
             benchmarks = label == "masking"  # greedy and random once per variant
-            records = evaluate(
-                out / "compare" / run.name, run, model, episodes, workers, benchmarks
-            )
-            rows.append((label, records[f"sb3:{model}"]))
+            spec = f"sb3:{model}" if benchmarks else f"sb3:{model}?masked=false"  # as trained
+            target = out / "compare" / run.name
+            records = evaluate(target, run, spec, episodes, workers, benchmarks)
+            rows.append((label, records[spec]))
             if benchmarks:
                 rows += [(p, records[p]) for p in ("greedy", "random")]
         sections.append(table_4_2(variant, steps, rows, episodes))
     return "\n\n".join(sections)
 
 
-def evaluate(target: Path, run: Trained, model: Path, episodes: int, workers: int,
+def evaluate(target: Path, run: Trained, spec: str, episodes: int, workers: int,
              benchmarks: bool = True, eval_seed: int = 1000) -> dict[str, list[dict]]:  # fmt: skip
-    """Paired episodes (seeds from ``eval_seed``, unseen in training) of the trained model,
-    with greedy and random if ``benchmarks``; records per policy."""
+    """Paired episodes (seeds from ``eval_seed``, unseen in training) of the trained policy
+    ``spec``, with greedy and random if ``benchmarks``; records per policy."""
     scenario = load_scenario(run.scenario, run.overrides or None)
-    policies = [*(("greedy", "random") if benchmarks else ()), f"sb3:{model}"]
+    policies = [*(("greedy", "random") if benchmarks else ()), spec]
     compare(scenario, policies, ["centralised"], episodes, eval_seed, target, workers=workers)
     out: dict[str, list[dict]] = {p: [] for p in policies}
     for line in (target / "episodes.jsonl").read_text().splitlines():
@@ -152,7 +152,7 @@ def chapter6(out: Path, fraction: float, sizes: list[int], episodes: int, worker
                 train_overrides={"terminate_when_all_lost": True},
             )  # fmt: skip
             model = run.train(out)
-            records = evaluate(out / "compare" / run.name, run, model, episodes, workers)
+            records = evaluate(out / "compare" / run.name, run, f"sb3:{model}", episodes, workers)
             rows.append((n, training_stats(model), records, f"sb3:{model}"))
         sections.append(table_6(variant, steps, rows, episodes))
     return "\n\n".join(sections)

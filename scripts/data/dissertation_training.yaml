@@ -1,17 +1,17 @@
 # The dissertation's trained-policy results (../shared/reference/dissertation.txt), for
 # scripts/dissertation_training.py. Benchmark rows are in scripts/reproduce.py.
 table_4_2:  # Medians over 100 episodes: P(T) km^2, F_na %, F_ia %, F_wo %
-  masking: [7.58e3, 10.5, 0.0, 6.6]
-  penalty_0.001: [2.39e4, 0.0, 95.0, 0.0]
-  penalty_0.01: [2.37e4, 0.0, 94.8, 0.0]
-  penalty_0.1: [2.37e4, 0.0, 95.1, 0.0]
-  penalty_0.2: [2.40e4, 33.2, 63.7, 33.3]
-  penalty_0.4: [2.45e4, 100.0, 0.0, 100.0]
-  penalty_0.6: [2.39e4, 33.3, 63.8, 33.5]
-  penalty_0.8: [2.40e4, 66.7, 31.7, 66.5]
-  penalty_1: [2.46e4, 100.0, 0.0, 100.0]
-  greedy: [3.31e3, 3.2, 0.0, 0.0]
-  random: [4.98e3, 27.5, 0.0, 24.7]
+  masking: [7.58e+3, 10.5, 0.0, 6.6]
+  penalty_0.001: [2.39e+4, 0.0, 95.0, 0.0]
+  penalty_0.01: [2.37e+4, 0.0, 94.8, 0.0]
+  penalty_0.1: [2.37e+4, 0.0, 95.1, 0.0]
+  penalty_0.2: [2.40e+4, 33.2, 63.7, 33.3]
+  penalty_0.4: [2.45e+4, 100.0, 0.0, 100.0]
+  penalty_0.6: [2.39e+4, 33.3, 63.8, 33.5]
+  penalty_0.8: [2.40e+4, 66.7, 31.7, 66.5]
+  penalty_1: [2.46e+4, 100.0, 0.0, 100.0]
+  greedy: [3.31e+3, 3.2, 0.0, 0.0]
+  random: [4.98e+3, 27.5, 0.0, 24.7]
 table_6_1:  # Training performance, T = 200 (mean, std over the 720 trained agents)
   mean_return: [878.3, 81.6]
   delta_mean_return: [1.4, 16.0]
