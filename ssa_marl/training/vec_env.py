@@ -119,7 +119,6 @@ class SharedPolicyVecEnv(VecEnv):
         super().__init__(
             copies.num_envs * num_agents, observation_space, gymnasium.spaces.Discrete(num_actions)
         )
-        self._actions: np.ndarray | None = None
 
     def _flat(self, stacked: np.ndarray) -> np.ndarray:
         return stacked.reshape(self.num_envs, *stacked.shape[2:])
@@ -160,34 +159,40 @@ class SharedPolicyVecEnv(VecEnv):
         flat = np.stack(self.copies.env_method("action_masks"))
         return flat.reshape(self.num_envs, -1)
 
-    def _copy_indices(self, indices) -> list[int]:
-        return [i // self.num_agents for i in self._get_indices(indices)]
+    def _per_entry(self, call, indices) -> list[Any]:
+        """``call(copy indices)`` once per copy that the entries ``indices`` belong to, its
+        results handed back to each entry."""
+        copies = [i // self.num_agents for i in self._get_indices(indices)]
+        unique = sorted(set(copies))
+        results = dict(zip(unique, call(unique), strict=True))
+        return [results[c] for c in copies]
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
         if method_name == "action_masks" and not method_args and not method_kwargs:
             masks = self.action_masks()
             return [masks[i] for i in self._get_indices(indices)]
-        results = self.copies.env_method(method_name, *method_args, **method_kwargs)
-        return [results[c] for c in self._copy_indices(indices)]
+        return self._per_entry(
+            lambda c: self.copies.env_method(method_name, *method_args, indices=c, **method_kwargs),
+            indices,
+        )
 
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        values = self.copies.get_attr(attr_name)
-        return [values[c] for c in self._copy_indices(indices)]
+        return self._per_entry(lambda c: self.copies.get_attr(attr_name, c), indices)
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        self.copies.set_attr(attr_name, value, sorted(set(self._copy_indices(indices))))
+        copies = sorted({i // self.num_agents for i in self._get_indices(indices)})
+        self.copies.set_attr(attr_name, value, copies)
 
     def has_attr(self, attr_name: str) -> bool:
         return attr_name == "action_masks" or self.copies.has_attr(attr_name)
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
-        wrapped = self.copies.env_is_wrapped(wrapper_class)
-        return [wrapped[c] for c in self._copy_indices(indices)]
+        return self._per_entry(lambda c: self.copies.env_is_wrapped(wrapper_class, c), indices)
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         """Copy ``i`` gets ``seed + i`` at its next reset; returns one seed per entry."""
         seeds = self.copies.seed(seed)
-        return [seeds[c] for c in self._copy_indices(None)]
+        return [seeds[i // self.num_agents] for i in range(self.num_envs)]
 
     def set_options(self, options=None) -> None:
         self.copies.set_options(options)
