@@ -40,7 +40,7 @@ from policies.sb3 import CHECKPOINT_DIR, CONFIG_FILE, MODEL_FILE, algorithm_clas
 from ssa_marl.features import ObservationBuilder
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.training.config import IDENTITY_KEYS, TrainConfig, TrainingError
-from ssa_marl.training.vec_env import make_vec_env
+from ssa_marl.training.vec_env import EPISODE_KEYS, make_vec_env
 
 PROGRESS_FILE = "progress.csv"
 CURVE_FILE = "learning_curve.png"
@@ -221,14 +221,10 @@ class _RunCallback(BaseCallback):
     def _on_rollout_end(self) -> None:
         self.logger.record("time/env_steps", self.env_steps)
         episodes = list(self.model.ep_info_buffer)
-        for key in ("mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction"):
+        for key in EPISODE_KEYS:  # means over SB3's buffer of the last 100 episodes
             values = [e[key] for e in episodes if key in e]
             if values:
                 self.logger.record(f"rollout/ep_final_{key}", float(np.mean(values)))
-
-    def _on_training_end(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
 
 
 # -- the run -----------------------------------------------------------------------------------
