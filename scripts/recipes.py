@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -103,7 +104,8 @@ def paired(episodes: list[dict], a: str, b: str, metric: str, better: str) -> tu
 
 def run(recipe: Recipe, out: Path, episodes: int, eval_seed: int, workers: int) -> dict:
     model_dir = out / recipe.name / "model"
-    result = train(recipe.config(), model_dir, resume=model_dir.exists(), progress=True)
+    result = train(recipe.config(), model_dir, resume=model_dir.exists(), progress=True,
+                   command=shlex.split(recipe.command(model_dir)))  # fmt: skip
     wall = None if result.already_finished or result.resumed_from else result.wall_time_s
     shutil.copy(model_dir / CURVE_FILE, REPO / "docs" / "figures" / f"recipe_{recipe.name}.png")
     scenario = load_scenario(recipe.scenario, recipe.overrides or None)
