@@ -257,6 +257,9 @@ def cmd_train(args: argparse.Namespace) -> int:
             threads=args.threads,
             net=args.net,
             critic=args.critic,
+            pretrain=args.pretrain,
+            pretrain_steps=args.pretrain_steps,
+            pretrain_epochs=args.pretrain_epochs,
         )
         result = train(
             config,
@@ -413,6 +416,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--preset", help="dissertation_ch3 (Tables 3.4-3.5) | dissertation_ch5 (5.9-5.10)"
     )
     tr.add_argument("--agent-id", action="store_true", help="decentralised: one-hot sensor id")
+    tr.add_argument(
+        "--pretrain",
+        metavar="POLICY",
+        help="clone a teacher policy (e.g. forecast_greedy) before PPO (behaviour cloning)",
+    )
+    tr.add_argument("--pretrain-steps", type=_positive_int, default=20_000, metavar="N",
+                    help="environment steps of the teacher's demonstrations (20000)")  # fmt: skip
+    tr.add_argument("--pretrain-epochs", type=_positive_int, default=10, metavar="E")
     tr.add_argument("--subprocess", action="store_true", help="copies in worker processes")
     tr.add_argument("--checkpoint-every", type=_positive_int, metavar="K", help="environment steps")
     tr.add_argument("--threads", type=_positive_int, default=1, help="torch threads (1)")

@@ -176,6 +176,9 @@ class TrainConfig:
     threads: int = 1  # torch threads
     net: str = "mlp"  # the policy network (NETWORKS)
     critic: str = "local"  # what the value function sees: local | state (decentralised)
+    pretrain: str | None = None  # a teacher policy spec to clone before PPO (imitation.py)
+    pretrain_steps: int = 20_000  # environment steps of the teacher's demonstrations
+    pretrain_epochs: int = 10
 
     def __post_init__(self) -> None:
         if self.net not in NETWORKS:
@@ -207,6 +210,17 @@ class TrainConfig:
                 f"--algo {self.algo} runs the MLP + LSTM network with a local critic; "
                 "--net target_scoring and --critic state need ppo or maskable_ppo"
             )
+        if self.pretrain is not None:
+            if self.algo != "maskable_ppo":
+                raise TrainingError("--pretrain clones a teacher into maskable_ppo policies only")
+            from policies import PolicyError, make_policy
+
+            try:
+                make_policy(self.pretrain)
+            except PolicyError as exc:
+                raise TrainingError(f"--pretrain: {exc}") from None
+            if self.pretrain_steps < 1 or self.pretrain_epochs < 1:
+                raise TrainingError("--pretrain-steps and --pretrain-epochs must be >= 1")
         self.resolved_hyper = resolve_hyper(self.preset, self.hyper, self.algo)
 
     def n_steps(self) -> int:
@@ -222,9 +236,17 @@ class TrainConfig:
         """The settings (besides the resolved scenario) that a resumed run must share with the
         original: not the budget, the checkpoint interval, threads or processes."""
         data = {key: getattr(self, key) for key in IDENTITY_KEYS if key != "scenario"}
+        if self.pretrain is None:
+            del data["pretrain"]  # runs from before --pretrain existed stay resumable
+        else:
+            data["pretrain"] = {
+                "teacher": self.pretrain,
+                "steps": self.pretrain_steps,
+                "epochs": self.pretrain_epochs,
+            }
         return {**data, "hyper": self.resolved_hyper}
 
 
 IDENTITY_KEYS = ("scenario", "scheme", "algo", "net", "critic", "hyper", "preset", "agent_id",
-                 "seed", "n_envs")  # fmt: skip
+                 "seed", "n_envs", "pretrain")  # fmt: skip
 """``train.yaml`` keys that define a run (compared on ``--resume``)."""

@@ -128,7 +128,8 @@ def prepare_run_dir(out: Path, identity: dict, resume: bool) -> tuple[Path | Non
             )
         return None, None
     old = yaml.safe_load(config_path.read_text()) or {}
-    different = _differences({k: old.get(k) for k in IDENTITY_KEYS}, identity)
+    recorded = {k: old[k] for k in IDENTITY_KEYS if k in old}
+    different = _differences(recorded, identity)
     if different:
         raise TrainingError(
             f"{out} holds a training run of another configuration: "
@@ -243,6 +244,24 @@ def _no_distribution_validation():
         torch.distributions.Distribution.set_default_validate_args(previous)
 
 
+def pretrain(config: TrainConfig, model, scenario: Scenario) -> dict:
+    """Clone ``config.pretrain``'s decisions into ``model`` (behaviour cloning) before PPO."""
+    from ssa_marl.training.imitation import clone, demonstrations
+
+    demos = demonstrations(
+        scenario,
+        config.pretrain,
+        scheme=config.scheme,
+        steps=config.pretrain_steps,
+        gamma=config.resolved_hyper["gamma"],
+        seed=config.seed + 1_000_000,  # episodes of their own, apart from PPO's
+        agent_id=config.agent_id,
+        with_state=config.critic == "state",
+    )
+    batch = config.resolved_hyper["batch_size"]
+    return clone(model, demos, epochs=config.pretrain_epochs, batch_size=batch, seed=config.seed)
+
+
 def build_model(config: TrainConfig, vec, seed: int, scenario: Scenario):
     """A new model of ``config`` on ``vec`` with the resolved hyper-parameters."""
     hyper = dict(config.resolved_hyper)
@@ -332,6 +351,10 @@ def train(
         vec.seed(config.seed + model.num_timesteps)  # fresh episodes, not the first ones again
     else:
         model = build_model(config, vec, config.seed, scenario)
+        if config.pretrain is not None:  # kept as checkpoint 0: the clone before PPO
+            record["pretrain_result"] = pretrain(config, model, scenario)
+            (out / CHECKPOINT_DIR).mkdir(exist_ok=True)
+            model.save(out / CHECKPOINT_DIR / f"step_{0:09d}.zip")
     start_steps = model.num_timesteps // entries
     save_record(start_steps)
     model.set_logger(
