@@ -33,6 +33,7 @@ from policies.heuristics import (
     NullPolicy,
     RandomPolicy,
 )
+from ssa_marl.scenario import read_value
 
 POLICIES: dict[str, type[Policy]] = {
     p.name: p
@@ -52,7 +53,7 @@ def parse_spec(spec: str) -> tuple[str, dict[str, Any]]:
         if not sep or not key.strip():
             raise PolicyError(f"policy {spec!r}: argument {item!r} is not key=value")
         try:
-            kwargs[key.strip()] = yaml.safe_load(raw)
+            kwargs[key.strip()] = read_value(raw)
         except yaml.YAMLError as exc:
             raise PolicyError(f"policy {spec!r}: argument {item!r}: {exc}") from None
     return base, kwargs

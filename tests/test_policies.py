@@ -225,9 +225,9 @@ def user_module(tmp_path, monkeypatch):
 
 
 def test_policy_specs_take_arguments(user_module):
-    assert parse_spec("sb3:runs/a?deterministic=false&threads=2") == (
+    assert parse_spec("sb3:runs/a?deterministic=false&threads=2&x=1e-3") == (
         "sb3:runs/a",
-        {"deterministic": False, "threads": 2},
+        {"deterministic": False, "threads": 2, "x": 1e-3},  # 1e-3 a number, not YAML 1.1's text
     )
     policy = make_policy(f"{user_module}?power=2&fail_at=7")
     assert (policy.power, policy.fail_at) == (2, 7)

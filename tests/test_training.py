@@ -274,9 +274,10 @@ def test_train_cli_refuses_a_directory_of_another_run(tmp_path, capsys):
     out = tmp_path / "run"
     base = ["train", MASKING, "--set", "targets.count=6", "--set", "horizon_steps=8", "--quiet",
             "--timesteps", "64", "--hyper", "rollout_steps=32", "--hyper", "batch_size=32",
-            "--out", str(out)]  # fmt: skip
+            "--hyper", "learning_rate=1e-4", "--out", str(out)]  # fmt: skip
     assert main([*base, "--scheme", "decentralised"]) == 0
     assert f"sb3:{out}" in capsys.readouterr().out
+    assert yaml.safe_load((out / "train.yaml").read_text())["hyper"]["learning_rate"] == 1e-4
     assert main([*base, "--scheme", "centralised"]) == 2
     assert "another configuration: scheme" in capsys.readouterr().err
     (tmp_path / "other").mkdir()

@@ -13,6 +13,7 @@ from ssa_marl.scenario.loader import (
     bundled_scenarios,
     load_scenario,
     parse_override,
+    read_value,
 )
 from ssa_marl.scenario.sampling import InitialConditions, draw_spec, sample_initial_conditions
 from ssa_marl.scenario.schema import (
@@ -57,5 +58,6 @@ __all__ = [
     "draw_spec",
     "load_scenario",
     "parse_override",
+    "read_value",
     "sample_initial_conditions",
 ]

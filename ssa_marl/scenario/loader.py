@@ -371,6 +371,12 @@ def _set_path(data: dict, parts: list[str | int], value: Any) -> None:
             schema = child_schema(schema, part)
 
 
+def read_value(text: str) -> Any:
+    """A value written on a command line, read as YAML 1.2 numbers would be (``1e-4`` is a
+    float, not PyYAML 1.1's string). Raises ``yaml.YAMLError``."""
+    return yaml.load(text, Loader=_Loader)
+
+
 def parse_override(text: str) -> tuple[str, Any]:
     """``"targets.count=40"`` -> ``("targets.count", 40)``; the value is read as YAML."""
     if not isinstance(text, str) or "=" not in text:
@@ -392,7 +398,7 @@ def parse_override(text: str) -> tuple[str, Any]:
         )
     split_override_path(key)
     try:
-        value = yaml.load(raw, Loader=_Loader)
+        value = read_value(raw)
     except yaml.YAMLError as exc:
         raise ScenarioError(
             [Problem(OVERRIDES, key, f"--set {text!r}: value is {_yaml_problem(exc)}")]
