@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -121,6 +124,24 @@ def test_loads_by_path_str_and_path(masking: Scenario):
     assert load_scenario(path) == masking
     assert load_scenario(str(path)) == masking
     assert load_scenario(path).source == str(path)
+
+
+def test_bundled_scenarios_are_package_data_found_in_any_install(tmp_path: Path):
+    """``pip install --target`` (no repository beside the package) still finds every bundled
+    scenario, and the build states the licence as an SPDX expression (no deprecation)."""
+    target = tmp_path / "site"
+    build = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
+         "--target", str(target), str(REPO)],
+        capture_output=True, text=True, check=True, cwd=tmp_path,
+    )  # fmt: skip
+    assert "license" not in (build.stdout + build.stderr).lower()
+    code = "from ssa_marl.scenario import bundled_scenarios as b, load_scenario as l; "
+    code += "import ssa_marl; print(ssa_marl.__file__, sorted(b())); l('action_masking_study')"
+    env = {**os.environ, "PYTHONPATH": str(target)}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=tmp_path, env=env).stdout  # fmt: skip
+    assert out.startswith(str(target)) and str(sorted(bundled_scenarios())) in out
 
 
 def test_yaml_1_2_exponent_floats_are_numbers(tmp_path: Path, masking: Scenario):

@@ -10,15 +10,14 @@ import copy
 import difflib
 import os
 import re
-import sys
 from collections.abc import Mapping
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import yaml
 from pydantic import ValidationError
 
-import ssa_marl
 from ssa_marl.scenario.schema import (
     CUSTOM_ERROR_TYPE,
     Problem,
@@ -97,16 +96,13 @@ def _parse_yaml(text: str, source: str) -> Any:
 
 
 def bundled_scenarios() -> dict[str, Path]:
-    """Bundled scenario names -> files (repo ``scenarios/``, else ``<prefix>/share/...``)."""
-    for folder in (
-        Path(ssa_marl.__file__).resolve().parents[1] / "scenarios",
-        Path(sys.prefix) / "share" / "ssa_marl" / "scenarios",
-    ):
-        if folder.is_dir():
-            found = {p.stem: p for p in sorted(folder.iterdir()) if p.suffix in YAML_SUFFIXES}
-            if found:
-                return found
-    return {}
+    """Bundled scenario names -> files: the package data ``ssa_marl/scenarios/*.yaml`` (the
+    repository's top-level ``scenarios/`` links there), found with :mod:`importlib.resources`
+    wherever the package is installed."""
+    folder = Path(str(resources.files("ssa_marl") / "scenarios"))
+    if not folder.is_dir():
+        return {}
+    return {p.stem: p for p in sorted(folder.iterdir()) if p.suffix in YAML_SUFFIXES}
 
 
 def _label(source: str) -> str:

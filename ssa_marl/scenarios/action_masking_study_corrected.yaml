@@ -31,12 +31,12 @@ targets:
     raan_deg: {uniform: [0, 360]}               # U(0, 2 pi) rad
     argp_deg: 0
     arg_lat_deg: {uniform: [0, 360]}            # AL: U(0, 2 pi) rad (true anomaly + argp)
-filter:                             # Table 3.1: UKF parameters
-  # Q = 1e-3 I6 [1, 1, 1, 1e-2, 1e-2, 1e-2]  (km^2, km^2/s^2 per step)
+filter:                             # UKF parameters (Table 3.1's changed as in the header)
+  # Q: 1e-3 km^2 per step in position, 1e-9 km^2/s^2 in velocity (Table 3.1: 1e-3, 1e-5)
   process_noise_diag: [1.0e-3, 1.0e-3, 1.0e-3, 1.0e-9, 1.0e-9, 1.0e-9]
-  # R = 0 (6 x 6)
+  # R: 316 m and 1 m/s full-state fixes (Table 3.1: R = 0)
   measurement_noise_diag: [0.1, 0.1, 0.1, 1.0e-6, 1.0e-6, 1.0e-6]
-  # P0 = 10 I6 [1, 1, 1, 1e-2, 1e-2, 1e-2]
+  # P0: 1 km and 1 m/s (Table 3.1: 10 km^2 and 0.1 km^2/s^2)
   initial_covariance_diag: [1, 1, 1, 1.0e-6, 1.0e-6, 1.0e-6]
   initial_covariance_scale: 1
   initial_estimate_error: sampled   # sampled from N(0, P0) | none
