@@ -162,6 +162,19 @@ def test_elements_to_state_circular_and_elliptic():
     assert np.linalg.norm(h) == pytest.approx(np.sqrt(MU * sma * (1 - ecc**2)), rel=1e-13)
 
 
+def test_elements_to_state_reproduces_vallado_example_2_6():
+    """Vallado, *Fundamentals of Astrodynamics and Applications* (4th ed.), Example 2-6 (COE2RV):
+    p = 11067.790 km, e = 0.83285, i = 87.87 deg, RAAN = 227.89 deg, argp = 53.38 deg,
+    nu = 92.335 deg -> r = (6525.368, 6861.532, 6449.119) km, v = (4.902279, 5.533140,
+    -1.975710) km/s, as printed (to the metre and mm/s). Every angle enters with its own sign,
+    so a flipped sin(RAAN), cos(i) or argp/nu mix-up moves r by thousands of km."""
+    p_km, ecc = 11067.790, 0.83285
+    inc, raan, argp, nu = np.radians([87.87, 227.89, 53.38, 92.335])
+    state = elements_to_state(p_km / (1 - ecc**2), ecc, inc, raan, argp, argp + nu, 398600.4418)
+    np.testing.assert_allclose(state[:3], [6525.368, 6861.532, 6449.119], atol=2e-3)
+    np.testing.assert_allclose(state[3:], [4.902279, 5.533140, -1.975710], atol=2e-6)
+
+
 def test_site_rotation_with_earth():
     ecef = geodetic_to_ecef(np.radians([0.0, 45.0]), np.radians([0.0, 0.0]), np.array([0.0, 1.0]))
     np.testing.assert_allclose(ecef[0], [EARTH_RADIUS_KM, 0, 0])
@@ -194,6 +207,29 @@ def test_visibility_sign_matches_elevation_for_ground_sites(min_elevation_deg):
     el = elevation_rad(targets, site)
     clear = np.abs(el - np.radians(min_elevation_deg)) > 1e-9
     np.testing.assert_array_equal((v > 0)[clear], (el > np.radians(min_elevation_deg))[clear])
+
+
+@pytest.mark.parametrize("min_elevation_deg", [0.0, 10.0])
+def test_visibility_agrees_with_pymap3d_elevation(min_elevation_deg):
+    """Topocentric elevation from an independent library (pymap3d's ``ecef2aer`` on a sphere
+    of our radius): ``v > 0`` exactly when the elevation clears the limit, and our site
+    position is pymap3d's geodetic-to-ECEF of the same site."""
+    pymap3d = pytest.importorskip("pymap3d")
+    sphere = pymap3d.Ellipsoid(EARTH_RADIUS_KM * 1e3, EARTH_RADIUS_KM * 1e3, name="sphere")
+    lat, lon = 35.0, 140.0
+    site = geodetic_to_ecef(np.radians(lat), np.radians(lon), 0.0)
+    np.testing.assert_allclose(
+        np.array(pymap3d.geodetic2ecef(lat, lon, 0.0, ell=sphere)) / 1e3, site, atol=1e-9
+    )
+    rng = np.random.default_rng(5)
+    directions = rng.normal(size=(3000, 3))
+    targets = directions / np.linalg.norm(directions, axis=1, keepdims=True)
+    targets *= rng.uniform(6800.0, 42000.0, (3000, 1))
+    _, el_deg, _ = pymap3d.ecef2aer(*(targets.T * 1e3), lat, lon, 0.0, ell=sphere, deg=True)
+    np.testing.assert_allclose(np.degrees(elevation_rad(targets, site)), el_deg, atol=1e-7)
+    v = visibility_map(targets, site[None], np.radians(min_elevation_deg))[:, 0]
+    clear = np.abs(el_deg - min_elevation_deg) > 1e-6
+    np.testing.assert_array_equal((v > 0)[clear], (el_deg > min_elevation_deg)[clear])
 
 
 def test_visibility_is_eq_5_3():
