@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from policies import make_policy
 from ssa_marl.environment import parallel_env
@@ -42,15 +43,18 @@ def demonstrations(
     seed: int,
     agent_id: bool = False,
     with_state: bool = False,
+    progress: bool = False,
 ) -> Demonstrations:
     """Play ``teacher`` for ``steps`` environment steps (whole episodes, seeds ``seed``, ``seed
-    + 1``, ...) and record the learner's observations, masks, the teacher's actions, returns."""
+    + 1``, ...) and record the learner's observations, masks, the teacher's actions, returns
+    (``progress``: a bar over the environment steps)."""
     penv = parallel_env(scenario)  # with the catalogue view the heuristics read
     tasker = CentralisedTasker(penv)
     view = CopyEnv(tasker, "agents" if scheme == "decentralised" else "state", agent_id, with_state)
     policy = make_policy(teacher)
     obs, masks, actions, returns = [], [], [], []
     episode, done_steps = 0, 0
+    bar = tqdm(total=steps, desc=f"demonstrations ({teacher})", unit="step", disable=not progress)
     while done_steps < steps:
         state, info = tasker.reset(seed=seed + episode)
         policy.reset(np.random.SeedSequence([seed, episode]))
@@ -64,10 +68,12 @@ def demonstrations(
             state, _, terminated, truncated, info = tasker.step(joint)
             rewards.append([penv.last_rewards[a] for a in penv.possible_agents])
             done_steps += 1
+            bar.update()
             if terminated or truncated:
                 break
         returns.append(_discounted(np.array(rewards), gamma))
         episode += 1
+    bar.close()
     obs_arr, mask_arr, act_arr = np.array(obs), np.array(masks), np.array(actions)
     ret_arr = np.concatenate(returns)  # [S_env, M]
     if scheme == "decentralised":  # one sample per agent

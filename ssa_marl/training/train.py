@@ -244,7 +244,7 @@ def _no_distribution_validation():
         torch.distributions.Distribution.set_default_validate_args(previous)
 
 
-def pretrain(config: TrainConfig, model, scenario: Scenario) -> dict:
+def pretrain(config: TrainConfig, model, scenario: Scenario, progress: bool = False) -> dict:
     """Clone ``config.pretrain``'s decisions into ``model`` (behaviour cloning) before PPO."""
     from ssa_marl.training.imitation import clone, demonstrations
 
@@ -257,6 +257,7 @@ def pretrain(config: TrainConfig, model, scenario: Scenario) -> dict:
         seed=config.seed + 1_000_000,  # episodes of their own, apart from PPO's
         agent_id=config.agent_id,
         with_state=config.critic == "state",
+        progress=progress,
     )
     batch = config.resolved_hyper["batch_size"]
     return clone(model, demos, epochs=config.pretrain_epochs, batch_size=batch, seed=config.seed)
@@ -352,7 +353,7 @@ def train(
     else:
         model = build_model(config, vec, config.seed, scenario)
         if config.pretrain is not None:  # kept as checkpoint 0: the clone before PPO
-            record["pretrain_result"] = pretrain(config, model, scenario)
+            record["pretrain_result"] = pretrain(config, model, scenario, progress)
             (out / CHECKPOINT_DIR).mkdir(exist_ok=True)
             model.save(out / CHECKPOINT_DIR / f"step_{0:09d}.zip")
     start_steps = model.num_timesteps // entries
