@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -129,10 +130,14 @@ def test_loads_by_path_str_and_path(masking: Scenario):
 def test_bundled_scenarios_are_package_data_found_in_any_install(tmp_path: Path):
     """``pip install --target`` (no repository beside the package) still finds every bundled
     scenario, and the build states the licence as an SPDX expression (no deprecation)."""
-    target = tmp_path / "site"
+    source, target = tmp_path / "source", tmp_path / "site"  # a copy: the build stays out of
+    for name in ("ssa_marl", "policies"):  # the repository
+        shutil.copytree(REPO / name, source / name, ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("pyproject.toml", "README.md", "LICENSE"):
+        shutil.copy(REPO / name, source / name)
     build = subprocess.run(
         [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-         "--target", str(target), str(REPO)],
+         "--target", str(target), str(source)],
         capture_output=True, text=True, check=True, cwd=tmp_path,
     )  # fmt: skip
     assert "license" not in (build.stdout + build.stderr).lower()
