@@ -166,10 +166,7 @@ class SSAParallelEnv(ParallelEnv):
     ) -> tuple[dict[str, dict], dict[str, dict]]:
         if seed is not None or self.np_random is None:
             self.np_random, self.np_random_seed = seeding.np_random(seed)
-        # Custody lost under the custody mask can never be regained (Sec. 5.3.3).
-        self.world = initial_world(
-            self.scenario, self.np_random, custody_sticky=self.scenario.masks.custody
-        )
+        self.world = initial_world(self.scenario, self.np_random)
         self.agents = list(self.possible_agents)
         self.last_events = None
         self.last_team_reward = 0.0

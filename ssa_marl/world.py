@@ -20,8 +20,8 @@ Step order (time ``t`` to ``t + dt``):
 (The dissertation's code advances time and truth first and measures at ``t + dt``; see
 ``docs/design.md``.)
 
-Custody (Eq. 5.1): ``tr(P_pos) < rho``. With ``custody_sticky`` (the default, and what the
-custody mask implies) a lost target stays lost for the episode.
+Custody (Eq. 5.1): ``tr(P_pos) < rho``. Sticky custody (the scenario's ``custody_sticky``;
+unset, as its custody mask implies, Sec. 5.3.3) keeps a lost target lost for the episode.
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ class WorldConfig:
     closed_loop_forecast: bool
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario, *, custody_sticky: bool = True) -> WorldConfig:
+    def from_scenario(cls, scenario: Scenario) -> WorldConfig:
         sites = scenario.sensors.sites
         ecef = geodetic_to_ecef(
             np.radians([s.lat_deg for s in sites]),
@@ -84,7 +84,7 @@ class WorldConfig:
             kappa=float(f.sigma_points.kappa),
             square_root=f.square_root,
             custody_threshold_km2=scenario.custody_threshold_km2,
-            custody_sticky=custody_sticky,
+            custody_sticky=sticky_custody(scenario),
             closed_loop_forecast=scenario.forecast == "closed_loop",
         )
 
@@ -197,11 +197,18 @@ def information_gain_nats(prior: np.ndarray, posterior: np.ndarray) -> np.ndarra
     return np.where(sign_b > 0, gain, np.inf)
 
 
-def initial_world(
-    scenario: Scenario, rng: np.random.Generator, *, custody_sticky: bool = True
-) -> WorldState:
+def sticky_custody(scenario: Scenario) -> bool:
+    """Whether a target out of custody stays out for the episode: the scenario's
+    ``custody_sticky``, or, unset, whether its custody mask is on (under the custody mask lost
+    custody is never regained, Sec. 5.3.3)."""
+    if scenario.custody_sticky is not None:
+        return scenario.custody_sticky
+    return scenario.masks.custody
+
+
+def initial_world(scenario: Scenario, rng: np.random.Generator) -> WorldState:
     """Sample initial conditions from ``scenario`` with ``rng`` and build the step-0 state."""
-    config = WorldConfig.from_scenario(scenario, custody_sticky=custody_sticky)
+    config = WorldConfig.from_scenario(scenario)
     ic = sample_initial_conditions(scenario, rng)
     bank = UKFBank(
         ic.estimates,

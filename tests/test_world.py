@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
+import ssa_marl
 from ssa_marl.forecast import time_to_next_window_s, windows_remaining
 from ssa_marl.scenario import load_scenario
 from ssa_marl.world import (
+    WorldConfig,
     information_gain_nats,
     initial_world,
     trace_pos,
@@ -201,3 +205,30 @@ def test_transition_after_the_horizon_is_an_error():
     trajectory, _ = run_episode(small_masking(horizon_steps=2), seed=0)
     with pytest.raises(ValueError, match="episode is over"):
         transition(trajectory[-1], np.zeros(3, dtype=int), np.random.default_rng(0))
+
+
+def test_custody_stickiness_is_a_scenario_key_read_in_one_place():
+    """``custody_sticky`` unset follows the custody mask; set, it decides alone, for the world
+    stepped directly (``simulate``, scripts) and for the env alike."""
+    free = load_scenario(
+        "environment_encoding_study", {"horizon_steps": 120, "masks.custody": False}
+    )
+    assert free.custody_sticky is None and not WorldConfig.from_scenario(free).custody_sticky
+    trajectory, _ = run_episode(free, seed=5)
+    rho = free.custody_threshold_km2
+    regained = 0
+    for before, state in itertools.pairwise(trajectory):
+        np.testing.assert_array_equal(state.custody, state.trace_pos_km2 < rho)
+        regained += int((state.custody & ~before.custody).sum())
+    assert regained > 0  # a lost target measured again is back in custody
+    sticky = free.with_overrides({"custody_sticky": True})
+    trajectory, _ = run_episode(sticky, seed=5)
+    assert not any((b.custody & ~a.custody).any() for a, b in itertools.pairwise(trajectory))
+    for scenario, expected in ((free, False), (sticky, True)):
+        env = ssa_marl.parallel_env(scenario)
+        env.reset(seed=0)
+        assert env.world.config.custody_sticky is expected
+    masked = load_scenario("environment_encoding_study")
+    assert WorldConfig.from_scenario(masked).custody_sticky  # Sec. 5.3.3
+    unstuck = masked.with_overrides({"custody_sticky": False})
+    assert not WorldConfig.from_scenario(unstuck).custody_sticky

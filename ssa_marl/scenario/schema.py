@@ -384,6 +384,9 @@ def _bool_validator(value: Any) -> bool:
 
 
 Flag = Annotated[bool, PlainValidator(_bool_validator)]
+OptionalFlag = Annotated[
+    bool | None, PlainValidator(lambda v: None if v is None else _bool_validator(v))
+]
 
 # --------------------------------------------------------------------------------------------
 # Names of observation features and reward components (implemented in ssa_marl.features and
@@ -761,6 +764,7 @@ class Scenario(Section):
     targets: Targets
     filter: Filter
     custody_threshold_km2: OptionalPositive = None
+    custody_sticky: OptionalFlag = None
     forecast: Forecast = "open_loop"
     observation: Observation = Observation()
     masks: Masks = Masks()
