@@ -130,6 +130,9 @@ def test_loads_by_path_str_and_path(masking: Scenario):
 def test_bundled_scenarios_are_package_data_found_in_any_install(tmp_path: Path):
     """``pip install --target`` (no repository beside the package) still finds every bundled
     scenario, and the build states the licence as an SPDX expression (no deprecation)."""
+    setuptools = pytest.importorskip("setuptools")
+    if int(setuptools.__version__.split(".")[0]) < 77:  # the build backend pyproject.toml asks
+        pytest.skip(f"setuptools {setuptools.__version__} < 77 (the dev extra installs it)")
     source, target = tmp_path / "source", tmp_path / "site"  # a copy: the build stays out of
     for name in ("ssa_marl", "policies"):  # the repository
         shutil.copytree(REPO / name, source / name, ignore=shutil.ignore_patterns("__pycache__"))
