@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 from scipy.stats import wilcoxon
 
 from ssa_marl.experiments import compare
@@ -41,168 +42,17 @@ REPO = Path(__file__).resolve().parents[1]
 POLICIES = ("greedy", "random")
 SCHEME = "decentralised"
 
-# -- the dissertation's numbers (copied from /work/shared/reference/dissertation.txt) -----------
+# -- the dissertation's numbers (scripts/data/dissertation_tables.yaml) ------------------------
 
-# Table 4.1 (single episode) and Table 4.2 (medians over 100 episodes): P(T) km^2, F_na %,
-# F_ia %, F_wo %.
-TABLE_4_1 = {"greedy": (2.14e3, 2.1, 0.0, 0.0), "random": (3.74e3, 28.9, 0.0, 25.8)}
-TABLE_4_2 = {"greedy": (3.31e3, 3.2, 0.0, 0.0), "random": (4.98e3, 27.5, 0.0, 24.7)}
-# The dissertation's own code (dylan906/clockpunch) run once on this machine, seed 1000, with
-# its upper-factor-columns square root. None = not recorded. With a correct lower Cholesky
-# square root the same code ended at a mean trace of ~1e23 km^2 for both policies (81-111
-# nearest-PD repairs).
-ORIENTATION = {"greedy": (4.36e3, 5.2, None, None), "random": (5.58e3, 32.0, None, 27.7)}
-ORIENTATION_CHOLESKY = "~1e23 km² for both policies, 81-111 nearest-PD repairs"
-
-CATALOGUE_SIZES = (2, 3, 4, 5, 6, 7, 8, 9, 10, 15, 20, 25, 30, 35, 40)
-# Table C.4: 100 F_nt, (mean, std) per N.
-TABLE_C_4 = {
-    "random": {
-        2: (2.23, 0.70),
-        3: (3.19, 1.35),
-        4: (4.11, 1.84),
-        5: (4.54, 1.99),
-        6: (5.75, 2.17),
-        7: (6.94, 2.23),
-        8: (6.68, 1.59),
-        9: (7.04, 2.09),
-        10: (8.05, 2.37),
-        15: (10.57, 2.61),
-        20: (12.78, 2.58),
-        25: (14.13, 2.13),
-        30: (14.77, 2.64),
-        35: (16.04, 2.30),
-        40: (17.13, 2.46),
-    },
-    "greedy": {
-        2: (2.42, 1.77),
-        3: (3.51, 1.79),
-        4: (4.53, 1.95),
-        5: (4.98, 2.10),
-        6: (5.72, 1.80),
-        7: (6.11, 2.27),
-        8: (7.58, 2.43),
-        9: (8.41, 1.81),
-        10: (8.04, 2.64),
-        15: (12.23, 2.43),
-        20: (14.08, 2.02),
-        25: (16.32, 1.81),
-        30: (18.05, 1.68),
-        35: (18.94, 1.81),
-        40: (19.37, 1.81),
-    },
-}
-# Table 6.5: mean F_fo per N.
-TABLE_6_5 = {
-    "random": {
-        2: 0.26,
-        3: 0.31,
-        4: 0.33,
-        5: 0.37,
-        6: 0.38,
-        7: 0.39,
-        8: 0.44,
-        9: 0.44,
-        10: 0.44,
-        15: 0.50,
-        20: 0.51,
-        25: 0.52,
-        30: 0.56,
-        35: 0.57,
-        40: 0.58,
-    },
-    "greedy": {
-        2: 0.27,
-        3: 0.32,
-        4: 0.34,
-        5: 0.38,
-        6: 0.40,
-        7: 0.41,
-        8: 0.41,
-        9: 0.43,
-        10: 0.45,
-        15: 0.49,
-        20: 0.54,
-        25: 0.54,
-        30: 0.60,
-        35: 0.59,
-        40: 0.59,
-    },
-}
-# Table C.5: t_0.9 (mean, std) per N, steps.
-TABLE_C_5 = {
-    "random": {
-        2: (146, 32),
-        3: (144, 37),
-        4: (135, 46),
-        5: (116, 47),
-        6: (126, 55),
-        7: (120, 52),
-        8: (94, 45),
-        9: (81, 43),
-        10: (135, 49),
-        15: (83, 33),
-        20: (79, 23),
-        25: (72, 20),
-        30: (70, 10),
-        35: (65, 8),
-        40: (65, 6),
-    },
-    "greedy": {
-        2: (146, 37),
-        3: (157, 28),
-        4: (146, 39),
-        5: (140, 43),
-        6: (147, 37),
-        7: (151, 29),
-        8: (146, 32),
-        9: (147, 35),
-        10: (175, 14),
-        15: (162, 28),
-        20: (160, 29),
-        25: (119, 33),
-        30: (105, 23),
-        35: (93, 13),
-        40: (86, 7),
-    },
-}
-# Table 6.6: t_0.7 (mean, std) per N, steps.
-TABLE_6_6 = {
-    "random": {
-        2: (146, 32),
-        3: (144, 37),
-        4: (165, 24),
-        5: (155, 37),
-        6: (148, 41),
-        7: (176, 21),
-        8: (172, 24),
-        9: (164, 33),
-        10: (183, 9),
-        15: (172, 28),
-        20: (166, 35),
-        25: (131, 44),
-        30: (128, 42),
-        35: (101, 28),
-        40: (95, 20),
-    },
-    "greedy": {
-        2: (146, 37),
-        3: (157, 28),
-        4: (161, 35),
-        5: (170, 17),
-        6: (172, 15),
-        7: (178, 12),
-        8: (185, 9),
-        9: (177, 13),
-        10: (181, 14),
-        15: (185, 10),
-        20: (186, 7),
-        25: (182, 16),
-        30: (170, 32),
-        35: (151, 37),
-        40: (123, 24),
-    },
-}
+DISSERTATION = yaml.safe_load((REPO / "scripts" / "data" / "dissertation_tables.yaml").read_text())
+TABLE_4_1, TABLE_4_2 = DISSERTATION["table_4_1"], DISSERTATION["table_4_2"]
+ORIENTATION, ORIENTATION_CHOLESKY = (
+    DISSERTATION["orientation"],
+    DISSERTATION["orientation_cholesky"],
+)
+CATALOGUE_SIZES = tuple(DISSERTATION["catalogue_sizes"])
+TABLE_C_4, TABLE_6_5 = DISSERTATION["table_c_4"], DISSERTATION["table_6_5"]
+TABLE_C_5, TABLE_6_6 = DISSERTATION["table_c_5"], DISSERTATION["table_6_6"]
 
 # -- the variants -----------------------------------------------------------------------------
 
@@ -339,7 +189,7 @@ def masking_row(label: str, records: list[dict]) -> list[str]:
     ]
 
 
-def dissertation_row(label: str, data: tuple) -> list[str]:
+def dissertation_row(label: str, data: list) -> list[str]:
     p, na, ia, wo = data
     return [label, sci(p), num(na), num(ia), num(wo), "–", "–", "–"]
 
