@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -32,6 +31,7 @@ import numpy as np
 import yaml
 
 from ssa_marl.experiments import compare
+from ssa_marl.rundir import read_episodes
 from ssa_marl.scenario import load_scenario
 from ssa_marl.training.config import PRESET_TIMESTEPS, TrainConfig
 from ssa_marl.training.train import PROGRESS_FILE, train
@@ -104,8 +104,7 @@ def evaluate(target: Path, run: Trained, spec: str, episodes: int, workers: int,
     policies = [*(("greedy", "random") if benchmarks else ()), spec]
     compare(scenario, policies, ["centralised"], episodes, eval_seed, target, workers=workers)
     out: dict[str, list[dict]] = {p: [] for p in policies}
-    for line in (target / "episodes.jsonl").read_text().splitlines():
-        record = json.loads(line)
+    for record in read_episodes(target)[0]:
         out[record["policy"]].append(record)
     return out
 

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ssa_marl.experiments import compare
+from ssa_marl.rundir import read_episodes
 from ssa_marl.scenario import load_scenario
 from ssa_marl.training.config import TrainConfig
 from ssa_marl.training.train import CURVE_FILE, train
@@ -114,7 +115,7 @@ def run(recipe: Recipe, out: Path, episodes: int, eval_seed: int, workers: int) 
     compare_dir = out / recipe.name / "compare"
     compare(scenario, policies, [recipe.scheme], episodes, eval_seed, compare_dir,
             workers=workers, progress=True)  # fmt: skip
-    rows = [json.loads(line) for line in (compare_dir / "episodes.jsonl").read_text().splitlines()]
+    rows, _ = read_episodes(compare_dir)
     medians = {
         p: float(np.median([r[recipe.metric] for r in rows if r["policy"] == p])) for p in policies
     }

@@ -20,7 +20,6 @@ policy (paired). Runs go through :func:`ssa_marl.experiments.compare` into sub-d
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import subprocess
 import sys
@@ -35,6 +34,7 @@ from ssa_marl.experiments import compare
 from ssa_marl.physics.frames import ecef_to_eci
 from ssa_marl.physics.kepler import propagate_counted
 from ssa_marl.physics.visibility import visibility_map
+from ssa_marl.rundir import load_timeseries, read_episodes
 from ssa_marl.scenario import load_scenario
 from ssa_marl.world import initial_world, transition
 
@@ -124,8 +124,7 @@ def run_job(
 def load_episodes(out_dir: Path, episodes: int) -> dict[str, list[dict]]:
     """Episodes ``0 .. episodes-1`` of each policy, in episode order."""
     by_policy: dict[str, dict[int, dict]] = {p: {} for p in POLICIES}
-    for line in (out_dir / "episodes.jsonl").read_text().splitlines():
-        r = json.loads(line)
+    for r in read_episodes(out_dir)[0]:
         if r["scheme"] == SCHEME and r["policy"] in by_policy and r["episode"] < episodes:
             by_policy[r["policy"]][r["episode"]] = r
     for p, recs in by_policy.items():
@@ -267,10 +266,7 @@ def masking_tables(runs: dict[str, dict[str, list[dict]]], episodes: int) -> str
 
 def trace_series(out_dir: Path, policy: str, episodes: int) -> np.ndarray:
     """``[episodes, T+1]`` mean trace of positional covariance per step."""
-    d = out_dir / "timeseries" / f"{policy}__{SCHEME}"
-    return np.stack(
-        [np.load(d / f"episode_{k:05d}.npz")["mean_trace_pos_km2"] for k in range(episodes)]
-    )
+    return load_timeseries(out_dir, policy, SCHEME, range(episodes))["mean_trace_pos_km2"]
 
 
 def divergence_figure(dirs: dict[str, Path], episodes: int, path: Path) -> str:

@@ -19,12 +19,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ssa_marl.rundir import read_config, read_episodes
+
 REPO = Path(__file__).resolve().parents[1]
 FILES = ("model.zip", "train.yaml", "learning_curve.png")
 
 
 def paired_table(compare_dir: Path, model: Path, metric: str, lower_is_better: bool) -> str:
-    rows = [json.loads(line) for line in (compare_dir / "episodes.jsonl").read_text().splitlines()]
+    rows, _ = read_episodes(compare_dir)
     by: dict[str, dict[tuple[str, int], float]] = {}
     for r in rows:
         if r[metric] is not None:
@@ -76,7 +78,7 @@ def main() -> None:
         if (args.run / name).exists():
             shutil.copy(args.run / name, target / name)
     record = yaml.safe_load((args.run / "train.yaml").read_text())
-    config = yaml.safe_load((args.compare / "config.yaml").read_text())
+    config = read_config(args.compare)
     table = paired_table(args.compare, args.run.resolve(), args.metric, not args.higher_is_better)
     command = train_command(record)
     readme = f"""# {args.name}

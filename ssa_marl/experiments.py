@@ -13,10 +13,7 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
-import json
-import os
 import time
-import warnings
 import zlib
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -24,12 +21,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from policies import PolicyError, check_policy, make_policy
+from ssa_marl import rundir
 from ssa_marl.environment import SSAParallelEnv
 from ssa_marl.metrics import EpisodeRecorder
-from ssa_marl.report import timeseries_folder
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.tasker import CentralisedTasker
 
@@ -143,35 +139,6 @@ def plan(
     return jobs, skipped
 
 
-def read_finished(path: Path) -> dict[tuple[str, str, int], dict]:
-    """Finished episodes of ``episodes.jsonl``; a corrupt or partial line (a killed run) is
-    dropped from the file so that its episode is run again."""
-    if not path.exists():
-        return {}
-    done: dict[tuple[str, str, int], dict] = {}
-    good_lines: list[str] = []
-    dropped = 0
-    for line in path.read_text().splitlines(keepends=True):
-        try:
-            if not line.endswith("\n"):
-                raise ValueError("partial line")
-            record = json.loads(line)
-            key = (record["policy"], record["scheme"], int(record["episode"]))
-        except (ValueError, KeyError, TypeError):
-            dropped += 1
-            continue
-        done[key] = record
-        good_lines.append(line)
-    if dropped:
-        warnings.warn(
-            f"{path}: dropped {dropped} corrupt line(s); their episodes are re-run", stacklevel=2
-        )
-        tmp = path.with_suffix(".jsonl.tmp")
-        tmp.write_text("".join(good_lines))
-        os.replace(tmp, path)
-    return done
-
-
 def _episode_job(scenario_dict: dict, job: Job) -> tuple[Job, dict, dict]:
     t0 = time.perf_counter()
     scenario = load_scenario(scenario_dict)
@@ -186,46 +153,8 @@ def _episode_job(scenario_dict: dict, job: Job) -> tuple[Job, dict, dict]:
     return job, metrics, series
 
 
-def timeseries_path(out_dir: Path, job: Job) -> Path:
-    folder = f"{timeseries_folder(job.policy)}__{job.scheme}"
-    return out_dir / "timeseries" / folder / f"episode_{job.episode:05d}.npz"
-
-
-def _write_result(out_dir: Path, handle, job: Job, metrics: dict, series: dict) -> None:
-    path = timeseries_path(out_dir, job)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.npz")
-    np.savez_compressed(tmp, **series)
-    os.replace(tmp, path)
-    record = {
-        "policy": job.policy,
-        "scheme": job.scheme,
-        "episode": job.episode,
-        "seed": job.seed,
-        **metrics,
-    }
-    handle.write(json.dumps(record) + "\n")
-    handle.flush()
-    os.fsync(handle.fileno())
-
-
-def _check_config(out_dir: Path, config: dict) -> None:
-    path = out_dir / "config.yaml"
-    if path.exists():
-        old = yaml.safe_load(path.read_text()) or {}
-        for key in ("scenario", "seed"):
-            if old.get(key) != config[key]:
-                raise ExperimentError(
-                    f"{out_dir} holds a run with a different {key}; resume only with the same "
-                    "scenario, overrides and --seed, or choose another --out"
-                )
-        config = {
-            **config,
-            "policies": list(dict.fromkeys([*old.get("policies", []), *config["policies"]])),
-        }
-    tmp = path.with_suffix(".yaml.tmp")
-    tmp.write_text(yaml.safe_dump(config, sort_keys=False))
-    os.replace(tmp, path)
+def _write(writer: rundir.EpisodeWriter, job: Job, metrics: dict, series: dict) -> None:
+    writer.write(job.policy, job.scheme, job.episode, job.seed, metrics, series)
 
 
 def compare(
@@ -261,15 +190,18 @@ def compare(
         "episodes": episodes,
         "seed": seed,
     }
-    _check_config(out, config)
-    finished = read_finished(out / "episodes.jsonl")
+    try:
+        rundir.write_config(out, config)
+    except rundir.RunDirError as exc:
+        raise ExperimentError(str(exc)) from None
+    finished = rundir.finished_episodes(out)
     todo = [j for j in jobs if j.key not in finished]
     bar = _progress(len(jobs), len(jobs) - len(todo), progress)
     try:
-        with open(out / "episodes.jsonl", "a") as handle:
+        with rundir.EpisodeWriter(out) as writer:
             if workers == 1 or len(todo) <= 1:
                 for job in todo:
-                    _write_result(out, handle, *_episode_job(scenario_dict, job))
+                    _write(writer, *_episode_job(scenario_dict, job))
                     bar.update(1)
             else:
                 with cf.ProcessPoolExecutor(max_workers=workers) as pool:
@@ -286,7 +218,7 @@ def compare(
                                 continue
                             except cf.CancelledError:
                                 continue
-                            _write_result(out, handle, *result)
+                            _write(writer, *result)
                             bar.update(1)
                     except BaseException:
                         for f in futures:

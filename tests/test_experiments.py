@@ -15,7 +15,8 @@ import pytest
 import yaml
 
 from ssa_marl.cli import main
-from ssa_marl.experiments import ExperimentError, compare, read_finished, run_episode
+from ssa_marl.experiments import ExperimentError, compare, run_episode
+from ssa_marl.rundir import finished_episodes
 from ssa_marl.scenario import load_scenario
 
 TINY = {"targets.count": 8, "horizon_steps": 12}
@@ -169,7 +170,7 @@ def test_killed_run_resumes_without_loss_or_duplicates(tmp_path):
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    done_before = len(read_finished(out / "episodes.jsonl"))
+    done_before = len(finished_episodes(out))
     assert 3 <= done_before < 24
     result = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr

@@ -328,7 +328,7 @@ def _set_all(records: list[dict], value: float | None) -> list[dict]:
 
 
 def _assert_figures(out: Path, custody: bool = True) -> None:
-    names = [n for n in report._FIGURE_CAPTIONS if custody or "custody" not in n]
+    names = [n for n in report.markdown._FIGURE_CAPTIONS if custody or "custody" not in n]
     for name in names:
         assert (out / "figures" / name).read_bytes()[:8] == PNG_MAGIC, name
 
@@ -394,3 +394,11 @@ def test_divergence_warning(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> 
         in text
     )
     assert "greedy (decentralised), " not in text.split("diverged** for")[1].split(":")[0]
+
+
+def test_the_report_describes_every_episode_metric() -> None:
+    """No drift between what an episode records and what the report can name."""
+    from ssa_marl.metrics import METRICS as RECORDED
+
+    assert set(report.METRICS) - set(RECORDED) == {"wall_time_s"}  # added by compare
+    assert set(RECORDED) <= set(report.METRICS)
