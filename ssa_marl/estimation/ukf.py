@@ -4,7 +4,8 @@ State ``x = [r, v]`` (km, km/s, ECI); covariance ``P`` in the same units. Every 
 on all targets at once: the sigma points of the whole catalogue are one ``[N, 2n+1, n]`` array
 pushed through the vectorised two-body propagator.
 
-Two square-root conventions (``square_root=``):
+Two square-root conventions (``square_root=``), each a small strategy class
+(:class:`CholeskyRoot`, :class:`DissertationRoot`):
 
 ``"cholesky"`` (default, correct)
     Merwe scaled sigma points ``x +- gamma * L[:, k]`` from the *columns* of the lower Cholesky
@@ -43,7 +44,6 @@ import numpy as np
 from ssa_marl.physics.kepler import propagate_counted
 
 SquareRoot = str  # "cholesky" | "dissertation"
-SQUARE_ROOTS = ("cholesky", "dissertation")
 Dynamics = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
 
 _STATE_ARRAYS = (
@@ -86,6 +86,61 @@ class SigmaWeights:
         object.__setattr__(self, "gamma", float(np.sqrt(n + lam)))
         object.__setattr__(self, "wm", wm)
         object.__setattr__(self, "wc", wc)
+
+
+class CholeskyRoot:
+    """The correct filter (module docstring): offsets from the columns of ``L``, the weighted
+    sigma mean as the estimate, a Joseph-form update whose trace may not grow."""
+
+    name = "cholesky"
+    positive_definite = False  # a singular PSD P (R = 0) is factored exactly
+    guard_trace = True  # information cannot increase uncertainty: a larger trace is a failure
+
+    @staticmethod
+    def offsets(gamma: float, S: np.ndarray) -> np.ndarray:
+        return gamma * np.swapaxes(S, -1, -2)  # columns of L
+
+    @staticmethod
+    def estimate(centre: np.ndarray, mean: np.ndarray) -> np.ndarray:
+        return mean.copy()
+
+    @staticmethod
+    def cross_covariance(P: np.ndarray, S: np.ndarray) -> np.ndarray:
+        return P
+
+    @staticmethod
+    def posterior(P, gain, innov_cov, resid_t, R) -> np.ndarray:
+        a = np.swapaxes(resid_t, -1, -2)  # R S^-1 = I - K
+        return a @ P @ np.swapaxes(a, -1, -2) + gain @ R @ np.swapaxes(gain, -1, -2)
+
+
+class DissertationRoot:
+    """The dissertation's filter (module docstring): offsets from the rows of ``L``, the
+    propagated central point as the estimate, ``U U^T`` in the gain and ``P - K S K^T``."""
+
+    name = "dissertation"
+    positive_definite = True
+    guard_trace = False
+
+    @staticmethod
+    def offsets(gamma: float, S: np.ndarray) -> np.ndarray:
+        return gamma * S  # rows of L = columns of the upper factor L^T
+
+    @staticmethod
+    def estimate(centre: np.ndarray, mean: np.ndarray) -> np.ndarray:
+        return centre.copy()
+
+    @staticmethod
+    def cross_covariance(P: np.ndarray, S: np.ndarray) -> np.ndarray:
+        return np.swapaxes(S, -1, -2) @ S  # U U^T with U = L^T
+
+    @staticmethod
+    def posterior(P, gain, innov_cov, resid_t, R) -> np.ndarray:
+        return P - gain @ innov_cov @ np.swapaxes(gain, -1, -2)
+
+
+SQUARE_ROOT_MODES = {mode.name: mode for mode in (CholeskyRoot, DissertationRoot)}
+SQUARE_ROOTS = tuple(SQUARE_ROOT_MODES)
 
 
 def symmetrise(P: np.ndarray) -> np.ndarray:
@@ -179,6 +234,7 @@ class UKFBank:
             raise ValueError(f"square_root must be one of {SQUARE_ROOTS}, got {square_root!r}")
         self.weights = SigmaWeights(n, alpha, beta, kappa)
         self.square_root = square_root
+        self.mode = SQUARE_ROOT_MODES[square_root]
         self.dynamics = dynamics
         self.Q = Q
         self.x = x0
@@ -199,17 +255,16 @@ class UKFBank:
 
     def _factor(self, P: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Square roots of ``P`` (targets ``rows``), counting safeguards; returns ``(P, S)``."""
-        compat = self.square_root == "dissertation"
-        S, P_used, fallback, repaired = psd_square_root(P, positive_definite=compat)
+        S, P_used, fallback, repaired = psd_square_root(
+            P, positive_definite=self.mode.positive_definite
+        )
         np.add.at(self.sqrt_fallbacks, rows[fallback], 1)
         np.add.at(self.psd_repairs, rows[repaired], 1)
         return P_used, S
 
     def _offsets(self, S: np.ndarray) -> np.ndarray:
         """Sigma offsets ``[K, n, n]`` (offset k along axis 1) from square roots ``S``."""
-        if self.square_root == "dissertation":
-            return self.weights.gamma * S  # rows of L = columns of the upper factor L^T
-        return self.weights.gamma * np.swapaxes(S, -1, -2)  # columns of L
+        return self.mode.offsets(self.weights.gamma, S)
 
     def sigma_points(self) -> np.ndarray:
         """Current sigma points ``[N, 2n+1, n]`` (central point first, then +offsets, -offsets)."""
@@ -242,7 +297,7 @@ class UKFBank:
         err = dev - shift[:, None, :]
         P = symmetrise((np.swapaxes(err, 1, 2) * w.wc) @ err + self.Q)
         self.x_mean = centre + shift
-        self.x = centre.copy() if self.square_root == "dissertation" else self.x_mean.copy()
+        self.x = self.mode.estimate(centre, self.x_mean)
         self.P, self._sqrt = self._factor(P, np.arange(count))
 
     def update(self, indices: np.ndarray, z: np.ndarray, R: np.ndarray) -> None:
@@ -266,25 +321,15 @@ class UKFBank:
         R = np.broadcast_to(np.asarray(R, dtype=float), (idx.size, n, n))
         prior_x = self.x_mean[idx]
         prior_P = self.P[idx]
-        if self.square_root == "dissertation":
-            S_root = self._sqrt[idx]
-            cross = np.swapaxes(S_root, -1, -2) @ S_root  # U U^T with U = L^T
-        else:
-            cross = prior_P
+        cross = self.mode.cross_covariance(prior_P, self._sqrt[idx])
         innov_cov = symmetrise(cross + R)
         gain_t, resid_t = _solve_symmetric(innov_cov, cross, R)  # S^-1 P~, S^-1 R
         gain = np.swapaxes(gain_t, -1, -2)  # K = P~ S^-1
         x_post = prior_x + np.einsum("kij,kj->ki", gain, z - prior_x)
-        if self.square_root == "dissertation":
-            P_post = prior_P - gain @ innov_cov @ np.swapaxes(gain, -1, -2)
-        else:
-            a = np.swapaxes(resid_t, -1, -2)  # R S^-1 = I - K
-            P_post = a @ prior_P @ np.swapaxes(a, -1, -2) + gain @ R @ np.swapaxes(gain, -1, -2)
-        P_post = symmetrise(P_post)
+        P_post = symmetrise(self.mode.posterior(prior_P, gain, innov_cov, resid_t, R))
         tr_prior = np.trace(prior_P, axis1=1, axis2=2)
         bad = ~(np.isfinite(x_post).all(axis=1) & np.isfinite(P_post).all(axis=(1, 2)))
-        if self.square_root == "cholesky":
-            # Information cannot increase uncertainty: a larger trace means numerical failure.
+        if self.mode.guard_trace:
             bad |= np.trace(P_post, axis1=1, axis2=2) > tr_prior * (1 + 1e-9) + 1e-12
         if bad.any():
             x_post[bad] = z[bad]

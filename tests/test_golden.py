@@ -1,0 +1,27 @@
+"""The dissertation scenarios' episodes are those stored before the refactors of the seams
+(``tests/golden.py``): time series, metrics and observations of greedy, random and coordinated
+greedy in both filter modes. Bit-identical on the machine that stored them; the tolerance only
+absorbs CPUs whose numpy SIMD paths round elementary functions differently."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.golden import CASES, PATH, record
+
+
+@pytest.fixture(scope="module")
+def stored() -> dict[str, np.ndarray]:
+    with np.load(PATH) as data:
+        return {k: data[k] for k in data.files}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_episode_matches_the_stored_one(case, stored):
+    now = record(case)
+    assert sorted(now) == sorted(k for k in stored if k.startswith(f"{case}/"))
+    np.testing.assert_array_equal(now[f"{case}/metric_names"], stored[f"{case}/metric_names"])
+    for key, value in now.items():
+        if not key.endswith("metric_names"):
+            np.testing.assert_allclose(value, stored[key], rtol=1e-9, atol=1e-12, err_msg=key)
