@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ssa_marl.physics.frames import ecef_to_eci
-from ssa_marl.physics.kepler import propagate
+from ssa_marl.physics.propagators import Propagator, two_body
 from ssa_marl.physics.visibility import visibility_map
 
 
@@ -30,17 +30,18 @@ def forecast_visibility(
     dt_s: float,
     min_elevation_rad: float,
     greenwich_angle_rad: float,
+    dynamics: Propagator = two_body,
 ) -> np.ndarray:
-    """``visible [N, T+1]``: estimates ``[N, 6]`` at ``start_step`` moved to each later step.
-
-    Columns before ``start_step`` are ``False`` (the past is not forecast).
+    """``visible [N, T+1]``: estimates ``[N, 6]`` at ``start_step`` moved to each later step
+    with ``dynamics`` (the filter's). Columns before ``start_step`` are ``False`` (the past is
+    not forecast).
     """
     count = estimates.shape[0]
     visible = np.zeros((count, horizon_steps + 1), dtype=bool)
     x = estimates
     for k in range(start_step, horizon_steps + 1):
         if k > start_step:
-            x = propagate(x, dt_s)
+            x = dynamics(x, dt_s)[0]
         sites = ecef_to_eci(site_ecef_km, k * dt_s, greenwich_angle_rad)
         visible[:, k] = (visibility_map(x[:, :3], sites, min_elevation_rad) > 0).any(axis=1)
     return visible

@@ -14,8 +14,9 @@ Step order (time ``t`` to ``t + dt``):
    ``z = x_true + N(0, R)`` (several sensors on one target still give one measurement, Sec 3.2;
    the extra sensors are counted as duplicates);
 3. the measured targets are updated in the UKF bank;
-4. truth propagates and the bank predicts to ``t + dt``; custody, visibility and (closed-loop)
-   forecasts are refreshed there.
+4. truth propagates (``truth.propagator``; with ``truth.process_noise`` then perturbed by
+   N(0, Q)) and the bank predicts (``filter.dynamics``) to ``t + dt``; custody, visibility and
+   (closed-loop) forecasts, made with the filter's dynamics, are refreshed there.
 
 (The dissertation's code advances time and truth first and measures at ``t + dt``; see
 ``docs/design.md``.)
@@ -34,7 +35,7 @@ import numpy as np
 from ssa_marl.estimation.ukf import UKFBank
 from ssa_marl.forecast import forecast_visibility, time_to_next_window_s, windows_remaining
 from ssa_marl.physics.frames import ecef_to_eci, geodetic_to_ecef
-from ssa_marl.physics.kepler import propagate_counted
+from ssa_marl.physics.propagators import PROPAGATORS, Propagator
 from ssa_marl.physics.visibility import visibility_map
 from ssa_marl.scenario import Scenario, sample_initial_conditions
 
@@ -59,6 +60,9 @@ class WorldConfig:
     custody_threshold_km2: float | None
     custody_sticky: bool
     closed_loop_forecast: bool
+    truth_propagator: Propagator
+    filter_dynamics: Propagator
+    truth_noise_std: np.ndarray | None  # [6] sqrt(diag Q) when the truth is perturbed
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> WorldConfig:
@@ -86,6 +90,13 @@ class WorldConfig:
             custody_threshold_km2=scenario.custody_threshold_km2,
             custody_sticky=sticky_custody(scenario),
             closed_loop_forecast=scenario.forecast == "closed_loop",
+            truth_propagator=PROPAGATORS[scenario.truth.propagator],
+            filter_dynamics=PROPAGATORS[f.dynamics],
+            truth_noise_std=(
+                np.sqrt(np.asarray(f.process_noise_diag, dtype=float))
+                if scenario.truth.process_noise
+                else None
+            ),
         )
 
     @property
@@ -110,6 +121,7 @@ class WorldConfig:
             self.dt_s,
             self.min_elevation_rad,
             self.greenwich_angle_rad,
+            self.filter_dynamics,
         )
         return windows_remaining(visible), time_to_next_window_s(visible, self.dt_s)
 
@@ -218,6 +230,7 @@ def initial_world(scenario: Scenario, rng: np.random.Generator) -> WorldState:
         beta=config.beta,
         kappa=config.kappa,
         square_root=config.square_root,
+        dynamics=config.filter_dynamics,
     )
     count = ic.true_states.shape[0]
     est_vis = config.visibility(bank.x[:, :3], 0.0)
@@ -273,8 +286,9 @@ def transition(
 ) -> tuple[WorldState, StepEvents]:
     """Advance ``state`` by one step for ``assignment [M]`` (0 = null, n + 1 = target n).
 
-    ``rng`` draws the measurement noise. Returns the new state (the input is not modified)
-    and the step's events. See the module docstring for the order of operations.
+    ``rng`` draws the measurement noise (then the truth's process noise, if any). Returns the
+    new state (the input is not modified) and the step's events. See the module docstring for
+    the order of operations.
     """
     cfg = state.config
     count = state.num_targets
@@ -309,7 +323,9 @@ def transition(
     if idx.size:
         gain[idx] = information_gain_nats(prior[idx], posterior[idx])
 
-    truth, truth_degenerate = propagate_counted(state.truth, cfg.dt_s)
+    truth, truth_degenerate = cfg.truth_propagator(state.truth, cfg.dt_s)
+    if cfg.truth_noise_std is not None:  # the truth follows the model the filter assumes
+        truth = truth + rng.standard_normal(truth.shape) * cfg.truth_noise_std
     degenerate_before = int(bank.degenerate_propagations.sum())
     bank.predict(cfg.dt_s)
     step = state.step + 1

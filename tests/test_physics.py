@@ -26,6 +26,7 @@ from ssa_marl.physics import (
     stumpff,
     visibility_map,
 )
+from ssa_marl.physics.propagators import EARTH_J2, PROPAGATORS, j2, j2_acceleration
 
 
 def two_body_rhs(_t: float, y: np.ndarray) -> np.ndarray:
@@ -261,3 +262,71 @@ def test_physics_and_estimation_import_no_rl_library():
         "if m in sys.modules]; print(bad); assert not bad"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+# --------------------------------------------------------------------------------------------
+# Propagators: J2
+
+
+def j2_rhs(_t: float, y: np.ndarray) -> np.ndarray:
+    return np.concatenate([y[3:], j2_acceleration(y[:3])])
+
+
+def test_j2_acceleration_is_the_gradient_of_the_j2_potential():
+    """Oracle: central differences of V = mu/r (1 - J2 (Re/r)^2 (3 z^2/r^2 - 1) / 2)."""
+
+    def potential(p):
+        r = np.linalg.norm(p)
+        return MU / r * (1 - EARTH_J2 * (EARTH_RADIUS_KM / r) ** 2 * (3 * p[2] ** 2 / r**2 - 1) / 2)
+
+    rng = np.random.default_rng(3)
+    for p in rng.normal(size=(20, 3)) * 4000 + np.array([0, 0, 0]):
+        p = p / np.linalg.norm(p) * rng.uniform(6600, 42000)
+        h = 1e-3
+        grad = [(potential(p + h * e) - potential(p - h * e)) / (2 * h) for e in np.eye(3)]
+        np.testing.assert_allclose(j2_acceleration(p), grad, rtol=1e-7)
+
+
+def test_j2_step_matches_a_tight_integrator_to_metres():
+    rng = np.random.default_rng(4)
+    states = random_elliptic_states(rng, 30)
+    moved, degenerate = j2(states, 100.0)
+    assert not degenerate.any()
+    reference = np.array([
+        solve_ivp(j2_rhs, (0, 100.0), s, method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
+        for s in states
+    ])  # fmt: skip
+    assert np.abs(moved[:, :3] - reference[:, :3]).max() < 1e-3  # km: a metre
+    assert np.abs(moved[:, 3:] - reference[:, 3:]).max() < 1e-6  # km/s: a mm/s
+    kepler, _ = propagate_counted(states, 100.0)
+    assert np.abs(moved[:, :3] - kepler[:, :3]).max() > 1e-2  # J2 is not two-body
+
+
+def test_j2_regresses_the_node_as_published():
+    """Secular nodal rate dRAAN/dt = -3/2 n J2 (Re/p)^2 cos(i) (Vallado Eq. 9-41): a 700 km
+    sun-synchronous orbit (i = 98.19 deg) precesses about +0.9856 deg per day."""
+    sma, inc = EARTH_RADIUS_KM + 700.0, np.radians(98.19)
+    state = elements_to_state(sma, 0.0, inc, 0.0, 0.0, 0.0)
+    period = 2 * np.pi * np.sqrt(sma**3 / MU)
+    orbits = 15
+    y = state
+    for _ in range(60 * orbits):
+        y, _ = j2(y, period / 60)
+    h = np.cross(y[:3], y[3:])
+    raan = np.arctan2(h[0], -h[1])
+    expected = -1.5 * np.sqrt(MU / sma**3) * EARTH_J2 * (EARTH_RADIUS_KM / sma) ** 2 * np.cos(inc)
+    assert raan / (orbits * period) == pytest.approx(expected, rel=0.02)
+    assert np.degrees(expected) * 86400 == pytest.approx(0.9856, abs=0.01)
+
+
+def test_propagators_flag_degenerate_states_and_keep_batch_shape():
+    states = np.array([[7000.0, 0, 0, 0, 7.5, 0], [0, 0, 0, 1, 0, 0]])
+    for propagate_fn in PROPAGATORS.values():
+        moved, degenerate = propagate_fn(states, 100.0)
+        assert moved.shape == states.shape and degenerate.tolist() == [False, True]
+        np.testing.assert_allclose(moved[1], [100, 0, 0, 1, 0, 0])
+        with pytest.raises(ValueError, match="finite"):
+            propagate_fn(np.full((1, 6), np.nan), 1.0)
+    batch = random_elliptic_states(np.random.default_rng(5), 6).reshape(2, 3, 6)
+    assert j2(batch, 50.0)[0].shape == (2, 3, 6)
+    np.testing.assert_array_equal(j2(batch, 0.0)[0], batch)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import ssa_marl
-from ssa_marl.forecast import time_to_next_window_s, windows_remaining
+from ssa_marl.forecast import forecast_visibility, time_to_next_window_s, windows_remaining
 from ssa_marl.scenario import load_scenario
 from ssa_marl.world import (
     WorldConfig,
@@ -232,3 +232,34 @@ def test_custody_stickiness_is_a_scenario_key_read_in_one_place():
     assert WorldConfig.from_scenario(masked).custody_sticky  # Sec. 5.3.3
     unstuck = masked.with_overrides({"custody_sticky": False})
     assert not WorldConfig.from_scenario(unstuck).custody_sticky
+
+
+def test_truth_and_filter_propagators_are_chosen_apart():
+    """``truth.propagator`` moves the truth, ``filter.dynamics`` the sigma points and the
+    forecasts; a filter with the wrong model is possible, as in reality."""
+    from ssa_marl.physics.propagators import j2, two_body
+
+    base = {"targets.count": 8, "horizon_steps": 5}
+    for truth_name, dynamics_name in (("j2", "two_body"), ("two_body", "j2"), ("j2", "j2")):
+        scenario = load_scenario(
+            "action_masking_study_corrected",
+            {**base, "truth.propagator": truth_name, "filter.dynamics": dynamics_name},
+        )
+        truth_fn, dyn_fn = (j2 if n == "j2" else two_body for n in (truth_name, dynamics_name))
+        state = initial_world(scenario, np.random.default_rng(0))
+        assert state.bank.dynamics is dyn_fn and state.config.filter_dynamics is dyn_fn
+        new, _ = transition(state, np.zeros(3, dtype=int), np.random.default_rng(1))
+        np.testing.assert_array_equal(new.truth, truth_fn(state.truth, 100.0)[0])
+        expected = state.bank.copy()
+        expected.predict(100.0)
+        np.testing.assert_array_equal(new.bank.x, expected.x)
+        c = state.config
+        visible = forecast_visibility(
+            state.bank.x, c.site_ecef_km, 0, 5, 100.0, c.min_elevation_rad, c.greenwich_angle_rad,
+            dyn_fn,
+        )  # fmt: skip
+        np.testing.assert_array_equal(state.windows_remaining, windows_remaining(visible))
+    default = load_scenario("action_masking_study")
+    config = initial_world(default, np.random.default_rng(0)).config
+    assert config.truth_propagator is two_body and config.filter_dynamics is two_body
+    assert config.truth_noise_std is None

@@ -370,6 +370,7 @@ AngleSpec = spec_field(ANY)
 ScaleSpec = spec_field(POSITIVE)
 EstimateError = choice_field("sampled", "none")
 SquareRoot = choice_field("cholesky", "dissertation")
+PropagatorName = choice_field("two_body", "j2")
 Forecast = choice_field("open_loop", "closed_loop")
 OptionalPositive = Annotated[
     float | None,
@@ -638,6 +639,17 @@ class Filter(Section):
     initial_estimate_error: EstimateError = "sampled"
     sigma_points: SigmaPoints = SigmaPoints()
     square_root: SquareRoot = "cholesky"
+    dynamics: PropagatorName = "two_body"
+
+
+class Truth(Section):
+    """How the true orbits move: ``propagator`` (``two_body``, the dissertation's, or ``j2``),
+    chosen apart from ``filter.dynamics`` so that a filter can run with the wrong model; with
+    ``process_noise`` the truth is perturbed by N(0, Q) (``filter.process_noise_diag``) every
+    step, the model the filter assumes."""
+
+    propagator: PropagatorName = "two_body"
+    process_noise: Flag = False
 
 
 class Observation(Section):
@@ -763,6 +775,7 @@ class Scenario(Section):
     sensors: Sensors
     targets: Targets
     filter: Filter
+    truth: Truth = Truth()
     custody_threshold_km2: OptionalPositive = None
     custody_sticky: OptionalFlag = None
     forecast: Forecast = "open_loop"

@@ -1,0 +1,30 @@
+"""Filter consistency: the normalised estimation error squared (NEES) and its chi-square bounds.
+
+For a consistent filter the error ``e = x_hat - x`` of each target is ``N(0, P)``, so its NEES
+``e^T P^-1 e`` is chi-square with ``n = 6`` degrees of freedom: mean 6. The average over ``K``
+independent samples (ANEES) times ``K`` is then chi-square with ``K n`` degrees of freedom, which
+gives the two-sided 95 % bounds of :func:`anees_bounds` (Bar-Shalom, Li and Kirubarajan,
+*Estimation with Applications to Tracking and Navigation*, Sec. 5.4). Above the upper bound the
+filter is overconfident, below the lower one conservative (its P larger than its errors).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.stats import chi2
+
+from ssa_marl.world import WorldState
+
+
+def nees(state: WorldState) -> np.ndarray:
+    """``[N]`` NEES of every target's estimate against the truth at the state's time."""
+    e = state.bank.x - state.truth
+    return np.einsum("ni,ni->n", e, np.linalg.solve(state.bank.P, e[..., None])[..., 0])
+
+
+def anees_bounds(samples: int, dof: int = 6, level: float = 0.95) -> tuple[float, float]:
+    """Two-sided ``level`` bounds of the ANEES of ``samples`` independent ``dof``-dimensional
+    errors of a consistent filter."""
+    tail = (1.0 - level) / 2.0
+    low, high = chi2.ppf([tail, 1.0 - tail], samples * dof)
+    return float(low / samples), float(high / samples)

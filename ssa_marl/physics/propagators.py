@@ -1,0 +1,79 @@
+"""Orbit propagators behind one seam: ``propagator(states [..., 6], dt_s) -> (states,
+degenerate [...])``, vectorised over every leading axis (targets, sigma points).
+
+* ``two_body``: the universal-variable Kepler solution (:func:`~ssa_marl.physics.kepler.
+  propagate_counted`), exact for a point-mass Earth; the dissertation's model.
+* ``j2``: point mass plus the Earth's oblateness (zonal harmonic J2 about the ECI z axis, the
+  spin axis), integrated with fixed-step classical Runge-Kutta (RK4) in substeps of at most
+  :data:`J2_MAX_SUBSTEP_S`; metres over a 100 s step against a tight-tolerance DOP853 (tested).
+
+:data:`PROPAGATORS` maps the scenario names (``truth.propagator``, ``filter.dynamics``) to them.
+Non-finite states are refused; a state that cannot be propagated (at the Earth's centre) moves
+on a straight line and is flagged ``degenerate``, as Kepler's does.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from ssa_marl.physics.constants import EARTH_MU_KM3_S2, EARTH_RADIUS_KM
+from ssa_marl.physics.kepler import propagate_counted
+
+Propagator = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
+
+EARTH_J2 = 1.08262668e-3  # EGM96 / WGS84 zonal coefficient (unnormalised)
+J2_MAX_SUBSTEP_S = 10.0
+_MIN_RADIUS_KM = 1.0  # below this the accelerations are meaningless: degenerate
+
+
+def two_body(states: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Point-mass Earth, the Kepler solution (``propagate_counted``)."""
+    return propagate_counted(states, dt_s)
+
+
+def j2_acceleration(pos_km: np.ndarray) -> np.ndarray:
+    """Acceleration ``[..., 3]`` (km/s^2) of a point-mass Earth with J2 at ECI positions."""
+    x, y, z = pos_km[..., 0], pos_km[..., 1], pos_km[..., 2]
+    r2 = x * x + y * y + z * z
+    r = np.sqrt(r2)
+    k = EARTH_MU_KM3_S2 / (r2 * r)
+    j = 1.5 * EARTH_J2 * EARTH_RADIUS_KM**2 / r2
+    zz = 5.0 * z * z / r2
+    radial = k * (1.0 - j * (zz - 1.0))
+    return -np.stack([radial * x, radial * y, k * (1.0 - j * (zz - 3.0)) * z], axis=-1)
+
+
+def j2(states: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Point mass plus J2, RK4 in equal substeps of at most :data:`J2_MAX_SUBSTEP_S`."""
+    y = np.array(states, dtype=float)
+    if y.shape[-1:] != (6,):
+        raise ValueError(f"states must have shape [..., 6], got {y.shape}")
+    if not np.isfinite(y).all():
+        raise ValueError("states must be finite")
+    if dt_s == 0:
+        return y, np.zeros(y.shape[:-1], dtype=bool)
+    degenerate = np.linalg.norm(y[..., :3], axis=-1) < _MIN_RADIUS_KM
+    y[degenerate] = 0.0  # propagated harmlessly, replaced below
+    y[degenerate, 0] = EARTH_RADIUS_KM
+    substeps = max(1, math.ceil(abs(dt_s) / J2_MAX_SUBSTEP_S))
+    h = dt_s / substeps
+
+    def rate(s: np.ndarray) -> np.ndarray:
+        return np.concatenate([s[..., 3:], j2_acceleration(s[..., :3])], axis=-1)
+
+    for _ in range(substeps):
+        k1 = rate(y)
+        k2 = rate(y + 0.5 * h * k1)
+        k3 = rate(y + 0.5 * h * k2)
+        k4 = rate(y + h * k3)
+        y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    if degenerate.any():
+        s = np.asarray(states, dtype=float)[degenerate]
+        y[degenerate] = np.concatenate([s[..., :3] + dt_s * s[..., 3:], s[..., 3:]], axis=-1)
+    return y, degenerate
+
+
+PROPAGATORS: dict[str, Propagator] = {"two_body": two_body, "j2": j2}
