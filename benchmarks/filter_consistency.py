@@ -1,0 +1,81 @@
+"""Filter consistency as a measured property: ANEES (6 dof) over Monte Carlo episodes of greedy.
+
+Run: ``.venv/bin/python benchmarks/filter_consistency.py [--episodes 5]``. For each
+configuration (scenario + overrides) it plays decentralised ``greedy`` and averages every
+target's NEES against the truth at every step (``ssa_marl.consistency``). Reported: the ANEES
+over all steps, its median over steps, and the fraction of steps whose ANEES over targets and
+episodes lies inside the 95 % chi-square bounds of a consistent filter (bounds for N x episodes
+independent samples per step; steps are not independent of each other, so there is no bound on
+the overall mean). The figures in ``docs/performance.md`` come from it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+import ssa_marl
+from policies import make_policy
+from ssa_marl.consistency import anees_bounds, nees
+from ssa_marl.scenario import load_scenario
+
+MASKING = "action_masking_study_corrected"
+CONFIGURATIONS = {
+    "action_masking_study (dissertation P0, Q, R = 0)": ("action_masking_study", {}),
+    "corrected": (MASKING, {}),
+    "corrected, truth with process noise": (MASKING, {"truth.process_noise": True}),
+    "corrected, J2 truth, two-body filter": (MASKING, {"truth.propagator": "j2"}),
+    "corrected, J2 truth and filter": (
+        MASKING,
+        {"truth.propagator": "j2", "filter.dynamics": "j2"},
+    ),
+    "corrected, J2 truth and filter, process noise": (
+        MASKING,
+        {"truth.propagator": "j2", "filter.dynamics": "j2", "truth.process_noise": True},
+    ),
+}
+
+
+def step_anees(scenario_name: str, overrides: dict, episodes: int) -> np.ndarray:
+    """``[episodes, T]`` ANEES over targets after every step."""
+    scenario = load_scenario(scenario_name, overrides)
+    rows = []
+    for seed in range(episodes):
+        env = ssa_marl.parallel_env(scenario)
+        observations, infos = env.reset(seed=seed)
+        policies = {agent: make_policy("greedy") for agent in env.agents}
+        row = []
+        while env.agents:
+            actions = {
+                a: p.act(observations[a]["observation"], observations[a]["action_mask"], infos[a])
+                for a, p in policies.items()
+            }
+            observations, _, _, _, infos = env.step(actions)
+            row.append(nees(env.world).mean())
+        rows.append(row)
+    return np.array(rows)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=5)
+    args = parser.parse_args()
+    print("| configuration | ANEES | median over steps | steps inside 95 % bounds | s |")
+    print("|---|---:|---:|---:|---:|")
+    for label, (name, overrides) in CONFIGURATIONS.items():
+        t0 = time.perf_counter()
+        values = step_anees(name, overrides, args.episodes)
+        count = load_scenario(name, overrides).targets.count
+        low, high = anees_bounds(count * args.episodes)
+        per_step = values.mean(axis=0)
+        inside = np.mean((per_step > low) & (per_step < high))
+        print(
+            f"| {label} | {values.mean():.4g} | {np.median(per_step):.4g} | {inside:.0%} "
+            f"| {time.perf_counter() - t0:.0f} |"
+        )
+
+
+if __name__ == "__main__":
+    main()
