@@ -34,6 +34,7 @@ METRICS = (
     "sqrt_fallbacks",
     "psd_repairs",
     "reinitialisations",
+    "rejected_updates",
     "steps",
 )
 """Per-episode metric names, in report order."""
@@ -139,5 +140,6 @@ class EpisodeRecorder:
             "sqrt_fallbacks": int(bank.sqrt_fallbacks.sum()),
             "psd_repairs": int(bank.psd_repairs.sum()),
             "reinitialisations": int(bank.reinitialisations.sum()),
+            "rejected_updates": int(bank.rejected_updates.sum()),
             "steps": len(self.rewards),
         }

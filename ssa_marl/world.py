@@ -32,8 +32,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ssa_marl.estimation.measurement import MeasurementModel, SiteFrame, full_state, site_frames
 from ssa_marl.estimation.ukf import UKFBank
 from ssa_marl.forecast import forecast_visibility, time_to_next_window_s, windows_remaining
+from ssa_marl.physics.constants import EARTH_ROTATION_RATE_RAD_S
 from ssa_marl.physics.frames import ecef_to_eci, geodetic_to_ecef
 from ssa_marl.physics.propagators import PROPAGATORS, Propagator
 from ssa_marl.physics.visibility import visibility_map
@@ -63,6 +65,7 @@ class WorldConfig:
     truth_propagator: Propagator
     filter_dynamics: Propagator
     truth_noise_std: np.ndarray | None  # [6] sqrt(diag Q) when the truth is perturbed
+    measurement_models: tuple[MeasurementModel, ...]  # one per site
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> WorldConfig:
@@ -92,6 +95,7 @@ class WorldConfig:
             closed_loop_forecast=scenario.forecast == "closed_loop",
             truth_propagator=PROPAGATORS[scenario.truth.propagator],
             filter_dynamics=PROPAGATORS[f.dynamics],
+            measurement_models=tuple(_measurement_model(s, f) for s in sites),
             truth_noise_std=(
                 np.sqrt(np.asarray(f.process_noise_diag, dtype=float))
                 if scenario.truth.process_noise
@@ -102,6 +106,17 @@ class WorldConfig:
     @property
     def num_sensors(self) -> int:
         return self.site_ecef_km.shape[0]
+
+    @property
+    def full_state_only(self) -> bool:
+        """Every site measures the full state (the dissertation's network)."""
+        return all(m.linear for m in self.measurement_models)
+
+    def site_frames(self, time_s: float) -> list[SiteFrame]:
+        """Each site's ECI position, velocity and east-north-up axes at ``time_s``."""
+        positions = self.site_eci_km(time_s)
+        up = positions / np.linalg.norm(positions, axis=1, keepdims=True)  # spherical Earth
+        return site_frames(positions, EARTH_ROTATION_RATE_RAD_S, up)
 
     def site_eci_km(self, time_s: float) -> np.ndarray:
         """Sensor positions ``[M, 3]`` in ECI at ``time_s``."""
@@ -209,6 +224,13 @@ def information_gain_nats(prior: np.ndarray, posterior: np.ndarray) -> np.ndarra
     return np.where(sign_b > 0, gain, np.inf)
 
 
+def _measurement_model(site, filter_section) -> MeasurementModel:
+    m = site.measurement
+    if m.model == "full_state" and m.noise_std is None:
+        return full_state(filter_section.measurement_noise_diag)
+    return MeasurementModel(m.model, tuple(m.noise_std), m.range_rate)
+
+
 def sticky_custody(scenario: Scenario) -> bool:
     """Whether a target out of custody stays out for the episode: the scenario's
     ``custody_sticky``, or, unset, whether its custody mask is on (under the custody mask lost
@@ -260,6 +282,32 @@ def _custody(config: WorldConfig, P: np.ndarray, previous: np.ndarray) -> np.nda
         return np.ones(P.shape[0], dtype=bool)
     now = trace_pos(P) < config.custody_threshold_km2
     return now & previous if config.custody_sticky else now
+
+
+def _measure_by_site(
+    cfg: WorldConfig,
+    bank: UKFBank,
+    state: WorldState,
+    target: np.ndarray,
+    success: np.ndarray,
+    rng: np.random.Generator,
+) -> None:
+    """Each successful sensor, in sensor order, measures its target with its own model and the
+    bank fuses the measurements one after another (sequential updates). Full-state sensors on
+    a target already measured in full this step add nothing (one measurement, Sec. 3.2)."""
+    frames = cfg.site_frames(state.time_s)
+    full_done: set[int] = set()
+    for m in np.flatnonzero(success):
+        n, model = int(target[m]), cfg.measurement_models[m]
+        if model.linear:
+            if n in full_done:
+                continue
+            full_done.add(n)
+            z = model.measure(state.truth[[n]], frames[m], rng)
+            bank.update(np.array([n]), z, model.R)
+        else:
+            z = model.measure(state.truth[[n]], frames[m], rng)
+            bank.update_nonlinear(np.array([n]), z, model, frames[m])
 
 
 def validate_assignment(assignment: np.ndarray, num_sensors: int, num_targets: int) -> np.ndarray:
@@ -315,9 +363,12 @@ def transition(
 
     bank = state.bank.copy()
     prior = state.bank.P  # the input state is never modified: no copy needed
-    if idx.size:
-        noise = rng.standard_normal((idx.size, 6)) * np.sqrt(np.diagonal(cfg.R))
-        bank.update(idx, state.truth[idx] + noise, cfg.R)
+    if cfg.full_state_only:
+        if idx.size:
+            noise = rng.standard_normal((idx.size, 6)) * np.sqrt(np.diagonal(cfg.R))
+            bank.update(idx, state.truth[idx] + noise, cfg.R)
+    else:
+        _measure_by_site(cfg, bank, state, target, active & truly_visible, rng)
     posterior = bank.P.copy()
     gain = np.zeros(count)
     if idx.size:

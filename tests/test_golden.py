@@ -21,7 +21,11 @@ def stored() -> dict[str, np.ndarray]:
 def test_episode_matches_the_stored_one(case, stored):
     now = record(case)
     assert sorted(now) == sorted(k for k in stored if k.startswith(f"{case}/"))
-    np.testing.assert_array_equal(now[f"{case}/metric_names"], stored[f"{case}/metric_names"])
+    names = list(now.pop(f"{case}/metric_names"))
+    metrics = dict(zip(names, now.pop(f"{case}/metrics"), strict=True))
+    old = dict(zip(stored[f"{case}/metric_names"], stored[f"{case}/metrics"], strict=True))
+    assert set(old) <= set(metrics)  # metrics may be added, never lost
+    np.testing.assert_allclose([metrics[k] for k in old], list(old.values()), rtol=1e-9,
+                               atol=1e-12)  # fmt: skip
     for key, value in now.items():
-        if not key.endswith("metric_names"):
-            np.testing.assert_allclose(value, stored[key], rtol=1e-9, atol=1e-12, err_msg=key)
+        np.testing.assert_allclose(value, stored[key], rtol=1e-9, atol=1e-12, err_msg=key)

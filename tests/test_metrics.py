@@ -18,6 +18,7 @@ def fake_world(trace, custody, fallbacks=0):
         sqrt_fallbacks=np.array([fallbacks, 0, 0]),
         psd_repairs=np.array([0, 1, 0]),
         reinitialisations=np.zeros(3, int),
+        rejected_updates=np.zeros(3, int),
     )
     return SimpleNamespace(
         trace_pos_km2=np.asarray(trace, float),
@@ -125,6 +126,7 @@ def test_hand_computed_episode(episode):
         "sqrt_fallbacks": 4,
         "psd_repairs": 1,
         "reinitialisations": 0,
+        "rejected_updates": 0,
         "steps": 4,
     }
     for key, value in expected.items():

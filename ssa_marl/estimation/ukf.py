@@ -30,7 +30,15 @@ Safeguards (each counted per target, never silent):
 * ``degenerate_propagations``: a sigma point could not be propagated by the Kepler solver and
   moved on a straight line (see :mod:`ssa_marl.physics.kepler`).
 * ``reinitialisations``: an update produced a non-finite or uncertainty-increasing posterior, so
-  the track was re-initialised from the full-state measurement (``x = z``, ``P = R``).
+  the track was re-initialised from the measurement where its model allows it (full state:
+  ``x = z``, ``P = R``; range, azimuth and elevation: the position,
+  :meth:`~ssa_marl.estimation.measurement.MeasurementModel.reinitialise`);
+* ``rejected_updates``: such a failed update of a model that gives no state (angles only): the
+  prior is kept.
+
+Non-linear measurement models (:mod:`ssa_marl.estimation.measurement`) are fused by
+:meth:`UKFBank.update_nonlinear`: the prior's sigma points pushed through ``h(x, site)``, angle
+residuals wrapped, the standard unscented update ``K = Pxz Pzz^-1``, ``P+ = P - K Pzz K^T``.
 """
 
 from __future__ import annotations
@@ -55,6 +63,7 @@ _STATE_ARRAYS = (
     "psd_repairs",
     "degenerate_propagations",
     "reinitialisations",
+    "rejected_updates",
 )
 _PSD_RTOL = 1e-9  # eigenvalues above -_PSD_RTOL * max|eig| count as round-off, not indefiniteness
 _PD_FLOOR_RTOL = 1e-12  # eigenvalue floor (relative) when a positive definite matrix is required
@@ -242,6 +251,7 @@ class UKFBank:
         self.psd_repairs = np.zeros(count, dtype=np.int64)
         self.degenerate_propagations = np.zeros(count, dtype=np.int64)
         self.reinitialisations = np.zeros(count, dtype=np.int64)
+        self.rejected_updates = np.zeros(count, dtype=np.int64)
         self.P, self._sqrt = self._factor(symmetrise(P0), np.arange(count))
         # Prior mean of the next update: the weighted sigma-point mean. Equal to ``x`` except in
         # dissertation mode, where ``x`` of an unmeasured target is the central sigma point.
@@ -335,6 +345,50 @@ class UKFBank:
             x_post[bad] = z[bad]
             P_post[bad] = R[bad]
             self.reinitialisations[idx[bad]] += 1
+        P_post, S_post = self._factor(P_post, idx)
+        self.x[idx] = x_post
+        self.x_mean[idx] = x_post
+        self.P[idx] = P_post
+        self._sqrt[idx] = S_post
+
+    def update_nonlinear(self, indices: np.ndarray, z: np.ndarray, model, site) -> None:
+        """Fuse measurements ``z [k, p]`` of targets ``indices [k]`` (distinct) made by one site
+        (``site``, a :class:`~ssa_marl.estimation.measurement.SiteFrame`) with a non-linear
+        ``model`` (a :class:`~ssa_marl.estimation.measurement.MeasurementModel`)."""
+        idx = np.asarray(indices, dtype=np.intp).reshape(-1)
+        if idx.size == 0:
+            return
+        if np.unique(idx).size != idx.size:
+            raise ValueError("update indices must be distinct")
+        w = self.weights
+        z = np.asarray(z, dtype=float).reshape(idx.size, model.dim)
+        prior_x, prior_P = self.x_mean[idx], self.P[idx]
+        offsets = self._offsets(self._sqrt[idx])
+        centre = prior_x[:, None, :]
+        sigmas = np.concatenate([centre, centre + offsets, centre - offsets], axis=1)
+        Z = model.h(sigmas, site)  # [k, 2n+1, p]
+        z_mean = Z[:, 0] + np.einsum("s,ksj->kj", w.wm, model.residual(Z, Z[:, :1]))
+        dz = model.residual(Z, z_mean[:, None, :])
+        dx = sigmas - prior_x[:, None, :]
+        innov_cov = symmetrise((np.swapaxes(dz, 1, 2) * w.wc) @ dz + model.R)
+        cross = (np.swapaxes(dx, 1, 2) * w.wc) @ dz  # Pxz [k, n, p]
+        (gain_t,) = _solve_symmetric(innov_cov, np.swapaxes(cross, 1, 2))
+        gain = np.swapaxes(gain_t, -1, -2)  # K = Pxz Pzz^-1
+        x_post = prior_x + np.einsum("kij,kj->ki", gain, model.residual(z, z_mean))
+        P_post = symmetrise(prior_P - gain @ innov_cov @ np.swapaxes(gain, -1, -2))
+        bad = ~(np.isfinite(x_post).all(axis=1) & np.isfinite(P_post).all(axis=(1, 2)))
+        ok = np.flatnonzero(~bad)
+        eig_min = np.linalg.eigvalsh(P_post[ok]).min(axis=1)
+        scale = np.abs(np.linalg.eigvalsh(prior_P[ok])).max(axis=1)
+        bad[ok] = eig_min < -_PSD_RTOL * scale  # a negative variance: the update failed
+        if bad.any():
+            rebuilt = model.reinitialise(z[bad], prior_x[bad], prior_P[bad], site)
+            if rebuilt is None:
+                x_post[bad], P_post[bad] = prior_x[bad], prior_P[bad]
+                self.rejected_updates[idx[bad]] += 1
+            else:
+                x_post[bad], P_post[bad] = rebuilt
+                self.reinitialisations[idx[bad]] += 1
         P_post, S_post = self._factor(P_post, idx)
         self.x[idx] = x_post
         self.x_mean[idx] = x_post

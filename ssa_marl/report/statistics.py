@@ -111,6 +111,9 @@ METRICS: dict[str, MetricInfo] = {
     "reinitialisations": MetricInfo(
         "reinitialisations", "tracks re-initialised from a measurement (docs/design.md)"
     ),
+    "rejected_updates": MetricInfo(
+        "rejected updates", "failed updates of angle-only measurements, the prior kept"
+    ),
     "measurements": MetricInfo("measurements", "number of measurements processed"),
     "steps": MetricInfo("steps", "steps run in the episode"),
     "wall_time_s": MetricInfo("wall time", "wall-clock time of the episode", "s"),

@@ -354,6 +354,23 @@ def choice_field(*choices: str) -> Any:
 
 Text = Annotated[str, PlainValidator(_string_validator)]
 
+
+def _optional_positive_list(value: Any) -> tuple[float, ...] | None:
+    if value is None:
+        return None
+    items = _as_list(value)
+    if items is None:
+        _fail(("", f"got {describe(value)}; allowed: a list of numbers > 0, or null"))
+    return _check_numbers(items, POSITIVE)
+
+
+NoiseStd = Annotated[
+    tuple[float, ...] | None,
+    PlainValidator(_optional_positive_list),
+    PlainSerializer(lambda v: None if v is None else list(v)),
+]
+MeasurementName = choice_field("full_state", "range_az_el", "ra_dec")
+
 # Field types (module-level aliases so that the string annotations resolve to plain names).
 Latitude = number_field(Interval(-90.0, 90.0))
 Longitude = number_field(Interval(-180.0, 360.0))
@@ -529,6 +546,39 @@ class Section(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
 
+MEASURED_COMPONENTS = {"full_state": 6, "range_az_el": 3, "ra_dec": 2}
+
+
+class Measurement(Section):
+    """What a site measures (``ssa_marl.estimation.measurement``): ``full_state`` (the
+    dissertation's; ``noise_std`` null takes ``filter.measurement_noise_diag``), ``range_az_el``
+    (radar: km, rad, rad, and km/s with ``range_rate``) or ``ra_dec`` (optical: rad, rad)."""
+
+    model: MeasurementName = "full_state"
+    noise_std: NoiseStd = None
+    range_rate: Flag = False
+
+    @model_validator(mode="after")
+    def _check_components(self) -> Measurement:
+        expected = MEASURED_COMPONENTS[self.model] + int(self.range_rate)
+        if self.range_rate and self.model != "range_az_el":
+            _fail((".range_rate", f"got true for {self.model}; allowed: only with range_az_el"))
+        if self.noise_std is None and self.model != "full_state":
+            _fail((".noise_std", f"{self.model} needs {expected} standard deviations"))
+        if self.noise_std is not None and len(self.noise_std) != expected:
+            units = {"full_state": "x, y, z km, vx, vy, vz km/s",
+                     "range_az_el": "range km, azimuth rad, elevation rad"
+                     + (", range rate km/s" if self.range_rate else ""),
+                     "ra_dec": "right ascension rad, declination rad"}[self.model]  # fmt: skip
+            _fail(
+                (
+                    ".noise_std",
+                    f"got {len(self.noise_std)} values; allowed: {expected} ({units})",
+                )
+            )
+        return self
+
+
 class Site(Section):
     """An Earth-fixed sensor site on the spherical Earth (Table 3.1, Table 5.4)."""
 
@@ -536,6 +586,7 @@ class Site(Section):
     lat_deg: Latitude
     lon_deg: Longitude
     alt_km: Altitude = 0.0
+    measurement: Measurement = Measurement()
 
 
 class Sensors(Section):
