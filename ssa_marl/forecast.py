@@ -15,26 +15,25 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
-from ssa_marl.physics.frames import ecef_to_eci
 from ssa_marl.physics.propagators import Propagator, two_body
-from ssa_marl.physics.visibility import visibility_map
 
 
 def forecast_visibility(
     estimates: np.ndarray,
-    site_ecef_km: np.ndarray,
     start_step: int,
     horizon_steps: int,
     dt_s: float,
-    min_elevation_rad: float,
-    greenwich_angle_rad: float,
+    visibility_at: Callable[[np.ndarray, float], np.ndarray],
     dynamics: Propagator = two_body,
 ) -> np.ndarray:
     """``visible [N, T+1]``: estimates ``[N, 6]`` at ``start_step`` moved to each later step
-    with ``dynamics`` (the filter's). Columns before ``start_step`` are ``False`` (the past is
-    not forecast).
+    with ``dynamics`` (the filter's), visible where ``visibility_at(positions [N, 3], time_s)
+    [N, M]`` (the Earth model's) is positive for any sensor. Columns before ``start_step`` are
+    ``False`` (the past is not forecast).
     """
     count = estimates.shape[0]
     visible = np.zeros((count, horizon_steps + 1), dtype=bool)
@@ -42,8 +41,7 @@ def forecast_visibility(
     for k in range(start_step, horizon_steps + 1):
         if k > start_step:
             x = dynamics(x, dt_s)[0]
-        sites = ecef_to_eci(site_ecef_km, k * dt_s, greenwich_angle_rad)
-        visible[:, k] = (visibility_map(x[:, :3], sites, min_elevation_rad) > 0).any(axis=1)
+        visible[:, k] = (visibility_at(x[:, :3], k * dt_s) > 0).any(axis=1)
     return visible
 
 

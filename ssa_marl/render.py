@@ -36,7 +36,8 @@ class Renderer:
         ax = self.ax
         ax.clear()
         cfg = state.config
-        lonlat = eci_to_lon_lat_deg(state.bank.x[:, :3], state.time_s, cfg.greenwich_angle_rad)
+        angle = cfg.earth.rotation_angle_rad(state.time_s)  # the Earth model's rotation
+        lonlat = eci_to_lon_lat_deg(state.bank.x[:, :3], 0.0, angle)
         log_tr = np.log10(np.maximum(state.trace_pos_km2, 1e-12))
         in_custody = state.custody
         scatter = ax.scatter(

@@ -35,11 +35,10 @@ import numpy as np
 from ssa_marl.estimation.measurement import MeasurementModel, SiteFrame, full_state, site_frames
 from ssa_marl.estimation.ukf import UKFBank
 from ssa_marl.forecast import forecast_visibility, time_to_next_window_s, windows_remaining
-from ssa_marl.physics.constants import EARTH_ROTATION_RATE_RAD_S
-from ssa_marl.physics.frames import ecef_to_eci, geodetic_to_ecef
+from ssa_marl.physics.earth import EarthModel
 from ssa_marl.physics.propagators import PROPAGATORS, Propagator
-from ssa_marl.physics.visibility import visibility_map
 from ssa_marl.scenario import Scenario, sample_initial_conditions
+from ssa_marl.scenario.schema import parse_epoch
 
 
 @dataclass(frozen=True)
@@ -52,7 +51,8 @@ class WorldConfig:
     site_ecef_km: np.ndarray  # [M, 3]
     min_elevation_rad: float
     measurement_requires_visibility: bool
-    greenwich_angle_rad: float
+    greenwich_angle_rad: float  # Earth rotation angle at t = 0
+    earth: EarthModel
     Q: np.ndarray  # [6, 6] process noise per step
     R: np.ndarray  # [6, 6] measurement noise
     alpha: float
@@ -70,20 +70,26 @@ class WorldConfig:
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> WorldConfig:
         sites = scenario.sensors.sites
-        ecef = geodetic_to_ecef(
-            np.radians([s.lat_deg for s in sites]),
-            np.radians([s.lon_deg for s in sites]),
-            np.array([s.alt_km for s in sites], dtype=float),
+        epoch = scenario.epoch
+        earth = EarthModel.build(
+            scenario.earth.model,
+            [s.lat_deg for s in sites],
+            [s.lon_deg for s in sites],
+            [s.alt_km for s in sites],
+            greenwich_angle_deg=scenario.greenwich_angle_deg,
+            epoch=None if epoch is None else parse_epoch(epoch),
+            min_elevation_deg=scenario.sensors.min_elevation_deg,
         )
         f = scenario.filter
         return cls(
             dt_s=float(scenario.time_step_s),
             horizon_steps=int(scenario.horizon_steps),
             site_names=tuple(s.name for s in sites),
-            site_ecef_km=ecef,
+            site_ecef_km=earth.site_ecef_km,
             min_elevation_rad=float(np.radians(scenario.sensors.min_elevation_deg)),
             measurement_requires_visibility=scenario.sensors.measurement_requires_visibility,
-            greenwich_angle_rad=float(np.radians(scenario.greenwich_angle_deg)),
+            greenwich_angle_rad=earth.angle_at_zero_rad,
+            earth=earth,
             Q=np.diag(np.asarray(f.process_noise_diag, dtype=float)),
             R=np.diag(np.asarray(f.measurement_noise_diag, dtype=float)),
             alpha=float(f.sigma_points.alpha),
@@ -114,28 +120,26 @@ class WorldConfig:
 
     def site_frames(self, time_s: float) -> list[SiteFrame]:
         """Each site's ECI position, velocity and east-north-up axes at ``time_s``."""
-        positions = self.site_eci_km(time_s)
-        up = positions / np.linalg.norm(positions, axis=1, keepdims=True)  # spherical Earth
-        return site_frames(positions, EARTH_ROTATION_RATE_RAD_S, up)
+        positions, up = self.earth.sites_eci(time_s)
+        return site_frames(positions, self.earth.rotation_rate_rad_s, up)
 
     def site_eci_km(self, time_s: float) -> np.ndarray:
         """Sensor positions ``[M, 3]`` in ECI at ``time_s``."""
-        return ecef_to_eci(self.site_ecef_km, time_s, self.greenwich_angle_rad)
+        return self.earth.sites_eci(time_s)[0]
 
     def visibility(self, pos_km: np.ndarray, time_s: float) -> np.ndarray:
-        """Visibility values ``[N, M]`` (Eq. 5.3, > 0 visible) of ECI positions ``[N, 3]``."""
-        return visibility_map(pos_km, self.site_eci_km(time_s), self.min_elevation_rad)
+        """Visibility values ``[N, M]`` (> 0 visible; Eq. 5.3 on the dissertation's Earth) of
+        ECI positions ``[N, 3]``."""
+        return self.earth.visibility(pos_km, time_s)
 
     def forecast(self, estimates: np.ndarray, start_step: int) -> tuple[np.ndarray, np.ndarray]:
         """Windows remaining ``[N, T+1]`` and time to next window ``[N, T+1]`` (s)."""
         visible = forecast_visibility(
             estimates,
-            self.site_ecef_km,
             start_step,
             self.horizon_steps,
             self.dt_s,
-            self.min_elevation_rad,
-            self.greenwich_angle_rad,
+            self.earth.visibility,
             self.filter_dynamics,
         )
         return windows_remaining(visible), time_to_next_window_s(visible, self.dt_s)

@@ -254,10 +254,7 @@ def test_truth_and_filter_propagators_are_chosen_apart():
         expected.predict(100.0)
         np.testing.assert_array_equal(new.bank.x, expected.x)
         c = state.config
-        visible = forecast_visibility(
-            state.bank.x, c.site_ecef_km, 0, 5, 100.0, c.min_elevation_rad, c.greenwich_angle_rad,
-            dyn_fn,
-        )  # fmt: skip
+        visible = forecast_visibility(state.bank.x, 0, 5, 100.0, c.earth.visibility, dyn_fn)
         np.testing.assert_array_equal(state.windows_remaining, windows_remaining(visible))
     default = load_scenario("action_masking_study")
     config = initial_world(default, np.random.default_rng(0)).config

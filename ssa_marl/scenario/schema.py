@@ -12,6 +12,7 @@ and are converted to radians by :mod:`ssa_marl.scenario.sampling`.
 
 from __future__ import annotations
 
+import datetime
 import math
 import numbers
 import typing
@@ -370,6 +371,32 @@ NoiseStd = Annotated[
     PlainSerializer(lambda v: None if v is None else list(v)),
 ]
 MeasurementName = choice_field("full_state", "range_az_el", "ra_dec")
+EarthName = choice_field("dissertation", "wgs84")
+
+
+def parse_epoch(value: Any) -> datetime.datetime:
+    """A UTC moment from an ISO 8601 string (``2024-06-01T00:00:00Z``) or a datetime."""
+    if isinstance(value, datetime.datetime):
+        moment = value
+    elif isinstance(value, str):
+        try:
+            moment = datetime.datetime.fromisoformat(value.strip().replace("Z", "+00:00"))
+        except ValueError:
+            _fail(("", f"got {value!r}; allowed: an ISO 8601 UTC time, e.g. 2024-06-01T00:00:00Z"))
+    else:
+        _fail(("", f"got {describe(value)}; allowed: an ISO 8601 UTC time or null"))
+    if moment.tzinfo is None:
+        moment = moment.replace(tzinfo=datetime.timezone.utc)
+    return moment.astimezone(datetime.timezone.utc)
+
+
+def _epoch_validator(value: Any) -> str | None:
+    if value is None:
+        return None
+    return parse_epoch(value).strftime("%Y-%m-%dT%H:%M:%S.%fZ").replace(".000000Z", "Z")
+
+
+Epoch = Annotated[str | None, PlainValidator(_epoch_validator)]
 
 # Field types (module-level aliases so that the string annotations resolve to plain names).
 Latitude = number_field(Interval(-90.0, 90.0))
@@ -693,6 +720,14 @@ class Filter(Section):
     dynamics: PropagatorName = "two_body"
 
 
+class Earth(Section):
+    """The Earth model (``ssa_marl.physics.earth``): ``dissertation`` (a sphere turning at
+    7.27e-5 rad/s from ``greenwich_angle_deg``, Eq. 5.3 visibility) or ``wgs84`` (geodetic
+    sites, IERS rate, sidereal angle of ``epoch``, true topocentric elevation)."""
+
+    model: EarthName = "dissertation"
+
+
 class Truth(Section):
     """How the true orbits move: ``propagator`` (``two_body``, the dissertation's, or ``j2``),
     chosen apart from ``filter.dynamics`` so that a filter can run with the wrong model; with
@@ -823,6 +858,8 @@ class Scenario(Section):
     time_step_s: PositiveNumber
     horizon_steps: Count
     greenwich_angle_deg: AnyNumber = 0.0
+    epoch: Epoch = None
+    earth: Earth = Earth()
     sensors: Sensors
     targets: Targets
     filter: Filter
@@ -883,6 +920,8 @@ class Scenario(Section):
     def _environment_problems(self) -> list[tuple[str, str]]:
         """Cross-section checks of the observation, mask and reward settings."""
         problems = []
+        if self.earth.model == "wgs84" and self.epoch is None:
+            problems.append(("earth.model", "wgs84 needs the top-level epoch (ISO UTC time)"))
         need_custody = "allowed: set custody_threshold_km2 (rho of Eq. 5.1)"
         if self.custody_threshold_km2 is None:
             for i, name in enumerate(self.observation.features):
