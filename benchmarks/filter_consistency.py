@@ -35,6 +35,9 @@ CONFIGURATIONS = {
         MASKING,
         {"truth.propagator": "j2", "filter.dynamics": "j2", "truth.process_noise": True},
     ),
+    "mixed_sensor_network (radar, optical)": ("mixed_sensor_network", {}),
+    "mixed_sensor_network, process noise": ("mixed_sensor_network", {"truth.process_noise": True}),
+    "tle_catalogue_study (SGP4 truth, J2 filter, WGS84)": ("tle_catalogue_study", {}),
 }
 
 

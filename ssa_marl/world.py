@@ -37,7 +37,9 @@ from ssa_marl.estimation.ukf import UKFBank
 from ssa_marl.forecast import forecast_visibility, time_to_next_window_s, windows_remaining
 from ssa_marl.physics.earth import EarthModel
 from ssa_marl.physics.propagators import PROPAGATORS, Propagator
+from ssa_marl.physics.tle import ephemeris
 from ssa_marl.scenario import Scenario, sample_initial_conditions
+from ssa_marl.scenario.sampling import check_propagated, epoch_julian_date
 from ssa_marl.scenario.schema import parse_epoch
 
 
@@ -62,10 +64,11 @@ class WorldConfig:
     custody_threshold_km2: float | None
     custody_sticky: bool
     closed_loop_forecast: bool
-    truth_propagator: Propagator
+    truth_propagator: Propagator | None  # None: the truth is an ephemeris (SGP4)
     filter_dynamics: Propagator
     truth_noise_std: np.ndarray | None  # [6] sqrt(diag Q) when the truth is perturbed
     measurement_models: tuple[MeasurementModel, ...]  # one per site
+    truth_ephemeris: np.ndarray | None = None  # [N, T+1, 6] SGP4 truth of the episode's targets
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> WorldConfig:
@@ -99,7 +102,7 @@ class WorldConfig:
             custody_threshold_km2=scenario.custody_threshold_km2,
             custody_sticky=sticky_custody(scenario),
             closed_loop_forecast=scenario.forecast == "closed_loop",
-            truth_propagator=PROPAGATORS[scenario.truth.propagator],
+            truth_propagator=PROPAGATORS.get(scenario.truth.propagator),
             filter_dynamics=PROPAGATORS[f.dynamics],
             measurement_models=tuple(_measurement_model(s, f) for s in sites),
             truth_noise_std=(
@@ -248,6 +251,11 @@ def initial_world(scenario: Scenario, rng: np.random.Generator) -> WorldState:
     """Sample initial conditions from ``scenario`` with ``rng`` and build the step-0 state."""
     config = WorldConfig.from_scenario(scenario)
     ic = sample_initial_conditions(scenario, rng)
+    if scenario.truth.propagator == "sgp4":
+        times = np.arange(config.horizon_steps + 1) * config.dt_s
+        table, errors = ephemeris(list(ic.catalogue), epoch_julian_date(scenario), times)
+        check_propagated(ic.catalogue, errors, scenario.targets.tle_file)
+        config = dataclasses.replace(config, truth_ephemeris=table)
     bank = UKFBank(
         ic.estimates,
         ic.covariances,
@@ -378,7 +386,11 @@ def transition(
     if idx.size:
         gain[idx] = information_gain_nats(prior[idx], posterior[idx])
 
-    truth, truth_degenerate = cfg.truth_propagator(state.truth, cfg.dt_s)
+    if cfg.truth_ephemeris is not None:
+        truth = cfg.truth_ephemeris[:, state.step + 1]
+        truth_degenerate = np.zeros(count, dtype=bool)
+    else:
+        truth, truth_degenerate = cfg.truth_propagator(state.truth, cfg.dt_s)
     if cfg.truth_noise_std is not None:  # the truth follows the model the filter assumes
         truth = truth + rng.standard_normal(truth.shape) * cfg.truth_noise_std
     degenerate_before = int(bank.degenerate_propagations.sum())

@@ -11,13 +11,13 @@ import difflib
 import os
 import re
 from collections.abc import Mapping
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import yaml
 from pydantic import ValidationError
 
+from ssa_marl.scenario.files import bundled_folder
 from ssa_marl.scenario.schema import (
     CUSTOM_ERROR_TYPE,
     Problem,
@@ -99,7 +99,7 @@ def bundled_scenarios() -> dict[str, Path]:
     """Bundled scenario names -> files: the package data ``ssa_marl/scenarios/*.yaml`` (the
     repository's top-level ``scenarios/`` links there), found with :mod:`importlib.resources`
     wherever the package is installed."""
-    folder = Path(str(resources.files("ssa_marl") / "scenarios"))
+    folder = bundled_folder()
     if not folder.is_dir():
         return {}
     return {p.stem: p for p in sorted(folder.iterdir()) if p.suffix in YAML_SUFFIXES}
@@ -109,8 +109,8 @@ def _label(source: str) -> str:
     return f"scenario {source!r}"
 
 
-def _read_source(name_or_path: str | os.PathLike) -> tuple[str, Any]:
-    """-> (source label, parsed YAML document)."""
+def _read_source(name_or_path: str | os.PathLike) -> tuple[str, Any, Path]:
+    """-> (source label, parsed YAML document, file)."""
     bundled = bundled_scenarios()
     if isinstance(name_or_path, str) and name_or_path in bundled:
         path, source = bundled[name_or_path], name_or_path
@@ -145,7 +145,7 @@ def _read_source(name_or_path: str | os.PathLike) -> tuple[str, Any]:
         raise ScenarioError([Problem(label, "", "file is not UTF-8 text")]) from None
     except OSError as exc:
         raise ScenarioError([Problem(label, "", f"cannot read file: {exc.strerror}")]) from None
-    return label, _parse_yaml(text, label)
+    return label, _parse_yaml(text, label), path
 
 
 def _check_document(data: Any, label: str) -> dict:
@@ -402,6 +402,20 @@ def parse_override(text: str) -> tuple[str, Any]:
     return key, value
 
 
+def _absolute_data_files(data: dict, folder: Path) -> dict:
+    """A relative ``targets.tle_file`` of a scenario file outside the bundled folder, made
+    absolute against that file's folder (so that copies of the scenario find it anywhere)."""
+    targets = data.get("targets")
+    name = targets.get("tle_file") if isinstance(targets, dict) else None
+    if not isinstance(name, str) or Path(name).is_absolute():
+        return data
+    if folder.resolve() == bundled_folder().resolve():
+        return data
+    data = copy.deepcopy(data)
+    data["targets"]["tle_file"] = str((folder / name).resolve())
+    return data
+
+
 # --------------------------------------------------------------------------------------------
 # Entry point
 
@@ -429,8 +443,8 @@ def load_scenario(
         data = _check_document(name_or_path, label)
     elif isinstance(name_or_path, (str, os.PathLike)):
         source = os.fspath(name_or_path)
-        label, doc = _read_source(name_or_path)
-        data = _check_document(doc, label)
+        label, doc, path = _read_source(name_or_path)
+        data = _absolute_data_files(_check_document(doc, label), path.parent)
     else:
         raise ScenarioError(
             [

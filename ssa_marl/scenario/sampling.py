@@ -4,7 +4,9 @@ Draw order (fixed; it defines reproducibility — changing it changes every seed
 
 1. the orbital elements in the order ``sma_km, ecc, inc_deg, raan_deg, argp_deg,
    arg_lat_deg``: each ``{uniform: [lo, hi]}`` draws ``rng.uniform(lo, hi, N)``; fixed numbers
-   and per-target lists draw nothing;
+   and per-target lists draw nothing. From a TLE catalogue (``targets.tle_file``) instead: the
+   subset, ``rng.choice(size, N, replace=False)`` (sorted), only when N is smaller than the
+   file; the truth is SGP4's at the scenario's ``epoch``;
 2. the initial covariance scale, if ``{uniform: [lo, hi]}``: ``rng.uniform(lo, hi, N)``;
 3. the initial estimate error, if ``initial_estimate_error: sampled``:
    ``sqrt(diag P0_n) * rng.standard_normal((N, 6))`` (``none``: no draw, estimate = truth).
@@ -18,8 +20,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ssa_marl.physics.earth import julian_date
 from ssa_marl.physics.frames import elements_to_state
-from ssa_marl.scenario.schema import ELEMENT_KEYS, ElementSpec, Scenario, Uniform
+from ssa_marl.physics.tle import TLE, ephemeris, read_tle_file
+from ssa_marl.scenario.files import resolve_data_file
+from ssa_marl.scenario.schema import ELEMENT_KEYS, ElementSpec, Scenario, Uniform, parse_epoch
 
 _RADIAN_KEYS = {
     "inc_deg": "inc_rad",
@@ -33,12 +38,13 @@ _RADIAN_KEYS = {
 class InitialConditions:
     """Initial truth, estimates and covariances of the N targets (ECI, km and km/s)."""
 
-    # each [N]: sma_km, ecc, inc_rad, raan_rad, argp_rad, arg_lat_rad
+    # each [N]: sma_km, ecc, inc_rad, raan_rad, argp_rad, arg_lat_rad (empty from a catalogue)
     elements: dict[str, np.ndarray]
     true_states: np.ndarray  # [N, 6] km, km/s ECI
     estimates: np.ndarray  # [N, 6] km, km/s ECI
     covariances: np.ndarray  # [N, 6, 6] diag(P0) * covariance_scale[n]
     covariance_scale: np.ndarray  # [N] per-target scale of P0
+    catalogue: tuple[TLE, ...] = ()  # the element sets of the targets, from a TLE catalogue
 
 
 def draw_spec(spec: ElementSpec, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -58,19 +64,28 @@ def sample_initial_conditions(scenario: Scenario, rng: np.random.Generator) -> I
             f"got {type(rng).__name__}"
         )
     n = scenario.targets.count
-    spec = scenario.targets.elements
-    drawn = {key: draw_spec(getattr(spec, key), n, rng) for key in ELEMENT_KEYS}  # in order
-    elements = {
-        _RADIAN_KEYS.get(k, k): np.deg2rad(v) if k in _RADIAN_KEYS else v for k, v in drawn.items()
-    }
-    true_states = elements_to_state(
-        elements["sma_km"],
-        elements["ecc"],
-        elements["inc_rad"],
-        elements["raan_rad"],
-        elements["argp_rad"],
-        elements["arg_lat_rad"],
-    )
+    catalogue: tuple[TLE, ...] = ()
+    if scenario.targets.tle_file is not None:
+        elements: dict[str, np.ndarray] = {}
+        catalogue = _draw_catalogue(scenario, rng)
+        states, errors = ephemeris(list(catalogue), epoch_julian_date(scenario), np.zeros(1))
+        check_propagated(catalogue, errors, scenario.targets.tle_file)
+        true_states = states[:, 0]
+    else:
+        spec = scenario.targets.elements
+        drawn = {key: draw_spec(getattr(spec, key), n, rng) for key in ELEMENT_KEYS}  # in order
+        elements = {
+            _RADIAN_KEYS.get(k, k): np.deg2rad(v) if k in _RADIAN_KEYS else v
+            for k, v in drawn.items()
+        }
+        true_states = elements_to_state(
+            elements["sma_km"],
+            elements["ecc"],
+            elements["inc_rad"],
+            elements["raan_rad"],
+            elements["argp_rad"],
+            elements["arg_lat_rad"],
+        )
 
     filt = scenario.filter
     scale = draw_spec(filt.initial_covariance_scale, n, rng)
@@ -86,4 +101,29 @@ def sample_initial_conditions(scenario: Scenario, rng: np.random.Generator) -> I
         estimates=estimates,
         covariances=covariances,
         covariance_scale=scale,
+        catalogue=catalogue,
     )
+
+
+def epoch_julian_date(scenario: Scenario) -> float:
+    """Julian date of the scenario's ``epoch`` (UTC)."""
+    return julian_date(parse_epoch(scenario.epoch))
+
+
+def _draw_catalogue(scenario: Scenario, rng: np.random.Generator) -> tuple[TLE, ...]:
+    tles = read_tle_file(resolve_data_file(scenario.targets.tle_file))
+    n = scenario.targets.count
+    if n == len(tles):
+        return tuple(tles)
+    return tuple(tles[i] for i in np.sort(rng.choice(len(tles), n, replace=False)))
+
+
+def check_propagated(catalogue: tuple[TLE, ...], errors: np.ndarray, source: str) -> None:
+    failed = [
+        f"{t.name} ({t.catalogue_number})" for t, e in zip(catalogue, errors, strict=True) if e
+    ]
+    if failed:
+        raise ValueError(
+            f"SGP4 cannot propagate {', '.join(failed)} of {source} at the scenario's epoch "
+            "and horizon (decayed or invalid elements); remove them from the file"
+        )

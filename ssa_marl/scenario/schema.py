@@ -415,6 +415,7 @@ ScaleSpec = spec_field(POSITIVE)
 EstimateError = choice_field("sampled", "none")
 SquareRoot = choice_field("cholesky", "dissertation")
 PropagatorName = choice_field("two_body", "j2")
+TruthPropagatorName = choice_field("two_body", "j2", "sgp4")
 Forecast = choice_field("open_loop", "closed_loop")
 OptionalPositive = Annotated[
     float | None,
@@ -667,10 +668,15 @@ class Targets(Section):
     """The catalogue of resident space objects (RSOs)."""
 
     count: Count
-    elements: Elements
+    elements: Elements | None = None
+    tle_file: Text | None = None
 
     @model_validator(mode="after")
     def _check_lengths(self) -> Targets:
+        if (self.elements is None) == (self.tle_file is None):
+            _fail(("", "give either elements (sampled orbits) or tle_file (a TLE catalogue)"))
+        if self.tle_file is not None:
+            return self._check_tle_file()
         problems = []
         for key in ELEMENT_KEYS:
             spec = getattr(self.elements, key)
@@ -684,6 +690,20 @@ class Targets(Section):
                 )
         if problems:
             _fail(*problems)
+        return self
+
+    def _check_tle_file(self) -> Targets:
+        from ssa_marl.physics.tle import read_tle_file
+        from ssa_marl.scenario.files import resolve_data_file
+
+        path = resolve_data_file(self.tle_file)
+        try:
+            available = len(read_tle_file(path))
+        except (OSError, ValueError) as exc:
+            _fail((".tle_file", f"cannot read {str(path)!r}: {exc}"))
+        if self.count > available:
+            _fail((".count", f"got {self.count}; allowed: at most the {available} element sets "
+                             f"of {self.tle_file}"))  # fmt: skip
         return self
 
 
@@ -734,7 +754,7 @@ class Truth(Section):
     ``process_noise`` the truth is perturbed by N(0, Q) (``filter.process_noise_diag``) every
     step, the model the filter assumes."""
 
-    propagator: PropagatorName = "two_body"
+    propagator: TruthPropagatorName = "two_body"
     process_noise: Flag = False
 
 
@@ -878,31 +898,32 @@ class Scenario(Section):
     def _check_orbits(self) -> Scenario:
         problems = []
         el = self.targets.elements
-        max_alt = max(site.alt_km for site in self.sensors.sites)
-        sma_lo, _ = spec_bounds(el.sma_km)
-        bound = EARTH_RADIUS_KM + max_alt
-        if sma_lo < bound:
-            problems.append(
-                (
-                    "targets.elements.sma_km",
-                    f"lowest possible value {_fmt_num(sma_lo)} km is below the Earth radius "
-                    f"plus the highest site altitude ({EARTH_RADIUS_KM} + {_fmt_num(max_alt)} "
-                    f"km); allowed: sma_km >= {_fmt_num(bound)} km",
-                )
-            )
-        else:
-            if isinstance(el.sma_km, tuple) and isinstance(el.ecc, tuple):
-                perigee = min(a * (1.0 - e) for a, e in zip(el.sma_km, el.ecc, strict=True))
-            else:
-                perigee = sma_lo * (1.0 - spec_bounds(el.ecc)[1])
-            if perigee < EARTH_RADIUS_KM:
+        if el is not None:  # sampled orbits (a TLE catalogue is checked by its reader)
+            max_alt = max(site.alt_km for site in self.sensors.sites)
+            sma_lo, _ = spec_bounds(el.sma_km)
+            bound = EARTH_RADIUS_KM + max_alt
+            if sma_lo < bound:
                 problems.append(
                     (
-                        "targets.elements.ecc",
-                        f"lowest possible perigee sma_km*(1-ecc) = {perigee:.4f} km is inside "
-                        f"the Earth; allowed: sma_km*(1-ecc) >= {EARTH_RADIUS_KM} km",
+                        "targets.elements.sma_km",
+                        f"lowest possible value {_fmt_num(sma_lo)} km is below the Earth radius "
+                        f"plus the highest site altitude ({EARTH_RADIUS_KM} + {_fmt_num(max_alt)} "
+                        f"km); allowed: sma_km >= {_fmt_num(bound)} km",
                     )
                 )
+            else:
+                if isinstance(el.sma_km, tuple) and isinstance(el.ecc, tuple):
+                    perigee = min(a * (1.0 - e) for a, e in zip(el.sma_km, el.ecc, strict=True))
+                else:
+                    perigee = sma_lo * (1.0 - spec_bounds(el.ecc)[1])
+                if perigee < EARTH_RADIUS_KM:
+                    problems.append(
+                        (
+                            "targets.elements.ecc",
+                            f"lowest possible perigee sma_km*(1-ecc) = {perigee:.4f} km is inside "
+                            f"the Earth; allowed: sma_km*(1-ecc) >= {EARTH_RADIUS_KM} km",
+                        )
+                    )
         scale = self.filter.initial_covariance_scale
         if isinstance(scale, tuple) and len(scale) != self.targets.count:
             problems.append(
@@ -922,6 +943,13 @@ class Scenario(Section):
         problems = []
         if self.earth.model == "wgs84" and self.epoch is None:
             problems.append(("earth.model", "wgs84 needs the top-level epoch (ISO UTC time)"))
+        if self.targets.tle_file is not None and self.epoch is None:
+            problems.append(("targets.tle_file", "a TLE catalogue needs the top-level epoch"))
+        if self.truth.propagator == "sgp4":
+            if self.targets.tle_file is None:
+                problems.append(("truth.propagator", "sgp4 needs targets.tle_file"))
+            if self.truth.process_noise:
+                problems.append(("truth.process_noise", "allowed: false with sgp4 truth"))
         need_custody = "allowed: set custody_threshold_km2 (rho of Eq. 5.1)"
         if self.custody_threshold_km2 is None:
             for i, name in enumerate(self.observation.features):
