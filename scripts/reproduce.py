@@ -32,7 +32,6 @@ from scipy.stats import wilcoxon
 
 from ssa_marl.experiments import compare
 from ssa_marl.physics.frames import ecef_to_eci
-from ssa_marl.physics.kepler import propagate_counted
 from ssa_marl.physics.visibility import visibility_map
 from ssa_marl.rundir import load_timeseries, read_episodes
 from ssa_marl.scenario import load_scenario
@@ -376,7 +375,7 @@ def rotation_check(seed: int) -> str:
             for k in range(cfg.horizon_steps):
                 sites = ecef_to_eci(cfg.site_ecef_km, sense * k * cfg.dt_s, cfg.greenwich_angle_rad)
                 visible.append(visibility_map(truth[:, :3], sites, cfg.min_elevation_rad) > 0)
-                truth, _ = propagate_counted(truth, cfg.dt_s)
+                truth, _ = cfg.truth_propagator(truth, cfg.dt_s)
             v = np.array(visible)  # [T, N, M]
             if name == "environment_encoding_study":
                 row.append(ranges(np.flatnonzero(v[:, 0, 0])))

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -341,21 +342,20 @@ def validate_assignment(assignment: np.ndarray, num_sensors: int, num_targets: i
     return a
 
 
-def transition(
-    state: WorldState, assignment: np.ndarray, rng: np.random.Generator
-) -> tuple[WorldState, StepEvents]:
-    """Advance ``state`` by one step for ``assignment [M]`` (0 = null, n + 1 = target n).
+class Tasking(NamedTuple):
+    """Stage 1 of a step: what the assignment does (arrays by sensor ``[M]``, ``measured [N]``)."""
 
-    ``rng`` draws the measurement noise (then the truth's process noise, if any). Returns the
-    new state (the input is not modified) and the step's events. See the module docstring for
-    the order of operations.
-    """
-    cfg = state.config
-    count = state.num_targets
-    a = validate_assignment(assignment, cfg.num_sensors, count)
-    if state.done:
-        raise ValueError(f"episode is over: step {state.step} of {cfg.horizon_steps}")
+    assignment: np.ndarray  # [M] validated, 0 = null
+    active: np.ndarray  # [M] sensor tasked a target
+    target: np.ndarray  # [M] target index (assignment - 1; -1 for null)
+    success: np.ndarray  # [M] the attempt yields a measurement
+    failed: np.ndarray  # [M] tasked target truly not visible (Eq. 5.30)
+    duplicate: np.ndarray  # [M] a lower-numbered sensor tasked the same target
+    measured: np.ndarray  # [N] target measured this step
 
+
+def _tasking(state: WorldState, a: np.ndarray) -> Tasking:
+    cfg, count = state.config, state.num_targets
     active = a > 0
     target = a - 1
     sensors = np.arange(cfg.num_sensors)
@@ -363,53 +363,60 @@ def transition(
     truly_visible[active] = state.true_visibility[target[active], sensors[active]] > 0
     if not cfg.measurement_requires_visibility:  # the dissertation's Ch. 3 code
         truly_visible[active] = True
-    failed = active & ~truly_visible
     # Duplicate: an earlier sensor in the list already tasked this target.
     first = np.full(count + 1, cfg.num_sensors)
     np.minimum.at(first, a, sensors)
-    duplicate = active & (first[a] < sensors)
-
+    success = active & truly_visible
     measured = np.zeros(count, dtype=bool)
-    measured[target[active & truly_visible]] = True
-    idx = np.flatnonzero(measured)
+    measured[target[success]] = True
+    return Tasking(a, active, target, success, active & ~truly_visible,
+                   active & (first[a] < sensors), measured)  # fmt: skip
 
-    bank = state.bank.copy()
-    prior = state.bank.P  # the input state is never modified: no copy needed
-    if cfg.full_state_only:
-        if idx.size:
-            noise = rng.standard_normal((idx.size, 6)) * np.sqrt(np.diagonal(cfg.R))
-            bank.update(idx, state.truth[idx] + noise, cfg.R)
-    else:
-        _measure_by_site(cfg, bank, state, target, active & truly_visible, rng)
-    posterior = bank.P.copy()
-    gain = np.zeros(count)
+
+def _measure_and_update(
+    state: WorldState, tasking: Tasking, bank: UKFBank, rng: np.random.Generator
+) -> None:
+    """Stages 2-3: measurements of the measured targets, fused into ``bank``."""
+    cfg = state.config
+    if not cfg.full_state_only:
+        _measure_by_site(cfg, bank, state, tasking.target, tasking.success, rng)
+        return
+    idx = np.flatnonzero(tasking.measured)  # one full-state measurement per target (Sec. 3.2)
     if idx.size:
-        gain[idx] = information_gain_nats(prior[idx], posterior[idx])
+        noise = rng.standard_normal((idx.size, 6)) * np.sqrt(np.diagonal(cfg.R))
+        bank.update(idx, state.truth[idx] + noise, cfg.R)
 
+
+def _propagate_truth(state: WorldState, rng: np.random.Generator) -> tuple[np.ndarray, int]:
+    """Stage 4 (truth): the true states at the next step and how many were degenerate."""
+    cfg = state.config
     if cfg.truth_ephemeris is not None:
-        truth = cfg.truth_ephemeris[:, state.step + 1]
-        truth_degenerate = np.zeros(count, dtype=bool)
+        truth, degenerate = cfg.truth_ephemeris[:, state.step + 1], 0
     else:
-        truth, truth_degenerate = cfg.truth_propagator(state.truth, cfg.dt_s)
+        truth, flags = cfg.truth_propagator(state.truth, cfg.dt_s)
+        degenerate = int(flags.sum())
     if cfg.truth_noise_std is not None:  # the truth follows the model the filter assumes
         truth = truth + rng.standard_normal(truth.shape) * cfg.truth_noise_std
-    degenerate_before = int(bank.degenerate_propagations.sum())
-    bank.predict(cfg.dt_s)
+    return truth, degenerate
+
+
+def _refresh(state: WorldState, tasking: Tasking, truth: np.ndarray, bank: UKFBank) -> WorldState:
+    """Stage 5: the state at the next step (visibility, custody, forecasts, counters)."""
+    cfg = state.config
     step = state.step + 1
     time_s = step * cfg.dt_s
+    idx = np.flatnonzero(tasking.measured)
     last = state.last_measurement_s.copy()
     last[idx] = state.time_s
-
     windows, time_to = state.windows_remaining, state.time_to_window_s
     if cfg.closed_loop_forecast and step <= cfg.horizon_steps:
         windows, time_to = windows.copy(), time_to.copy()
         w_new, u_new = cfg.forecast(bank.x, step)
         windows[:, step:] = w_new[:, step:]
         time_to[:, step:] = u_new[:, step:]
-
     measurements = state.measurements.copy()
     measurements[idx] += 1
-    new_state = dataclasses.replace(
+    return dataclasses.replace(
         state,
         step=step,
         time_s=time_s,
@@ -424,24 +431,51 @@ def transition(
         windows_remaining=windows,
         time_to_window_s=time_to,
         measurements=measurements,
-        failed_observations=state.failed_observations + int(failed.sum()),
-        duplicate_taskings=state.duplicate_taskings + int(duplicate.sum()),
+        failed_observations=state.failed_observations + int(tasking.failed.sum()),
+        duplicate_taskings=state.duplicate_taskings + int(tasking.duplicate.sum()),
     )
+
+
+def transition(
+    state: WorldState, assignment: np.ndarray, rng: np.random.Generator
+) -> tuple[WorldState, StepEvents]:
+    """Advance ``state`` by one step for ``assignment [M]`` (0 = null, n + 1 = target n).
+
+    ``rng`` draws the measurement noise (then the truth's process noise, if any). Returns the
+    new state (the input is not modified) and the step's events. The stages (module
+    docstring): tasking, measurement and update, propagation of truth and estimates, refresh.
+    """
+    cfg = state.config
+    a = validate_assignment(assignment, cfg.num_sensors, state.num_targets)
+    if state.done:
+        raise ValueError(f"episode is over: step {state.step} of {cfg.horizon_steps}")
+    tasking = _tasking(state, a)
+    bank = state.bank.copy()
+    prior = state.bank.P  # the input state is never modified: no copy needed
+    _measure_and_update(state, tasking, bank, rng)
+    posterior = bank.P.copy()
+    idx = np.flatnonzero(tasking.measured)
+    gain = np.zeros(state.num_targets)
+    if idx.size:
+        gain[idx] = information_gain_nats(prior[idx], posterior[idx])
+    truth, truth_degenerate = _propagate_truth(state, rng)
+    degenerate_before = int(bank.degenerate_propagations.sum())
+    bank.predict(cfg.dt_s)
     events = StepEvents(
         step=state.step,
         time_s=state.time_s,
         assignment=a,
-        active=active,
-        failed=failed,
-        duplicate=duplicate,
-        measured=measured,
+        active=tasking.active,
+        failed=tasking.failed,
+        duplicate=tasking.duplicate,
+        measured=tasking.measured,
         est_visibility=state.est_visibility,
         true_visibility=state.true_visibility,
         prior_covariance=prior,
         posterior_covariance=posterior,
         information_gain_nats=gain,
-        degenerate_propagations=int(truth_degenerate.sum())
+        degenerate_propagations=truth_degenerate
         + int(bank.degenerate_propagations.sum())
         - degenerate_before,
     )
-    return new_state, events
+    return _refresh(state, tasking, truth, bank), events
