@@ -16,15 +16,20 @@ $(VENV)/.installed-dev: $(BIN)/python pyproject.toml
 	touch $@
 
 $(VENV)/.installed-demo: $(BIN)/python pyproject.toml
-	$(BIN)/pip install -e '.[plot]'
+	$(BIN)/pip install torch==2.13.0
+	$(BIN)/pip install -e '.[train,plot]'
 	touch $@
 
-# The main job: every benchmark policy in both schemes on the corrected action masking study
-# (a consistent filter; the dissertation's own parameters: `make reproduce`), paired Monte Carlo
-# (10 episodes each), ending with the path of the report.
-DEMO_POLICIES := random,greedy,coordinated_greedy,forecast_greedy,null
+# The main job: every benchmark policy and a trained zoo policy in both schemes on the corrected
+# action masking study (a consistent filter; the dissertation's own parameters: `make
+# reproduce`), paired Monte Carlo (10 episodes each), ending with the path of the report. The
+# zoo model observes two forecast features besides the study's (docs/learning.md); the
+# heuristics read the catalogue, not the observation, so their episodes are the bundled study's.
+DEMO_POLICIES := random,greedy,coordinated_greedy,forecast_greedy,null,sb3:zoo/masking100_bc
+DEMO_FEATURES := [covariance_diagonals,visibility_discrete,pass_steps_remaining,gap_after_pass]
 demo: $(VENV)/.installed-demo
 	$(BIN)/ssa-marl compare action_masking_study_corrected --policies $(DEMO_POLICIES) \
+		--set 'observation.features=$(DEMO_FEATURES)' \
 		--scheme both --episodes 10 --seed 0 --workers 2 --out runs/demo
 
 test: $(VENV)/.installed-dev

@@ -3,8 +3,9 @@ README.md}``, the README holding the training command and the measured compariso
 
     .venv/bin/python scripts/zoo.py NAME --run runs/recipes/x/model --compare runs/recipes/x/compare
 
-``--compare`` is a ``ssa-marl compare`` directory holding ``sb3:RUN`` among its policies; its
-paired results against every other policy go into the README. Use the model afterwards as
+``--compare`` is a ``ssa-marl compare`` directory holding ``sb3:RUN`` (or ``sb3:CHECKPOINT``
+with ``--model CHECKPOINT``, which is then kept as the zoo's ``model.zip``) among its policies;
+its paired results against every other policy go into the README. Use the model afterwards as
 ``--policies sb3:zoo/NAME``.
 """
 
@@ -71,15 +72,21 @@ def main() -> None:
     parser.add_argument("--metric", default="mean_trace_pos_final_km2")
     parser.add_argument("--higher-is-better", action="store_true")
     parser.add_argument("--note", default="", help="a sentence for the README")
+    parser.add_argument(
+        "--model", type=Path, help="a checkpoint of the run to keep instead of its model.zip"
+    )
     args = parser.parse_args()
     target = REPO / "zoo" / args.name
     target.mkdir(parents=True, exist_ok=True)
     for name in FILES:
         if (args.run / name).exists():
             shutil.copy(args.run / name, target / name)
+    model = args.run if args.model is None else args.model
+    if args.model is not None:
+        shutil.copy(args.model, target / "model.zip")
     record = yaml.safe_load((args.run / "train.yaml").read_text())
     config = read_config(args.compare)
-    table = paired_table(args.compare, args.run.resolve(), args.metric, not args.higher_is_better)
+    table = paired_table(args.compare, model.resolve(), args.metric, not args.higher_is_better)
     command = train_command(record)
     readme = f"""# {args.name}
 
