@@ -321,11 +321,9 @@ class UKFBank:
         covariance ``P~ = U U^T`` replaces ``P`` in ``S``, ``K`` and the cross covariance and
         ``P+ = P - K S K^T`` (filterpy's formula).
         """
-        idx = np.asarray(indices, dtype=np.intp).reshape(-1)
+        idx = _distinct(indices)
         if idx.size == 0:
             return
-        if np.unique(idx).size != idx.size:
-            raise ValueError("update indices must be distinct")
         n = self.x.shape[1]
         z = np.asarray(z, dtype=float).reshape(idx.size, n)
         R = np.broadcast_to(np.asarray(R, dtype=float), (idx.size, n, n))
@@ -345,6 +343,10 @@ class UKFBank:
             x_post[bad] = z[bad]
             P_post[bad] = R[bad]
             self.reinitialisations[idx[bad]] += 1
+        self._store(idx, x_post, P_post)
+
+    def _store(self, idx: np.ndarray, x_post: np.ndarray, P_post: np.ndarray) -> None:
+        """Posterior estimates of targets ``idx``, factored (counting safeguards)."""
         P_post, S_post = self._factor(P_post, idx)
         self.x[idx] = x_post
         self.x_mean[idx] = x_post
@@ -355,11 +357,9 @@ class UKFBank:
         """Fuse measurements ``z [k, p]`` of targets ``indices [k]`` (distinct) made by one site
         (``site``, a :class:`~ssa_marl.estimation.measurement.SiteFrame`) with a non-linear
         ``model`` (a :class:`~ssa_marl.estimation.measurement.MeasurementModel`)."""
-        idx = np.asarray(indices, dtype=np.intp).reshape(-1)
+        idx = _distinct(indices)
         if idx.size == 0:
             return
-        if np.unique(idx).size != idx.size:
-            raise ValueError("update indices must be distinct")
         w = self.weights
         z = np.asarray(z, dtype=float).reshape(idx.size, model.dim)
         prior_x, prior_P = self.x_mean[idx], self.P[idx]
@@ -389,11 +389,14 @@ class UKFBank:
             else:
                 x_post[bad], P_post[bad] = rebuilt
                 self.reinitialisations[idx[bad]] += 1
-        P_post, S_post = self._factor(P_post, idx)
-        self.x[idx] = x_post
-        self.x_mean[idx] = x_post
-        self.P[idx] = P_post
-        self._sqrt[idx] = S_post
+        self._store(idx, x_post, P_post)
+
+
+def _distinct(indices) -> np.ndarray:
+    idx = np.asarray(indices, dtype=np.intp).reshape(-1)
+    if np.unique(idx).size != idx.size:
+        raise ValueError("update indices must be distinct")
+    return idx
 
 
 def _solve_symmetric(S: np.ndarray, *rhs: np.ndarray) -> list[np.ndarray]:
