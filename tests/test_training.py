@@ -213,7 +213,7 @@ def test_resume_continues_and_other_configurations_are_refused(tmp_path):
         train(small_config(hyper={**TINY_HYPER, "gamma": 0.5}), out, progress=False)
     assert train(small_config(timesteps=64), out, progress=False).already_finished
     result = train(small_config(timesteps=192), out, resume=True, progress=False)
-    assert result.resumed_from is not None and result.env_steps >= 192
+    assert result.resumed_from is not None and result.env_steps == 192  # not 64 + 192
     rows = (out / "progress.csv").read_text().splitlines()[1:]
     steps = [float(r.split(",")[0]) for r in rows]
     assert steps == sorted(steps) and steps[0] == 64  # the first run's rows kept, in order
@@ -244,7 +244,7 @@ def test_interrupted_training_leaves_a_checkpoint_that_resumes(tmp_path, monkeyp
     result = train(
         small_config(timesteps=256, checkpoint_every=10_000), out, resume=True, progress=False
     )
-    assert result.resumed_from == caught.value.checkpoint and result.env_steps >= 256
+    assert result.resumed_from == caught.value.checkpoint and result.env_steps == 256
 
 
 @pytest.mark.parametrize(

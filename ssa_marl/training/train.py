@@ -372,8 +372,10 @@ def train(
     try:
         if start_steps < config.timesteps:
             with _no_distribution_validation():
+                # SB3 counts a resumed run's budget from its checkpoint: ask for what is left.
+                done = model.num_timesteps if checkpoint is not None else 0
                 model.learn(
-                    total_timesteps=config.timesteps * entries,
+                    total_timesteps=config.timesteps * entries - done,
                     callback=callback,
                     reset_num_timesteps=checkpoint is None,
                 )
