@@ -10,10 +10,12 @@ Step order (time ``t`` to ``t + dt``):
 1. every sensor with ``assignment[m] = n + 1`` attempts target ``n`` at time ``t``; the attempt
    fails (Eq. 5.30) if the target is *truly* not visible from that sensor (unless the scenario
    sets ``sensors.measurement_requires_visibility: false``, as the dissertation's Ch. 3 code);
-2. each target with at least one successful attempt yields one full-state measurement
+2. each target with at least one successful attempt is measured: by full-state sites once,
    ``z = x_true + N(0, R)`` (several sensors on one target still give one measurement, Sec 3.2;
-   the extra sensors are counted as duplicates);
-3. the measured targets are updated in the UKF bank;
+   the extra sensors are counted as duplicates); by a site with another measurement model
+   (radar, optical: ``sensors.sites[i].measurement``) once per successful sensor;
+3. the measured targets are updated in the UKF bank (non-linear models one sensor after another,
+   in sensor order);
 4. truth propagates (``truth.propagator``; with ``truth.process_noise`` then perturbed by
    N(0, Q)) and the bank predicts (``filter.dynamics``) to ``t + dt``; custody, visibility and
    (closed-loop) forecasts, made with the filter's dynamics, are refreshed there.
