@@ -174,6 +174,15 @@ def test_a_mixed_radar_optical_full_state_network_tracks_and_fuses():
     assert state.bank.rejected_updates.sum() == 0
 
 
+def test_the_schema_offers_exactly_the_implemented_models():
+    from ssa_marl.estimation.measurement import MODELS
+    from ssa_marl.scenario.schema import MEASURED_COMPONENTS
+
+    assert tuple(MEASURED_COMPONENTS) == MODELS
+    for name, size in MEASURED_COMPONENTS.items():
+        assert MeasurementModel(name, (1.0,) * size).dim == size
+
+
 def test_full_state_only_networks_keep_the_closed_form_path():
     scenario = load_scenario("action_masking_study_corrected", {"targets.count": 5})
     state = initial_world(scenario, np.random.default_rng(0))

@@ -1,7 +1,7 @@
 """Earth models behind one seam (``earth.model``): where the sites are, how the Earth turns,
 what is visible.
 
-* ``dissertation``: a sphere of radius :data:`EARTH_RADIUS_KM` turning at
+* ``dissertation``: a sphere of radius ``EARTH_RADIUS_KM`` (6378.1363 km) turning at
   :data:`EARTH_ROTATION_RATE_RAD_S` (7.27e-5 rad/s, about 0.3 % slow) from
   ``greenwich_angle_deg``; visibility is Eq. 5.3 (:func:`~ssa_marl.physics.visibility.
   visibility_map`). The dissertation scenarios' model, bit-identical to before.
@@ -19,7 +19,7 @@ from datetime import datetime, timezone
 
 import numpy as np
 
-from ssa_marl.physics.constants import EARTH_RADIUS_KM, EARTH_ROTATION_RATE_RAD_S
+from ssa_marl.physics.constants import EARTH_ROTATION_RATE_RAD_S
 from ssa_marl.physics.frames import geodetic_to_ecef
 from ssa_marl.physics.visibility import visibility_map
 
@@ -122,5 +122,3 @@ class EarthModel:
         sin_el = np.einsum("nmi,mi->nm", los, up) / dist
         return np.arcsin(np.clip(sin_el, -1.0, 1.0)) - self.min_elevation_rad
 
-
-__all__ = ["EARTH_RADIUS_KM", "EarthModel", "gmst_rad", "julian_date", "wgs84_to_ecef"]
