@@ -121,4 +121,3 @@ class EarthModel:
         dist = np.maximum(np.linalg.norm(los, axis=-1), 1e-12)
         sin_el = np.einsum("nmi,mi->nm", los, up) / dist
         return np.arcsin(np.clip(sin_el, -1.0, 1.0)) - self.min_elevation_rad
-
