@@ -6,7 +6,8 @@ target's NEES against the truth at every step (``ssa_marl.consistency``). Report
 over all steps, its median over steps, and the fraction of steps whose ANEES over targets and
 episodes lies inside the 95 % chi-square bounds of a consistent filter (bounds for N x episodes
 independent samples per step; steps are not independent of each other, so there is no bound on
-the overall mean). The figures in ``docs/performance.md`` come from it.
+the overall mean). NEES needs a positive-definite P: samples where it is not (right after an
+``R = 0`` fix) are left out and counted. The figures in ``docs/performance.md`` come from it.
 """
 
 from __future__ import annotations
@@ -41,10 +42,11 @@ CONFIGURATIONS = {
 }
 
 
-def step_anees(scenario_name: str, overrides: dict, episodes: int) -> np.ndarray:
-    """``[episodes, T]`` ANEES over targets after every step."""
+def step_anees(scenario_name: str, overrides: dict, episodes: int) -> tuple[np.ndarray, float]:
+    """``[episodes, T]`` ANEES over targets after every step (over the targets whose P is
+    positive definite), and the fraction of (target, step) samples where it is not."""
     scenario = load_scenario(scenario_name, overrides)
-    rows = []
+    rows, undefined = [], []
     for seed in range(episodes):
         env = ssa_marl.parallel_env(scenario)
         observations, infos = env.reset(seed=seed)
@@ -56,27 +58,29 @@ def step_anees(scenario_name: str, overrides: dict, episodes: int) -> np.ndarray
                 for a, p in policies.items()
             }
             observations, _, _, _, infos = env.step(actions)
-            row.append(nees(env.world).mean())
+            values = nees(env.world)
+            row.append(np.nanmean(values) if np.isfinite(values).any() else np.nan)
+            undefined.append(np.isnan(values).mean())
         rows.append(row)
-    return np.array(rows)
+    return np.array(rows), float(np.mean(undefined))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=5)
     args = parser.parse_args()
-    print("| configuration | ANEES | median over steps | steps inside 95 % bounds | s |")
-    print("|---|---:|---:|---:|---:|")
+    print("| configuration | ANEES | median over steps | steps inside 95 % bounds | P not PD | s |")
+    print("|---|---:|---:|---:|---:|---:|")
     for label, (name, overrides) in CONFIGURATIONS.items():
         t0 = time.perf_counter()
-        values = step_anees(name, overrides, args.episodes)
+        values, undefined = step_anees(name, overrides, args.episodes)
         count = load_scenario(name, overrides).targets.count
         low, high = anees_bounds(count * args.episodes)
-        per_step = values.mean(axis=0)
+        per_step = np.nanmean(values, axis=0)
         inside = np.mean((per_step > low) & (per_step < high))
         print(
-            f"| {label} | {values.mean():.4g} | {np.median(per_step):.4g} | {inside:.0%} "
-            f"| {time.perf_counter() - t0:.0f} |"
+            f"| {label} | {np.nanmean(values):.4g} | {np.nanmedian(per_step):.4g} | {inside:.0%} "
+            f"| {undefined:.1%} | {time.perf_counter() - t0:.0f} |"
         )
 
 

@@ -17,9 +17,17 @@ from ssa_marl.world import WorldState
 
 
 def nees(state: WorldState) -> np.ndarray:
-    """``[N]`` NEES of every target's estimate against the truth at the state's time."""
+    """``[N]`` NEES of every target's estimate against the truth at the state's time; NaN
+    where P is not positive definite (e.g. right after an ``R = 0`` fix), where it is
+    undefined."""
     e = state.bank.x - state.truth
-    return np.einsum("ni,ni->n", e, np.linalg.solve(state.bank.P, e[..., None])[..., 0])
+    P = state.bank.P
+    out = np.full(e.shape[0], np.nan)
+    eig_min = np.linalg.eigvalsh(P)[:, 0]
+    ok = eig_min > 1e-12 * np.abs(np.trace(P, axis1=1, axis2=2))
+    solved = np.linalg.solve(P[ok], e[ok][..., None])[..., 0]
+    out[ok] = np.einsum("ni,ni->n", e[ok], solved)
+    return out
 
 
 def anees_bounds(samples: int, dof: int = 6, level: float = 0.95) -> tuple[float, float]:

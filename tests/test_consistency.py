@@ -73,3 +73,15 @@ def test_anees_bounds_are_the_chi_square_quantiles():
     assert (low, high) == pytest.approx((1.2373, 14.4494), abs=1e-4)  # chi2(6) 2.5 %, 97.5 %
     low, high = anees_bounds(10_000)
     assert low == pytest.approx(6 - 1.96 * np.sqrt(12 / 10_000), abs=2e-3)
+
+
+def test_nees_is_undefined_where_p_is_singular():
+    """The dissertation's R = 0: a measured target's P collapses to (nearly) zero."""
+    scenario = load_scenario("action_masking_study", {"targets.count": 6})
+    rng = np.random.default_rng(0)
+    state = initial_world(scenario, rng)
+    visible = np.flatnonzero(state.true_visibility[:, 0] > 0)
+    target = int(visible[0]) if visible.size else 0
+    state.bank.update(np.array([target]), state.truth[[target]], np.zeros((6, 6)))
+    values = nees(state)
+    assert np.isnan(values[target]) and np.isfinite(np.delete(values, target)).all()
