@@ -1,0 +1,556 @@
+"""Scenario value types: the errors, the leaf validators and the annotated field types that every
+section of :mod:`ssa_marl.scenario.schema` is built from.
+
+Every leaf value is checked by a small validator here (not by pydantic's own coercion), so that
+booleans are never numbers, ``10.0`` is not a count, ``nan``/``inf`` are rejected and each
+problem is reported as ``(relative path, "got ...; allowed: ...")``; also the names of the
+observation features and reward components the sections accept.
+"""
+
+from __future__ import annotations
+
+import datetime
+import math
+import numbers
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Annotated, Any, Literal, NamedTuple, NoReturn
+
+import numpy as np
+from pydantic import (
+    PlainSerializer,
+    PlainValidator,
+)
+from pydantic_core import PydanticCustomError
+
+from ssa_marl.physics.constants import EARTH_RADIUS_KM
+
+STATE_DIM = 6
+"""Dimension of the filter state (x, y, z, vx, vy, vz) the diagonals refer to."""
+
+CUSTOM_ERROR_TYPE = "ssa_scenario"
+"""pydantic error type raised by the validators here; its ``ctx["problems"]`` holds the list of
+``(relative path, message)`` pairs, the path relative to the error's ``loc``."""
+
+
+# --------------------------------------------------------------------------------------------
+# Errors
+
+
+class Problem(NamedTuple):
+    """One problem in a scenario: where it came from, the YAML path and what is wrong."""
+
+    source: str  # e.g. "scenario 'x.yaml'" or "overrides"
+    path: str  # dotted YAML path with list indices, e.g. "sensors.sites[1].lat_deg"; may be ""
+    message: str  # "got ...; allowed: ..."
+
+    def __str__(self) -> str:
+        if self.path:
+            return f"{self.source}: {self.path}: {self.message}"
+        return f"{self.source}: {self.message}"
+
+
+class ScenarioError(ValueError):
+    """Invalid scenario file, mapping or override; one line per problem.
+
+    Attributes: ``problems`` (list of :class:`Problem`), ``path`` (the first problem's path).
+    """
+
+    def __init__(self, problems: Sequence[Problem] | str):
+        if isinstance(problems, str):
+            problems = [Problem("scenario", "", problems)]
+        self.problems: list[Problem] = list(problems)
+        super().__init__("\n".join(str(p) for p in self.problems))
+
+    @property
+    def path(self) -> str:
+        return self.problems[0].path if self.problems else ""
+
+    def __reduce__(self) -> tuple:  # keep the problems across pickling (subprocess envs)
+        return (type(self), (self.problems,))
+
+
+def _fail(*problems: tuple[str, str]) -> NoReturn:
+    """Raise the custom pydantic error carrying ``(relative path, message)`` problems."""
+    raise PydanticCustomError(
+        CUSTOM_ERROR_TYPE, "{summary}", {"summary": problems[0][1], "problems": list(problems)}
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Formatting of offending values
+
+
+def describe(value: Any) -> str:
+    """Short YAML-flavoured rendering of a value for error messages (``got ...``)."""
+    if value is None:
+        return "null"
+    if isinstance(value, (bool, np.bool_)):
+        return f"{str(bool(value)).lower()} (a boolean)"
+    if isinstance(value, str):
+        text = value if len(value) <= 40 else value[:37] + "..."
+        return f"{text!r} (a string)"
+    if _is_number(value):
+        return repr(float(value)) if isinstance(value, float) else repr(value)
+    if isinstance(value, dict):
+        keys = ", ".join(str(k) for k in list(value)[:8])
+        return f"a mapping with keys {keys}" if value else "an empty mapping"
+    if isinstance(value, (list, tuple, np.ndarray)):
+        items = list(value)
+        if not items:
+            return "an empty list"
+        if len(items) <= 6 and all(_is_number(v) for v in items):
+            return "[" + ", ".join(describe(v) for v in items) + "]"
+        return f"a list of {len(items)} values"
+    return f"a {type(value).__name__}"
+
+
+def _fmt_num(x: float) -> str:
+    return repr(int(x)) if float(x).is_integer() and abs(x) < 1e15 else repr(float(x))
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _as_list(value: Any) -> list | None:
+    if isinstance(value, (list, tuple)):
+        return list(value)
+    if isinstance(value, np.ndarray) and value.ndim == 1:
+        return value.tolist()
+    return None
+
+
+# --------------------------------------------------------------------------------------------
+# Leaf validators
+
+
+@dataclass(frozen=True)
+class Interval:
+    """Allowed range of a number; ``None`` means unbounded on that side."""
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    note: str = ""
+
+    def contains(self, x: float) -> bool:
+        if self.lo is not None and (x <= self.lo if self.lo_open else x < self.lo):
+            return False
+        return not (self.hi is not None and (x >= self.hi if self.hi_open else x > self.hi))
+
+    def __str__(self) -> str:
+        if self.lo is not None and self.hi is not None:
+            text = (
+                f"a number in {'(' if self.lo_open else '['}{_fmt_num(self.lo)}, "
+                f"{_fmt_num(self.hi)}{')' if self.hi_open else ']'}"
+            )
+        elif self.lo is not None:
+            text = f"a number {'>' if self.lo_open else '>='} {_fmt_num(self.lo)}"
+        elif self.hi is not None:
+            text = f"a number {'<' if self.hi_open else '<='} {_fmt_num(self.hi)}"
+        else:
+            text = "a finite number"
+        return f"{text} {self.note}" if self.note else text
+
+
+ANY = Interval()
+POSITIVE = Interval(lo=0.0, lo_open=True)
+NON_NEGATIVE = Interval(lo=0.0)
+
+
+def _check_number(value: Any, interval: Interval, sub: str = "") -> float:
+    if not _is_number(value):
+        _fail((sub, f"got {describe(value)}; allowed: {interval}"))
+    x = float(value)
+    if not math.isfinite(x):
+        allowed = str(interval) if interval == ANY else f"{interval} (finite)"
+        _fail((sub, f"got {x!r}; allowed: {allowed}"))
+    if not interval.contains(x):
+        _fail((sub, f"got {describe(value)}; allowed: {interval}"))
+    return x
+
+
+def _check_numbers(items: list, interval: Interval, prefix: str = "") -> tuple[float, ...]:
+    """Check every item, reporting all bad ones (paths ``prefix[i]``)."""
+    problems, out = [], []
+    for i, item in enumerate(items):
+        try:
+            out.append(_check_number(item, interval, f"{prefix}[{i}]"))
+        except PydanticCustomError as exc:
+            problems.extend(exc.context["problems"])
+    if problems:
+        _fail(*problems)
+    return tuple(out)
+
+
+def _number_validator(interval: Interval) -> Callable[[Any], float]:
+    def validate(value: Any) -> float:
+        return _check_number(value, interval)
+
+    return validate
+
+
+def _integer_validator(lo: int) -> Callable[[Any], int]:
+    def validate(value: Any) -> int:
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+            _fail(("", f"got {describe(value)}; allowed: an integer >= {lo}"))
+        if value < lo:
+            _fail(("", f"got {value}; allowed: an integer >= {lo}"))
+        return int(value)
+
+    return validate
+
+
+def _string_validator(value: Any) -> str:
+    if not isinstance(value, str) or not value.strip():
+        _fail(("", f"got {describe(value)}; allowed: a non-empty string"))
+    return value
+
+
+def _choice_validator(*choices: str) -> Callable[[Any], str]:
+    allowed = " | ".join(repr(c) for c in choices)
+
+    def validate(value: Any) -> str:
+        if not isinstance(value, str) or value not in choices:
+            got = repr(value) if isinstance(value, str) else describe(value)
+            _fail(("", f"got {got}; allowed: {allowed}"))
+        return value
+
+    return validate
+
+
+def _vector_validator(length: int, interval: Interval) -> Callable[[Any], tuple[float, ...]]:
+    def validate(value: Any) -> tuple[float, ...]:
+        items = _as_list(value)
+        if items is None:
+            _fail(("", f"got {describe(value)}; allowed: a list of {length} numbers ({interval})"))
+        if len(items) != length:
+            _fail(
+                (
+                    "",
+                    f"got {len(items)} values; allowed: exactly {length} numbers "
+                    "(x, y, z, vx, vy, vz)",
+                )
+            )
+        return _check_numbers(items, interval)
+
+    return validate
+
+
+# --------------------------------------------------------------------------------------------
+# Element specifications: a number, {uniform: [lo, hi]} or one value per target
+
+
+@dataclass(frozen=True)
+class Uniform:
+    """Continuous uniform distribution on ``[lo, hi)``; drawn once per target."""
+
+    lo: float
+    hi: float
+
+    def to_dict(self) -> dict[str, list[float]]:
+        return {"uniform": [self.lo, self.hi]}
+
+
+ElementSpec = float | Uniform | tuple[float, ...]
+"""A fixed number, a :class:`Uniform` or a tuple with one value per target."""
+
+SPEC_ALLOWED = "a number, {uniform: [lo, hi]} or a list with one number per target"
+
+
+class _SpecMarker:
+    """Marks an :data:`ElementSpec` field for the schema walker (keys allowed: ``uniform``)."""
+
+
+def spec_bounds(spec: ElementSpec) -> tuple[float, float]:
+    """Lowest and highest value a spec can produce."""
+    if isinstance(spec, Uniform):
+        return spec.lo, spec.hi
+    if isinstance(spec, tuple):
+        return min(spec), max(spec)
+    return float(spec), float(spec)
+
+
+def _spec_validator(interval: Interval) -> Callable[[Any], ElementSpec]:
+    def validate(value: Any) -> ElementSpec:
+        if isinstance(value, Uniform):
+            value = value.to_dict()
+        if _is_number(value):
+            return _check_number(value, interval)
+        if isinstance(value, dict):
+            return _check_uniform(value, interval)
+        items = _as_list(value)
+        if items is None:
+            _fail(("", f"got {describe(value)}; allowed: {SPEC_ALLOWED}"))
+        if not items:
+            _fail(("", f"got an empty list; allowed: {SPEC_ALLOWED}"))
+        return _check_numbers(items, interval)
+
+    return validate
+
+
+def _check_uniform(value: dict, interval: Interval) -> Uniform:
+    unknown = [k for k in value if k != "uniform"]
+    if unknown:
+        _fail((f".{unknown[0]}", f"unknown key {unknown[0]!r}; allowed: {SPEC_ALLOWED}"))
+    if "uniform" not in value:
+        _fail(("", f"got an empty mapping; allowed: {SPEC_ALLOWED}"))
+    bounds = _as_list(value["uniform"])
+    if bounds is None or len(bounds) != 2:
+        got = describe(value["uniform"])
+        _fail((".uniform", f"got {got}; allowed: exactly 2 numbers [lo, hi] with lo <= hi"))
+    lo, hi = _check_numbers(bounds, interval, ".uniform")
+    if lo > hi:
+        _fail((".uniform", f"got [{_fmt_num(lo)}, {_fmt_num(hi)}]; allowed: lo <= hi"))
+    return Uniform(lo, hi)
+
+
+def _spec_serializer(spec: ElementSpec) -> Any:
+    if isinstance(spec, Uniform):
+        return spec.to_dict()
+    if isinstance(spec, tuple):
+        return list(spec)
+    return spec
+
+
+def spec_field(interval: Interval = ANY) -> Any:
+    """Annotated type of an element field whose values must lie in ``interval``."""
+    return Annotated[
+        ElementSpec,
+        PlainValidator(_spec_validator(interval)),
+        PlainSerializer(_spec_serializer),
+        _SpecMarker(),
+    ]
+
+
+def number_field(interval: Interval = ANY) -> Any:
+    return Annotated[float, PlainValidator(_number_validator(interval))]
+
+
+def integer_field(lo: int) -> Any:
+    return Annotated[int, PlainValidator(_integer_validator(lo))]
+
+
+def vector_field(interval: Interval, length: int = STATE_DIM) -> Any:
+    return Annotated[
+        tuple[float, ...],
+        PlainValidator(_vector_validator(length, interval)),
+        PlainSerializer(list),
+    ]
+
+
+def choice_field(*choices: str) -> Any:
+    return Annotated[Literal[choices], PlainValidator(_choice_validator(*choices))]
+
+
+Text = Annotated[str, PlainValidator(_string_validator)]
+
+
+def _optional_positive_list(value: Any) -> tuple[float, ...] | None:
+    if value is None:
+        return None
+    items = _as_list(value)
+    if items is None:
+        _fail(("", f"got {describe(value)}; allowed: a list of numbers > 0, or null"))
+    return _check_numbers(items, POSITIVE)
+
+
+NoiseStd = Annotated[
+    tuple[float, ...] | None,
+    PlainValidator(_optional_positive_list),
+    PlainSerializer(lambda v: None if v is None else list(v)),
+]
+MeasurementName = choice_field("full_state", "range_az_el", "ra_dec")
+EarthName = choice_field("dissertation", "wgs84")
+
+
+def parse_epoch(value: Any) -> datetime.datetime:
+    """A UTC moment from an ISO 8601 string (``2024-06-01T00:00:00Z``) or a datetime."""
+    if isinstance(value, datetime.datetime):
+        moment = value
+    elif isinstance(value, str):
+        try:
+            moment = datetime.datetime.fromisoformat(value.strip().replace("Z", "+00:00"))
+        except ValueError:
+            _fail(("", f"got {value!r}; allowed: an ISO 8601 UTC time, e.g. 2024-06-01T00:00:00Z"))
+    else:
+        _fail(("", f"got {describe(value)}; allowed: an ISO 8601 UTC time or null"))
+    if moment.tzinfo is None:
+        moment = moment.replace(tzinfo=datetime.timezone.utc)
+    return moment.astimezone(datetime.timezone.utc)
+
+
+def _epoch_validator(value: Any) -> str | None:
+    if value is None:
+        return None
+    return parse_epoch(value).strftime("%Y-%m-%dT%H:%M:%S.%fZ").replace(".000000Z", "Z")
+
+
+Epoch = Annotated[str | None, PlainValidator(_epoch_validator)]
+
+# Field types (module-level aliases so that the string annotations resolve to plain names).
+Latitude = number_field(Interval(-90.0, 90.0))
+Longitude = number_field(Interval(-180.0, 360.0))
+Altitude = number_field(Interval(lo=-EARTH_RADIUS_KM, lo_open=True))
+Elevation = number_field(Interval(0.0, 90.0, hi_open=True))
+AnyNumber = number_field(ANY)
+PositiveNumber = number_field(POSITIVE)
+Kappa = number_field(Interval(lo=-STATE_DIM, lo_open=True, note="(so that alpha^2*(6+kappa) > 0)"))
+Count = integer_field(1)
+Diagonal = vector_field(NON_NEGATIVE)
+SmaSpec = spec_field(POSITIVE)
+EccSpec = spec_field(Interval(0.0, 1.0, hi_open=True))
+AngleSpec = spec_field(ANY)
+ScaleSpec = spec_field(POSITIVE)
+EstimateError = choice_field("sampled", "none")
+SquareRoot = choice_field("cholesky", "dissertation")
+PropagatorName = choice_field("two_body", "j2")
+TruthPropagatorName = choice_field("two_body", "j2", "sgp4")
+Forecast = choice_field("open_loop", "closed_loop")
+OptionalPositive = Annotated[
+    float | None,
+    PlainValidator(lambda v: None if v is None else _check_number(v, POSITIVE)),
+]
+
+
+def _bool_validator(value: Any) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        _fail(("", f"got {describe(value)}; allowed: true | false"))
+    return bool(value)
+
+
+Flag = Annotated[bool, PlainValidator(_bool_validator)]
+OptionalFlag = Annotated[
+    bool | None, PlainValidator(lambda v: None if v is None else _bool_validator(v))
+]
+
+# --------------------------------------------------------------------------------------------
+# Names of observation features and reward components (implemented in ssa_marl.features and
+# ssa_marl.rewards; a test checks that the registries there match these lists).
+
+CATALOGUE_FEATURES = (
+    "covariance_diagonals",  # Table 3.2: diag(P), [N, 6]
+    "windows_remaining",  # Table 5.1, Eq. 5.4
+    "time_to_next_window",  # Table 5.1, Eq. 5.10 (s)
+    "custody_proximity",  # Table 5.1, Eq. 5.13 (km^2)
+    "custody_proximity_rate",  # its time derivative (km^2/s)
+    "staleness",  # Table 5.1, Eq. 5.14 (s)
+    "covariance_trace",  # Table 5.1: tr(P_1:3) (km^2)
+    "covariance_trace_rate",  # its time derivative (km^2/s)
+    "custody",  # Eq. 5.1, binary
+    "pass_steps_remaining",  # forecast steps left in the current pass (new; forecast_greedy)
+    "gap_after_pass",  # forecast time from the end of that pass to the next window (s; new)
+)
+SENSOR_FEATURES = (
+    "visibility_discrete",  # Table 3.2, Eq. 3.1: estimated visibility map, binary
+    "visibility",  # Table 5.1, Eq. 5.2-5.3: continuous estimated visibility (rad)
+    "visibility_rate",  # its time derivative (rad/s)
+    "action_mask",  # Table 5.1: the agent's action mask column, N + 1 values
+)
+FEATURE_NAMES = CATALOGUE_FEATURES + SENSOR_FEATURES
+CUSTODY_FEATURES = ("custody_proximity", "custody_proximity_rate", "custody")
+
+DISSERTATION_SCALE = {
+    "covariance_diagonals": 1.0e-4,  # Sec. 3.5 preprocessor
+    "action_mask": 1.0,  # Table 5.7 from here on
+    "visibility": 1.0,
+    "visibility_rate": 1.0e-3,
+    "windows_remaining": 1.0e-1,
+    "time_to_next_window": 1.0e-3,
+    "custody_proximity": 1.0e-3,
+    "custody_proximity_rate": 1.0,
+    "staleness": 1.0e-3,
+    "covariance_trace": 1.0e-3,
+    "covariance_trace_rate": 1.0e-1,
+}
+"""Feature scale factors of the dissertation: Table 5.7, and 1e-4 on diag(P) (Sec. 3.5)."""
+
+REWARD_PARAMETERS: dict[str, dict[str, float]] = {
+    "mean_trace_sigmoid": {"x0": 5.0e3, "k": -1.0e-5, "scale": 1.0},  # Eq. 3.4-3.6, Table 3.3
+    "median_trace_sigmoid": {"x0": 1.0e4, "k": -1.0e-4, "scale": 1.0},  # Eq. 5.21, Table 5.3
+    "active_action_subsidy": {"epsilon": 0.1},  # Eq. 3.7, Table 3.3
+    "invalid_action_penalty": {"epsilon": 0.1},  # Eq. 3.9, Table 3.3
+    "custody_fraction": {},  # Eq. 5.22
+    "information_gain": {},  # Eq. 5.23 (nats)
+}
+"""Reward components and their parameters with defaults (dissertation tables)."""
+REWARD_COMPONENTS = tuple(REWARD_PARAMETERS)
+PER_SENSOR_COMPONENTS = ("active_action_subsidy", "invalid_action_penalty", "information_gain")
+
+
+def _feature_list_validator(value: Any) -> tuple[str, ...]:
+    items = _as_list(value)
+    allowed = " | ".join(FEATURE_NAMES)
+    if items is None or not items:
+        _fail(("", f"got {describe(value)}; allowed: a non-empty list of {allowed}"))
+    problems = []
+    for i, item in enumerate(items):
+        if not isinstance(item, str) or item not in FEATURE_NAMES:
+            got = repr(item) if isinstance(item, str) else describe(item)
+            problems.append((f"[{i}]", f"got {got}; allowed: {allowed}"))
+        elif item in items[:i]:
+            problems.append((f"[{i}]", f"got {item!r} twice; allowed: each feature once"))
+    if problems:
+        _fail(*problems)
+    return tuple(items)
+
+
+def _scale_validator(value: Any) -> str | tuple[tuple[str, float], ...]:
+    allowed = "'none' | 'dissertation' | a mapping of feature name to a positive factor"
+    if isinstance(value, str):
+        if value not in ("none", "dissertation"):
+            _fail(("", f"got {value!r}; allowed: {allowed}"))
+        return value
+    if isinstance(value, tuple):  # already validated (a frozen mapping)
+        value = dict(value)
+    if not isinstance(value, dict):
+        _fail(("", f"got {describe(value)}; allowed: {allowed}"))
+    problems, out = [], []
+    for key, factor in value.items():
+        if key not in FEATURE_NAMES:
+            problems.append(
+                (f".{key}", f"unknown feature {key!r}; allowed: {' | '.join(FEATURE_NAMES)}")
+            )
+            continue
+        try:
+            out.append((key, _check_number(factor, POSITIVE, f".{key}")))
+        except PydanticCustomError as exc:
+            problems.extend(exc.context["problems"])
+    if problems:
+        _fail(*problems)
+    return tuple(out)
+
+
+def _scale_serializer(value: str | tuple[tuple[str, float], ...]) -> Any:
+    return value if isinstance(value, str) else dict(value)
+
+
+FeatureList = Annotated[
+    tuple[str, ...], PlainValidator(_feature_list_validator), PlainSerializer(list)
+]
+Scale = Annotated[
+    str | tuple[tuple[str, float], ...],
+    PlainValidator(_scale_validator),
+    PlainSerializer(_scale_serializer),
+]
+Transform = choice_field("linear", "symlog")
+_invalid_action_choice = _choice_validator("raise", "null")
+
+
+def _invalid_action_validator(value: Any) -> str:
+    # YAML reads a bare ``null`` (``on_invalid_action: null``, ``--set ...=null``) as None.
+    return "null" if value is None else _invalid_action_choice(value)
+
+
+InvalidActionHandling = Annotated[
+    Literal["raise", "null"], PlainValidator(_invalid_action_validator)
+]
+ComponentName = choice_field(*REWARD_COMPONENTS)
+Combine = choice_field("sum", "zscore")
+Credit = choice_field("team", "local")
+OptionalNumber = Annotated[
+    float | None, PlainValidator(lambda v: None if v is None else _check_number(v, ANY))
+]
+OptionalPositiveStd = OptionalPositive
