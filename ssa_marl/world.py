@@ -53,11 +53,8 @@ class WorldConfig:
     dt_s: float
     horizon_steps: int
     site_names: tuple[str, ...]
-    site_ecef_km: np.ndarray  # [M, 3]
-    min_elevation_rad: float
     measurement_requires_visibility: bool
-    greenwich_angle_rad: float  # Earth rotation angle at t = 0
-    earth: EarthModel
+    earth: EarthModel  # sites, rotation, visibility
     Q: np.ndarray  # [6, 6] process noise per step
     R: np.ndarray  # [6, 6] measurement noise
     alpha: float
@@ -91,10 +88,7 @@ class WorldConfig:
             dt_s=float(scenario.time_step_s),
             horizon_steps=int(scenario.horizon_steps),
             site_names=tuple(s.name for s in sites),
-            site_ecef_km=earth.site_ecef_km,
-            min_elevation_rad=float(np.radians(scenario.sensors.min_elevation_deg)),
             measurement_requires_visibility=scenario.sensors.measurement_requires_visibility,
-            greenwich_angle_rad=earth.angle_at_zero_rad,
             earth=earth,
             Q=np.diag(np.asarray(f.process_noise_diag, dtype=float)),
             R=np.diag(np.asarray(f.measurement_noise_diag, dtype=float)),
@@ -114,6 +108,20 @@ class WorldConfig:
                 else None
             ),
         )
+
+    @property
+    def site_ecef_km(self) -> np.ndarray:
+        """``[M, 3]`` Earth-fixed site positions (km)."""
+        return self.earth.site_ecef_km
+
+    @property
+    def min_elevation_rad(self) -> float:
+        return self.earth.min_elevation_rad
+
+    @property
+    def greenwich_angle_rad(self) -> float:
+        """Earth rotation angle at t = 0."""
+        return self.earth.angle_at_zero_rad
 
     @property
     def num_sensors(self) -> int:
