@@ -63,6 +63,19 @@ def read_config(out_dir: str | Path) -> dict[str, Any]:
     return config
 
 
+def _same(key: str, old: Any, new: Any) -> bool:
+    """Whether two values of an identity key agree; scenarios by meaning (a mapping written by
+    an earlier version of the schema may spell the same scenario differently)."""
+    if old == new or key != "scenario" or not isinstance(old, dict):
+        return old == new
+    from ssa_marl.scenario import ScenarioError, load_scenario
+
+    try:
+        return load_scenario(old) == load_scenario(new)
+    except ScenarioError:
+        return False
+
+
 def write_config(out_dir: str | Path, config: Mapping[str, Any]) -> dict[str, Any]:
     """Write ``config`` to ``DIR/config.yaml`` (atomically). A directory already holding a run
     must share its :data:`IDENTITY_KEYS` (else :class:`RunDirError`); its policies are kept
@@ -72,7 +85,7 @@ def write_config(out_dir: str | Path, config: Mapping[str, Any]) -> dict[str, An
     if path.exists():
         old = yaml.safe_load(path.read_text()) or {}
         for key in IDENTITY_KEYS:
-            if old.get(key) != config[key]:
+            if not _same(key, old.get(key), config[key]):
                 raise RunDirError(
                     f"{out_dir} holds a run with a different {key}; resume only with the same "
                     "scenario, overrides and --seed, or choose another --out"

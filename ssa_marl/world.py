@@ -246,7 +246,7 @@ def _measurement_model(site, filter_section) -> MeasurementModel:
     m = site.measurement
     if m.model == "full_state" and m.noise_std is None:
         return full_state(filter_section.measurement_noise_diag)
-    return MeasurementModel(m.model, tuple(m.noise_std), m.range_rate)
+    return MeasurementModel(m.model, tuple(m.noise_std), m.measures_range_rate())
 
 
 def sticky_custody(scenario: Scenario) -> bool:

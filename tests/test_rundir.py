@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 from pathlib import Path
 
@@ -67,3 +68,21 @@ def test_a_directory_of_another_run_is_refused_and_policies_accumulate(tmp_path:
     for key, value in (("seed", 1), ("scenario", {"name": "y"})):
         with pytest.raises(rundir.RunDirError, match=f"different {key}"):
             rundir.write_config(tmp_path, {**config, key: value})
+
+
+def test_a_scenario_spelled_by_version_0_2_is_the_same_run(tmp_path: Path):
+    from ssa_marl.scenario import load_scenario
+
+    scenario = load_scenario("mixed_sensor_network").to_dict()
+    legacy = copy.deepcopy(scenario)  # 0.2 wrote every parameter on every component, as null
+    for comp in legacy["reward"]["components"]:
+        comp.update({k: None for k in ("x0", "k", "scale", "epsilon") if k not in comp})
+    for site in legacy["sensors"]["sites"]:
+        site["measurement"].setdefault("range_rate", False)
+    assert legacy != scenario
+    rundir.write_config(tmp_path, {"scenario": legacy, "seed": 0, "policies": ["greedy"]})
+    rundir.write_config(tmp_path, {"scenario": scenario, "seed": 0, "policies": ["greedy"]})
+    changed = copy.deepcopy(scenario)
+    changed["reward"]["components"][0]["x0"] = 1.0
+    with pytest.raises(rundir.RunDirError, match="different scenario"):
+        rundir.write_config(tmp_path, {"scenario": changed, "seed": 0, "policies": ["greedy"]})

@@ -270,6 +270,48 @@ OVERRIDE_CASES = [
     ({"custody_threshold_km2": 0}, "custody_threshold_km2", "> 0"),
     ({"time_step_s": float("inf")}, "time_step_s", "got inf"),
     ({"targets.count": True}, "targets.count", "(a boolean)"),
+    ({"targets.count": 10.0}, "targets.count", "got 10.0; allowed: an integer >= 1"),
+    ({"masks.enforce": 1}, "masks.enforce", "got 1; allowed: true | false"),
+    ({"custody_sticky": "yes"}, "custody_sticky", "'yes' (a string); allowed: true | false"),
+    ({"name": "  "}, "name", "a non-empty string"),
+    ({"forecast": 3}, "forecast", "got 3; allowed: 'open_loop' | 'closed_loop'"),
+    # per-component models: each member takes its own keys only
+    (
+        {"reward.components": [{"name": "information_gain", "x0": 3}]},
+        "reward.components[0].x0",
+        "unknown key 'x0' for information_gain; allowed keys: name, mean, std",
+    ),
+    (
+        {"reward.components": ["mean_trace_sigmoid", {"name": "sigmoid"}]},
+        "reward.components[1].name",
+        "got 'sigmoid'; allowed: 'mean_trace_sigmoid' | 'median_trace_sigmoid'",
+    ),
+    (
+        {"reward.components": [{"x0": 3.0}]},
+        "reward.components[0].name",
+        "missing required key 'name'",
+    ),
+    ({"reward.components.0.epsilon": 1}, "reward.components[0].epsilon", "allowed keys: name"),
+    (
+        {"sensors.sites.0.measurement": {"model": "radar"}},
+        "sensors.sites[0].measurement.model",
+        "got 'radar'; allowed: 'full_state' | 'range_az_el' | 'ra_dec'",
+    ),
+    (
+        {"sensors.sites.0.measurement": {"model": "ra_dec", "range_rate": True}},
+        "sensors.sites[0].measurement.range_rate",
+        "unknown key 'range_rate' for ra_dec; allowed keys: model, noise_std",
+    ),
+    (
+        {"sensors.sites.0.measurement": {"model": "range_az_el", "noise_std": [1, 1, 1, 1]}},
+        "sensors.sites[0].measurement.noise_std",
+        "got 4 values; allowed: 3 (range km, azimuth rad, elevation rad)",
+    ),
+    (
+        {"sensors.sites.0.measurement.nois_std": [1] * 6},
+        "sensors.sites[0].measurement.nois_std",
+        "(did you mean 'noise_std'?); allowed keys: model, noise_std",
+    ),
 ]
 
 

@@ -1,10 +1,12 @@
 """Scenario value types: the errors, the leaf validators and the annotated field types that every
 section of :mod:`ssa_marl.scenario.schema` is built from.
 
-Every leaf value is checked by a small validator here (not by pydantic's own coercion), so that
-booleans are never numbers, ``10.0`` is not a count, ``nan``/``inf`` are rejected and each
-problem is reported as ``(relative path, "got ...; allowed: ...")``; also the names of the
-observation features and reward components the sections accept.
+The sections validate in pydantic's strict mode, so flags, names, choices and counts are
+pydantic's own types (``true`` is not a number, ``10.0`` is not a count, ``"yes"`` is not a
+flag); the loader words its errors. Numbers, vectors and element specifications have small
+validators here instead, which reject ``nan``/``inf``, report every bad list item and state the
+allowed interval, as ``(relative path, "got ...; allowed: ...")``. Also the names of the
+observation features the sections accept.
 """
 
 from __future__ import annotations
@@ -17,10 +19,7 @@ from dataclasses import dataclass
 from typing import Annotated, Any, Literal, NamedTuple, NoReturn
 
 import numpy as np
-from pydantic import (
-    PlainSerializer,
-    PlainValidator,
-)
+from pydantic import BeforeValidator, Field, PlainSerializer, PlainValidator, StringConstraints
 from pydantic_core import PydanticCustomError
 
 from ssa_marl.physics.constants import EARTH_RADIUS_KM
@@ -192,35 +191,6 @@ def _number_validator(interval: Interval) -> Callable[[Any], float]:
     return validate
 
 
-def _integer_validator(lo: int) -> Callable[[Any], int]:
-    def validate(value: Any) -> int:
-        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-            _fail(("", f"got {describe(value)}; allowed: an integer >= {lo}"))
-        if value < lo:
-            _fail(("", f"got {value}; allowed: an integer >= {lo}"))
-        return int(value)
-
-    return validate
-
-
-def _string_validator(value: Any) -> str:
-    if not isinstance(value, str) or not value.strip():
-        _fail(("", f"got {describe(value)}; allowed: a non-empty string"))
-    return value
-
-
-def _choice_validator(*choices: str) -> Callable[[Any], str]:
-    allowed = " | ".join(repr(c) for c in choices)
-
-    def validate(value: Any) -> str:
-        if not isinstance(value, str) or value not in choices:
-            got = repr(value) if isinstance(value, str) else describe(value)
-            _fail(("", f"got {got}; allowed: {allowed}"))
-        return value
-
-    return validate
-
-
 def _vector_validator(length: int, interval: Interval) -> Callable[[Any], tuple[float, ...]]:
     def validate(value: Any) -> tuple[float, ...]:
         items = _as_list(value)
@@ -330,7 +300,8 @@ def number_field(interval: Interval = ANY) -> Any:
 
 
 def integer_field(lo: int) -> Any:
-    return Annotated[int, PlainValidator(_integer_validator(lo))]
+    """A strict integer >= ``lo`` (pydantic's own check: ``10.0`` and ``true`` are refused)."""
+    return Annotated[int, Field(ge=lo)]
 
 
 def vector_field(interval: Interval, length: int = STATE_DIM) -> Any:
@@ -342,10 +313,12 @@ def vector_field(interval: Interval, length: int = STATE_DIM) -> Any:
 
 
 def choice_field(*choices: str) -> Any:
-    return Annotated[Literal[choices], PlainValidator(_choice_validator(*choices))]
+    """One of ``choices`` (a strict ``Literal``)."""
+    return Literal[choices]
 
 
-Text = Annotated[str, PlainValidator(_string_validator)]
+Text = Annotated[str, StringConstraints(pattern=r"\S")]
+"""A string with at least one non-blank character."""
 
 
 def _optional_positive_list(value: Any) -> tuple[float, ...] | None:
@@ -362,7 +335,6 @@ NoiseStd = Annotated[
     PlainValidator(_optional_positive_list),
     PlainSerializer(lambda v: None if v is None else list(v)),
 ]
-MeasurementName = choice_field("full_state", "range_az_el", "ra_dec")
 EarthName = choice_field("dissertation", "wgs84")
 
 
@@ -415,20 +387,12 @@ OptionalPositive = Annotated[
 ]
 
 
-def _bool_validator(value: Any) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        _fail(("", f"got {describe(value)}; allowed: true | false"))
-    return bool(value)
-
-
-Flag = Annotated[bool, PlainValidator(_bool_validator)]
-OptionalFlag = Annotated[
-    bool | None, PlainValidator(lambda v: None if v is None else _bool_validator(v))
-]
+Flag = bool  # strict: only true | false
+OptionalFlag = bool | None
 
 # --------------------------------------------------------------------------------------------
-# Names of observation features and reward components (implemented in ssa_marl.features and
-# ssa_marl.rewards; a test checks that the registries there match these lists).
+# Names of observation features (implemented in ssa_marl.features; a test checks that the
+# registry there matches these lists) and of the reward components computed per sensor.
 
 CATALOGUE_FEATURES = (
     "covariance_diagonals",  # Table 3.2: diag(P), [N, 6]
@@ -467,16 +431,6 @@ DISSERTATION_SCALE = {
 }
 """Feature scale factors of the dissertation: Table 5.7, and 1e-4 on diag(P) (Sec. 3.5)."""
 
-REWARD_PARAMETERS: dict[str, dict[str, float]] = {
-    "mean_trace_sigmoid": {"x0": 5.0e3, "k": -1.0e-5, "scale": 1.0},  # Eq. 3.4-3.6, Table 3.3
-    "median_trace_sigmoid": {"x0": 1.0e4, "k": -1.0e-4, "scale": 1.0},  # Eq. 5.21, Table 5.3
-    "active_action_subsidy": {"epsilon": 0.1},  # Eq. 3.7, Table 3.3
-    "invalid_action_penalty": {"epsilon": 0.1},  # Eq. 3.9, Table 3.3
-    "custody_fraction": {},  # Eq. 5.22
-    "information_gain": {},  # Eq. 5.23 (nats)
-}
-"""Reward components and their parameters with defaults (dissertation tables)."""
-REWARD_COMPONENTS = tuple(REWARD_PARAMETERS)
 PER_SENSOR_COMPONENTS = ("active_action_subsidy", "invalid_action_penalty", "information_gain")
 
 
@@ -536,18 +490,11 @@ Scale = Annotated[
     PlainSerializer(_scale_serializer),
 ]
 Transform = choice_field("linear", "symlog")
-_invalid_action_choice = _choice_validator("raise", "null")
-
-
-def _invalid_action_validator(value: Any) -> str:
-    # YAML reads a bare ``null`` (``on_invalid_action: null``, ``--set ...=null``) as None.
-    return "null" if value is None else _invalid_action_choice(value)
-
-
 InvalidActionHandling = Annotated[
-    Literal["raise", "null"], PlainValidator(_invalid_action_validator)
+    Literal["raise", "null"],
+    # YAML reads a bare ``null`` (``on_invalid_action: null``, ``--set ...=null``) as None.
+    BeforeValidator(lambda value: "null" if value is None else value),
 ]
-ComponentName = choice_field(*REWARD_COMPONENTS)
 Combine = choice_field("sum", "zscore")
 Credit = choice_field("team", "local")
 OptionalNumber = Annotated[

@@ -10,6 +10,7 @@ import copy
 import difflib
 import os
 import re
+import typing
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -23,11 +24,14 @@ from ssa_marl.scenario.schema import (
     Problem,
     Scenario,
     ScenarioError,
+    TaggedUnion,
     allowed_keys,
     child_schema,
     describe,
+    leaf_field,
     required_keys,
     schema_at,
+    user_path,
 )
 
 YAML_SUFFIXES = (".yaml", ".yml")
@@ -192,18 +196,72 @@ def _unknown_key_message(key: Any, node: Any, present: Any = ()) -> str:
     return f"unknown key {key!r}{did_you_mean}; allowed keys: {', '.join(keys)}"
 
 
+def _got(value: Any) -> str:
+    return repr(value) if isinstance(value, str) else describe(value)
+
+
+def _choices(annotation: Any) -> tuple[str, ...]:
+    """The strings of a ``Literal`` annotation (also inside ``Annotated`` or ``| None``)."""
+    if typing.get_origin(annotation) is typing.Literal:
+        return typing.get_args(annotation)
+    return tuple(c for arg in typing.get_args(annotation) for c in _choices(arg))
+
+
+def _lower_bound(loc: tuple) -> Any:
+    field = leaf_field(loc)
+    return next((m.ge for m in getattr(field, "metadata", ()) if hasattr(m, "ge")), None)
+
+
+def _leaf_message(etype: str, loc: tuple, value: Any, ctx: dict) -> str | None:
+    """The message of pydantic's own (strict-mode) check of a leaf, or ``None``."""
+    if etype == "bool_type":
+        return f"got {describe(value)}; allowed: true | false"
+    if etype in ("string_type", "string_pattern_mismatch"):
+        return f"got {describe(value)}; allowed: a non-empty string"
+    if etype == "literal_error":
+        field = leaf_field(loc)
+        choices = _choices(field.annotation) if field is not None else ()
+        allowed = " | ".join(repr(c) for c in choices) or ctx.get("expected", "")
+        return f"got {_got(value)}; allowed: {allowed}"
+    if etype in ("int_type", "greater_than_equal"):
+        got = value if etype == "greater_than_equal" else describe(value)
+        return f"got {got}; allowed: an integer >= {_lower_bound(loc)}"
+    return None
+
+
+def _union_problem(etype: str, base: str, union: TaggedUnion, value: Any) -> tuple[str, str]:
+    """A tagged union's missing or unknown tag, at the tag's own path."""
+    path = f"{base}.{union.key}" if base else union.key
+    if not isinstance(value, dict):
+        return base, f"got {describe(value)}; allowed: a mapping with keys " + ", ".join(
+            allowed_keys(union) or ()
+        )
+    if etype == "union_tag_not_found":
+        return path, f"missing required key {union.key!r}; required keys here: {union.key}"
+    allowed = " | ".join(repr(t) for t in union.members)
+    return path, f"got {_got(value.get(union.key))}; allowed: {allowed}"
+
+
 def _translate(exc: ValidationError, label: str, override_paths: list[str]) -> ScenarioError:
     problems = []
     for err in exc.errors(include_url=False):
         loc = tuple(err["loc"])
-        base = format_path(loc)
+        base = format_path(user_path(loc))
         etype = err["type"]
-        if etype == CUSTOM_ERROR_TYPE:
+        leaf = _leaf_message(etype, loc, err.get("input"), err.get("ctx") or {})
+        if leaf is not None:
+            problems.append((base, leaf))
+        elif etype == CUSTOM_ERROR_TYPE:
             for sub, text in err["ctx"]["problems"]:
                 path = (base + sub) if base else sub.lstrip(".")
                 problems.append((path, text))
+        elif etype in ("union_tag_invalid", "union_tag_not_found"):
+            problems.append(_union_problem(etype, base, schema_at(loc), err["input"]))
         elif etype == "extra_forbidden":
-            problems.append((base, _unknown_key_message(loc[-1], schema_at(loc[:-1]))))
+            text = _unknown_key_message(loc[-1], schema_at(loc[:-1]))
+            if len(loc) > 2 and isinstance(schema_at(loc[:-2]), TaggedUnion):
+                text = text.replace("; allowed keys", f" for {loc[-2]}; allowed keys", 1)
+            problems.append((base, text))
         elif etype == "missing":
             parent = schema_at(loc[:-1])
             problems.append(
@@ -224,7 +282,7 @@ def _translate(exc: ValidationError, label: str, override_paths: list[str]) -> S
             )
         elif etype in ("tuple_type", "list_type"):
             problems.append((base, f"got {describe(err['input'])}; allowed: a list"))
-        else:  # pragma: no cover - all leaf checks raise the custom type
+        else:  # pragma: no cover - every check above words its own errors
             problems.append((base, f"got {describe(err.get('input'))}; {err['msg']}"))
     return ScenarioError(
         [Problem(_attribute(path, label, override_paths), path, text) for path, text in problems]
@@ -337,13 +395,16 @@ def _set_path(data: dict, parts: list[str | int], value: Any) -> None:
                     [Problem(OVERRIDES, here, f"no list item {part!r}; allowed indices: {allowed}")]
                 )
         elif isinstance(node, dict):
+            if isinstance(schema, TaggedUnion):  # the member this mapping's tag names
+                schema = schema.member(node) or schema
             keys = allowed_keys(schema)
             if (keys is not None and part not in keys) or (keys is None and part not in node):
                 raise ScenarioError(
                     [Problem(OVERRIDES, here, _unknown_key_message(part, schema, tuple(node)))]
                 )
             if not last and node.get(part) is None:
-                if isinstance(child_schema(schema, part), type):
+                child = child_schema(schema, part)
+                if isinstance(child, type) or getattr(child, "default", None) is not None:
                     node[part] = {}  # a section left to its defaults
                 else:
                     raise ScenarioError(

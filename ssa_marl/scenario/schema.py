@@ -15,13 +15,17 @@ and are converted to radians by :mod:`ssa_marl.scenario.sampling`.
 from __future__ import annotations
 
 import typing
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import (
     BaseModel,
+    BeforeValidator,
     ConfigDict,
+    Discriminator,
+    Field,
     PrivateAttr,
+    Tag,
     model_validator,
 )
 
@@ -33,15 +37,12 @@ from ssa_marl.scenario.fields import (  # noqa: F401 (re-exported)
     DISSERTATION_SCALE,
     FEATURE_NAMES,
     PER_SENSOR_COMPONENTS,
-    REWARD_COMPONENTS,
-    REWARD_PARAMETERS,
     SENSOR_FEATURES,
     STATE_DIM,
     Altitude,
     AngleSpec,
     AnyNumber,
     Combine,
-    ComponentName,
     Count,
     Credit,
     Diagonal,
@@ -58,7 +59,6 @@ from ssa_marl.scenario.fields import (  # noqa: F401 (re-exported)
     Kappa,
     Latitude,
     Longitude,
-    MeasurementName,
     NoiseStd,
     OptionalFlag,
     OptionalNumber,
@@ -89,42 +89,132 @@ from ssa_marl.scenario.fields import (  # noqa: F401 (re-exported)
 
 
 class Section(BaseModel):
-    """Base of every section: frozen, unknown keys rejected."""
+    """Base of every section: frozen, unknown keys rejected, pydantic's strict mode (no
+    coercion: ``true`` is not a number, ``"yes"`` not a flag, ``10.0`` not a count)."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", strict=True)
 
 
-MEASURED_COMPONENTS = {"full_state": 6, "range_az_el": 3, "ra_dec": 2}
+class TaggedUnion:
+    """Schema marker of a union of sections told apart by the value of one key (``key``; its
+    ``default`` when absent), e.g. the measurement ``model`` or the reward component ``name``.
+    :func:`tagged_union` builds the field type; the schema walker reads this marker."""
+
+    def __init__(self, key: str, members: dict[str, type[Section]], default: str | None = None):
+        self.key, self.members, self.default = key, members, default
+
+    def tag(self, value: Any) -> Any:
+        """The tag of a raw mapping or a built section (``None`` when missing)."""
+        if isinstance(value, dict):
+            return value.get(self.key, self.default)
+        return getattr(value, self.key, None)
+
+    def member(self, value: Any) -> type[Section] | None:
+        """The member a mapping with this tag builds (``None`` for an unknown tag)."""
+        tag = self.tag(value) if isinstance(value, dict) else value
+        return self.members.get(tag) if isinstance(tag, str) else None
+
+
+def tagged_union(
+    key: str,
+    *members: type[Section],
+    default: str | None = None,
+    shorthand: Callable[[Any], Any] | None = None,
+) -> Any:
+    """Field type of one of ``members`` (each with a ``Literal`` field ``key``), chosen by
+    pydantic's discriminated union; ``shorthand`` rewrites raw input first (e.g. a bare name)."""
+    tags = {_tag(m, key): m for m in members}
+    marker = TaggedUnion(key, tags, default)
+    union = typing.Union[tuple(Annotated[m, Tag(t)] for t, m in tags.items())]  # noqa: UP007
+    validators = [BeforeValidator(shorthand)] if shorthand else []
+    return Annotated[(union, Discriminator(marker.tag), *validators, marker)]
 
 
 class Measurement(Section):
-    """What a site measures (``ssa_marl.estimation.measurement``): ``full_state`` (the
-    dissertation's; ``noise_std`` null takes ``filter.measurement_noise_diag``), ``range_az_el``
-    (radar: km, rad, rad, and km/s with ``range_rate``) or ``ra_dec`` (optical: rad, rad)."""
+    """What a site measures (``ssa_marl.estimation.measurement``): one member per model, with
+    ``noise_std`` one standard deviation per measured component (units in :attr:`UNITS`)."""
 
-    model: MeasurementName = "full_state"
+    COMPONENTS: ClassVar[int]
+    UNITS: ClassVar[str]
+    model: str
     noise_std: NoiseStd = None
-    range_rate: Flag = False
+
+    def measures_range_rate(self) -> bool:
+        return False
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_range_rate(cls, value: Any) -> Any:
+        """``range_rate: false`` is accepted on every model (version 0.2 wrote it on all)."""
+        if isinstance(value, dict) and value.get("range_rate") is False:
+            return {
+                k: v
+                for k, v in value.items()
+                if k != "range_rate" or "range_rate" in cls.model_fields
+            }
+        return value
+
+    def _expected(self) -> int:
+        return self.COMPONENTS + int(self.measures_range_rate())
 
     @model_validator(mode="after")
     def _check_components(self) -> Measurement:
-        expected = MEASURED_COMPONENTS[self.model] + int(self.range_rate)
-        if self.range_rate and self.model != "range_az_el":
-            _fail((".range_rate", f"got true for {self.model}; allowed: only with range_az_el"))
+        expected = self._expected()
         if self.noise_std is None and self.model != "full_state":
             _fail((".noise_std", f"{self.model} needs {expected} standard deviations"))
         if self.noise_std is not None and len(self.noise_std) != expected:
-            units = {"full_state": "x, y, z km, vx, vy, vz km/s",
-                     "range_az_el": "range km, azimuth rad, elevation rad"
-                     + (", range rate km/s" if self.range_rate else ""),
-                     "ra_dec": "right ascension rad, declination rad"}[self.model]  # fmt: skip
             _fail(
                 (
                     ".noise_std",
-                    f"got {len(self.noise_std)} values; allowed: {expected} ({units})",
+                    f"got {len(self.noise_std)} values; allowed: {expected} ({self.UNITS})",
                 )
             )
         return self
+
+
+class FullStateMeasurement(Measurement):
+    """The dissertation's ``z = x + N(0, R)``; ``noise_std`` null takes
+    ``filter.measurement_noise_diag``."""
+
+    COMPONENTS: ClassVar[int] = 6
+    UNITS: ClassVar[str] = "x, y, z km, vx, vy, vz km/s"
+    model: Literal["full_state"] = "full_state"
+
+
+class RangeAzElMeasurement(Measurement):
+    """Radar: range (km), azimuth and elevation (rad), and range rate (km/s) with
+    ``range_rate``."""
+
+    COMPONENTS: ClassVar[int] = 3
+    model: Literal["range_az_el"]
+    range_rate: Flag = False
+
+    @property
+    def UNITS(self) -> str:  # the other members' class attribute, worded per instance
+        return "range km, azimuth rad, elevation rad" + (
+            ", range rate km/s" if self.range_rate else ""
+        )
+
+    def measures_range_rate(self) -> bool:
+        return self.range_rate
+
+
+class RaDecMeasurement(Measurement):
+    """Optical: right ascension and declination (rad)."""
+
+    COMPONENTS: ClassVar[int] = 2
+    UNITS: ClassVar[str] = "right ascension rad, declination rad"
+    model: Literal["ra_dec"]
+
+
+def _tag(member: type[Section], key: str) -> str:
+    return typing.get_args(member.model_fields[key].annotation)[0]
+
+
+MEASUREMENTS = (FullStateMeasurement, RangeAzElMeasurement, RaDecMeasurement)
+MeasurementSpec = tagged_union("model", *MEASUREMENTS, default="full_state")
+MEASURED_COMPONENTS = {_tag(m, "model"): m.COMPONENTS for m in MEASUREMENTS}
+"""Measurement models and the number of components each measures (without range rate)."""
 
 
 class Site(Section):
@@ -134,7 +224,7 @@ class Site(Section):
     lat_deg: Latitude
     lon_deg: Longitude
     alt_km: Altitude = 0.0
-    measurement: Measurement = Measurement()
+    measurement: MeasurementSpec = FullStateMeasurement()
 
 
 class Sensors(Section):
@@ -146,7 +236,7 @@ class Sensors(Section):
 
     min_elevation_deg: Elevation = 0.0
     measurement_requires_visibility: Flag = True
-    sites: tuple[Site, ...]
+    sites: tuple[Site, ...] = Field(strict=False)  # a YAML list
 
     @model_validator(mode="after")
     def _check_sites(self) -> Sensors:
@@ -309,47 +399,110 @@ class Masks(Section):
 
 
 class RewardComponent(Section):
-    """One reward component with its parameters; unset parameters take the defaults of
-    :data:`REWARD_PARAMETERS`. ``mean`` and ``std`` are the z-score coefficients (Eq. 5.24)."""
+    """One reward component (one member per component, named by ``name``, with its own
+    parameters and the dissertation's defaults); ``mean`` and ``std`` are the z-score
+    coefficients (Eq. 5.24)."""
 
-    name: ComponentName
-    x0: OptionalNumber = None
-    k: OptionalNumber = None
-    scale: OptionalNumber = None
-    epsilon: OptionalNumber = None
+    name: str
     mean: OptionalNumber = None
     std: OptionalPositiveStd = None
 
+    def param(self, key: str) -> float:
+        return float(getattr(self, key))
+
     @model_validator(mode="before")
     @classmethod
-    def _from_name(cls, value: Any) -> Any:
-        return {"name": value} if isinstance(value, str) else value
+    def _unset_parameters(cls, value: Any) -> Any:
+        """A parameter set to ``null`` takes its default, on any component (version 0.2 wrote
+        ``null`` for every parameter of every component)."""
+        if isinstance(value, dict):
+            names = {key for member in REWARD_MEMBERS for key in member.parameters()}
+            return {k: v for k, v in value.items() if not (v is None and k in names)}
+        return value
 
-    @model_validator(mode="after")
-    def _check_parameters(self) -> RewardComponent:
-        allowed = (*REWARD_PARAMETERS[self.name], "mean", "std")
-        for key in ("x0", "k", "scale", "epsilon"):
-            if getattr(self, key) is not None and key not in allowed:
-                _fail(
-                    (
-                        f".{key}",
-                        f"{self.name} takes no parameter {key!r}; allowed: "
-                        + ", ".join(("name", *allowed)),
-                    )
-                )
-        return self
+    @classmethod
+    def parameters(cls) -> dict[str, float]:
+        """The component's parameters and their defaults."""
+        return {
+            key: field.default
+            for key, field in cls.model_fields.items()
+            if key not in RewardComponent.model_fields
+        }
 
-    def param(self, key: str) -> float:
-        value = getattr(self, key)
-        return float(REWARD_PARAMETERS[self.name][key] if value is None else value)
+
+class _Sigmoid(RewardComponent):
+    """``scale / (1 + exp(-k (x - x0)))`` of a statistic x of the covariance traces."""
+
+    x0: AnyNumber
+    k: AnyNumber
+    scale: AnyNumber = 1.0
+
+
+class MeanTraceSigmoid(_Sigmoid):
+    """Eq. 3.4-3.6, Table 3.3: sigmoid of the mean positional trace (km^2)."""
+
+    name: Literal["mean_trace_sigmoid"] = "mean_trace_sigmoid"
+    x0: AnyNumber = 5.0e3
+    k: AnyNumber = -1.0e-5
+
+
+class MedianTraceSigmoid(_Sigmoid):
+    """Eq. 5.21, Table 5.3: sigmoid of the median positional trace (km^2)."""
+
+    name: Literal["median_trace_sigmoid"] = "median_trace_sigmoid"
+    x0: AnyNumber = 1.0e4
+    k: AnyNumber = -1.0e-4
+
+
+class ActiveActionSubsidy(RewardComponent):
+    """Eq. 3.7, Table 3.3: ``epsilon`` per sensor that measured a target."""
+
+    name: Literal["active_action_subsidy"] = "active_action_subsidy"
+    epsilon: AnyNumber = 0.1
+
+
+class InvalidActionPenalty(RewardComponent):
+    """Eq. 3.9, Table 3.3: ``-epsilon`` per sensor that chose a masked action."""
+
+    name: Literal["invalid_action_penalty"] = "invalid_action_penalty"
+    epsilon: AnyNumber = 0.1
+
+
+class CustodyFraction(RewardComponent):
+    """Eq. 5.22: the fraction of targets in custody."""
+
+    name: Literal["custody_fraction"] = "custody_fraction"
+
+
+class InformationGain(RewardComponent):
+    """Eq. 5.23: the information gained by each sensor's update (nats)."""
+
+    name: Literal["information_gain"] = "information_gain"
+
+
+REWARD_MEMBERS = (
+    MeanTraceSigmoid,
+    MedianTraceSigmoid,
+    ActiveActionSubsidy,
+    InvalidActionPenalty,
+    CustodyFraction,
+    InformationGain,
+)
+REWARD_PARAMETERS = {_tag(m, "name"): m.parameters() for m in REWARD_MEMBERS}
+"""Reward components and their parameters with defaults (dissertation tables)."""
+REWARD_COMPONENTS = tuple(REWARD_PARAMETERS)
+RewardComponentSpec = tagged_union(
+    "name",
+    *REWARD_MEMBERS,
+    shorthand=lambda value: {"name": value} if isinstance(value, str) else value,
+)
 
 
 class Reward(Section):
     """Reward components and how they are combined (Eq. 3.3, 5.24) and credited."""
 
-    components: tuple[RewardComponent, ...] = (
-        RewardComponent(name="mean_trace_sigmoid"),
-        RewardComponent(name="active_action_subsidy"),
+    components: tuple[RewardComponentSpec, ...] = Field(
+        (MeanTraceSigmoid(), ActiveActionSubsidy()), strict=False
     )
     combine: Combine = "sum"
     credit: Credit = "team"
@@ -557,20 +710,35 @@ class SpecNode:
     """Schema node of an element spec (a number, ``{uniform: [lo, hi]}`` or a list)."""
 
 
+def _marker(metadata: Sequence[Any], kind: type) -> Any:
+    return next((m for m in metadata if isinstance(m, kind)), None)
+
+
 def child_schema(node: Any, key: str | int) -> Any:
-    """Schema node below ``node`` at ``key``: a model class, ``SpecNode``, ``("list", item)``
-    or ``None`` (a leaf / unknown)."""
+    """Schema node below ``node`` at ``key``: a model class, ``SpecNode``, a
+    :class:`TaggedUnion` (below which a key is a member's tag), ``("list", item)`` or ``None``
+    (a leaf / unknown)."""
+    if isinstance(node, TaggedUnion):
+        return node.member(key) if isinstance(key, str) else None
     if isinstance(node, type) and issubclass(node, BaseModel):
         field = node.model_fields.get(key) if isinstance(key, str) else None
         if field is None:
             return None
-        if any(isinstance(m, _SpecMarker) for m in field.metadata):
+        if _marker(field.metadata, _SpecMarker):
             return SpecNode
+        union = _marker(field.metadata, TaggedUnion)
+        if union is not None:
+            return union
         ann = field.annotation
         if typing.get_origin(ann) is tuple:
             args = typing.get_args(ann)
-            if args and isinstance(args[0], type) and issubclass(args[0], BaseModel):
-                return ("list", args[0])
+            item = args[0] if args else None
+            if typing.get_origin(item) is Annotated:
+                item = _marker(item.__metadata__, TaggedUnion)
+            if isinstance(item, TaggedUnion) or (
+                isinstance(item, type) and issubclass(item, BaseModel)
+            ):
+                return ("list", item)
             return None
         if isinstance(ann, type) and issubclass(ann, BaseModel):
             return ann
@@ -581,9 +749,12 @@ def child_schema(node: Any, key: str | int) -> Any:
 
 
 def allowed_keys(node: Any) -> tuple[str, ...] | None:
-    """Keys a mapping at schema ``node`` may have, or ``None`` if not a mapping node."""
+    """Keys a mapping at schema ``node`` may have, or ``None`` if not a mapping node (for a
+    tagged union: the keys of any member)."""
     if isinstance(node, type) and issubclass(node, BaseModel):
         return tuple(node.model_fields)
+    if isinstance(node, TaggedUnion):
+        return tuple(dict.fromkeys(k for m in node.members.values() for k in m.model_fields))
     if node is SpecNode:
         return ("uniform",)
     return None
@@ -592,16 +763,38 @@ def allowed_keys(node: Any) -> tuple[str, ...] | None:
 def required_keys(node: Any) -> tuple[str, ...]:
     if isinstance(node, type) and issubclass(node, BaseModel):
         return tuple(k for k, f in node.model_fields.items() if f.is_required())
+    if isinstance(node, TaggedUnion) and node.default is None:
+        return (node.key,)
     return ()
 
 
 def schema_at(path: Sequence[str | int]) -> Any:
+    """Schema node at a path (pydantic's error locations: a member's tag follows a union)."""
     node: Any = Scenario
     for key in path:
         node = child_schema(node, key)
         if node is None:
             return None
     return node
+
+
+def user_path(loc: Sequence[str | int]) -> tuple[str | int, ...]:
+    """A pydantic error location without the tags it puts after a tagged union: the YAML path."""
+    out: list[str | int] = []
+    node: Any = Scenario
+    for key in loc:
+        if not (isinstance(node, TaggedUnion) and node.member(key) is not None):
+            out.append(key)
+        node = child_schema(node, key) if node is not None else None
+    return tuple(out)
+
+
+def leaf_field(loc: Sequence[str | int]) -> Any:
+    """The pydantic ``FieldInfo`` at an error location (``None`` if not a model field)."""
+    parent = schema_at(loc[:-1])
+    if isinstance(parent, type) and issubclass(parent, BaseModel) and isinstance(loc[-1], str):
+        return parent.model_fields.get(loc[-1])
+    return None
 
 
 __all__ = [
@@ -626,10 +819,13 @@ __all__ = [
     "Sensors",
     "SigmaPoints",
     "Site",
+    "TaggedUnion",
     "Targets",
     "Uniform",
     "allowed_keys",
     "child_schema",
+    "leaf_field",
     "schema_at",
     "spec_bounds",
+    "user_path",
 ]
