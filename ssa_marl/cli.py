@@ -90,6 +90,21 @@ def _schemes(text: str) -> list[str]:
     return [text]
 
 
+def _backend_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--backend",
+        default="local",
+        choices=["local", "ray"],
+        help="local: this machine's processes (default); ray: Ray tasks (the ray extra)",
+    )
+    parser.add_argument(
+        "--address",
+        metavar="ADDR",
+        help="--backend ray: join the cluster at ADDR ('auto', 'ray://host:10001'); "
+        "default: start a local Ray instance of --workers CPUs",
+    )
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     from ssa_marl.experiments import EpisodeError, ExperimentError, compare
 
@@ -105,6 +120,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
             workers=args.workers,
             command=["ssa-marl", *sys.argv[1:]],
             progress=not args.quiet,
+            backend=args.backend,
+            address=args.address,
         )
     except EpisodeError as exc:
         print(
@@ -329,7 +346,8 @@ def build_parser() -> argparse.ArgumentParser:
         "compare",
         help="Monte Carlo comparison of policies and schemes, with report",
         description="Run every policy in the chosen schemes for --episodes episodes (episode k "
-        "of every policy uses seed + k: a paired comparison), in --workers processes, writing "
+        "of every policy uses seed + k: a paired comparison), in --workers processes or as Ray "
+        "tasks (--backend ray), writing "
         "DIR/episodes.jsonl, DIR/timeseries/, DIR/summary.csv, DIR/report.md and figures. "
         "Re-running the same command resumes.",
     )
@@ -341,7 +359,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cmp_.add_argument("--scheme", default="both", help="decentralised | centralised | both")
     cmp_.add_argument("--episodes", type=_positive_int, default=100)
-    cmp_.add_argument("--workers", type=_positive_int, default=2)
+    cmp_.add_argument(
+        "--workers", type=_positive_int, default=2, help="processes (local) or Ray CPUs (2)"
+    )
+    _backend_arguments(cmp_)
     cmp_.add_argument("--out", required=True, metavar="DIR", help="output directory")
     cmp_.add_argument("--quiet", action="store_true", help="no progress bar")
     cmp_.set_defaults(func=cmd_compare)

@@ -3,16 +3,15 @@
 * :func:`run_episode` plays one episode of one policy in one scheme and returns its metrics and
   time series. Decentralised: one policy instance per sensor, each seeing its own observation and
   mask (the parallel env). Centralised: one instance choosing the joint action (the tasker).
-* :func:`compare` runs ``policies x schemes x episodes`` in worker processes. Episode ``k`` of
-  every policy uses the environment seed ``seed + k``, so all policies face the same initial
-  catalogues (a paired comparison). Each finished episode is appended at once to
+* :func:`compare` runs ``policies x schemes x episodes`` in worker processes or on Ray. Episode
+  ``k`` of every policy uses the environment seed ``seed + k``, so all policies face the same
+  initial catalogues (a paired comparison). Each finished episode is appended at once to
   ``DIR/episodes.jsonl`` (its time series first, atomically, to ``DIR/timeseries/``); re-running
   the same command skips finished episodes and redoes a corrupt trailing line.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import time
 import zlib
 from collections.abc import Callable, Iterable, Sequence
@@ -24,6 +23,7 @@ import numpy as np
 
 from policies import PolicyError, check_policy, make_policy
 from ssa_marl import rundir
+from ssa_marl.distributed import BackendError, check_backend, run_jobs
 from ssa_marl.environment import SSAParallelEnv
 from ssa_marl.metrics import EpisodeRecorder
 from ssa_marl.scenario import Scenario, load_scenario
@@ -167,8 +167,13 @@ def compare(
     workers: int = 1,
     command: Iterable[str] = (),
     progress: bool = True,
+    backend: str = "local",
+    address: str | None = None,
 ) -> dict[str, Any]:
-    """Run the comparison into ``out_dir`` (resuming), then write the report.
+    """Run the comparison into ``out_dir`` (resuming), then write the report. ``backend``:
+    ``local`` (``workers`` processes) or ``ray`` (episodes as Ray tasks on a local instance of
+    ``workers`` CPUs, or on the cluster at ``address``; :mod:`ssa_marl.distributed`). The
+    episodes and their rows are the same whatever the backend and the number of workers.
 
     Returns ``{"report": path, "ran": n, "skipped_finished": n, "unsupported": [...]}``.
     """
@@ -177,6 +182,10 @@ def compare(
             raise ExperimentError(f"scheme must be one of {SCHEMES}, got {s!r}")
     if episodes < 1 or workers < 1:
         raise ExperimentError("--episodes and --workers must be >= 1")
+    try:
+        check_backend(backend, address)
+    except BackendError as exc:
+        raise ExperimentError(str(exc)) from None
     jobs, unsupported = plan(scenario, policies, schemes, episodes, seed)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -199,33 +208,16 @@ def compare(
     bar = _progress(len(jobs), len(jobs) - len(todo), progress)
     try:
         with rundir.EpisodeWriter(out) as writer:
-            if workers == 1 or len(todo) <= 1:
-                for job in todo:
-                    _write(writer, *_episode_job(scenario_dict, job))
-                    bar.update(1)
-            else:
-                with cf.ProcessPoolExecutor(max_workers=workers) as pool:
-                    futures = [pool.submit(_episode_job, scenario_dict, job) for job in todo]
-                    failure: BaseException | None = None
-                    try:
-                        for future in cf.as_completed(futures):
-                            try:
-                                result = future.result()
-                            except EpisodeError as exc:  # keep what the others finish
-                                failure = failure or exc
-                                for f in futures:
-                                    f.cancel()
-                                continue
-                            except cf.CancelledError:
-                                continue
-                            _write(writer, *result)
-                            bar.update(1)
-                    except BaseException:
-                        for f in futures:
-                            f.cancel()
-                        raise
-                    if failure is not None:
-                        raise failure
+            results = run_jobs(
+                _episode_job,
+                [(scenario_dict, job) for job in todo],
+                backend=backend,
+                workers=workers,
+                address=address,
+            )
+            for result in results:
+                _write(writer, *result)
+                bar.update(1)
     finally:
         bar.close()
     from ssa_marl.report import write_report
