@@ -6,3 +6,6 @@ import importlib.util
 collect_ignore = []
 if importlib.util.find_spec("stable_baselines3") is None:  # the train extra
     collect_ignore.append("ssa_marl/training")
+if importlib.util.find_spec("ray") is None:  # the ray extra
+    collect_ignore.append("ssa_marl/rllib.py")
+    collect_ignore.append("policies/rllib.py")

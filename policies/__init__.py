@@ -13,6 +13,8 @@ A policy *spec* is one of
   ``reset(seed)`` and ``act(observation, mask, info)`` and/or ``act_joint``);
 * ``sb3:PATH`` for a Stable-Baselines3 model trained by ``ssa-marl train`` (``PATH`` is the
   training directory or a ``.zip`` in it; :class:`policies.sb3.SB3Policy`);
+* ``rllib:PATH`` for an RLlib checkpoint of :func:`ssa_marl.rllib.save_checkpoint`
+  (:class:`policies.rllib.RLlibPolicy`; the ``ray`` extra);
 
 optionally followed by ``?key=value&key=value``: keyword arguments of the class, each value
 read as YAML (``sb3:runs/ppo?deterministic=false``, ``mypkg.mod:Mine?weights=w.npy&k=3``).
@@ -40,6 +42,7 @@ POLICIES: dict[str, type[Policy]] = {
     for p in (RandomPolicy, GreedyPolicy, CoordinatedGreedyPolicy, ForecastGreedyPolicy, NullPolicy)
 }
 SB3_PREFIX = "sb3:"
+RLLIB_PREFIX = "rllib:"
 
 
 def parse_spec(spec: str) -> tuple[str, dict[str, Any]]:
@@ -68,9 +71,14 @@ def resolve_policy(spec: str) -> type:
         from policies.sb3 import SB3Policy
 
         return SB3Policy
+    if base.startswith(RLLIB_PREFIX):
+        from policies.rllib import RLlibPolicy
+
+        return RLlibPolicy
     if ":" not in base:
         raise PolicyError(
-            f"unknown policy {base!r}; allowed: {', '.join(POLICIES)}, module:Class or sb3:PATH"
+            f"unknown policy {base!r}; allowed: {', '.join(POLICIES)}, module:Class, sb3:PATH "
+            "or rllib:PATH"
         )
     module_name, _, attr = base.partition(":")
     try:
@@ -87,8 +95,9 @@ def make_policy(spec: str):
     """A fresh policy instance of a spec, with the spec's arguments."""
     base, kwargs = parse_spec(spec)
     cls = resolve_policy(spec)
-    if base.startswith(SB3_PREFIX):
-        kwargs = {"path": base[len(SB3_PREFIX) :], **kwargs}
+    for prefix in (SB3_PREFIX, RLLIB_PREFIX):
+        if base.startswith(prefix):
+            kwargs = {"path": base[len(prefix) :], **kwargs}
     try:
         return cls(**kwargs)
     except TypeError as exc:
@@ -110,6 +119,7 @@ def check_policy(policy: Any, spec: str, scenario, scheme: str) -> None:
 
 __all__ = [
     "POLICIES",
+    "RLLIB_PREFIX",
     "SB3_PREFIX",
     "CatalogueView",
     "CoordinatedGreedyPolicy",
