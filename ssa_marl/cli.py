@@ -303,6 +303,38 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    try:
+        from ssa_marl.training.sweep import SweepError, sweep
+    except ImportError as exc:
+        raise UsageError(
+            f"sweeps need the train extra ({exc}); pip install -e '.[train]'"
+        ) from None
+    try:
+        result = sweep(
+            args.sweep,
+            args.out,
+            backend=args.backend,
+            workers=args.workers,
+            address=args.address,
+            validate=not args.no_validation,
+            progress=not args.quiet,
+            command=["ssa-marl", *sys.argv[1:]],
+        )
+    except SweepError as exc:
+        raise UsageError(str(exc)) from exc
+    except KeyboardInterrupt:
+        print(f"interrupted: re-run the same command to resume {args.out}", file=sys.stderr)
+        return 130
+    print(
+        f"trained {result['trained']} trials ({result['skipped_finished']} already finished, "
+        f"{result['trials']} in all); best per group: "
+        + (", ".join(f"{g or 'all'}: {t}" for g, t in result["best"].items()) or "none")
+    )
+    print(f"report: {result['report']}")
+    return 0
+
+
 def _non_negative_int(text: str) -> int:
     try:
         value = int(text)
@@ -453,6 +485,24 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--resume", action="store_true", help="continue DIR's last checkpoint")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.set_defaults(func=cmd_train)
+
+    sw = sub.add_parser(
+        "sweep",
+        help="grid / random search of training runs, the best per group validated",
+        description="Train every trial of SWEEP (a YAML file or a bundled sweep: "
+        "dissertation_ch6, tiny) into DIR/trials/<id>/, then run the best trial of each group "
+        "in a paired compare against the baselines; DIR/report.md gathers both. Re-running "
+        "resumes. Format: docs/scaling.md.",
+    )
+    sw.add_argument("sweep", help="sweep YAML file or bundled sweep name")
+    sw.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    sw.add_argument(
+        "--workers", type=_positive_int, default=1, help="trials at a time (local) or Ray CPUs"
+    )
+    _backend_arguments(sw)
+    sw.add_argument("--no-validation", action="store_true", help="train only")
+    sw.add_argument("--quiet", action="store_true", help="no progress bars")
+    sw.set_defaults(func=cmd_sweep)
     return parser
 
 

@@ -205,7 +205,7 @@ def compare(
         raise ExperimentError(str(exc)) from None
     finished = rundir.finished_episodes(out)
     todo = [j for j in jobs if j.key not in finished]
-    bar = _progress(len(jobs), len(jobs) - len(todo), progress)
+    bar = progress_bar(len(jobs), len(jobs) - len(todo), progress)
     try:
         with rundir.EpisodeWriter(out) as writer:
             results = run_jobs(
@@ -239,12 +239,15 @@ class _NoBar:
         pass
 
 
-def _progress(total: int, initial: int, enabled: bool):
+def progress_bar(
+    total: int, initial: int, enabled: bool, desc: str = "compare", unit: str = "episode"
+):
+    """A tqdm bar (or one that shows nothing)."""
     if not enabled:
         return _NoBar()
     from tqdm import tqdm
 
-    return tqdm(total=total, initial=initial, unit="episode", desc="compare", dynamic_ncols=True)
+    return tqdm(total=total, initial=initial, unit=unit, desc=desc, dynamic_ncols=True)
 
 
 # -- reward calibration (Sec. 5.5.5) ----------------------------------------------------------

@@ -1,11 +1,15 @@
 """RLlib as a client (the ``ray`` extra): environments, an action-masking RL module, PPO configs.
 
->>> from ssa_marl.rllib import ppo_config                                  # doctest: +SKIP
->>> config = ppo_config("action_masking_study_corrected", scheme="decentralised",
-...                     policies="shared", overrides={"targets.count": 20})  # doctest: +SKIP
->>> algo = config.build_algo()                                             # doctest: +SKIP
->>> result = algo.train()                                                  # doctest: +SKIP
->>> save_checkpoint(algo, "runs/rllib_ppo")    # then: compare --policies rllib:runs/rllib_ppo
+::
+
+    from ssa_marl.rllib import ppo_config, save_checkpoint
+
+    config = ppo_config("action_masking_study_corrected", scheme="decentralised",
+                        policies="shared", overrides={"targets.count": 20})
+    algo = config.build_algo()
+    for _ in range(10):
+        result = algo.train()   # result["env_runners"]["invalid_actions"] == 0
+    save_checkpoint(algo, "runs/rllib_ppo")  # then: compare --policies rllib:runs/rllib_ppo
 
 Environments (registered with Ray's registry under :data:`ENV_DECENTRALISED` and
 :data:`ENV_CENTRALISED`, built from ``env_config = {"scenario": mapping}``):
