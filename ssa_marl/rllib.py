@@ -60,7 +60,7 @@ from ray.rllib.env.multi_agent_env import MultiAgentEnv
 from ray.rllib.utils.torch_utils import FLOAT_MIN
 from ray.tune.registry import register_env
 
-from ssa_marl.environment import SSAParallelEnv
+from ssa_marl.environment import DEFAULT_SCENARIO, SSAParallelEnv
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.tasker import CentralisedTasker
 
@@ -84,18 +84,19 @@ def _masked(observation: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
     return {MASK_KEY: mask.astype(np.float32), OBS_KEY: observation}
 
 
-def _scenario(config: Mapping[str, Any]) -> Scenario:
-    return load_scenario(config["scenario"], config.get("overrides") or None)
+def _scenario(config: Mapping[str, Any] | None) -> Scenario:
+    config = config or {}
+    return load_scenario(config.get("scenario", DEFAULT_SCENARIO), config.get("overrides") or None)
 
 
 class RLlibParallelEnv(MultiAgentEnv):
     """The parallel env for RLlib (module docstring); ``config``: ``{"scenario": ...,
-    "overrides": {...}}`` (the scenario as a bundled name, path, mapping or Scenario)."""
+    "overrides": {...}}`` (a bundled name, path, mapping or Scenario; default: the corrected
+    action masking study)."""
 
     def __init__(self, config: Mapping[str, Any] | None = None) -> None:
         super().__init__()
-        self.env = SSAParallelEnv(_scenario(config or {"scenario": "action_masking_study"}),
-                                  catalogue_view=False)  # fmt: skip
+        self.env = SSAParallelEnv(_scenario(config), catalogue_view=False)
         self.possible_agents = list(self.env.possible_agents)
         self.agents = list(self.possible_agents)
         space = _masked_space(self.env.observation_space(self.agents[0])["observation"],
@@ -132,8 +133,7 @@ class RLlibTaskerEnv(gymnasium.Env):
     :class:`RLlibParallelEnv`'s."""
 
     def __init__(self, config: Mapping[str, Any] | None = None) -> None:
-        penv = SSAParallelEnv(_scenario(config or {"scenario": "action_masking_study"}),
-                              catalogue_view=False)  # fmt: skip
+        penv = SSAParallelEnv(_scenario(config), catalogue_view=False)
         self.tasker = CentralisedTasker(penv)
         self.action_space = self.tasker.action_space
         n, m = penv.num_targets, penv.num_sensors
