@@ -107,9 +107,11 @@ def main() -> None:
     print(f"| sweep `tiny` (4 trials x 2,000 steps), trials/hour | {local_sweep:.0f} | "
           f"{ray_sweep:.0f} | {ray_sweep / local_sweep:.2f} |")  # fmt: skip
     rate, hours = ch6_slice(args.steps)
-    print(f"Chapter 6 slice: {rate:.0f} env steps/s per trial (N = 10, T = 200, "
-          f"{args.steps} steps); the 1,440-trial grid: {hours:.0f} core-hours "
-          f"({hours / args.workers:.0f} h on {args.workers} cores)")
+    print(
+        f"Chapter 6 slice: {rate:.0f} env steps/s per trial (N = 10, T = 200, "
+        f"{args.steps} steps); the 1,440-trial grid: {hours:.0f} core-hours "
+        f"({hours / args.workers:.0f} h on {args.workers} cores)"
+    )
 
 
 if __name__ == "__main__":
