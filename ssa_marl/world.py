@@ -30,6 +30,7 @@ unset, as its custody mask implies, Sec. 5.3.3) keeps a lost target lost for the
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -311,26 +312,27 @@ def _measure_by_site(
     cfg: WorldConfig,
     bank: UKFBank,
     state: WorldState,
-    target: np.ndarray,
-    success: np.ndarray,
-    rng: np.random.Generator,
+    tasking: Tasking,
+    rngs: Sequence[np.random.Generator],
 ) -> None:
     """Each successful sensor, in sensor order, measures its target with its own model and the
     bank fuses the measurements one after another (sequential updates). Full-state sensors on
-    a target already measured in full this step add nothing (one measurement, Sec. 3.2)."""
+    a target already measured in full this step add nothing (one measurement, Sec. 3.2). In a
+    batch, episode by episode, each with its own random stream."""
     frames = cfg.site_frames(state.time_s)
-    full_done: set[int] = set()
-    for m in np.flatnonzero(success):
-        n, model = int(target[m]), cfg.measurement_models[m]
-        if model.linear:
-            if n in full_done:
-                continue
-            full_done.add(n)
-            z = model.measure(state.truth[[n]], frames[m], rng)
-            bank.update(np.array([n]), z, model.R)
-        else:
-            z = model.measure(state.truth[[n]], frames[m], rng)
-            bank.update_nonlinear(np.array([n]), z, model, frames[m])
+    for e, rng in enumerate(rngs):
+        full_done: set[int] = set()
+        for m in np.flatnonzero(tasking.success[e]):
+            n, model = int(tasking.target[e, m]), cfg.measurement_models[m]
+            if model.linear:
+                if n in full_done:
+                    continue
+                full_done.add(n)
+                z = model.measure(state.truth[[n]], frames[m], rng)
+                bank.update(np.array([n]), z, model.R)
+            else:
+                z = model.measure(state.truth[[n]], frames[m], rng)
+                bank.update_nonlinear(np.array([n]), z, model, frames[m])
 
 
 def validate_assignment(assignment: np.ndarray, num_sensors: int, num_targets: int) -> np.ndarray:
@@ -353,61 +355,87 @@ def validate_assignment(assignment: np.ndarray, num_sensors: int, num_targets: i
 
 
 class Tasking(NamedTuple):
-    """Stage 1 of a step: what the assignment does (arrays by sensor ``[M]``, ``measured [N]``)."""
+    """Stage 1 of a step: what the assignment does. Arrays by episode and sensor ``[E, M]``
+    (``E = 1`` for a single world); targets are indices into the world's (stacked) catalogue."""
 
-    assignment: np.ndarray  # [M] validated, 0 = null
-    active: np.ndarray  # [M] sensor tasked a target
-    target: np.ndarray  # [M] target index (assignment - 1; -1 for null)
-    success: np.ndarray  # [M] the attempt yields a measurement
-    failed: np.ndarray  # [M] tasked target truly not visible (Eq. 5.30)
-    duplicate: np.ndarray  # [M] a lower-numbered sensor tasked the same target
-    measured: np.ndarray  # [N] target measured this step
+    assignment: np.ndarray  # [E, M] validated, 0 = null
+    active: np.ndarray  # [E, M] sensor tasked a target
+    target: np.ndarray  # [E, M] index of the tasked target in the stacked catalogue (-1: null)
+    success: np.ndarray  # [E, M] the attempt yields a measurement
+    failed: np.ndarray  # [E, M] tasked target truly not visible (Eq. 5.30)
+    duplicate: np.ndarray  # [E, M] a lower-numbered sensor tasked the same target
+    measured: np.ndarray  # [E * N] target measured this step
 
 
 def _tasking(state: WorldState, a: np.ndarray) -> Tasking:
-    cfg, count = state.config, state.num_targets
+    cfg = state.config
+    episodes, num_sensors = a.shape
+    count = state.num_targets // episodes  # per episode
     active = a > 0
-    target = a - 1
-    sensors = np.arange(cfg.num_sensors)
-    truly_visible = np.zeros(cfg.num_sensors, dtype=bool)
+    offset = (np.arange(episodes) * count)[:, None]
+    target = np.where(active, a - 1 + offset, -1)
+    sensors = np.broadcast_to(np.arange(num_sensors), a.shape)
+    truly_visible = np.zeros(a.shape, dtype=bool)
     truly_visible[active] = state.true_visibility[target[active], sensors[active]] > 0
     if not cfg.measurement_requires_visibility:  # the dissertation's Ch. 3 code
         truly_visible[active] = True
     # Duplicate: an earlier sensor in the list already tasked this target.
-    first = np.full(count + 1, cfg.num_sensors)
-    np.minimum.at(first, a, sensors)
+    first = np.full((episodes, count + 1), num_sensors)
+    rows = np.broadcast_to(np.arange(episodes)[:, None], a.shape)
+    np.minimum.at(first, (rows, a), sensors)
     success = active & truly_visible
-    measured = np.zeros(count, dtype=bool)
+    measured = np.zeros(state.num_targets, dtype=bool)
     measured[target[success]] = True
     return Tasking(a, active, target, success, active & ~truly_visible,
-                   active & (first[a] < sensors), measured)  # fmt: skip
+                   active & (first[rows, a] < sensors), measured)  # fmt: skip
 
 
 def _measure_and_update(
-    state: WorldState, tasking: Tasking, bank: UKFBank, rng: np.random.Generator
+    state: WorldState,
+    tasking: Tasking,
+    bank: UKFBank,
+    rngs: Sequence[np.random.Generator],
 ) -> None:
     """Stages 2-3: measurements of the measured targets, fused into ``bank``."""
     cfg = state.config
     if not cfg.full_state_only:
-        _measure_by_site(cfg, bank, state, tasking.target, tasking.success, rng)
+        _measure_by_site(cfg, bank, state, tasking, rngs)
         return
     idx = np.flatnonzero(tasking.measured)  # one full-state measurement per target (Sec. 3.2)
-    if idx.size:
-        noise = rng.standard_normal((idx.size, 6)) * np.sqrt(np.diagonal(cfg.R))
-        bank.update(idx, state.truth[idx] + noise, cfg.R)
+    if not idx.size:
+        return
+    std = np.sqrt(np.diagonal(cfg.R))
+    if len(rngs) == 1:
+        noise = rngs[0].standard_normal((idx.size, 6)) * std
+    else:  # each episode draws its own targets' noise, in target order, as a single world
+        count = state.num_targets // len(rngs)
+        per_episode = np.bincount(idx // count, minlength=len(rngs))
+        noise = np.concatenate(
+            [rng.standard_normal((k, 6)) * std for rng, k in zip(rngs, per_episode, strict=True)]
+        )
+    bank.update(idx, state.truth[idx] + noise, cfg.R)
 
 
-def _propagate_truth(state: WorldState, rng: np.random.Generator) -> tuple[np.ndarray, int]:
-    """Stage 4 (truth): the true states at the next step and how many were degenerate."""
+def _propagate_truth(
+    state: WorldState, rngs: Sequence[np.random.Generator]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Stage 4 (truth): the true states at the next step and how many were degenerate
+    (``[E * N]`` flags)."""
     cfg = state.config
     if cfg.truth_ephemeris is not None:
-        truth, degenerate = cfg.truth_ephemeris[:, state.step + 1], 0
+        truth, flags = cfg.truth_ephemeris[:, state.step + 1], np.zeros(state.num_targets, bool)
     else:
         truth, flags = cfg.truth_propagator(state.truth, cfg.dt_s)
-        degenerate = int(flags.sum())
     if cfg.truth_noise_std is not None:  # the truth follows the model the filter assumes
-        truth = truth + rng.standard_normal(truth.shape) * cfg.truth_noise_std
-    return truth, degenerate
+        count = state.num_targets // len(rngs)
+        noise = np.concatenate([rng.standard_normal((count, 6)) for rng in rngs])
+        truth = truth + noise * cfg.truth_noise_std
+    return truth, flags
+
+
+def _per_episode(values: np.ndarray, episodes: int) -> np.ndarray:
+    """``[E * N]`` or ``[E, M]`` counts -> ``[E]`` sums."""
+    return values.reshape(episodes, -1).sum(axis=1)
 
 
 def _refresh(state: WorldState, tasking: Tasking, truth: np.ndarray, bank: UKFBank) -> WorldState:
@@ -426,6 +454,11 @@ def _refresh(state: WorldState, tasking: Tasking, truth: np.ndarray, bank: UKFBa
         time_to[:, step:] = u_new[:, step:]
     measurements = state.measurements.copy()
     measurements[idx] += 1
+    episodes = tasking.assignment.shape[0]
+    failed = _per_episode(tasking.failed, episodes)
+    duplicate = _per_episode(tasking.duplicate, episodes)
+    if np.ndim(state.failed_observations) == 0:  # a single world keeps Python ints
+        failed, duplicate = int(failed[0]), int(duplicate[0])
     return dataclasses.replace(
         state,
         step=step,
@@ -441,9 +474,51 @@ def _refresh(state: WorldState, tasking: Tasking, truth: np.ndarray, bank: UKFBa
         windows_remaining=windows,
         time_to_window_s=time_to,
         measurements=measurements,
-        failed_observations=state.failed_observations + int(tasking.failed.sum()),
-        duplicate_taskings=state.duplicate_taskings + int(tasking.duplicate.sum()),
+        failed_observations=state.failed_observations + failed,
+        duplicate_taskings=state.duplicate_taskings + duplicate,
     )
+
+
+def step_world(
+    state: WorldState, assignments: np.ndarray, rngs: Sequence[np.random.Generator]
+) -> tuple[WorldState, StepEvents]:
+    """One step of ``E = len(rngs)`` synchronous episodes stacked in ``state`` (targets of
+    episode ``e`` at ``e * N .. (e + 1) * N - 1``) for validated ``assignments [E, M]``: the
+    body of :func:`transition` and :func:`ssa_marl.batch.transition_batch`. Events by sensor are
+    ``[E, M]``, by target ``[E * N]``, ``degenerate_propagations`` ``[E]``."""
+    cfg = state.config
+    if state.done:
+        raise ValueError(f"episode is over: step {state.step} of {cfg.horizon_steps}")
+    episodes = len(rngs)
+    tasking = _tasking(state, assignments)
+    bank = state.bank.copy()
+    prior = state.bank.P  # the input state is never modified: no copy needed
+    _measure_and_update(state, tasking, bank, rngs)
+    posterior = bank.P.copy()
+    idx = np.flatnonzero(tasking.measured)
+    gain = np.zeros(state.num_targets)
+    if idx.size:
+        gain[idx] = information_gain_nats(prior[idx], posterior[idx])
+    truth, truth_degenerate = _propagate_truth(state, rngs)
+    degenerate_before = bank.degenerate_propagations.copy()
+    bank.predict(cfg.dt_s)
+    degenerate = truth_degenerate.astype(np.int64) + bank.degenerate_propagations
+    events = StepEvents(
+        step=state.step,
+        time_s=state.time_s,
+        assignment=tasking.assignment,
+        active=tasking.active,
+        failed=tasking.failed,
+        duplicate=tasking.duplicate,
+        measured=tasking.measured,
+        est_visibility=state.est_visibility,
+        true_visibility=state.true_visibility,
+        prior_covariance=prior,
+        posterior_covariance=posterior,
+        information_gain_nats=gain,
+        degenerate_propagations=_per_episode(degenerate - degenerate_before, episodes),
+    )
+    return _refresh(state, tasking, truth, bank), events
 
 
 def transition(
@@ -457,35 +532,12 @@ def transition(
     """
     cfg = state.config
     a = validate_assignment(assignment, cfg.num_sensors, state.num_targets)
-    if state.done:
-        raise ValueError(f"episode is over: step {state.step} of {cfg.horizon_steps}")
-    tasking = _tasking(state, a)
-    bank = state.bank.copy()
-    prior = state.bank.P  # the input state is never modified: no copy needed
-    _measure_and_update(state, tasking, bank, rng)
-    posterior = bank.P.copy()
-    idx = np.flatnonzero(tasking.measured)
-    gain = np.zeros(state.num_targets)
-    if idx.size:
-        gain[idx] = information_gain_nats(prior[idx], posterior[idx])
-    truth, truth_degenerate = _propagate_truth(state, rng)
-    degenerate_before = int(bank.degenerate_propagations.sum())
-    bank.predict(cfg.dt_s)
-    events = StepEvents(
-        step=state.step,
-        time_s=state.time_s,
+    new, events = step_world(state, a[None], [rng])
+    return new, dataclasses.replace(
+        events,
         assignment=a,
-        active=tasking.active,
-        failed=tasking.failed,
-        duplicate=tasking.duplicate,
-        measured=tasking.measured,
-        est_visibility=state.est_visibility,
-        true_visibility=state.true_visibility,
-        prior_covariance=prior,
-        posterior_covariance=posterior,
-        information_gain_nats=gain,
-        degenerate_propagations=truth_degenerate
-        + int(bank.degenerate_propagations.sum())
-        - degenerate_before,
+        active=events.active[0],
+        failed=events.failed[0],
+        duplicate=events.duplicate[0],
+        degenerate_propagations=int(events.degenerate_propagations[0]),
     )
-    return _refresh(state, tasking, truth, bank), events

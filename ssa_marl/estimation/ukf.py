@@ -44,7 +44,7 @@ residuals wrapped, the standard unscented update ``K = Pxz Pzz^-1``, ``P+ = P - 
 from __future__ import annotations
 
 import copy
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -287,6 +287,26 @@ class UKFBank:
         new = copy.copy(self)
         for name in _STATE_ARRAYS:
             setattr(new, name, getattr(self, name).copy())
+        return new
+
+    def take(self, indices: np.ndarray) -> UKFBank:
+        """A bank of the targets ``indices`` (state arrays copied, configuration shared)."""
+        new = copy.copy(self)
+        for name in _STATE_ARRAYS:
+            setattr(new, name, getattr(self, name)[indices])
+        if self.Q.ndim == 3:
+            new.Q = self.Q[indices]
+        return new
+
+    @staticmethod
+    def stack(banks: Sequence[UKFBank]) -> UKFBank:
+        """One bank of every target of ``banks`` in order (they share their configuration:
+        the first bank's)."""
+        new = copy.copy(banks[0])
+        for name in _STATE_ARRAYS:
+            setattr(new, name, np.concatenate([getattr(b, name) for b in banks]))
+        if banks[0].Q.ndim == 3:
+            new.Q = np.concatenate([b.Q for b in banks])
         return new
 
     # -- filter steps ------------------------------------------------------------------------
