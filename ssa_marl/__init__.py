@@ -30,6 +30,7 @@ _LAZY = {
     "parallel_env": "ssa_marl.environment",
     "CentralisedTasker": "ssa_marl.tasker",
     "centralised_tasker": "ssa_marl.tasker",
+    "vector_env": "ssa_marl.training.vec_env",  # the train extra (Stable-Baselines3)
 }
 __all__ = ["Scenario", "ScenarioError", "__version__", "load_scenario", *_LAZY]
 

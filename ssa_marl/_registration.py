@@ -14,6 +14,8 @@ import sys
 
 ENTRY_POINTS = {"ssa_marl/CentralisedTasker-v0": "ssa_marl.tasker:centralised_tasker"}
 """Registered ids and the functions that build them."""
+VECTOR_ENTRY_POINTS = {"ssa_marl/CentralisedTasker-v0": "ssa_marl.vector:tasker_vector_env"}
+"""Their batched versions (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``)."""
 
 
 def register() -> None:
@@ -22,7 +24,11 @@ def register() -> None:
 
     for env_id, entry_point in ENTRY_POINTS.items():
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point=entry_point)
+            gymnasium.register(
+                id=env_id,
+                entry_point=entry_point,
+                vector_entry_point=VECTOR_ENTRY_POINTS.get(env_id),
+            )
 
 
 class _RegisterAfterImport(importlib.abc.MetaPathFinder):

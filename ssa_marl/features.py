@@ -212,19 +212,29 @@ class ObservationBuilder:
 
     def build(self, state: WorldState, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(observations [M, agent_size], global_state [state_size])``, float32."""
-        parts = [np.ravel(f.compute(state, mask)) * s for f, s in self.catalogue]
-        catalogue = np.concatenate(parts) if parts else np.zeros(0)
-        columns = [f.compute(state, mask) * s for f, s in self.sensor]
-        sensor = np.concatenate(columns, axis=0) if columns else np.zeros((0, self.num_sensors))
-        global_state = self._finish(np.concatenate([catalogue, sensor.T.ravel()]))
-        cat = global_state[: self.catalogue_size]
-        per_sensor = global_state[self.catalogue_size :].reshape(self.num_sensors, self.column_size)
+        obs, global_state = self.build_batch(state, mask[None])
+        return obs[0], global_state[0]
+
+    def build_batch(self, state: WorldState, masks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(observations [E, M, agent_size], global states [E, state_size])`` of the ``E``
+        worlds stacked in ``state`` (a :class:`~ssa_marl.batch.WorldBatch`'s), their masks
+        ``[E, N + 1, M]``: every feature is computed once over the ``E * N`` targets."""
+        episodes, m = masks.shape[0], self.num_sensors
+        parts = [f.compute(state, masks).reshape(episodes, -1) * s for f, s in self.catalogue]
+        catalogue = np.concatenate(parts, axis=1) if parts else np.zeros((episodes, 0))
+        columns = [f.compute(state, masks).reshape(episodes, -1, m) * s for f, s in self.sensor]
+        sensor = (np.concatenate(columns, axis=1) if columns
+                  else np.zeros((episodes, 0, m)))  # fmt: skip
+        flat = sensor.transpose(0, 2, 1).reshape(episodes, -1)
+        global_state = self._finish(np.concatenate([catalogue, flat], axis=1))
+        cat = global_state[:, : self.catalogue_size]
+        per_sensor = global_state[:, self.catalogue_size :].reshape(episodes, m, self.column_size)
         if self.config.share_other_sensors:
-            own = per_sensor[self._column_order].reshape(self.num_sensors, -1)
+            own = per_sensor[:, self._column_order].reshape(episodes, m, -1)
         else:
             own = per_sensor
-        obs = np.concatenate([np.broadcast_to(cat, (self.num_sensors, cat.size)), own], axis=1)
-        return obs, global_state
+        shared = np.broadcast_to(cat[:, None, :], (episodes, m, cat.shape[1]))
+        return np.concatenate([shared, own], axis=2), global_state
 
     def layout(self) -> list[tuple[str, int, int]]:
         """``(feature, start, stop)`` slices of one agent's observation (own column only)."""

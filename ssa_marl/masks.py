@@ -22,17 +22,22 @@ from ssa_marl.world import WorldState
 
 def action_mask(state: WorldState, masks: Masks) -> np.ndarray:
     """``[(N + 1), M]`` bool mask of the allowed actions in ``state``."""
-    count = state.num_targets
+    return action_masks(state, masks, 1)[0]
+
+
+def action_masks(state: WorldState, masks: Masks, episodes: int) -> np.ndarray:
+    """``[E, (N + 1), M]`` masks of the ``episodes`` worlds stacked in ``state`` (a
+    :class:`~ssa_marl.batch.WorldBatch`'s state; ``1`` for a single world)."""
     num_sensors = state.config.num_sensors
-    mask = np.ones((count + 1, num_sensors), dtype=bool)
-    visible = state.est_visibility > 0  # [N, M]
+    visible = (state.est_visibility > 0).reshape(episodes, -1, num_sensors)  # [E, N, M]
+    mask = np.ones((episodes, visible.shape[1] + 1, num_sensors), dtype=bool)
     if masks.visibility:
-        mask[1:] &= visible
+        mask[:, 1:] &= visible
     if masks.custody:
-        mask[1:] &= state.custody[:, None]
+        mask[:, 1:] &= state.custody.reshape(episodes, -1)[:, :, None]
     if masks.wasted_action:
-        mask[0] &= ~visible.any(axis=0)
-    mask[0] |= ~mask[1:].any(axis=0)  # the null action when nothing else is allowed
+        mask[:, 0] &= ~visible.any(axis=1)
+    mask[:, 0] |= ~mask[:, 1:].any(axis=1)  # the null action when nothing else is allowed
     return mask
 
 

@@ -26,12 +26,17 @@ from ssa_marl.world import StepEvents, WorldState
 
 @dataclass(frozen=True)
 class StepOutcome:
-    """What the sensors did in a step, as the rewards see it (arrays ``[M]``)."""
+    """What the sensors did in a step, as the rewards see it: arrays ``[M]`` for a single
+    world, ``[E, M]`` for a batch (:mod:`ssa_marl.batch`; its stacked state and events)."""
 
     state: WorldState  # after the step
     events: StepEvents
-    executed: np.ndarray  # [M] int, actions executed (0 = null)
-    invalid: np.ndarray  # [M] bool, requested action was masked
+    executed: np.ndarray  # [M] or [E, M] int, actions executed (0 = null)
+    invalid: np.ndarray  # [M] or [E, M] bool, requested action was masked
+
+    @property
+    def episodes(self) -> int:
+        return 1 if self.executed.ndim == 1 else self.executed.shape[0]
 
 
 def sigmoid(x: np.ndarray | float, x0: float, k: float) -> np.ndarray:
@@ -40,57 +45,73 @@ def sigmoid(x: np.ndarray | float, x0: float, k: float) -> np.ndarray:
 
 
 def credited_information_gain(events: StepEvents) -> np.ndarray:
-    """``[M]`` Eq. 5.23 gain credited to the lowest-numbered sensor that measured each target."""
-    num_sensors = events.assignment.size
-    success = events.active & ~events.failed
-    target = events.assignment - 1
-    sensors = np.arange(num_sensors)
+    """``[M]`` (``[E, M]`` in a batch) Eq. 5.23 gain credited to the lowest-numbered sensor
+    that measured each target."""
+    assignment = np.atleast_2d(events.assignment)
+    episodes, num_sensors = assignment.shape
+    success = np.atleast_2d(events.active & ~events.failed)
+    count = events.measured.size // episodes
+    target = np.where(assignment > 0, assignment - 1 + (np.arange(episodes) * count)[:, None], 0)
+    sensors = np.broadcast_to(np.arange(num_sensors), assignment.shape)
     first = np.full(events.measured.size, num_sensors)
     np.minimum.at(first, target[success], sensors[success])
-    credited = success & (first[np.maximum(target, 0)] == sensors)
-    return np.where(credited, events.information_gain_nats[np.maximum(target, 0)], 0.0)
+    credited = success & (first[target] == sensors)
+    gains = np.where(credited, events.information_gain_nats[target], 0.0)
+    return gains if np.ndim(events.assignment) == 2 else gains[0]
 
 
-def component_value(comp: RewardComponent, outcome: StepOutcome) -> np.ndarray | float:
-    """Raw value: a float (catalogue component) or ``[M]`` (per-sensor component)."""
-    tr = outcome.state.trace_pos_km2
+def component_values(comp: RewardComponent, outcome: StepOutcome) -> np.ndarray:
+    """Raw values per episode: ``[E]`` (catalogue component) or ``[E, M]`` (per sensor)."""
+    episodes = outcome.episodes
+    tr = outcome.state.trace_pos_km2.reshape(episodes, -1)
+    executed = outcome.executed.reshape(episodes, -1)
     name = comp.name
     if name == "mean_trace_sigmoid":  # Eq. 3.4-3.6
-        return comp.param("scale") * float(sigmoid(tr.mean(), comp.param("x0"), comp.param("k")))
+        return comp.param("scale") * sigmoid(tr.mean(axis=1), comp.param("x0"), comp.param("k"))
     if name == "median_trace_sigmoid":  # Eq. 5.21
-        return comp.param("scale") * float(
-            sigmoid(np.median(tr), comp.param("x0"), comp.param("k"))
+        return comp.param("scale") * sigmoid(
+            np.median(tr, axis=1), comp.param("x0"), comp.param("k")
         )
     if name == "active_action_subsidy":  # Eq. 3.7
-        return comp.param("epsilon") * (outcome.executed != 0).astype(float)
+        return comp.param("epsilon") * (executed != 0).astype(float)
     if name == "invalid_action_penalty":  # Eq. 3.9
-        return -comp.param("epsilon") * outcome.invalid.astype(float)
+        return -comp.param("epsilon") * outcome.invalid.reshape(episodes, -1).astype(float)
     if name == "custody_fraction":  # Eq. 5.22
-        return float(outcome.state.custody.mean())
+        return outcome.state.custody.reshape(episodes, -1).mean(axis=1)
     if name == "information_gain":  # Eq. 5.23
-        return credited_information_gain(outcome.events)
+        return credited_information_gain(outcome.events).reshape(episodes, -1)
     raise KeyError(name)
+
+
+def batch_rewards(
+    config: Reward, outcome: StepOutcome
+) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """``(agent rewards [E, M], network rewards [E], raw network value per component [E])``."""
+    episodes = outcome.episodes
+    num_sensors = outcome.executed.size // episodes
+    agents = np.zeros((episodes, num_sensors))
+    total = np.zeros(episodes)
+    network_values: dict[str, np.ndarray] = {}
+    for comp in config.components:
+        value = component_values(comp, outcome)
+        per_sensor = comp.name in PER_SENSOR_COMPONENTS
+        network = value.sum(axis=1) if per_sensor else value
+        network_values[comp.name] = network
+        mean, std = (comp.mean, comp.std) if config.combine == "zscore" else (0.0, 1.0)
+        total = total + (network - mean) / std
+        if config.credit == "local" and per_sensor:
+            agents = agents + (value - mean / num_sensors) / std
+        else:
+            agents = agents + ((network - mean) / std / num_sensors)[:, None]
+    if config.credit == "team":
+        agents = np.repeat(total[:, None], num_sensors, axis=1)
+    return agents, total, network_values
 
 
 def step_rewards(
     config: Reward, outcome: StepOutcome
 ) -> tuple[np.ndarray, float, dict[str, float]]:
-    """``(agent rewards [M], network reward, raw network value per component)``."""
-    num_sensors = outcome.executed.size
-    agents = np.zeros(num_sensors)
-    total = 0.0
-    network_values: dict[str, float] = {}
-    for comp in config.components:
-        value = component_value(comp, outcome)
-        per_sensor = comp.name in PER_SENSOR_COMPONENTS
-        network = float(np.sum(value)) if per_sensor else float(value)
-        network_values[comp.name] = network
-        mean, std = (comp.mean, comp.std) if config.combine == "zscore" else (0.0, 1.0)
-        total += (network - mean) / std
-        if config.credit == "local" and per_sensor:
-            agents += (np.asarray(value) - mean / num_sensors) / std
-        else:
-            agents += (network - mean) / std / num_sensors
-    if config.credit == "team":
-        agents = np.full(num_sensors, total)
-    return agents, total, network_values
+    """``(agent rewards [M], network reward, raw network value per component)`` of a single
+    world (:func:`batch_rewards` of one episode)."""
+    agents, total, values = batch_rewards(config, outcome)
+    return agents[0], float(total[0]), {name: float(v[0]) for name, v in values.items()}

@@ -10,7 +10,7 @@ from ssa_marl.training.networks import (
     TargetScoringPPOPolicy,
 )
 from ssa_marl.training.recurrent import MaskableRecurrentPPO
-from ssa_marl.training.vec_env import CopyEnv, SharedPolicyVecEnv, make_vec_env
+from ssa_marl.training.vec_env import CopyEnv, SharedPolicyVecEnv, make_vec_env, vector_env
 
 __all__ = [
     "CopyEnv",
@@ -20,4 +20,5 @@ __all__ = [
     "TargetScoringPPOPolicy",
     "TargetScoringPolicy",
     "make_vec_env",
+    "vector_env",
 ]

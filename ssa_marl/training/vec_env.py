@@ -213,6 +213,30 @@ def _copy_factory(scenario: dict, observation: str, agent_id: bool, with_state: 
     return make
 
 
+def vector_env(
+    scenario: str | Scenario | Mapping,
+    num_envs: int,
+    *,
+    scheme: str = "decentralised",
+    seed: int = 0,
+    overrides: Mapping[str, Any] | None = None,
+) -> VecEnv:
+    """A Stable-Baselines3 ``VecEnv`` of ``num_envs`` copies of ``scenario`` stepped in one
+    batched world: :func:`make_vec_env` with ``batched=True`` (decentralised: one entry per
+    (copy, sensor); centralised: one per copy with the flat mask). Copy ``i`` is seeded with
+    ``seed + i`` and reproduces ``CentralisedTasker(parallel_env(...)).reset(seed=seed + i)``
+    step for step.
+
+    >>> vec = vector_env("environment_encoding_study_corrected", 64, scheme="centralised",
+    ...                  overrides={"targets.count": 10})
+    >>> vec.reset().shape, vec.action_masks().shape
+    ((64, 101), (64, 11))
+    """
+    return make_vec_env(
+        scenario, scheme=scheme, n_envs=num_envs, seed=seed, overrides=overrides, batched=True
+    )
+
+
 def make_vec_env(
     scenario: str | Scenario | Mapping,
     *,
@@ -223,8 +247,12 @@ def make_vec_env(
     agent_id: bool = False,
     subprocess: bool = False,
     critic: str = "local",
+    batched: bool = False,
 ) -> VecEnv:
     """A Stable-Baselines3 ``VecEnv`` of ``n_envs`` copies of ``scenario`` (module docstring).
+    ``batched=True`` steps every copy in one batched world
+    (:class:`~ssa_marl.training.batched.BatchedCopies`: the same entries, bit for bit, and
+    much faster for many copies of a small catalogue); ``subprocess`` does not apply then.
 
     >>> vec = make_vec_env("action_masking_study_corrected", scheme="decentralised", n_envs=2,
     ...                    overrides={"targets.count": 10})
@@ -244,11 +272,19 @@ def make_vec_env(
             f"critic must be one of {', '.join(CRITICS)} ('state': decentralised only), "
             f"got {critic!r}"
         )
+    if batched and subprocess:
+        raise ValueError("batched copies step in this process: subprocess does not apply")
     resolved = load_scenario(scenario, dict(overrides) if overrides else None)
     observation = "state" if scheme == "centralised" else "agents"
-    factory = _copy_factory(resolved.to_dict(), observation, agent_id, critic == "state")
-    fns = [factory for _ in range(n_envs)]
-    copies: VecEnv = SubprocVecEnv(fns) if subprocess else DummyVecEnv(fns)
+    copies: VecEnv
+    if batched:
+        from ssa_marl.training.batched import BatchedCopies
+
+        copies = BatchedCopies(resolved, n_envs, observation, agent_id, critic == "state")
+    else:
+        factory = _copy_factory(resolved.to_dict(), observation, agent_id, critic == "state")
+        fns = [factory for _ in range(n_envs)]
+        copies = SubprocVecEnv(fns) if subprocess else DummyVecEnv(fns)
     vec = (
         copies
         if scheme == "centralised"

@@ -1,0 +1,158 @@
+"""The Stable-Baselines3 ``VecEnv`` over batched worlds: ``make_vec_env(..., batched=True)`` and
+``ssa_marl.vector_env``.
+
+:class:`BatchedCopies` is a drop-in for the ``DummyVecEnv`` of :class:`~ssa_marl.training.
+vec_env.CopyEnv` copies (each in SB3's ``Monitor``) that :func:`~ssa_marl.training.vec_env.
+make_vec_env` builds, stepped by :class:`~ssa_marl.vector.BatchedTaskers`: the same spaces,
+observations, rewards, masks, seeds (copy ``i`` gets ``seed + i``), auto-reset with
+``terminal_observation``, ``TimeLimit.truncated`` and Monitor's ``info["episode"]`` (return,
+length, wall time and the final catalogue statistics), bit for bit (tested). The decentralised
+scheme fans it out with the same :class:`~ssa_marl.training.vec_env.SharedPolicyVecEnv`.
+``get_attr`` answers ``invalid_actions`` (per copy), ``scenario`` and ``render_mode``;
+``env_method`` answers ``action_masks``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium
+import numpy as np
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import VecEnv
+
+from ssa_marl.scenario import Scenario
+from ssa_marl.vector import EPISODE_KEYS, BatchedTaskers
+
+
+class BatchedCopies(VecEnv):
+    """``n_envs`` batched copies, one entry each (module docstring); ``observation`` as
+    :class:`~ssa_marl.training.vec_env.CopyEnv`'s: ``"state"`` or ``"agents"``."""
+
+    def __init__(
+        self,
+        scenario: str | Scenario | Mapping,
+        n_envs: int,
+        observation: str = "state",
+        agent_id: bool = False,
+        with_state: bool = False,
+    ) -> None:
+        if observation not in ("state", "agents"):
+            raise ValueError(f"observation must be 'state' or 'agents', got {observation!r}")
+        self.engine = BatchedTaskers(scenario, n_envs)
+        engine = self.engine
+        n, m = engine.num_targets, engine.num_sensors
+        clip = np.float32(engine.scenario.observation.clip)
+        self.agents_observation = observation == "agents"
+        self.agent_id, self.with_state = agent_id, with_state
+        if self.agents_observation:
+            width = engine.builder.agent_size + (m if agent_id else 0)
+            width += engine.builder.state_size if with_state else 0
+            space = gymnasium.spaces.Box(-clip, clip, (m, width), np.float32)
+        else:
+            space = gymnasium.spaces.Box(-clip, clip, (engine.builder.state_size,), np.float32)
+        super().__init__(n_envs, space, gymnasium.spaces.MultiDiscrete([n + 1] * m))
+        self._actions = np.zeros((n_envs, m), np.int64)
+        self._episode_rewards: list[list[float]] = [[] for _ in range(n_envs)]
+        self._episode_start = [time.time()] * n_envs
+
+    def _observations(self, states: np.ndarray, agents: np.ndarray) -> np.ndarray:
+        if not self.agents_observation:
+            return states
+        parts = [agents]
+        e, m = agents.shape[:2]
+        if self.agent_id:
+            parts.append(np.broadcast_to(np.eye(m, dtype=np.float32), (e, m, m)))
+        if self.with_state:
+            parts.append(np.broadcast_to(states[:, None, :], (e, m, states.shape[1])))
+        return np.concatenate(parts, axis=2) if len(parts) > 1 else agents
+
+    def _statistics(self, values: np.ndarray) -> dict[str, float]:
+        return {key: float(values[k]) for k, key in enumerate(EPISODE_KEYS)}
+
+    def reset(self) -> np.ndarray:
+        self.engine.reset(self._seeds)
+        self._reset_seeds()
+        self._reset_options()
+        m = self.engine.num_sensors
+        self.reset_infos = [
+            {"agent_rewards": np.zeros(m), **self._statistics(s)} for s in self.engine.statistics
+        ]
+        self._episode_rewards = [[] for _ in range(self.num_envs)]
+        self._episode_start = [time.time()] * self.num_envs
+        return self._observations(self.engine.states, self.engine.agent_observations).copy()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions).reshape(self.num_envs, self.engine.num_sensors)
+
+    def step_wait(self):
+        result = self.engine.step(self._actions.astype(np.int64))
+        done = result.terminated | result.truncated
+        final = self._observations(result.final_states, result.final_agent_observations)
+        infos = []
+        for i in range(self.num_envs):
+            info = {"agent_rewards": result.agent_rewards[i],
+                    **self._statistics(result.statistics[i])}  # fmt: skip
+            rewards = self._episode_rewards[i]
+            rewards.append(float(result.team_rewards[i]))
+            if done[i]:
+                info["episode"] = {
+                    "r": round(sum(rewards), 6),
+                    "l": len(rewards),
+                    "t": round(time.time() - self._episode_start[i], 6),
+                    **self._statistics(result.statistics[i]),
+                }
+                info["TimeLimit.truncated"] = bool(result.truncated[i])
+                info["terminal_observation"] = final[i].copy()
+                self.reset_infos[i] = {"agent_rewards": np.zeros(self.engine.num_sensors),
+                                       **self._statistics(self.engine.statistics[i])}  # fmt: skip
+                self._episode_rewards[i] = []
+                self._episode_start[i] = time.time()
+            else:
+                info["TimeLimit.truncated"] = False
+            infos.append(info)
+        obs = self._observations(self.engine.states, self.engine.agent_observations).copy()
+        return obs, result.team_rewards.astype(np.float32), done, infos
+
+    # -- masks, attributes ----------------------------------------------------------------
+
+    def action_masks(self) -> np.ndarray:
+        """``[n, M * (N + 1)]`` flat masks (sensor 0's actions first)."""
+        return self.engine.flat_masks()
+
+    def _attribute(self, name: str, i: int) -> Any:
+        if name == "invalid_actions":
+            return int(self.engine.invalid_actions[i])
+        if name == "scenario":
+            return self.engine.scenario
+        if name == "render_mode":
+            return None
+        raise AttributeError(f"batched copies have no attribute {name!r}")
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
+        if method_name != "action_masks" or method_args or method_kwargs:
+            raise AttributeError(f"batched copies answer env_method('action_masks') only, "
+                                 f"not {method_name!r}")  # fmt: skip
+        masks = self.engine.flat_masks()
+        return [masks[i] for i in self._get_indices(indices)]
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        return [self._attribute(attr_name, i) for i in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        raise AttributeError(f"batched copies have no settable attribute {attr_name!r}")
+
+    def has_attr(self, attr_name: str) -> bool:
+        return attr_name in ("invalid_actions", "scenario", "render_mode", "action_masks")
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        wrapped = isinstance(wrapper_class, type) and issubclass(Monitor, wrapper_class)
+        return [wrapped for _ in self._get_indices(indices)]
+
+    def get_images(self):
+        return [None for _ in range(self.num_envs)]
+
+    def close(self) -> None:
+        pass

@@ -1,0 +1,286 @@
+"""Many copies of the environment in one batched world: the engine of the vector envs.
+
+:class:`BatchedTaskers` runs ``num_envs`` copies of :class:`~ssa_marl.tasker.CentralisedTasker`
+(each over its own :class:`~ssa_marl.environment.SSAParallelEnv` world) as
+:class:`~ssa_marl.batch.WorldBatch` es: one transition, one mask, one observation and one
+reward computation per step over every copy's targets. Copy ``i`` reproduces the tasker of
+the same seed step for step, bit for bit (observations, masks, rewards, terminations; tested):
+the same masked-action handling (``masks.enforce``, ``on_invalid_action``), the same reward,
+the same end of episode (``truncated`` at the horizon; ``terminated`` when
+``terminate_when_all_lost`` and no target is in custody) and, as SB3's vector envs do, an
+automatic reset of a copy whose episode ended (its generator continues, as the tasker's reset
+without a seed does).
+
+Copies whose episodes end at the horizon together restart together, so a fixed-horizon
+scenario runs in one batch throughout. A copy that ends earlier (termination) leaves its
+batch and restarts in another, and batches at the same step are merged again; each step
+costs one pass per distinct step among the copies.
+
+Adapters: :class:`TaskerVectorEnv` (a ``gymnasium.vector.VectorEnv`` of the centralised tasker,
+``gymnasium.make_vec("ssa_marl/CentralisedTasker-v0", num_envs=E,
+vectorization_mode="vector_entry_point")``) here, and the Stable-Baselines3 ``VecEnv`` of both
+schemes in :mod:`ssa_marl.training.batched` (``ssa_marl.vector_env``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import gymnasium
+import numpy as np
+from gymnasium.utils import seeding
+
+from ssa_marl.batch import WorldBatch, stack, transition_batch
+from ssa_marl.environment import DEFAULT_SCENARIO
+from ssa_marl.features import ObservationBuilder
+from ssa_marl.masks import action_masks, masked_reason
+from ssa_marl.rewards import StepOutcome, batch_rewards
+from ssa_marl.scenario import Scenario, load_scenario
+from ssa_marl.world import initial_world
+
+EPISODE_KEYS = ("mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction")
+"""Catalogue statistics reported for every copy after every step (as the env's infos)."""
+
+
+@dataclass
+class StepResult:
+    """One step of every copy (arrays by copy ``[E, ...]``)."""
+
+    team_rewards: np.ndarray  # [E] the network reward
+    agent_rewards: np.ndarray  # [E, M] each sensor's reward
+    terminated: np.ndarray  # [E] bool
+    truncated: np.ndarray  # [E] bool (not terminated)
+    final_states: np.ndarray  # [E, S] global states after the step (before any reset)
+    final_agent_observations: np.ndarray  # [E, M, D]
+    statistics: np.ndarray  # [E, 3] EPISODE_KEYS after the step (before any reset)
+    invalid: np.ndarray  # [E, M] bool, requested action was masked
+
+
+class BatchedTaskers:
+    """``num_envs`` copies of the centralised tasker of ``scenario`` (module docstring).
+
+    After :meth:`reset` and every :meth:`step`: ``states [E, S]`` (the global states),
+    ``agent_observations [E, M, D]``, ``masks [E, N + 1, M]`` (of the current, possibly reset,
+    worlds), ``invalid_actions [E]`` (masked actions requested over each copy's lifetime).
+    """
+
+    def __init__(
+        self,
+        scenario: str | Scenario | Mapping = DEFAULT_SCENARIO,
+        num_envs: int = 1,
+        overrides: Mapping[str, Any] | None = None,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        self.scenario = load_scenario(scenario, dict(overrides) if overrides else None)
+        sc = self.scenario
+        self.num_envs = num_envs
+        self.num_targets, self.num_sensors = sc.num_targets, sc.num_sensors
+        self.builder = ObservationBuilder(sc.observation, self.num_targets, self.num_sensors)
+        self.rngs: list[np.random.Generator | None] = [None] * num_envs
+        self.batches: list[tuple[WorldBatch, np.ndarray]] = []  # (batch, its copies)
+        e, n, m = num_envs, self.num_targets, self.num_sensors
+        self.states = np.zeros((e, self.builder.state_size), np.float32)
+        self.agent_observations = np.zeros((e, m, self.builder.agent_size), np.float32)
+        self.masks = np.zeros((e, n + 1, m), bool)
+        self.statistics = np.zeros((e, len(EPISODE_KEYS)))
+        self.invalid_actions = np.zeros(e, np.int64)
+
+    # -- episodes ------------------------------------------------------------------------
+
+    def reset(self, seeds: Sequence[int | None] | None = None) -> None:
+        """Start every copy's episode; copy ``i`` reseeded with ``seeds[i]`` when given (a new
+        generator, as ``tasker.reset(seed=...)``), else continuing its generator."""
+        seeds = [None] * self.num_envs if seeds is None else list(seeds)
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"one seed per copy: {self.num_envs}, got {len(seeds)}")
+        for i, seed in enumerate(seeds):
+            if seed is not None or self.rngs[i] is None:
+                self.rngs[i] = seeding.np_random(seed)[0]
+        self.batches = []
+        self._start(np.arange(self.num_envs))
+
+    def _start(self, copies: np.ndarray) -> None:
+        """New episodes for ``copies`` (one batch at step 0, merged with any batch there)."""
+        batch = stack([initial_world(self.scenario, self.rngs[i]) for i in copies])
+        self._observe(batch, copies)
+        self.batches.append((batch, copies))
+        self._merge()
+
+    def _merge(self) -> None:
+        by_step: dict[int, list[tuple[WorldBatch, np.ndarray]]] = {}
+        for batch, copies in self.batches:
+            by_step.setdefault(batch.step, []).append((batch, copies))
+        self.batches = [
+            group[0]
+            if len(group) == 1
+            else (stack([b for b, _ in group]), np.concatenate([c for _, c in group]))
+            for group in by_step.values()
+        ]
+
+    def _observe(self, batch: WorldBatch, copies: np.ndarray) -> None:
+        state, episodes = batch.state, batch.episodes
+        masks = action_masks(state, self.scenario.masks, episodes)
+        obs, global_states = self.builder.build_batch(state, masks)
+        self.masks[copies] = masks
+        self.agent_observations[copies] = obs
+        self.states[copies] = global_states
+        trace = state.trace_pos_km2.reshape(episodes, -1)
+        custody = state.custody.reshape(episodes, -1)
+        self.statistics[copies] = np.stack(
+            [trace.mean(axis=1), np.median(trace, axis=1), custody.mean(axis=1)], axis=1
+        )
+
+    def flat_masks(self) -> np.ndarray:
+        """``[E, M * (N + 1)]`` the tasker's flat masks (sensor 0's actions first)."""
+        return self.masks.transpose(0, 2, 1).reshape(self.num_envs, -1)
+
+    # -- stepping ------------------------------------------------------------------------
+
+    def _executed(self, requested: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(executed, invalid) ``[E, M]`` under the scenario's masks section."""
+        copies, sensors = np.indices(requested.shape)
+        invalid = ~self.masks[copies, requested, sensors]
+        masks = self.scenario.masks
+        executed = requested.copy()
+        if masks.enforce and invalid.any():
+            if masks.on_invalid_action == "raise":
+                i, m = (int(k) for k in np.argwhere(invalid)[0])
+                batch, members = next((b, c) for b, c in self.batches if i in c)
+                world = batch.episode(int(np.flatnonzero(members == i)[0]))
+                reason = masked_reason(world, masks, int(requested[i, m]), m)
+                raise ValueError(
+                    f"copy {i}: sensor_{m}: action {int(requested[i, m])} is masked: {reason}"
+                    " (masks.enforce is true; use on_invalid_action: null to replace masked"
+                    " actions by the null action)"
+                )
+            executed[invalid] = 0
+        return executed, invalid
+
+    def step(self, actions: np.ndarray) -> StepResult:
+        """Step every copy with ``actions [E, M]`` (each sensor's action; 0 = null), then
+        restart the copies whose episodes ended (module docstring)."""
+        requested = np.asarray(actions)
+        shape = (self.num_envs, self.num_sensors)
+        if requested.shape != shape or not np.issubdtype(requested.dtype, np.integer):
+            raise ValueError(f"actions must be integers of shape {shape}, got {requested.shape}")
+        if requested.min() < 0 or requested.max() > self.num_targets:
+            raise ValueError(f"actions must be in 0..{self.num_targets} (0 = null)")
+        executed, invalid = self._executed(requested.astype(np.int64))
+        self.invalid_actions += invalid.sum(axis=1)
+        e, m = shape
+        team, agents = np.zeros(e), np.zeros((e, m))
+        terminated, truncated = np.zeros(e, bool), np.zeros(e, bool)
+        running, ended = [], []
+        for batch, copies in self.batches:
+            rngs = [self.rngs[i] for i in copies]
+            new, events = transition_batch(batch, executed[copies], rngs)
+            outcome = StepOutcome(new.state, events, executed[copies], invalid[copies])
+            agents[copies], team[copies], _ = batch_rewards(self.scenario.reward, outcome)
+            if self.scenario.terminate_when_all_lost:
+                lost = ~new.state.custody.reshape(new.episodes, -1).any(axis=1)
+            else:
+                lost = np.zeros(new.episodes, bool)
+            terminated[copies] = lost
+            truncated[copies] = new.done & ~lost
+            self._observe(new, copies)
+            done = lost | new.done
+            if done.all():
+                ended.append(copies)
+            elif done.any():
+                running.append((new.take(np.flatnonzero(~done)), copies[~done]))
+                ended.append(copies[done])
+            else:
+                running.append((new, copies))
+        result = StepResult(team, agents, terminated, truncated, self.states.copy(),
+                            self.agent_observations.copy(), self.statistics.copy(),
+                            invalid)  # fmt: skip
+        self.batches = running
+        if ended:
+            self._start(np.concatenate(ended))
+        else:
+            self._merge()
+        return result
+
+
+class TaskerVectorEnv(gymnasium.vector.VectorEnv):
+    """The centralised tasker as a Gymnasium ``VectorEnv`` over :class:`BatchedTaskers`.
+
+    Observations ``[E, S]`` (the global states), actions ``MultiDiscrete`` ``[E, M]``, rewards
+    the network rewards. A copy whose episode ends is reset in the same step (``autoreset_mode``
+    ``SAME_STEP``): the returned observation starts its next episode and ``infos["final_obs"]``
+    / ``infos["final_info"]`` hold the last one. ``infos["action_mask"]`` ``[E, M * (N + 1)]``
+    are the flat masks (also :meth:`action_masks`).
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP
+    }
+
+    def __init__(
+        self,
+        scenario: str | Scenario | Mapping = DEFAULT_SCENARIO,
+        num_envs: int = 1,
+        overrides: Mapping[str, Any] | None = None,
+        **more_overrides: Any,
+    ) -> None:
+        merged = {**(overrides or {}), **more_overrides}
+        self.engine = BatchedTaskers(scenario, num_envs, merged or None)
+        self.num_envs = num_envs
+        n, m = self.engine.num_targets, self.engine.num_sensors
+        clip = np.float32(self.engine.scenario.observation.clip)
+        size = self.engine.builder.state_size
+        self.single_observation_space = gymnasium.spaces.Box(-clip, clip, (size,), np.float32)
+        self.single_action_space = gymnasium.spaces.MultiDiscrete([n + 1] * m)
+        self.observation_space = gymnasium.vector.utils.batch_space(
+            self.single_observation_space, num_envs
+        )
+        self.action_space = gymnasium.vector.utils.batch_space(self.single_action_space, num_envs)
+
+    def action_masks(self) -> np.ndarray:
+        return self.engine.flat_masks()
+
+    def _infos(self) -> dict[str, Any]:
+        infos = {"action_mask": self.engine.flat_masks()}
+        for k, key in enumerate(EPISODE_KEYS):
+            infos[key] = self.engine.statistics[:, k].copy()
+        return infos
+
+    def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None):
+        if seed is None:
+            seeds = None
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+        self.engine.reset(seeds)
+        return self.engine.states.copy(), self._infos()
+
+    def step(self, actions):
+        result = self.engine.step(np.asarray(actions))
+        done = result.terminated | result.truncated
+        infos = self._infos()
+        if done.any():
+            infos["final_obs"] = np.where(done[:, None], result.final_states, 0.0).astype(
+                np.float32
+            )
+            infos["_final_obs"] = done
+            infos["final_info"] = {
+                key: result.statistics[:, k] for k, key in enumerate(EPISODE_KEYS)
+            }
+            infos["_final_info"] = done
+        return (self.engine.states.copy(), result.team_rewards.copy(), result.terminated,
+                result.truncated, infos)  # fmt: skip
+
+
+def tasker_vector_env(
+    scenario: str | Scenario | Mapping = DEFAULT_SCENARIO,
+    num_envs: int = 1,
+    overrides: Mapping[str, Any] | None = None,
+    **kwargs: Any,
+) -> TaskerVectorEnv:
+    """The ``vector_entry_point`` of ``ssa_marl/CentralisedTasker-v0``."""
+    kwargs.pop("render_mode", None)  # gymnasium.make_vec passes it; the batch does not render
+    return TaskerVectorEnv(scenario, num_envs, overrides, **kwargs)

@@ -1,0 +1,144 @@
+"""Vector envs over batched worlds: the same entries as the copies they replace, bit for bit
+(both schemes, auto-reset, early termination), Gymnasium's VectorEnv, SB3's VecEnv API and a
+MaskablePPO smoke run."""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+import pytest
+
+import ssa_marl
+from ssa_marl.tasker import CentralisedTasker
+from ssa_marl.vector import BatchedTaskers
+
+pytest.importorskip("stable_baselines3")
+
+from stable_baselines3.common.monitor import Monitor
+
+from ssa_marl.training import make_vec_env, vector_env
+
+TERMINATING = ("environment_encoding_study_corrected",
+               {"targets.count": 6, "horizon_steps": 25, "terminate_when_all_lost": True,
+                "custody_threshold_km2": 30.0})  # fmt: skip
+MASKING = ("action_masking_study_corrected", {"targets.count": 7, "horizon_steps": 9})
+
+
+def same_infos(a: dict, b: dict) -> None:
+    assert set(a) == set(b)
+    for key, value in a.items():
+        if key == "episode":
+            assert {k: v for k, v in value.items() if k != "t"} == {
+                k: v for k, v in b[key].items() if k != "t"
+            }
+        else:
+            assert np.array_equal(value, b[key]), key
+
+
+@pytest.mark.parametrize(
+    ("case", "kwargs"),
+    [
+        (TERMINATING, {"scheme": "centralised"}),
+        (TERMINATING, {"scheme": "decentralised", "agent_id": True}),
+        (MASKING, {"scheme": "decentralised", "critic": "state"}),
+        (MASKING, {"scheme": "centralised"}),
+    ],
+)
+def test_batched_copies_are_the_copies_bit_for_bit(case, kwargs):
+    name, overrides = case
+    envs = [make_vec_env(name, n_envs=4, seed=7, overrides=overrides, batched=b, **kwargs)
+            for b in (False, True)]  # fmt: skip
+    plain, batched = envs
+    assert plain.num_envs == batched.num_envs
+    assert plain.observation_space == batched.observation_space
+    assert np.array_equal(plain.reset(), batched.reset())
+    for a, b in zip(plain.reset_infos, batched.reset_infos, strict=True):
+        same_infos(a, b)
+    rng = np.random.default_rng(1)
+    episodes = 0
+    for _ in range(70):
+        masks = np.stack(plain.env_method("action_masks"))  # [entries, M * (N + 1) or N + 1]
+        assert np.array_equal(masks, np.stack(batched.env_method("action_masks")))
+        per_sensor = masks.reshape(plain.num_envs, -1, overrides["targets.count"] + 1)
+        actions = np.array(
+            [[rng.choice(np.flatnonzero(m)) if rng.random() < 0.9 else rng.integers(m.size)
+              for m in entry] for entry in per_sensor]
+        )  # fmt: skip
+        if kwargs["scheme"] == "decentralised":
+            actions = actions[:, 0]
+        out_p, out_b = plain.step(actions), batched.step(actions)
+        for x, y in zip(out_p[:3], out_b[:3], strict=True):
+            assert np.array_equal(x, y) and x.dtype == y.dtype
+        for a, b in zip(out_p[3], out_b[3], strict=True):
+            same_infos(a, b)
+        episodes += int(out_p[2].sum())
+    assert episodes >= 8  # several auto-resets, early terminations included
+    assert plain.get_attr("invalid_actions") == batched.get_attr("invalid_actions")
+    assert sum(batched.get_attr("invalid_actions")) > 0  # unmasked requests were counted
+
+
+def test_gymnasium_make_vec_gives_the_taskers():
+    name, overrides = TERMINATING
+    vec = gymnasium.make_vec("ssa_marl/CentralisedTasker-v0", num_envs=3,
+                             vectorization_mode="vector_entry_point", scenario=name,
+                             overrides=overrides)  # fmt: skip
+    taskers = [
+        CentralisedTasker(ssa_marl.parallel_env(name, overrides=overrides)) for _ in range(3)
+    ]
+    obs, infos = vec.reset(seed=5)
+    for i, t in enumerate(taskers):
+        o, _ = t.reset(seed=5 + i)
+        assert np.array_equal(obs[i], o)
+    rng, ends = np.random.default_rng(2), 0
+    for _ in range(60):
+        masks = vec.action_masks()
+        actions = np.array([[rng.choice(np.flatnonzero(m))] for m in masks])
+        obs, rewards, terminated, truncated, infos = vec.step(actions)
+        for i, t in enumerate(taskers):
+            o, r, te, tr, _ = t.step(actions[i])
+            assert (r, te, tr) == (rewards[i], terminated[i], truncated[i])
+            if te or tr:
+                ends += 1
+                assert np.array_equal(infos["final_obs"][i], o) and infos["_final_obs"][i]
+                o, _ = t.reset()
+            assert np.array_equal(obs[i], o)
+    assert ends >= 6
+    assert vec.single_action_space == taskers[0].action_space
+
+
+def test_the_vec_env_api_and_errors():
+    vec = vector_env(*MASKING[:1], 3, scheme="centralised", seed=4, overrides=MASKING[1])
+    assert vec.seed(10) == [10, 11, 12]
+    vec.reset()
+    assert len(vec.env_method("action_masks")) == 3 and vec.has_attr("action_masks")
+    assert vec.env_is_wrapped(Monitor) == [True] * 3
+    assert vec.get_attr("scenario")[0].num_targets == 7
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        vec.get_attr("nope")
+    engine = BatchedTaskers(MASKING[0], 2, {**MASKING[1], "masks.on_invalid_action": "raise"})
+    engine.reset([0, 1])
+    bad = np.array([[0, 0, 0], [0, 0, 0]])
+    bad[1, 2] = int(np.flatnonzero(~engine.masks[1, :, 2])[0])
+    with pytest.raises(ValueError, match=r"copy 1: sensor_2: action \d+ is masked"):
+        engine.step(bad)
+    with pytest.raises(ValueError, match=r"actions must be in 0\.\.7"):
+        engine.step(np.full((2, 3), 8))
+    with pytest.raises(ValueError, match=r"integers of shape \(2, 3\)"):
+        engine.step(np.zeros((3, 3), int))
+    with pytest.raises(ValueError, match="subprocess does not apply"):
+        make_vec_env(MASKING[0], scheme="centralised", batched=True, subprocess=True)
+
+
+@pytest.mark.parametrize("scheme", ["centralised", "decentralised"])
+def test_maskable_ppo_learns_on_the_batched_env(scheme):
+    torch = pytest.importorskip("torch")
+    from sb3_contrib import MaskablePPO
+
+    torch.set_num_threads(1)
+    vec = vector_env(MASKING[0], 8, scheme=scheme, overrides=MASKING[1])
+    model = MaskablePPO("MlpPolicy", vec, n_steps=16, batch_size=32, n_epochs=1, seed=0,
+                        device="cpu")  # fmt: skip
+    model.learn(total_timesteps=256)
+    assert model.num_timesteps >= 256
+    assert sum(vec.get_attr("invalid_actions") if scheme == "centralised"
+               else vec.copies.get_attr("invalid_actions")) == 0  # fmt: skip
