@@ -12,7 +12,7 @@ $(BIN)/python:
 # torch is installed first and pinned so pip takes the CPU wheel instead of a CUDA build.
 $(VENV)/.installed-dev: $(BIN)/python pyproject.toml
 	$(BIN)/pip install torch==2.13.0
-	$(BIN)/pip install -e '.[train,plot,dev,ray]'
+	$(BIN)/pip install -e '.[train,plot,dev,ray,fast]'
 	touch $@
 
 $(VENV)/.installed-demo: $(BIN)/python pyproject.toml

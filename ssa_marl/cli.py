@@ -122,6 +122,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             progress=not args.quiet,
             backend=args.backend,
             address=args.address,
+            batch=args.batch,
         )
     except EpisodeError as exc:
         print(
@@ -272,6 +273,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             preset=args.preset,
             agent_id=args.agent_id,
             subprocess=args.subprocess,
+            batched=args.batched,
             checkpoint_every=args.checkpoint_every,
             threads=args.threads,
             net=args.net,
@@ -395,6 +397,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--workers", type=_positive_int, default=2, help="processes (local) or Ray CPUs (2)"
     )
     _backend_arguments(cmp_)
+    cmp_.add_argument(
+        "--batch",
+        type=_positive_int,
+        default=1,
+        metavar="E",
+        help="episodes of a policy stepped at once in one batched world (same results)",
+    )
     cmp_.add_argument("--out", required=True, metavar="DIR", help="output directory")
     cmp_.add_argument("--quiet", action="store_true", help="no progress bar")
     cmp_.set_defaults(func=cmd_compare)
@@ -480,6 +489,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="environment steps of the teacher's demonstrations (20000)")  # fmt: skip
     tr.add_argument("--pretrain-epochs", type=_positive_int, default=10, metavar="E")
     tr.add_argument("--subprocess", action="store_true", help="copies in worker processes")
+    tr.add_argument(
+        "--batched", action="store_true", help="copies in one batched world (same results)"
+    )
     tr.add_argument("--checkpoint-every", type=_positive_int, metavar="K", help="environment steps")
     tr.add_argument("--threads", type=_positive_int, default=1, help="torch threads (1)")
     tr.add_argument("--resume", action="store_true", help="continue DIR's last checkpoint")

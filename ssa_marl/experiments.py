@@ -111,6 +111,58 @@ def run_episode(
     return recorder.metrics(), recorder.timeseries()
 
 
+def run_episodes(
+    scenario: Scenario, policy: str, scheme: str, seeds: Sequence[int]
+) -> list[tuple[dict[str, Any], dict[str, np.ndarray]]]:
+    """:func:`run_episode` of every seed at once, the worlds stepped as one batch
+    (:class:`~ssa_marl.vector.BatchedTaskers`): the same policy calls with the same
+    observations, masks and infos, so the same results, episode by episode (tested)."""
+    from ssa_marl.vector import BatchedTaskers
+
+    if scheme not in SCHEMES:
+        raise ExperimentError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
+    engine = BatchedTaskers(scenario, len(seeds), autoreset=False)
+    engine.reset(list(seeds))
+    m_count = engine.num_sensors
+    instances = []
+    for seed in seeds:
+        sequence = policy_seed(seed, policy, scheme)
+        if scheme == "decentralised":
+            own = [make_policy(policy) for _ in range(m_count)]
+            for instance, child in zip(own, sequence.spawn(m_count), strict=True):
+                instance.reset(child)
+        else:
+            own = make_policy(policy)
+            own.reset(sequence)
+        instances.append(own)
+    first = instances[0][0] if scheme == "decentralised" else instances[0]
+    check_policy(first, policy, scenario, scheme)
+    recorders = [EpisodeRecorder(scenario.custody_threshold_km2 is not None) for _ in seeds]
+    for i, recorder in enumerate(recorders):
+        recorder.start(engine.world(i))
+    result = None
+    agents = [f"sensor_{m}" for m in range(m_count)]
+    while engine.running.any():
+        live = np.flatnonzero(engine.running)
+        masks = engine.masks.copy()  # [E, N + 1, M] the masks acted under
+        actions = np.zeros((len(seeds), m_count), dtype=np.int64)
+        for i in live:
+            infos = engine.agent_infos(i, result)
+            if scheme == "decentralised":
+                for m, agent in enumerate(agents):
+                    obs = engine.agent_observations[i, m]
+                    actions[i, m] = int(instances[i][m].act(obs, masks[i, :, m], infos[agent]))
+            else:
+                tinfo = engine.tasker_info(i, infos)
+                actions[i] = np.asarray(instances[i].act_joint(engine.states[i], masks[i].T,
+                                                               tinfo))  # fmt: skip
+        result = engine.step(actions)
+        for i in live:
+            recorders[i].record(masks[i], engine.events(i), result.invalid[i], engine.world(i),
+                                float(result.team_rewards[i]))  # fmt: skip
+    return [(r.metrics(), r.timeseries()) for r in recorders]
+
+
 # -- the comparison -------------------------------------------------------------------------
 
 
@@ -153,6 +205,42 @@ def _episode_job(scenario_dict: dict, job: Job) -> tuple[Job, dict, dict]:
     return job, metrics, series
 
 
+def _batch_job(scenario_dict: dict, jobs: list[Job]) -> list[tuple[Job, dict, dict]]:
+    """Episodes of one policy and scheme as one batch (:func:`run_episodes`)."""
+    t0 = time.perf_counter()
+    scenario = load_scenario(scenario_dict)
+    first = jobs[0]
+    try:
+        results = run_episodes(scenario, first.policy, first.scheme, [j.seed for j in jobs])
+    except Exception as exc:
+        raise EpisodeError(
+            f"policy {first.policy!r} ({first.scheme}) failed in the batch of episodes "
+            f"{jobs[0].episode}..{jobs[-1].episode}: {type(exc).__name__}: {exc}"
+        ) from exc
+    per_episode = (time.perf_counter() - t0) / len(jobs)
+    out = []
+    for job, (metrics, series) in zip(jobs, results, strict=True):
+        metrics["wall_time_s"] = per_episode
+        out.append((job, metrics, series))
+    return out
+
+
+def _batches(jobs: list[Job], size: int) -> list[list[Job]]:
+    """``jobs`` in runs of at most ``size`` of one policy and scheme (in order)."""
+    out: list[list[Job]] = []
+    for job in jobs:
+        if (
+            out
+            and len(out[-1]) < size
+            and out[-1][0].policy == job.policy
+            and (out[-1][0].scheme == job.scheme)
+        ):
+            out[-1].append(job)
+        else:
+            out.append([job])
+    return out
+
+
 def _write(writer: rundir.EpisodeWriter, job: Job, metrics: dict, series: dict) -> None:
     writer.write(job.policy, job.scheme, job.episode, job.seed, metrics, series)
 
@@ -169,19 +257,22 @@ def compare(
     progress: bool = True,
     backend: str = "local",
     address: str | None = None,
+    batch: int = 1,
 ) -> dict[str, Any]:
     """Run the comparison into ``out_dir`` (resuming), then write the report. ``backend``:
     ``local`` (``workers`` processes) or ``ray`` (episodes as Ray tasks on a local instance of
     ``workers`` CPUs, or on the cluster at ``address``; :mod:`ssa_marl.distributed`). The
     episodes and their rows are the same whatever the backend and the number of workers.
+    ``batch > 1`` plays up to that many episodes of a policy at once in one batched world
+    (:func:`run_episodes`): the same rows again, fewer numpy calls.
 
     Returns ``{"report": path, "ran": n, "skipped_finished": n, "unsupported": [...]}``.
     """
     for s in schemes:
         if s not in SCHEMES:
             raise ExperimentError(f"scheme must be one of {SCHEMES}, got {s!r}")
-    if episodes < 1 or workers < 1:
-        raise ExperimentError("--episodes and --workers must be >= 1")
+    if episodes < 1 or workers < 1 or batch < 1:
+        raise ExperimentError("--episodes, --workers and --batch must be >= 1")
     try:
         check_backend(backend, address)
     except BackendError as exc:
@@ -208,16 +299,14 @@ def compare(
     bar = progress_bar(len(jobs), len(jobs) - len(todo), progress)
     try:
         with rundir.EpisodeWriter(out) as writer:
-            results = run_jobs(
-                _episode_job,
-                [(scenario_dict, job) for job in todo],
-                backend=backend,
-                workers=workers,
-                address=address,
-            )
-            for result in results:
-                _write(writer, *result)
-                bar.update(1)
+            if batch == 1:
+                fn, units = _episode_job, [(scenario_dict, job) for job in todo]
+            else:
+                fn, units = _batch_job, [(scenario_dict, chunk) for chunk in _batches(todo, batch)]
+            for result in run_jobs(fn, units, backend=backend, workers=workers, address=address):
+                for done in result if batch > 1 else [result]:
+                    _write(writer, *done)
+                    bar.update(1)
     finally:
         bar.close()
     from ssa_marl.report import write_report

@@ -24,6 +24,7 @@ schemes in :mod:`ssa_marl.training.batched` (``ssa_marl.vector_env``).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -38,7 +39,7 @@ from ssa_marl.features import ObservationBuilder
 from ssa_marl.masks import action_masks, masked_reason
 from ssa_marl.rewards import StepOutcome, batch_rewards
 from ssa_marl.scenario import Scenario, load_scenario
-from ssa_marl.world import initial_world
+from ssa_marl.world import StepEvents, WorldState, initial_world
 
 EPISODE_KEYS = ("mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction")
 """Catalogue statistics reported for every copy after every step (as the env's infos)."""
@@ -71,6 +72,8 @@ class BatchedTaskers:
         scenario: str | Scenario | Mapping = DEFAULT_SCENARIO,
         num_envs: int = 1,
         overrides: Mapping[str, Any] | None = None,
+        *,
+        autoreset: bool = True,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
@@ -87,6 +90,11 @@ class BatchedTaskers:
         self.masks = np.zeros((e, n + 1, m), bool)
         self.statistics = np.zeros((e, len(EPISODE_KEYS)))
         self.invalid_actions = np.zeros(e, np.int64)
+        self.autoreset = autoreset
+        self.running = np.zeros(e, bool)  # copies in an episode (all, with autoreset)
+        self.last_events: list[tuple[StepEvents, np.ndarray]] = []  # (batch events, copies)
+        self.last_components = np.zeros((e, 0))  # [E, K] raw network value per component
+        self._final: dict[int, WorldState] = {}  # last worlds of copies ended without autoreset
 
     # -- episodes ------------------------------------------------------------------------
 
@@ -100,6 +108,8 @@ class BatchedTaskers:
             if seed is not None or self.rngs[i] is None:
                 self.rngs[i] = seeding.np_random(seed)[0]
         self.batches = []
+        self._final = {}
+        self.running[:] = True
         self._start(np.arange(self.num_envs))
 
     def _start(self, copies: np.ndarray) -> None:
@@ -132,6 +142,58 @@ class BatchedTaskers:
         self.statistics[copies] = np.stack(
             [trace.mean(axis=1), np.median(trace, axis=1), custody.mean(axis=1)], axis=1
         )
+
+    def world(self, i: int) -> WorldState:
+        """Copy ``i``'s world now (a single world: a copy of its part of the batch); for a
+        copy that ended without autoreset, its last world."""
+        if i in self._final:
+            return self._final[i]
+        batch, copies = next((b, c) for b, c in self.batches if i in c)
+        return batch.episode(int(np.flatnonzero(copies == i)[0]))
+
+    def agent_infos(self, i: int, result: StepResult | None = None) -> dict[str, dict]:
+        """Copy ``i``'s infos, agent by agent, as the parallel env's after ``reset`` (no
+        ``result``) or after the step that gave ``result``."""
+        from ssa_marl.view import CatalogueView
+
+        sc, world = self.scenario, self.world(i)
+        stats = self.statistics[i] if result is None else result.statistics[i]
+        shared = {"step": world.step, "time_s": world.time_s,
+                  **{key: float(stats[k]) for k, key in enumerate(EPISODE_KEYS)},
+                  "view": CatalogueView.from_world(world)}  # fmt: skip
+        masks = self.masks[i].T.astype(np.int8)  # [M, N + 1]
+        infos = {}
+        for m in range(self.num_sensors):
+            info = {"action_mask": masks[m], "site": sc.site_names[m], "sensor": m, **shared}
+            if result is not None:
+                events = self.events(i)
+                names = [c.name for c in sc.reward.components]
+                values = map(float, self.last_components[i])
+                info.update(
+                    action=int(events.assignment[m]),
+                    invalid_action=bool(result.invalid[i, m]),
+                    failed_observation=bool(events.failed[m]),
+                    duplicate_tasking=bool(events.duplicate[m]),
+                    reward_components=dict(zip(names, values, strict=True)),
+                    team_reward=float(result.team_rewards[i]),
+                )
+                info["TimeLimit.truncated"] = bool(result.truncated[i])
+            infos[f"sensor_{m}"] = info
+        return infos
+
+    def events(self, i: int) -> StepEvents:
+        """Copy ``i``'s events of the last step, as a single world's."""
+        events, copies = next((ev, c) for ev, c in self.last_events if i in c)
+        return episode_events(events, int(np.flatnonzero(copies == i)[0]), self.num_targets)
+
+    def tasker_info(self, i: int, infos: dict[str, dict]) -> dict[str, Any]:
+        """Copy ``i``'s info as the centralised tasker's, from its :meth:`agent_infos`."""
+        from ssa_marl.tasker import SHARED_INFO_KEYS
+
+        first = infos["sensor_0"]
+        return {"action_mask": self.flat_masks()[i], "agents": infos,
+                "agent_observations": self.agent_observations[i].copy(),
+                **{key: first[key] for key in SHARED_INFO_KEYS if key in first}}  # fmt: skip
 
     def flat_masks(self) -> np.ndarray:
         """``[E, M * (N + 1)]`` the tasker's flat masks (sensor 0's actions first)."""
@@ -168,17 +230,23 @@ class BatchedTaskers:
             raise ValueError(f"actions must be integers of shape {shape}, got {requested.shape}")
         if requested.min() < 0 or requested.max() > self.num_targets:
             raise ValueError(f"actions must be in 0..{self.num_targets} (0 = null)")
-        executed, invalid = self._executed(requested.astype(np.int64))
+        requested = np.where(self.running[:, None], requested, 0).astype(np.int64)
+        executed, invalid = self._executed(requested)
         self.invalid_actions += invalid.sum(axis=1)
         e, m = shape
         team, agents = np.zeros(e), np.zeros((e, m))
         terminated, truncated = np.zeros(e, bool), np.zeros(e, bool)
         running, ended = [], []
+        self.last_events = []
+        names = [c.name for c in self.scenario.reward.components]
+        self.last_components = np.zeros((e, len(names)))
         for batch, copies in self.batches:
             rngs = [self.rngs[i] for i in copies]
             new, events = transition_batch(batch, executed[copies], rngs)
+            self.last_events.append((events, copies))
             outcome = StepOutcome(new.state, events, executed[copies], invalid[copies])
-            agents[copies], team[copies], _ = batch_rewards(self.scenario.reward, outcome)
+            agents[copies], team[copies], values = batch_rewards(self.scenario.reward, outcome)
+            self.last_components[copies] = np.stack([values[k] for k in names], axis=1)
             if self.scenario.terminate_when_all_lost:
                 lost = ~new.state.custody.reshape(new.episodes, -1).any(axis=1)
             else:
@@ -187,6 +255,8 @@ class BatchedTaskers:
             truncated[copies] = new.done & ~lost
             self._observe(new, copies)
             done = lost | new.done
+            if not self.autoreset:
+                self._final.update({int(copies[j]): new.episode(j) for j in np.flatnonzero(done)})
             if done.all():
                 ended.append(copies)
             elif done.any():
@@ -198,11 +268,29 @@ class BatchedTaskers:
                             self.agent_observations.copy(), self.statistics.copy(),
                             invalid)  # fmt: skip
         self.batches = running
-        if ended:
+        if ended and self.autoreset:
             self._start(np.concatenate(ended))
+        elif ended:
+            self.running[np.concatenate(ended)] = False
         else:
             self._merge()
         return result
+
+
+def episode_events(events: StepEvents, e: int, num_targets: int) -> StepEvents:
+    """Episode ``e``'s part of a batch's events, shaped as a single world's."""
+    rows = slice(e * num_targets, (e + 1) * num_targets)
+    per_target = ("measured", "est_visibility", "true_visibility", "prior_covariance",
+                  "posterior_covariance", "information_gain_nats")  # fmt: skip
+    return dataclasses.replace(
+        events,
+        assignment=events.assignment[e],
+        active=events.active[e],
+        failed=events.failed[e],
+        duplicate=events.duplicate[e],
+        degenerate_propagations=int(events.degenerate_propagations[e]),
+        **{name: getattr(events, name)[rows] for name in per_target},
+    )
 
 
 class TaskerVectorEnv(gymnasium.vector.VectorEnv):

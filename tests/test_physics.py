@@ -330,3 +330,35 @@ def test_propagators_flag_degenerate_states_and_keep_batch_shape():
     batch = random_elliptic_states(np.random.default_rng(5), 6).reshape(2, 3, 6)
     assert j2(batch, 50.0)[0].shape == (2, 3, 6)
     np.testing.assert_array_equal(j2(batch, 0.0)[0], batch)
+
+
+def test_the_compiled_kepler_kernel_agrees_with_numpy_to_1e_12():
+    pytest.importorskip("numba")
+    from ssa_marl.physics import kepler
+
+    rng = np.random.default_rng(3)
+    radius = rng.uniform(6500.0, 45000.0, 4000)
+    direction = rng.normal(size=(4000, 3))
+    position = direction / np.linalg.norm(direction, axis=1, keepdims=True) * radius[:, None]
+    speed = np.sqrt(MU / radius) * rng.uniform(0.2, 1.6, 4000)  # up to hyperbolic
+    velocity = rng.normal(size=(4000, 3))
+    velocity *= (speed / np.linalg.norm(velocity, axis=1))[:, None]
+    states = np.concatenate([position, velocity], axis=1)
+    states[:5, :3] = 0.0  # at the origin: degenerate
+    states[5:10, 3:] *= 1e4  # far hyperbolic: degenerate on long steps
+    results = {}
+    for name in ("numpy", "numba"):
+        previous = kepler.set_kernel(name)
+        try:
+            results[name] = [
+                kepler.propagate_counted(states, dt) for dt in (100.0, -3000.0, 86400.0)
+            ]
+        finally:
+            kepler.set_kernel(previous)
+    for (a, flags_a), (b, flags_b) in zip(results["numpy"], results["numba"], strict=True):
+        assert np.array_equal(flags_a, flags_b) and flags_a[:5].all() and flags_a.mean() < 0.1
+        scale = np.linalg.norm(a[:, :3], axis=1)[:, None], np.linalg.norm(a[:, 3:], axis=1)[:, None]
+        assert (np.abs(a[:, :3] - b[:, :3]) <= 1e-12 * scale[0]).all()
+        assert (np.abs(a[:, 3:] - b[:, 3:]) <= 1e-12 * scale[1]).all()
+    with pytest.raises(ValueError, match="kernel must be one of numpy, numba"):
+        kepler.set_kernel("fortran")

@@ -19,7 +19,7 @@ from stable_baselines3.common.monitor import Monitor
 from ssa_marl.training import make_vec_env, vector_env
 
 TERMINATING = ("environment_encoding_study_corrected",
-               {"targets.count": 6, "horizon_steps": 25, "terminate_when_all_lost": True,
+               {"targets.count": 6, "horizon_steps": 35, "terminate_when_all_lost": True,
                 "custody_threshold_km2": 30.0})  # fmt: skip
 MASKING = ("action_masking_study_corrected", {"targets.count": 7, "horizon_steps": 9})
 
@@ -102,7 +102,7 @@ def test_gymnasium_make_vec_gives_the_taskers():
                 assert np.array_equal(infos["final_obs"][i], o) and infos["_final_obs"][i]
                 o, _ = t.reset()
             assert np.array_equal(obs[i], o)
-    assert ends >= 6
+    assert ends >= 4
     assert vec.single_action_space == taskers[0].action_space
 
 
@@ -142,3 +142,52 @@ def test_maskable_ppo_learns_on_the_batched_env(scheme):
     assert model.num_timesteps >= 256
     assert sum(vec.get_attr("invalid_actions") if scheme == "centralised"
                else vec.copies.get_attr("invalid_actions")) == 0  # fmt: skip
+
+
+def test_training_on_the_batched_env_is_training_on_the_copies(tmp_path):
+    torch = pytest.importorskip("torch")
+    from ssa_marl.cli import main
+    from ssa_marl.training.train import PROGRESS_FILE
+
+    torch.set_num_threads(1)
+    args = ["train", MASKING[0], "--scheme", "decentralised", "--timesteps", "96", "--n-envs",
+            "4", "--hyper", "rollout_steps=48", "--hyper", "batch_size=24", "--hyper",
+            "n_epochs=1", "--set", "targets.count=7", "--set", "horizon_steps=9",
+            "--quiet"]  # fmt: skip
+    assert main([*args, "--out", str(tmp_path / "plain")]) == 0
+    assert main([*args, "--batched", "--out", str(tmp_path / "batched")]) == 0
+    from policies.sb3 import TrainedRun, load_model
+
+    models = [load_model(TrainedRun.from_path(tmp_path / k)) for k in ("plain", "batched")]
+    for a, b in zip(models[0].policy.parameters(), models[1].policy.parameters(), strict=True):
+        assert torch.equal(a, b)  # the same rollouts, so the same updates
+    rows = [
+        (tmp_path / k / PROGRESS_FILE).read_text().splitlines()[1] for k in ("plain", "batched")
+    ]
+    returns = [row.split(",")[1] for row in rows]
+    assert returns[0] == returns[1]
+    assert main([*args, "--batched", "--subprocess", "--out", str(tmp_path / "x")]) == 2
+
+
+def test_compare_in_batches_writes_the_same_rows(tmp_path):
+    import json
+
+    from ssa_marl.experiments import compare
+    from ssa_marl.scenario import load_scenario
+
+    name, overrides = TERMINATING
+    scenario = load_scenario(name, overrides)
+    policies = ["random", "greedy", "coordinated_greedy", "forecast_greedy"]
+    rows = {}
+    for batch in (1, 3):
+        out = tmp_path / f"b{batch}"
+        compare(scenario, policies, ["decentralised", "centralised"], 5, 9, out, batch=batch,
+                progress=False)  # fmt: skip
+        table = {}
+        for line in (out / "episodes.jsonl").read_text().splitlines():
+            row = json.loads(line)
+            row.pop("wall_time_s")
+            table[(row["policy"], row["scheme"], row["episode"])] = row
+        rows[batch] = table
+    assert len(rows[1]) == 35 and rows[1] == rows[3]
+    assert min(r["steps"] for r in rows[1].values()) < 35  # early terminations were batched too

@@ -19,6 +19,8 @@ line ``r + v dt`` (what two-body motion tends to far from the attractor) and rep
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from ssa_marl.physics.constants import EARTH_MU_KM3_S2
@@ -32,6 +34,28 @@ _Z_FLOOR = -4.0e4  # sqrt(-z) <= 200: cosh stays finite; a larger |z| means a de
 # Taylor coefficients of C(z) = sum (-z)^k / (2k+2)!  and  S(z) = sum (-z)^k / (2k+3)!
 _C_SERIES = np.array([(-1.0) ** k / np.prod(np.arange(1.0, 2 * k + 3)) for k in range(12)])
 _S_SERIES = np.array([(-1.0) ** k / np.prod(np.arange(1.0, 2 * k + 4)) for k in range(12)])
+
+
+KERNELS = ("numpy", "numba")
+_KERNEL = [os.environ.get("SSA_MARL_KERNEL", "numpy")]
+
+
+def set_kernel(name: str) -> str:
+    """Choose how :func:`propagate_counted` solves Kepler's equation: ``"numpy"`` (the default,
+    vectorised; the reference results) or ``"numba"`` (one compiled loop, the ``fast`` extra;
+    equal to 1e-12 relative, several times faster). Also the environment variable
+    ``SSA_MARL_KERNEL``, read at import (so worker processes inherit it). Returns the previous
+    kernel."""
+    if name not in KERNELS:
+        raise ValueError(f"kernel must be one of {', '.join(KERNELS)}, got {name!r}")
+    if name == "numba":
+        try:
+            import ssa_marl.physics.kepler_kernel  # noqa: F401
+        except ImportError:
+            raise ImportError("the numba kernel needs numba: pip install -e '.[fast]'") from None
+    previous, _KERNEL[0] = _KERNEL[0], name
+    os.environ["SSA_MARL_KERNEL"] = name
+    return previous
 
 
 def _horner(coeffs: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -84,6 +108,11 @@ def propagate_counted(
     if dt == 0.0 or flat.shape[0] == 0:
         return states.copy(), np.zeros(batch_shape, dtype=bool)
 
+    if _KERNEL[0] == "numba":
+        from ssa_marl.physics.kepler_kernel import propagate_compiled
+
+        out, degenerate = propagate_compiled(flat, dt, float(mu_km3_s2))
+        return out.reshape(states.shape), degenerate.reshape(batch_shape)
     sqrt_mu = np.sqrt(mu_km3_s2)
     r0 = np.sqrt(np.einsum("ij,ij->i", r0v, r0v))
     v0sq = np.einsum("ij,ij->i", v0v, v0v)

@@ -172,6 +172,7 @@ class TrainConfig:
     preset: str | None = None
     agent_id: bool = False  # decentralised: one-hot sensor id after each observation
     subprocess: bool = False  # step the copies in worker processes
+    batched: bool = False  # step the copies in one batched world (ssa_marl.training.batched)
     checkpoint_every: int | None = None  # environment steps; None: 10 checkpoints per run
     threads: int = 1  # torch threads
     net: str = "mlp"  # the policy network (NETWORKS)
@@ -203,6 +204,8 @@ class TrainConfig:
         for name in ("timesteps", "n_envs", "threads"):
             if getattr(self, name) < 1:
                 raise TrainingError(f"--{name.replace('_', '-')} must be >= 1")
+        if self.batched and self.subprocess:
+            raise TrainingError("--batched steps every copy in this process: drop --subprocess")
         if self.checkpoint_every is not None and self.checkpoint_every < 1:
             raise TrainingError("--checkpoint-every must be >= 1")
         if self.algo in RECURRENT and (self.net != "mlp" or self.critic != "local"):

@@ -346,6 +346,7 @@ def train(
         agent_id=config.agent_id,
         subprocess=config.subprocess,
         critic=config.critic,
+        batched=config.batched,
     )
     if checkpoint is not None:
         model = algorithm_class(config.algo).load(checkpoint, env=vec, device="cpu")
