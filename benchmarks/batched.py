@@ -4,12 +4,13 @@ MaskablePPO training throughput and a slice of the Chapter 6 grid.
 Run: ``.venv/bin/python benchmarks/batched.py [--quick]`` (needs the train extra; the numba
 rows need the fast extra). One thread, one core. Prints the tables of ``docs/performance.md``:
 
-* environment steps per second of the centralised tasker (the single env, random allowed
-  actions) and of :class:`~ssa_marl.vector.BatchedTaskers` with ``E`` copies, for the corrected
+* environment steps per second over whole episodes of the centralised tasker (the single env,
+  random allowed actions) and of :class:`~ssa_marl.vector.BatchedTaskers` with ``E`` copies
+  (one episode each, 4 for E = 1), for the corrected
   encoding study at N in {5, 10, 20, 40} (M = 1) and the corrected masking study at N = 100
   (M = 3), with the numpy and the numba Kepler kernel, as ratios to the single env of the same
-  kernel. Both step the world, build every observation, mask and reward, and reset at the end
-  of each episode (so the batched figures include the episodes' start-up);
+  kernel. Both step the world, build every observation, mask and reward and start every
+  episode (forecasts included);
 * the single env's step time at N = 100, M = 3;
 * MaskablePPO (our default hyper-parameters, centralised, the encoding study at N = 10):
   environment steps per second of ``model.learn`` on ``make_vec_env(n_envs=8)`` (today's
@@ -44,34 +45,38 @@ def _actions(masks: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return scores.argmax(axis=1)
 
 
-def single_rate(name: str, n: int, steps: int) -> float:
+def single_rate(name: str, n: int, episodes: int) -> float:
+    """Whole episodes of one tasker, resets included."""
     tasker = ssa_marl.CentralisedTasker(
         ssa_marl.parallel_env(name, overrides={"targets.count": n}, catalogue_view=False)
     )
-    tasker.reset(seed=0)
     rng = np.random.default_rng(0)
     m = tasker.parallel_env.num_sensors
+    steps = 0
     t0 = time.perf_counter()
-    for _ in range(steps):
-        masks = tasker.action_masks().reshape(1, m, -1).transpose(0, 2, 1)
-        _, _, terminated, truncated, _ = tasker.step(_actions(masks, rng)[0])
-        if terminated or truncated:
-            tasker.reset()
+    for k in range(episodes):
+        tasker.reset(seed=k)
+        done = False
+        while not done:
+            masks = tasker.action_masks().reshape(1, m, -1).transpose(0, 2, 1)
+            _, _, terminated, truncated, _ = tasker.step(_actions(masks, rng)[0])
+            done, steps = terminated or truncated, steps + 1
     return steps / (time.perf_counter() - t0)
 
 
-def batched_rate(name: str, n: int, copies: int, steps: int) -> float:
+def batched_rate(name: str, n: int, copies: int, episodes: int) -> float:
+    """``episodes`` whole episodes of every copy (one horizon each), resets included."""
     engine = BatchedTaskers(name, copies, {"targets.count": n})
-    engine.reset(list(range(copies)))
     rng = np.random.default_rng(0)
-    rounds = max(1, steps // copies)
+    rounds = episodes * engine.scenario.horizon_steps
     t0 = time.perf_counter()
+    engine.reset(list(range(copies)))
     for _ in range(rounds):
         engine.step(_actions(engine.masks, rng))
     return rounds * copies / (time.perf_counter() - t0)
 
 
-def env_table(steps: int, sizes: tuple[int, ...]) -> None:
+def env_table(sizes: tuple[int, ...]) -> None:
     kernels = ["numpy"] + (["numba"] if _has_numba() else [])
     header = "| scenario | N | M | kernel | single env | " + " | ".join(f"E = {e}" for e in sizes)
     print(header + " |")
@@ -80,10 +85,10 @@ def env_table(steps: int, sizes: tuple[int, ...]) -> None:
         kepler.set_kernel(kernel)
         for name, n in CASES:
             m = 3 if "masking" in name else 1
-            single = single_rate(name, n, steps // 4)
+            single = single_rate(name, n, 8)
             cells = []
             for copies in sizes:
-                rate = batched_rate(name, n, copies, steps)
+                rate = batched_rate(name, n, copies, 1 if copies >= 8 else 4)
                 cells.append(f"{rate:,.0f} ({rate / single:.1f}x)")
             short = "masking" if "masking" in name else "encoding"
             print(f"| {short} | {n} | {m} | {kernel} | {single:,.0f} | " + " | ".join(cells) + " |")
@@ -135,8 +140,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer steps (a smoke run)")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    steps = 2048 if args.quick else 16384
-    env_table(steps, (1, 8, 64) if args.quick else (1, 8, 64, 256))
+    env_table((1, 8, 64) if args.quick else (1, 8, 64, 256))
     learn = 2048 if args.quick else 16384
     today = training_rate(False, 8, learn)
     batched = training_rate(True, 64, learn)

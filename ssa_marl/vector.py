@@ -33,13 +33,13 @@ import gymnasium
 import numpy as np
 from gymnasium.utils import seeding
 
-from ssa_marl.batch import WorldBatch, stack, transition_batch
+from ssa_marl.batch import WorldBatch, initial_batch, stack, transition_batch
 from ssa_marl.environment import DEFAULT_SCENARIO
 from ssa_marl.features import ObservationBuilder
 from ssa_marl.masks import action_masks, masked_reason
 from ssa_marl.rewards import StepOutcome, batch_rewards
 from ssa_marl.scenario import Scenario, load_scenario
-from ssa_marl.world import StepEvents, WorldState, initial_world
+from ssa_marl.world import StepEvents, WorldState
 
 EPISODE_KEYS = ("mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction")
 """Catalogue statistics reported for every copy after every step (as the env's infos)."""
@@ -114,7 +114,7 @@ class BatchedTaskers:
 
     def _start(self, copies: np.ndarray) -> None:
         """New episodes for ``copies`` (one batch at step 0, merged with any batch there)."""
-        batch = stack([initial_world(self.scenario, self.rngs[i]) for i in copies])
+        batch = initial_batch(self.scenario, [self.rngs[i] for i in copies])
         self._observe(batch, copies)
         self.batches.append((batch, copies))
         self._merge()

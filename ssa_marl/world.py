@@ -261,16 +261,28 @@ def sticky_custody(scenario: Scenario) -> bool:
 
 def initial_world(scenario: Scenario, rng: np.random.Generator) -> WorldState:
     """Sample initial conditions from ``scenario`` with ``rng`` and build the step-0 state."""
+    return initial_worlds(scenario, [rng])
+
+
+def initial_worlds(scenario: Scenario, rngs: Sequence[np.random.Generator]) -> WorldState:
+    """The step-0 states of ``len(rngs)`` episodes, stacked as :mod:`ssa_marl.batch` does
+    (episode ``e`` sampled with ``rngs[e]``); filter, visibility and forecasts computed once
+    for all. One generator: :func:`initial_world`; several: a batch's state, whose
+    ``failed_observations`` and ``duplicate_taskings`` are ``[E]`` arrays."""
     config = WorldConfig.from_scenario(scenario)
-    ic = sample_initial_conditions(scenario, rng)
+    ics = [sample_initial_conditions(scenario, rng) for rng in rngs]
     if scenario.truth.propagator == "sgp4":
         times = np.arange(config.horizon_steps + 1) * config.dt_s
-        table, errors = ephemeris(list(ic.catalogue), epoch_julian_date(scenario), times)
-        check_propagated(ic.catalogue, errors, scenario.targets.tle_file)
-        config = dataclasses.replace(config, truth_ephemeris=table)
+        tables = []
+        for ic in ics:
+            table, errors = ephemeris(list(ic.catalogue), epoch_julian_date(scenario), times)
+            check_propagated(ic.catalogue, errors, scenario.targets.tle_file)
+            tables.append(table)
+        config = dataclasses.replace(config, truth_ephemeris=np.concatenate(tables))
+    truth = np.concatenate([ic.true_states for ic in ics])
     bank = UKFBank(
-        ic.estimates,
-        ic.covariances,
+        np.concatenate([ic.estimates for ic in ics]),
+        np.concatenate([ic.covariances for ic in ics]),
         config.Q,
         alpha=config.alpha,
         beta=config.beta,
@@ -278,17 +290,18 @@ def initial_world(scenario: Scenario, rng: np.random.Generator) -> WorldState:
         square_root=config.square_root,
         dynamics=config.filter_dynamics,
     )
-    count = ic.true_states.shape[0]
+    count = truth.shape[0]
     est_vis = config.visibility(bank.x[:, :3], 0.0)
     windows, time_to = config.forecast(bank.x, 0)
+    zero: int | np.ndarray = 0 if len(rngs) == 1 else np.zeros(len(rngs), dtype=np.int64)
     return WorldState(
         config=config,
         step=0,
         time_s=0.0,
-        truth=ic.true_states.copy(),
+        truth=truth,
         bank=bank,
         est_visibility=est_vis,
-        true_visibility=config.visibility(ic.true_states[:, :3], 0.0),
+        true_visibility=config.visibility(truth[:, :3], 0.0),
         prev_est_visibility=est_vis,
         prev_covariance_diag=np.diagonal(bank.P, axis1=1, axis2=2).copy(),
         custody=_custody(config, bank.P, np.ones(count, dtype=bool)),
@@ -296,8 +309,8 @@ def initial_world(scenario: Scenario, rng: np.random.Generator) -> WorldState:
         windows_remaining=windows,
         time_to_window_s=time_to,
         measurements=np.zeros(count, dtype=np.int64),
-        failed_observations=0,
-        duplicate_taskings=0,
+        failed_observations=zero,
+        duplicate_taskings=zero if np.ndim(zero) == 0 else zero.copy(),
     )
 
 
