@@ -162,7 +162,11 @@ class WorldConfig:
 
 @dataclass(frozen=True)
 class WorldState:
-    """Everything needed to step the simulation (treat as immutable; :func:`transition` copies)."""
+    """Everything needed to step the simulation (treat as immutable; :func:`transition` copies).
+
+    In a batch of ``E`` episodes (:class:`ssa_marl.batch.WorldBatch`) every ``[N, ...]`` array
+    below is ``[E * N, ...]`` (episode ``e``'s targets at ``e * N .. (e + 1) * N - 1``) and the
+    two counters are ``[E]`` arrays."""
 
     config: WorldConfig
     step: int  # steps taken so far, 0..horizon_steps
