@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from ssa_marl.batch import WorldBatch, initial_batch, stack, transition_batch
+from ssa_marl.estimation.ukf import _STATE_ARRAYS as BANK_ARRAYS
 from ssa_marl.scenario import load_scenario
 from ssa_marl.world import StepEvents, WorldState, initial_world, transition
 
@@ -41,18 +42,8 @@ def same_state(a: WorldState, b: WorldState) -> None:
             if x.truth_ephemeris is not None:
                 assert np.array_equal(x.truth_ephemeris, y.truth_ephemeris)
         elif field.name == "bank":
-            for name in (
-                "x",
-                "P",
-                "_sqrt",
-                "x_mean",
-                "sqrt_fallbacks",
-                "psd_repairs",
-                "degenerate_propagations",
-                "reinitialisations",
-                "rejected_updates",
-            ):
-                assert np.array_equal(getattr(x, name), getattr(y, name)), name  # fmt: skip
+            for name in BANK_ARRAYS:  # every array of the bank's state
+                assert np.array_equal(getattr(x, name), getattr(y, name)), name
         else:
             assert np.array_equal(x, y), field.name
 
