@@ -191,3 +191,36 @@ def test_compare_in_batches_writes_the_same_rows(tmp_path):
         rows[batch] = table
     assert len(rows[1]) == 35 and rows[1] == rows[3]
     assert min(r["steps"] for r in rows[1].values()) < 35  # early terminations were batched too
+
+
+@pytest.mark.parametrize("scheme", ["centralised", "decentralised"])
+def test_vec_env_conformance_spaces_masks_and_seeds(scheme):
+    name, overrides = MASKING
+    vec = vector_env(name, 3, scheme=scheme, seed=2, overrides=overrides)
+    first = vec.reset()
+    entries = 3 if scheme == "centralised" else 9
+    assert vec.num_envs == entries and first.shape == (entries, *vec.observation_space.shape)
+    assert first.dtype == np.float32 and all(vec.observation_space.contains(o) for o in first)
+    masks = vec.action_masks()
+    width = 3 * 8 if scheme == "centralised" else 8
+    assert masks.shape == (entries, width) and masks.dtype == bool
+    sizes = [8] * (3 if scheme == "centralised" else 1)
+    assert (masks.reshape(entries, -1, 8).any(axis=2)).all()  # every sensor can act
+    rng = np.random.default_rng(0)
+    for _ in range(12):  # past the horizon of 9: auto-reset
+        per_sensor = vec.action_masks().reshape(entries, -1, 8)
+        actions = np.array([[rng.choice(np.flatnonzero(m)) for m in entry] for entry in per_sensor])
+        actions = actions if scheme == "centralised" else actions[:, 0]
+        assert all(vec.action_space.contains(a) for a in actions)
+        obs, rewards, dones, infos = vec.step(actions)
+        assert rewards.dtype == np.float32 and dones.dtype == bool
+        assert all(vec.observation_space.contains(o) for o in obs)
+        for done, info in zip(dones, infos, strict=True):
+            assert ("terminal_observation" in info) == bool(done)
+    assert list(vec.action_space.nvec if scheme == "centralised" else [vec.action_space.n]) == (
+        sizes
+    )
+    vec.seed(2)
+    assert np.array_equal(vec.reset(), first)  # the same seeds, the same starts
+    vec.seed(3)
+    assert not np.array_equal(vec.reset(), first)
