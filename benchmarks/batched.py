@@ -83,6 +83,7 @@ def env_table(sizes: tuple[int, ...]) -> None:
     print("|---|---:|---:|---|---:|" + "---:|" * len(sizes))
     for kernel in kernels:
         kepler.set_kernel(kernel)
+        kepler.propagate_counted(np.array([7000.0, 0, 0, 0, 7.5, 0]), 1.0)  # load/compile first
         for name, n in CASES:
             m = 3 if "masking" in name else 1
             single = single_rate(name, n, 8)
