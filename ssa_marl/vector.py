@@ -204,7 +204,7 @@ class BatchedTaskers:
     def _executed(self, requested: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(executed, invalid) ``[E, M]`` under the scenario's masks section."""
         copies, sensors = np.indices(requested.shape)
-        invalid = ~self.masks[copies, requested, sensors]
+        invalid = ~self.masks[copies, requested, sensors] & self.running[:, None]
         masks = self.scenario.masks
         executed = requested.copy()
         if masks.enforce and invalid.any():
