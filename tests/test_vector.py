@@ -115,6 +115,10 @@ def test_the_vec_env_api_and_errors():
     assert vec.get_attr("scenario")[0].num_targets == 7
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         vec.get_attr("nope")
+    vec.set_attr("note", "x", indices=[1])
+    assert vec.has_attr("note") and vec.get_attr("note", indices=[1]) == ["x"]
+    with pytest.raises(AttributeError, match="read-only"):
+        vec.set_attr("invalid_actions", 0)
     engine = BatchedTaskers(MASKING[0], 2, {**MASKING[1], "masks.on_invalid_action": "raise"})
     engine.reset([0, 1])
     bad = np.array([[0, 0, 0], [0, 0, 0]])

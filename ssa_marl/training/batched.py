@@ -8,8 +8,8 @@ observations, rewards, masks, seeds (copy ``i`` gets ``seed + i``), auto-reset w
 ``terminal_observation``, ``TimeLimit.truncated`` and Monitor's ``info["episode"]`` (return,
 length, wall time and the final catalogue statistics), bit for bit (tested). The decentralised
 scheme fans it out with the same :class:`~ssa_marl.training.vec_env.SharedPolicyVecEnv`.
-``get_attr`` answers ``invalid_actions`` (per copy), ``scenario`` and ``render_mode``;
-``env_method`` answers ``action_masks``.
+``get_attr`` answers ``invalid_actions`` (per copy), ``scenario``, ``render_mode`` and what
+``set_attr`` stored; ``env_method`` answers ``action_masks``.
 """
 
 from __future__ import annotations
@@ -25,6 +25,9 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from ssa_marl.scenario import Scenario
 from ssa_marl.vector import EPISODE_KEYS, BatchedTaskers
+
+BUILT_IN_ATTRIBUTES = ("invalid_actions", "scenario", "render_mode")
+"""What ``get_attr`` answers of every copy."""
 
 
 class BatchedCopies(VecEnv):
@@ -57,6 +60,7 @@ class BatchedCopies(VecEnv):
         self._actions = np.zeros((n_envs, m), np.int64)
         self._episode_rewards: list[list[float]] = [[] for _ in range(n_envs)]
         self._episode_start = [time.time()] * n_envs
+        self._attributes: list[dict[str, Any]] = [{} for _ in range(n_envs)]
 
     def _observations(self, states: np.ndarray, agents: np.ndarray) -> np.ndarray:
         if not self.agents_observation:
@@ -123,6 +127,8 @@ class BatchedCopies(VecEnv):
         return self.engine.flat_masks()
 
     def _attribute(self, name: str, i: int) -> Any:
+        if name in self._attributes[i]:
+            return self._attributes[i][name]
         if name == "invalid_actions":
             return int(self.engine.invalid_actions[i])
         if name == "scenario":
@@ -142,10 +148,17 @@ class BatchedCopies(VecEnv):
         return [self._attribute(attr_name, i) for i in self._get_indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        raise AttributeError(f"batched copies have no settable attribute {attr_name!r}")
+        """Keep ``value`` as copy ``i``'s attribute (for callers' own bookkeeping; the batched
+        world reads none of them)."""
+        if attr_name in BUILT_IN_ATTRIBUTES:
+            raise AttributeError(f"{attr_name!r} of batched copies is read-only")
+        for i in self._get_indices(indices):
+            self._attributes[i][attr_name] = value
 
     def has_attr(self, attr_name: str) -> bool:
-        return attr_name in ("invalid_actions", "scenario", "render_mode", "action_masks")
+        return attr_name in (*BUILT_IN_ATTRIBUTES, "action_masks") or any(
+            attr_name in a for a in self._attributes
+        )
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
         wrapped = isinstance(wrapper_class, type) and issubclass(Monitor, wrapper_class)
