@@ -247,7 +247,9 @@ def _finished(out: Path) -> bool:
     return record is not None and record.get("status") == "finished"
 
 
-def _run_tune(todo: list[tuple[dict, str]], out: Path, workers: int, address: str | None) -> None:
+def _run_tune(
+    todo: list[tuple[dict, str]], out: Path, workers: int, address: str | None, progress: bool
+) -> None:
     from ray import tune
 
     from ssa_marl.distributed import RAY_RETRIES, ray_session
@@ -264,7 +266,7 @@ def _run_tune(todo: list[tuple[dict, str]], out: Path, workers: int, address: st
             run_config=tune.RunConfig(
                 storage_path=str((out / "tune").resolve()),
                 name="trials",
-                verbose=0,
+                verbose=1 if progress else 0,  # Tune's own status table: its progress report
                 failure_config=tune.FailureConfig(max_failures=RAY_RETRIES),
             ),
         )
@@ -332,7 +334,7 @@ def sweep(
     todo = [t for t in every if not _finished(folder / t.id)]
     jobs = [(t.fields, str((folder / t.id).resolve())) for t in todo]
     if backend == "ray" and jobs:
-        _run_tune(jobs, out, workers, address)
+        _run_tune(jobs, out, workers, address, progress)
     else:
         bar = progress_bar(len(every), len(every) - len(todo), progress, desc="sweep", unit="trial")
         try:
