@@ -56,11 +56,11 @@ class BatchedCopies(VecEnv):
             space = gymnasium.spaces.Box(-clip, clip, (m, width), np.float32)
         else:
             space = gymnasium.spaces.Box(-clip, clip, (engine.builder.state_size,), np.float32)
+        self._attributes: list[dict[str, Any]] = [{} for _ in range(n_envs)]
         super().__init__(n_envs, space, gymnasium.spaces.MultiDiscrete([n + 1] * m))
         self._actions = np.zeros((n_envs, m), np.int64)
         self._episode_rewards: list[list[float]] = [[] for _ in range(n_envs)]
         self._episode_start = [time.time()] * n_envs
-        self._attributes: list[dict[str, Any]] = [{} for _ in range(n_envs)]
 
     def _observations(self, states: np.ndarray, agents: np.ndarray) -> np.ndarray:
         if not self.agents_observation:
