@@ -118,11 +118,7 @@ def stack(worlds: Sequence[WorldState | WorldBatch]) -> WorldBatch:
 def initial_batch(scenario: Scenario, rngs: Sequence[np.random.Generator]) -> WorldBatch:
     """A batch of ``len(rngs)`` new episodes, episode ``e`` sampled with ``rngs[e]`` (the
     filters, visibility and forecasts of all built at once)."""
-    state = initial_worlds(scenario, rngs)
-    if len(rngs) == 1:  # a single world's scalar counters, as a batch's
-        state = dataclasses.replace(state, failed_observations=np.zeros(1, np.int64),
-                                    duplicate_taskings=np.zeros(1, np.int64))  # fmt: skip
-    return WorldBatch(state, len(rngs))
+    return WorldBatch(initial_worlds(scenario, rngs), len(rngs))
 
 
 def _validated(a: np.ndarray, num_targets: int) -> np.ndarray:
