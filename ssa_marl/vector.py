@@ -95,6 +95,7 @@ class BatchedTaskers:
         self.last_events: list[tuple[StepEvents, np.ndarray]] = []  # (batch events, copies)
         self.last_components = np.zeros((e, 0))  # [E, K] raw network value per component
         self._final: dict[int, WorldState] = {}  # last worlds of copies ended without autoreset
+        self._views: dict[int, WorldState] = {}  # world(i) of the current step
 
     # -- episodes ------------------------------------------------------------------------
 
@@ -114,6 +115,7 @@ class BatchedTaskers:
 
     def _start(self, copies: np.ndarray) -> None:
         """New episodes for ``copies`` (one batch at step 0, merged with any batch there)."""
+        self._views = {}
         batch = initial_batch(self.scenario, [self.rngs[i] for i in copies])
         self._observe(batch, copies)
         self.batches.append((batch, copies))
@@ -148,8 +150,10 @@ class BatchedTaskers:
         copy that ended without autoreset, its last world."""
         if i in self._final:
             return self._final[i]
-        batch, copies = next((b, c) for b, c in self.batches if i in c)
-        return batch.episode(int(np.flatnonzero(copies == i)[0]))
+        if i not in self._views:  # one copy of copy i's part of its batch per step
+            batch, copies = next((b, c) for b, c in self.batches if i in c)
+            self._views[i] = batch.episode(int(np.flatnonzero(copies == i)[0]))
+        return self._views[i]
 
     def agent_infos(self, i: int, result: StepResult | None = None) -> dict[str, dict]:
         """Copy ``i``'s infos, agent by agent, as the parallel env's after ``reset`` (no
@@ -232,6 +236,7 @@ class BatchedTaskers:
             raise ValueError(f"actions must be in 0..{self.num_targets} (0 = null)")
         requested = np.where(self.running[:, None], requested, 0).astype(np.int64)
         executed, invalid = self._executed(requested)
+        self._views = {}
         self.invalid_actions += invalid.sum(axis=1)
         e, m = shape
         team, agents = np.zeros(e), np.zeros((e, m))
