@@ -25,9 +25,11 @@ from ssa_marl.scenario.schema import (
     Scenario,
     ScenarioError,
     TaggedUnion,
+    describe,
+)
+from ssa_marl.scenario.walk import (
     allowed_keys,
     child_schema,
-    describe,
     leaf_field,
     required_keys,
     schema_at,

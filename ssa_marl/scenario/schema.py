@@ -1,12 +1,11 @@
-"""Scenario schema: one frozen pydantic model per YAML section.
+"""Scenario schema: one frozen pydantic model per YAML section, and the scenario.
 
-Every leaf value is checked by a small validator of :mod:`ssa_marl.scenario.fields` (not by
-pydantic's own coercion), so that booleans are never numbers, ``10.0`` is not a count,
-``nan``/``inf`` are rejected and each problem is reported as ``(relative path, "got ...;
-allowed: ...")``. The loader (:mod:`ssa_marl.scenario.loader`) turns pydantic's error list into
-one :class:`ScenarioError` whose lines name the source, the dotted YAML path and what is allowed.
-This module holds the sections, the scenario and the schema walking that messages and overrides
-use.
+The sections validate in pydantic's strict mode with the value types of
+:mod:`ssa_marl.scenario.fields`; kinds chosen by one key (measurement models, reward components)
+are the per-kind models of :mod:`ssa_marl.scenario.kinds`. The loader
+(:mod:`ssa_marl.scenario.loader`) turns pydantic's error list into one :class:`ScenarioError`
+whose lines name the source, the dotted YAML path and what is allowed, walking the schema with
+:mod:`ssa_marl.scenario.walk`.
 
 Units are in the key names (``_deg``, ``_km``, ``_s``, ``_km2``); angles stay in degrees here
 and are converted to radians by :mod:`ssa_marl.scenario.sampling`.
@@ -15,17 +14,11 @@ and are converted to radians by :mod:`ssa_marl.scenario.sampling`.
 from __future__ import annotations
 
 import typing
-from collections.abc import Callable, Sequence
-from typing import Annotated, Any, ClassVar, Literal
+from typing import Any
 
 from pydantic import (
-    BaseModel,
-    BeforeValidator,
-    ConfigDict,
-    Discriminator,
     Field,
     PrivateAttr,
-    Tag,
     model_validator,
 )
 
@@ -59,11 +52,8 @@ from ssa_marl.scenario.fields import (  # noqa: F401 (re-exported)
     Kappa,
     Latitude,
     Longitude,
-    NoiseStd,
     OptionalFlag,
-    OptionalNumber,
     OptionalPositive,
-    OptionalPositiveStd,
     PositiveNumber,
     Problem,
     PropagatorName,
@@ -78,143 +68,30 @@ from ssa_marl.scenario.fields import (  # noqa: F401 (re-exported)
     Uniform,
     _fail,
     _fmt_num,
-    _SpecMarker,
     describe,
     parse_epoch,
     spec_bounds,
 )
+from ssa_marl.scenario.kinds import (  # noqa: F401 (re-exported)
+    MEASURED_COMPONENTS,
+    MEASUREMENTS,
+    REWARD_COMPONENTS,
+    REWARD_MEMBERS,
+    REWARD_PARAMETERS,
+    ActiveActionSubsidy,
+    FullStateMeasurement,
+    MeanTraceSigmoid,
+    MeasurementSpec,
+    RaDecMeasurement,
+    RangeAzElMeasurement,
+    RewardComponent,
+    RewardComponentSpec,
+    Section,
+    TaggedUnion,
+)
 
 # --------------------------------------------------------------------------------------------
 # Sections
-
-
-class Section(BaseModel):
-    """Base of every section: frozen, unknown keys rejected, pydantic's strict mode (no
-    coercion: ``true`` is not a number, ``"yes"`` not a flag, ``10.0`` not a count)."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid", strict=True)
-
-
-class TaggedUnion:
-    """Schema marker of a union of sections told apart by the value of one key (``key``; its
-    ``default`` when absent), e.g. the measurement ``model`` or the reward component ``name``.
-    :func:`tagged_union` builds the field type; the schema walker reads this marker."""
-
-    def __init__(self, key: str, members: dict[str, type[Section]], default: str | None = None):
-        self.key, self.members, self.default = key, members, default
-
-    def tag(self, value: Any) -> Any:
-        """The tag of a raw mapping or a built section (``None`` when missing)."""
-        if isinstance(value, dict):
-            return value.get(self.key, self.default)
-        return getattr(value, self.key, None)
-
-    def member(self, value: Any) -> type[Section] | None:
-        """The member a mapping with this tag builds (``None`` for an unknown tag)."""
-        tag = self.tag(value) if isinstance(value, dict) else value
-        return self.members.get(tag) if isinstance(tag, str) else None
-
-
-def tagged_union(
-    key: str,
-    *members: type[Section],
-    default: str | None = None,
-    shorthand: Callable[[Any], Any] | None = None,
-) -> Any:
-    """Field type of one of ``members`` (each with a ``Literal`` field ``key``), chosen by
-    pydantic's discriminated union; ``shorthand`` rewrites raw input first (e.g. a bare name)."""
-    tags = {_tag(m, key): m for m in members}
-    marker = TaggedUnion(key, tags, default)
-    union = typing.Union[tuple(Annotated[m, Tag(t)] for t, m in tags.items())]  # noqa: UP007
-    validators = [BeforeValidator(shorthand)] if shorthand else []
-    return Annotated[(union, Discriminator(marker.tag), *validators, marker)]
-
-
-class Measurement(Section):
-    """What a site measures (``ssa_marl.estimation.measurement``): one member per model, with
-    ``noise_std`` one standard deviation per measured component (units in :attr:`UNITS`)."""
-
-    COMPONENTS: ClassVar[int]
-    UNITS: ClassVar[str]
-    model: str
-    noise_std: NoiseStd = None
-
-    def measures_range_rate(self) -> bool:
-        return False
-
-    @model_validator(mode="before")
-    @classmethod
-    def _no_range_rate(cls, value: Any) -> Any:
-        """``range_rate: false`` is accepted on every model (version 0.2 wrote it on all)."""
-        if isinstance(value, dict) and value.get("range_rate") is False:
-            return {
-                k: v
-                for k, v in value.items()
-                if k != "range_rate" or "range_rate" in cls.model_fields
-            }
-        return value
-
-    def _expected(self) -> int:
-        return self.COMPONENTS + int(self.measures_range_rate())
-
-    @model_validator(mode="after")
-    def _check_components(self) -> Measurement:
-        expected = self._expected()
-        if self.noise_std is None and self.model != "full_state":
-            _fail((".noise_std", f"{self.model} needs {expected} standard deviations"))
-        if self.noise_std is not None and len(self.noise_std) != expected:
-            _fail(
-                (
-                    ".noise_std",
-                    f"got {len(self.noise_std)} values; allowed: {expected} ({self.UNITS})",
-                )
-            )
-        return self
-
-
-class FullStateMeasurement(Measurement):
-    """The dissertation's ``z = x + N(0, R)``; ``noise_std`` null takes
-    ``filter.measurement_noise_diag``."""
-
-    COMPONENTS: ClassVar[int] = 6
-    UNITS: ClassVar[str] = "x, y, z km, vx, vy, vz km/s"
-    model: Literal["full_state"] = "full_state"
-
-
-class RangeAzElMeasurement(Measurement):
-    """Radar: range (km), azimuth and elevation (rad), and range rate (km/s) with
-    ``range_rate``."""
-
-    COMPONENTS: ClassVar[int] = 3
-    model: Literal["range_az_el"]
-    range_rate: Flag = False
-
-    @property
-    def UNITS(self) -> str:  # the other members' class attribute, worded per instance
-        return "range km, azimuth rad, elevation rad" + (
-            ", range rate km/s" if self.range_rate else ""
-        )
-
-    def measures_range_rate(self) -> bool:
-        return self.range_rate
-
-
-class RaDecMeasurement(Measurement):
-    """Optical: right ascension and declination (rad)."""
-
-    COMPONENTS: ClassVar[int] = 2
-    UNITS: ClassVar[str] = "right ascension rad, declination rad"
-    model: Literal["ra_dec"]
-
-
-def _tag(member: type[Section], key: str) -> str:
-    return typing.get_args(member.model_fields[key].annotation)[0]
-
-
-MEASUREMENTS = (FullStateMeasurement, RangeAzElMeasurement, RaDecMeasurement)
-MeasurementSpec = tagged_union("model", *MEASUREMENTS, default="full_state")
-MEASURED_COMPONENTS = {_tag(m, "model"): m.COMPONENTS for m in MEASUREMENTS}
-"""Measurement models and the number of components each measures (without range rate)."""
 
 
 class Site(Section):
@@ -396,106 +273,6 @@ class Masks(Section):
     custody: Flag = False
     enforce: Flag = True
     on_invalid_action: InvalidActionHandling = "null"
-
-
-class RewardComponent(Section):
-    """One reward component (one member per component, named by ``name``, with its own
-    parameters and the dissertation's defaults); ``mean`` and ``std`` are the z-score
-    coefficients (Eq. 5.24)."""
-
-    name: str
-    mean: OptionalNumber = None
-    std: OptionalPositiveStd = None
-
-    def param(self, key: str) -> float:
-        return float(getattr(self, key))
-
-    @model_validator(mode="before")
-    @classmethod
-    def _unset_parameters(cls, value: Any) -> Any:
-        """A parameter set to ``null`` takes its default, on any component (version 0.2 wrote
-        ``null`` for every parameter of every component)."""
-        if isinstance(value, dict):
-            names = {key for member in REWARD_MEMBERS for key in member.parameters()}
-            return {k: v for k, v in value.items() if not (v is None and k in names)}
-        return value
-
-    @classmethod
-    def parameters(cls) -> dict[str, float]:
-        """The component's parameters and their defaults."""
-        return {
-            key: field.default
-            for key, field in cls.model_fields.items()
-            if key not in RewardComponent.model_fields
-        }
-
-
-class _Sigmoid(RewardComponent):
-    """``scale / (1 + exp(-k (x - x0)))`` of a statistic x of the covariance traces."""
-
-    x0: AnyNumber
-    k: AnyNumber
-    scale: AnyNumber = 1.0
-
-
-class MeanTraceSigmoid(_Sigmoid):
-    """Eq. 3.4-3.6, Table 3.3: sigmoid of the mean positional trace (km^2)."""
-
-    name: Literal["mean_trace_sigmoid"] = "mean_trace_sigmoid"
-    x0: AnyNumber = 5.0e3
-    k: AnyNumber = -1.0e-5
-
-
-class MedianTraceSigmoid(_Sigmoid):
-    """Eq. 5.21, Table 5.3: sigmoid of the median positional trace (km^2)."""
-
-    name: Literal["median_trace_sigmoid"] = "median_trace_sigmoid"
-    x0: AnyNumber = 1.0e4
-    k: AnyNumber = -1.0e-4
-
-
-class ActiveActionSubsidy(RewardComponent):
-    """Eq. 3.7, Table 3.3: ``epsilon`` per sensor that measured a target."""
-
-    name: Literal["active_action_subsidy"] = "active_action_subsidy"
-    epsilon: AnyNumber = 0.1
-
-
-class InvalidActionPenalty(RewardComponent):
-    """Eq. 3.9, Table 3.3: ``-epsilon`` per sensor that chose a masked action."""
-
-    name: Literal["invalid_action_penalty"] = "invalid_action_penalty"
-    epsilon: AnyNumber = 0.1
-
-
-class CustodyFraction(RewardComponent):
-    """Eq. 5.22: the fraction of targets in custody."""
-
-    name: Literal["custody_fraction"] = "custody_fraction"
-
-
-class InformationGain(RewardComponent):
-    """Eq. 5.23: the information gained by each sensor's update (nats)."""
-
-    name: Literal["information_gain"] = "information_gain"
-
-
-REWARD_MEMBERS = (
-    MeanTraceSigmoid,
-    MedianTraceSigmoid,
-    ActiveActionSubsidy,
-    InvalidActionPenalty,
-    CustodyFraction,
-    InformationGain,
-)
-REWARD_PARAMETERS = {_tag(m, "name"): m.parameters() for m in REWARD_MEMBERS}
-"""Reward components and their parameters with defaults (dissertation tables)."""
-REWARD_COMPONENTS = tuple(REWARD_PARAMETERS)
-RewardComponentSpec = tagged_union(
-    "name",
-    *REWARD_MEMBERS,
-    shorthand=lambda value: {"name": value} if isinstance(value, str) else value,
-)
 
 
 class Reward(Section):
@@ -702,101 +479,6 @@ class Scenario(Section):
         return load_scenario(self, overrides)
 
 
-# --------------------------------------------------------------------------------------------
-# Schema walking (for "allowed keys" in messages and for override paths)
-
-
-class SpecNode:
-    """Schema node of an element spec (a number, ``{uniform: [lo, hi]}`` or a list)."""
-
-
-def _marker(metadata: Sequence[Any], kind: type) -> Any:
-    return next((m for m in metadata if isinstance(m, kind)), None)
-
-
-def child_schema(node: Any, key: str | int) -> Any:
-    """Schema node below ``node`` at ``key``: a model class, ``SpecNode``, a
-    :class:`TaggedUnion` (below which a key is a member's tag), ``("list", item)`` or ``None``
-    (a leaf / unknown)."""
-    if isinstance(node, TaggedUnion):
-        return node.member(key) if isinstance(key, str) else None
-    if isinstance(node, type) and issubclass(node, BaseModel):
-        field = node.model_fields.get(key) if isinstance(key, str) else None
-        if field is None:
-            return None
-        if _marker(field.metadata, _SpecMarker):
-            return SpecNode
-        union = _marker(field.metadata, TaggedUnion)
-        if union is not None:
-            return union
-        ann = field.annotation
-        if typing.get_origin(ann) is tuple:
-            args = typing.get_args(ann)
-            item = args[0] if args else None
-            if typing.get_origin(item) is Annotated:
-                item = _marker(item.__metadata__, TaggedUnion)
-            if isinstance(item, TaggedUnion) or (
-                isinstance(item, type) and issubclass(item, BaseModel)
-            ):
-                return ("list", item)
-            return None
-        if isinstance(ann, type) and issubclass(ann, BaseModel):
-            return ann
-        return None
-    if isinstance(node, tuple) and node[0] == "list" and isinstance(key, int):
-        return node[1]
-    return None
-
-
-def allowed_keys(node: Any) -> tuple[str, ...] | None:
-    """Keys a mapping at schema ``node`` may have, or ``None`` if not a mapping node (for a
-    tagged union: the keys of any member)."""
-    if isinstance(node, type) and issubclass(node, BaseModel):
-        return tuple(node.model_fields)
-    if isinstance(node, TaggedUnion):
-        return tuple(dict.fromkeys(k for m in node.members.values() for k in m.model_fields))
-    if node is SpecNode:
-        return ("uniform",)
-    return None
-
-
-def required_keys(node: Any) -> tuple[str, ...]:
-    if isinstance(node, type) and issubclass(node, BaseModel):
-        return tuple(k for k, f in node.model_fields.items() if f.is_required())
-    if isinstance(node, TaggedUnion) and node.default is None:
-        return (node.key,)
-    return ()
-
-
-def schema_at(path: Sequence[str | int]) -> Any:
-    """Schema node at a path (pydantic's error locations: a member's tag follows a union)."""
-    node: Any = Scenario
-    for key in path:
-        node = child_schema(node, key)
-        if node is None:
-            return None
-    return node
-
-
-def user_path(loc: Sequence[str | int]) -> tuple[str | int, ...]:
-    """A pydantic error location without the tags it puts after a tagged union: the YAML path."""
-    out: list[str | int] = []
-    node: Any = Scenario
-    for key in loc:
-        if not (isinstance(node, TaggedUnion) and node.member(key) is not None):
-            out.append(key)
-        node = child_schema(node, key) if node is not None else None
-    return tuple(out)
-
-
-def leaf_field(loc: Sequence[str | int]) -> Any:
-    """The pydantic ``FieldInfo`` at an error location (``None`` if not a model field)."""
-    parent = schema_at(loc[:-1])
-    if isinstance(parent, type) and issubclass(parent, BaseModel) and isinstance(loc[-1], str):
-        return parent.model_fields.get(loc[-1])
-    return None
-
-
 __all__ = [
     "CATALOGUE_FEATURES",
     "DISSERTATION_SCALE",
@@ -822,10 +504,5 @@ __all__ = [
     "TaggedUnion",
     "Targets",
     "Uniform",
-    "allowed_keys",
-    "child_schema",
-    "leaf_field",
-    "schema_at",
     "spec_bounds",
-    "user_path",
 ]

@@ -1,0 +1,255 @@
+"""Per-kind models: sections chosen by the value of one key, as pydantic discriminated unions.
+
+* the measurement model of a site (``model``: ``full_state``, ``range_az_el``, ``ra_dec``);
+* a reward component (``name``), each with its own parameters and the dissertation's defaults.
+
+Each member accepts only its own keys, so a parameter of another kind is an unknown key; a new
+kind is one more class in :data:`MEASUREMENTS` or :data:`REWARD_MEMBERS`. Also
+:class:`Section`, the base of every section of :mod:`ssa_marl.scenario.schema`.
+"""
+
+from __future__ import annotations
+
+import typing
+from collections.abc import Callable
+from typing import Annotated, Any, ClassVar, Literal
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Discriminator, Tag, model_validator
+
+from ssa_marl.scenario.fields import (
+    AnyNumber,
+    Flag,
+    NoiseStd,
+    OptionalNumber,
+    OptionalPositiveStd,
+    _fail,
+)
+
+
+class Section(BaseModel):
+    """Base of every section: frozen, unknown keys rejected, pydantic's strict mode (no
+    coercion: ``true`` is not a number, ``"yes"`` not a flag, ``10.0`` not a count)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", strict=True)
+
+
+class TaggedUnion:
+    """Schema marker of a union of sections told apart by the value of one key (``key``; its
+    ``default`` when absent), e.g. the measurement ``model`` or the reward component ``name``.
+    :func:`tagged_union` builds the field type; the schema walker reads this marker."""
+
+    def __init__(self, key: str, members: dict[str, type[Section]], default: str | None = None):
+        self.key, self.members, self.default = key, members, default
+
+    def tag(self, value: Any) -> Any:
+        """The tag of a raw mapping or a built section (``None`` when missing)."""
+        if isinstance(value, dict):
+            return value.get(self.key, self.default)
+        return getattr(value, self.key, None)
+
+    def member(self, value: Any) -> type[Section] | None:
+        """The member a mapping with this tag builds (``None`` for an unknown tag)."""
+        tag = self.tag(value) if isinstance(value, dict) else value
+        return self.members.get(tag) if isinstance(tag, str) else None
+
+
+def tagged_union(
+    key: str,
+    *members: type[Section],
+    default: str | None = None,
+    shorthand: Callable[[Any], Any] | None = None,
+) -> Any:
+    """Field type of one of ``members`` (each with a ``Literal`` field ``key``), chosen by
+    pydantic's discriminated union; ``shorthand`` rewrites raw input first (e.g. a bare name)."""
+    tags = {_tag(m, key): m for m in members}
+    marker = TaggedUnion(key, tags, default)
+    union = typing.Union[tuple(Annotated[m, Tag(t)] for t, m in tags.items())]  # noqa: UP007
+    validators = [BeforeValidator(shorthand)] if shorthand else []
+    return Annotated[(union, Discriminator(marker.tag), *validators, marker)]
+
+
+class Measurement(Section):
+    """What a site measures (``ssa_marl.estimation.measurement``): one member per model, with
+    ``noise_std`` one standard deviation per measured component (units in :attr:`UNITS`)."""
+
+    COMPONENTS: ClassVar[int]
+    UNITS: ClassVar[str]
+    model: str
+    noise_std: NoiseStd = None
+
+    def measures_range_rate(self) -> bool:
+        return False
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_range_rate(cls, value: Any) -> Any:
+        """``range_rate: false`` is accepted on every model (version 0.2 wrote it on all)."""
+        if isinstance(value, dict) and value.get("range_rate") is False:
+            return {
+                k: v
+                for k, v in value.items()
+                if k != "range_rate" or "range_rate" in cls.model_fields
+            }
+        return value
+
+    def _expected(self) -> int:
+        return self.COMPONENTS + int(self.measures_range_rate())
+
+    @model_validator(mode="after")
+    def _check_components(self) -> Measurement:
+        expected = self._expected()
+        if self.noise_std is None and self.model != "full_state":
+            _fail((".noise_std", f"{self.model} needs {expected} standard deviations"))
+        if self.noise_std is not None and len(self.noise_std) != expected:
+            _fail(
+                (
+                    ".noise_std",
+                    f"got {len(self.noise_std)} values; allowed: {expected} ({self.UNITS})",
+                )
+            )
+        return self
+
+
+class FullStateMeasurement(Measurement):
+    """The dissertation's ``z = x + N(0, R)``; ``noise_std`` null takes
+    ``filter.measurement_noise_diag``."""
+
+    COMPONENTS: ClassVar[int] = 6
+    UNITS: ClassVar[str] = "x, y, z km, vx, vy, vz km/s"
+    model: Literal["full_state"] = "full_state"
+
+
+class RangeAzElMeasurement(Measurement):
+    """Radar: range (km), azimuth and elevation (rad), and range rate (km/s) with
+    ``range_rate``."""
+
+    COMPONENTS: ClassVar[int] = 3
+    model: Literal["range_az_el"]
+    range_rate: Flag = False
+
+    @property
+    def UNITS(self) -> str:  # the other members' class attribute, worded per instance
+        return "range km, azimuth rad, elevation rad" + (
+            ", range rate km/s" if self.range_rate else ""
+        )
+
+    def measures_range_rate(self) -> bool:
+        return self.range_rate
+
+
+class RaDecMeasurement(Measurement):
+    """Optical: right ascension and declination (rad)."""
+
+    COMPONENTS: ClassVar[int] = 2
+    UNITS: ClassVar[str] = "right ascension rad, declination rad"
+    model: Literal["ra_dec"]
+
+
+def _tag(member: type[Section], key: str) -> str:
+    return typing.get_args(member.model_fields[key].annotation)[0]
+
+
+MEASUREMENTS = (FullStateMeasurement, RangeAzElMeasurement, RaDecMeasurement)
+MeasurementSpec = tagged_union("model", *MEASUREMENTS, default="full_state")
+MEASURED_COMPONENTS = {_tag(m, "model"): m.COMPONENTS for m in MEASUREMENTS}
+"""Measurement models and the number of components each measures (without range rate)."""
+
+
+class RewardComponent(Section):
+    """One reward component (one member per component, named by ``name``, with its own
+    parameters and the dissertation's defaults); ``mean`` and ``std`` are the z-score
+    coefficients (Eq. 5.24)."""
+
+    name: str
+    mean: OptionalNumber = None
+    std: OptionalPositiveStd = None
+
+    def param(self, key: str) -> float:
+        return float(getattr(self, key))
+
+    @model_validator(mode="before")
+    @classmethod
+    def _unset_parameters(cls, value: Any) -> Any:
+        """A parameter set to ``null`` takes its default, on any component (version 0.2 wrote
+        ``null`` for every parameter of every component)."""
+        if isinstance(value, dict):
+            names = {key for member in REWARD_MEMBERS for key in member.parameters()}
+            return {k: v for k, v in value.items() if not (v is None and k in names)}
+        return value
+
+    @classmethod
+    def parameters(cls) -> dict[str, float]:
+        """The component's parameters and their defaults."""
+        return {
+            key: field.default
+            for key, field in cls.model_fields.items()
+            if key not in RewardComponent.model_fields
+        }
+
+
+class _Sigmoid(RewardComponent):
+    """``scale / (1 + exp(-k (x - x0)))`` of a statistic x of the covariance traces."""
+
+    x0: AnyNumber
+    k: AnyNumber
+    scale: AnyNumber = 1.0
+
+
+class MeanTraceSigmoid(_Sigmoid):
+    """Eq. 3.4-3.6, Table 3.3: sigmoid of the mean positional trace (km^2)."""
+
+    name: Literal["mean_trace_sigmoid"] = "mean_trace_sigmoid"
+    x0: AnyNumber = 5.0e3
+    k: AnyNumber = -1.0e-5
+
+
+class MedianTraceSigmoid(_Sigmoid):
+    """Eq. 5.21, Table 5.3: sigmoid of the median positional trace (km^2)."""
+
+    name: Literal["median_trace_sigmoid"] = "median_trace_sigmoid"
+    x0: AnyNumber = 1.0e4
+    k: AnyNumber = -1.0e-4
+
+
+class ActiveActionSubsidy(RewardComponent):
+    """Eq. 3.7, Table 3.3: ``epsilon`` per sensor that measured a target."""
+
+    name: Literal["active_action_subsidy"] = "active_action_subsidy"
+    epsilon: AnyNumber = 0.1
+
+
+class InvalidActionPenalty(RewardComponent):
+    """Eq. 3.9, Table 3.3: ``-epsilon`` per sensor that chose a masked action."""
+
+    name: Literal["invalid_action_penalty"] = "invalid_action_penalty"
+    epsilon: AnyNumber = 0.1
+
+
+class CustodyFraction(RewardComponent):
+    """Eq. 5.22: the fraction of targets in custody."""
+
+    name: Literal["custody_fraction"] = "custody_fraction"
+
+
+class InformationGain(RewardComponent):
+    """Eq. 5.23: the information gained by each sensor's update (nats)."""
+
+    name: Literal["information_gain"] = "information_gain"
+
+
+REWARD_MEMBERS = (
+    MeanTraceSigmoid,
+    MedianTraceSigmoid,
+    ActiveActionSubsidy,
+    InvalidActionPenalty,
+    CustodyFraction,
+    InformationGain,
+)
+REWARD_PARAMETERS = {_tag(m, "name"): m.parameters() for m in REWARD_MEMBERS}
+"""Reward components and their parameters with defaults (dissertation tables)."""
+REWARD_COMPONENTS = tuple(REWARD_PARAMETERS)
+RewardComponentSpec = tagged_union(
+    "name",
+    *REWARD_MEMBERS,
+    shorthand=lambda value: {"name": value} if isinstance(value, str) else value,
+)
