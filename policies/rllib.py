@@ -123,14 +123,11 @@ class RLlibPolicy(Policy):
             logits = self._logits(DEFAULT_MODULE_ID, np.asarray(observations)[None], flat)
             return masked_choice(logits.reshape(masks.shape), masks, self.deterministic, self.rng)
         agents = np.asarray(info["agent_observations"])
-        return np.array(
-            [
-                masked_choice(
-                    self._logits(self._module_of(m), agents[m : m + 1], masks[m : m + 1]),
-                    masks[m : m + 1],
-                    self.deterministic,
-                    self.rng,
-                )[0]
-                for m in range(len(masks))
-            ]
-        )
+        if self.meta["policies"] == "shared":  # one module: every sensor in one forward pass
+            logits = self._logits(self._module_of(0), agents, masks)
+        else:
+            logits = np.concatenate(
+                [self._logits(self._module_of(m), agents[m : m + 1], masks[m : m + 1])
+                 for m in range(len(masks))]
+            )  # fmt: skip
+        return masked_choice(logits, masks, self.deterministic, self.rng)
