@@ -325,10 +325,12 @@ class SSAParallelEnv(ParallelEnv):
 
 
 def with_agent_ids(observations: np.ndarray) -> np.ndarray:
-    """``[M, D]`` agent vectors -> ``[M, D + M]``: each followed by its one-hot sensor id (what a
-    parameter-shared policy trained with ``agent_id=True`` sees)."""
-    num_agents = observations.shape[0]
-    return np.concatenate([observations, np.eye(num_agents, dtype=observations.dtype)], axis=1)
+    """``[..., M, D]`` agent vectors -> ``[..., M, D + M]``: each followed by its one-hot sensor
+    id (what a parameter-shared policy trained with ``agent_id=True`` sees)."""
+    num_agents = observations.shape[-2]
+    ids = np.broadcast_to(np.eye(num_agents, dtype=observations.dtype),
+                          (*observations.shape[:-1], num_agents))  # fmt: skip
+    return np.concatenate([observations, ids], axis=-1)
 
 
 def parallel_env(

@@ -23,6 +23,7 @@ import numpy as np
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import VecEnv
 
+from ssa_marl.environment import with_agent_ids
 from ssa_marl.scenario import Scenario
 from ssa_marl.vector import EPISODE_KEYS, BatchedTaskers
 
@@ -65,13 +66,11 @@ class BatchedCopies(VecEnv):
     def _observations(self, states: np.ndarray, agents: np.ndarray) -> np.ndarray:
         if not self.agents_observation:
             return states
-        parts = [agents]
-        e, m = agents.shape[:2]
-        if self.agent_id:
-            parts.append(np.broadcast_to(np.eye(m, dtype=np.float32), (e, m, m)))
-        if self.with_state:
-            parts.append(np.broadcast_to(states[:, None, :], (e, m, states.shape[1])))
-        return np.concatenate(parts, axis=2) if len(parts) > 1 else agents
+        obs = with_agent_ids(agents) if self.agent_id else agents
+        if self.with_state:  # for a critic that sees the global state
+            shape = (*obs.shape[:2], states.shape[1])
+            obs = np.concatenate([obs, np.broadcast_to(states[:, None, :], shape)], axis=2)
+        return obs
 
     def _statistics(self, values: np.ndarray) -> dict[str, float]:
         return {key: float(values[k]) for k, key in enumerate(EPISODE_KEYS)}

@@ -343,7 +343,9 @@ def sweep(
         finally:
             bar.close()
     rows = _trial_rows(every, folder)
-    write_trials_csv(rows, out / TRIALS_FILE)
+    from ssa_marl.training.train import write_rows_csv
+
+    write_rows_csv(rows, out / TRIALS_FILE)
     best = best_trials(every, rows, spec["select"])
     validations = {}
     if validate:
@@ -386,17 +388,6 @@ def _trial_rows(every: list[Trial], folder: Path) -> list[dict[str, Any]]:
             }
         )
     return rows
-
-
-def write_trials_csv(rows: list[dict[str, Any]], path: Path) -> Path:
-    keys = list(dict.fromkeys(k for row in rows for k in row))
-    tmp = path.with_suffix(".csv.tmp")
-    with open(tmp, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=keys)
-        writer.writeheader()
-        writer.writerows(rows)
-    tmp.replace(path)
-    return path
 
 
 def best_trials(

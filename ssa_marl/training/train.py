@@ -152,6 +152,19 @@ def prepare_run_dir(out: Path, identity: dict, resume: bool) -> tuple[Path | Non
 # -- logging ------------------------------------------------------------------------------------
 
 
+def write_rows_csv(rows: list[dict[str, Any]], path: Path) -> Path:
+    """``rows`` as a CSV at ``path``, atomically; the header is every key, in order of first
+    appearance (a row without a key leaves its cell empty)."""
+    keys = list(dict.fromkeys(k for row in rows for k in row))
+    tmp = path.with_suffix(".csv.tmp")
+    with open(tmp, "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=keys)
+        writer.writeheader()
+        writer.writerows(rows)
+    os.replace(tmp, path)
+    return path
+
+
 class ProgressCSV(KVWriter):
     """``progress.csv`` rewritten atomically at every update (keys may appear later; a resumed
     run keeps the rows up to its checkpoint)."""
@@ -168,13 +181,7 @@ class ProgressCSV(KVWriter):
     def write(self, key_values: dict[str, Any], key_excluded, step: int = 0) -> None:
         row = {k: v for k, v in key_values.items() if not isinstance(v, (str, torch.Tensor))}
         self.rows.append(row)
-        keys = list(dict.fromkeys(k for r in self.rows for k in r))
-        tmp = self.path.with_suffix(".csv.tmp")
-        with open(tmp, "w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=keys)
-            writer.writeheader()
-            writer.writerows(self.rows)
-        os.replace(tmp, self.path)
+        write_rows_csv(self.rows, self.path)
 
     def close(self) -> None:
         pass

@@ -36,12 +36,11 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 from ssa_marl.environment import parallel_env, with_agent_ids
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.tasker import CentralisedTasker
+from ssa_marl.vector import EPISODE_KEYS  # final values recorded with each finished episode
 
 SCHEMES = ("centralised", "decentralised")
 CRITICS = ("local", "state")
 """What the value function sees: the agent's own observation, or the global state after it."""
-EPISODE_KEYS = ("mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction")
-"""Final values recorded with each finished episode (``info["episode"]``)."""
 
 
 class CopyEnv(gymnasium.Wrapper):
