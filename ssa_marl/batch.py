@@ -27,7 +27,13 @@ import numpy as np
 
 from ssa_marl.estimation.ukf import UKFBank
 from ssa_marl.scenario import Scenario
-from ssa_marl.world import StepEvents, WorldState, initial_worlds, step_world
+from ssa_marl.world import (
+    StepEvents,
+    WorldState,
+    initial_worlds,
+    step_world,
+    validate_assignment,
+)
 
 TARGET_FIELDS = (
     "truth",
@@ -121,36 +127,15 @@ def initial_batch(scenario: Scenario, rngs: Sequence[np.random.Generator]) -> Wo
     return WorldBatch(initial_worlds(scenario, rngs), len(rngs))
 
 
-def _validated(a: np.ndarray, num_targets: int) -> np.ndarray:
-    """``[E, M]`` int64 copy; ValueError naming episode and sensor if out of ``0..N``."""
-    if not (
-        np.issubdtype(a.dtype, np.integer) or (a.dtype.kind == "f" and np.all(a == np.round(a)))
-    ):
-        raise ValueError(f"assignments must be integers in 0..{num_targets}")
-    a = a.astype(np.int64)
-    bad = np.argwhere((a < 0) | (a > num_targets))
-    if bad.size:
-        e, m = (int(i) for i in bad[0])
-        raise ValueError(
-            f"assignments[{e}, {m}] = {int(a[e, m])} is out of range: allowed 0 (null) .. "
-            f"{num_targets}"
-        )
-    return a
-
-
 def transition_batch(
     batch: WorldBatch, assignments: np.ndarray, rngs: Sequence[np.random.Generator]
 ) -> tuple[WorldBatch, StepEvents]:
     """Advance every episode one step: ``assignments [E, M]`` (0 = null, n + 1 = the episode's
     target n), ``rngs`` the episodes' streams. Events by sensor are ``[E, M]``, by target
     ``[E * N]`` (stacked), ``degenerate_propagations`` ``[E]``."""
-    a = np.asarray(assignments)
     cfg = batch.state.config
-    if a.shape != (batch.episodes, cfg.num_sensors):
-        raise ValueError(
-            f"assignments must have shape ({batch.episodes}, {cfg.num_sensors}), got {a.shape}"
-        )
     if len(rngs) != batch.episodes:
         raise ValueError(f"one random generator per episode: {batch.episodes}, got {len(rngs)}")
-    state, events = step_world(batch.state, _validated(a, batch.num_targets), rngs)
+    a = validate_assignment(assignments, cfg.num_sensors, batch.num_targets, batch.episodes)
+    state, events = step_world(batch.state, a, rngs)
     return WorldBatch(state, batch.episodes), events

@@ -220,21 +220,27 @@ def _measure_by_site(
                 bank.update_nonlinear(np.array([n]), z, model, frames[m])
 
 
-def validate_assignment(assignment: np.ndarray, num_sensors: int, num_targets: int) -> np.ndarray:
-    """``[M]`` int64 copy of ``assignment``; ValueError naming the sensor if out of ``0..N``."""
+def validate_assignment(
+    assignment: np.ndarray, num_sensors: int, num_targets: int, episodes: int | None = None
+) -> np.ndarray:
+    """``[M]`` (``[E, M]`` given ``episodes``) int64 copy of ``assignment``; ValueError naming
+    the sensor (episode and sensor) if an entry is out of ``0..N``."""
     a = np.asarray(assignment)
-    if a.shape != (num_sensors,):
-        raise ValueError(f"assignment must have shape ({num_sensors},), got {a.shape}")
+    shape = (num_sensors,) if episodes is None else (episodes, num_sensors)
+    name = "assignment" if episodes is None else "assignments"
+    if a.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {a.shape}")
     if not (
         np.issubdtype(a.dtype, np.integer) or (a.dtype.kind == "f" and np.all(a == np.round(a)))
     ):
-        raise ValueError(f"assignment must be integers in 0..{num_targets}, got {a.tolist()}")
+        raise ValueError(f"{name} must be integers in 0..{num_targets}, got {a.tolist()}")
     a = a.astype(np.int64)
-    bad = np.flatnonzero((a < 0) | (a > num_targets))
+    bad = np.argwhere((a < 0) | (a > num_targets))
     if bad.size:
-        m = int(bad[0])
+        where = tuple(int(i) for i in bad[0])
         raise ValueError(
-            f"assignment[{m}] = {int(a[m])} is out of range: allowed 0 (null) .. {num_targets}"
+            f"{name}[{', '.join(map(str, where))}] = {int(a[where])} is out of range: allowed "
+            f"0 (null) .. {num_targets}"
         )
     return a
 
