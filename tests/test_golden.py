@@ -8,7 +8,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ssa_marl.physics import kernels
 from tests.golden import CASES, PATH, record
+
+
+@pytest.fixture(autouse=True)
+def numpy_kernels():
+    """The stored episodes are the numpy kernels' (``SSA_MARL_KERNEL=numba`` runs differ by
+    round-off, which the dissertation's R = 0 filter amplifies)."""
+    previous = kernels.set_kernel("numpy")
+    yield
+    kernels.set_kernel(previous)
 
 
 @pytest.fixture(scope="module")

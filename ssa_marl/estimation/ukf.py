@@ -50,6 +50,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ssa_marl.physics.kepler import propagate_counted
+from ssa_marl.physics.kernels import compiled
 
 SquareRoot = str  # "cholesky" | "dissertation"
 Dynamics = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
@@ -104,10 +105,8 @@ class CholeskyRoot:
     name = "cholesky"
     positive_definite = False  # a singular PSD P (R = 0) is factored exactly
     guard_trace = True  # information cannot increase uncertainty: a larger trace is a failure
-
-    @staticmethod
-    def offsets(gamma: float, S: np.ndarray) -> np.ndarray:
-        return gamma * np.swapaxes(S, -1, -2)  # columns of L
+    columns = True  # sigma offsets along the columns of L
+    joseph = True  # (for the compiled kernel) P in the gain, the Joseph-form posterior
 
     @staticmethod
     def estimate(centre: np.ndarray, mean: np.ndarray) -> np.ndarray:
@@ -130,10 +129,8 @@ class DissertationRoot:
     name = "dissertation"
     positive_definite = True
     guard_trace = False
-
-    @staticmethod
-    def offsets(gamma: float, S: np.ndarray) -> np.ndarray:
-        return gamma * S  # rows of L = columns of the upper factor L^T
+    columns = False  # sigma offsets along the rows of L = the columns of the upper factor L^T
+    joseph = False  # (for the compiled kernel) U U^T in the gain, P - K S K^T
 
     @staticmethod
     def estimate(centre: np.ndarray, mean: np.ndarray) -> np.ndarray:
@@ -170,10 +167,29 @@ def psd_square_root(
     """
     count = P.shape[0]
     no = np.zeros(count, dtype=bool)
+    if compiled():
+        from ssa_marl.estimation.compiled import cholesky_rows
+
+        S, ok = cholesky_rows(np.ascontiguousarray(P))
+        if ok.all():
+            return S, P, no, no
+        bad = np.flatnonzero(~ok)
+        P_used, fallback, repaired = P.copy(), no.copy(), no.copy()
+        S[bad], P_used[bad], fallback[bad], repaired[bad] = _eigen_square_root(
+            P[bad], positive_definite
+        )
+        return S, P_used, fallback, repaired
     try:
         return np.linalg.cholesky(P), P, no, no
     except np.linalg.LinAlgError:
         pass
+    return _eigen_square_root(P, positive_definite)
+
+
+def _eigen_square_root(
+    P: np.ndarray, positive_definite: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`psd_square_root` of matrices some of which Cholesky failed on."""
     w, V = np.linalg.eigh(P)
     scale = np.maximum(np.abs(w).max(axis=-1), np.finfo(float).tiny)
     # Matrices whose smallest eigenvalue is comfortably positive keep their Cholesky factor.
@@ -268,19 +284,25 @@ class UKFBank:
         S, P_used, fallback, repaired = psd_square_root(
             P, positive_definite=self.mode.positive_definite
         )
-        np.add.at(self.sqrt_fallbacks, rows[fallback], 1)
-        np.add.at(self.psd_repairs, rows[repaired], 1)
+        if fallback.any():
+            np.add.at(self.sqrt_fallbacks, rows[fallback], 1)
+            np.add.at(self.psd_repairs, rows[repaired], 1)
         return P_used, S
 
-    def _offsets(self, S: np.ndarray) -> np.ndarray:
-        """Sigma offsets ``[K, n, n]`` (offset k along axis 1) from square roots ``S``."""
-        return self.mode.offsets(self.weights.gamma, S)
+    def _sigma_points(self, x: np.ndarray, S: np.ndarray) -> np.ndarray:
+        """Sigma points ``[K, 2n+1, n]`` about ``x [K, n]`` from square roots ``S [K, n, n]``."""
+        gamma, columns = self.weights.gamma, self.mode.columns
+        if compiled():
+            from ssa_marl.estimation.compiled import sigma_points
+
+            return sigma_points(x, np.ascontiguousarray(S), gamma, columns)
+        offsets = gamma * (np.swapaxes(S, -1, -2) if columns else S)  # offset k along axis 1
+        centre = x[:, None, :]
+        return np.concatenate([centre, centre + offsets, centre - offsets], axis=1)
 
     def sigma_points(self) -> np.ndarray:
         """Current sigma points ``[N, 2n+1, n]`` (central point first, then +offsets, -offsets)."""
-        offsets = self._offsets(self._sqrt)
-        centre = self.x[:, None, :]
-        return np.concatenate([centre, centre + offsets, centre - offsets], axis=1)
+        return self._sigma_points(self.x, self._sqrt)
 
     def copy(self) -> UKFBank:
         """An independent copy (state arrays copied, configuration shared)."""
@@ -322,11 +344,17 @@ class UKFBank:
         # Unscented transform about the propagated central point (mathematically the usual
         # weighted mean and covariance; far less round-off when W0 ~ -1e6).
         centre = moved[:, 0, :]
-        dev = moved - centre[:, None, :]
-        shift = np.einsum("s,nsj->nj", w.wm, dev)
-        err = dev - shift[:, None, :]
-        P = symmetrise((np.swapaxes(err, 1, 2) * w.wc) @ err + self.Q)
-        self.x_mean = centre + shift
+        if compiled():
+            from ssa_marl.estimation.compiled import unscented_moments
+
+            Q = self.Q if self.Q.ndim == 3 else self.Q[None]
+            self.x_mean, P = unscented_moments(moved, w.wm, w.wc, Q)
+        else:
+            dev = moved - centre[:, None, :]
+            shift = np.einsum("s,nsj->nj", w.wm, dev)
+            err = dev - shift[:, None, :]
+            P = symmetrise((np.swapaxes(err, 1, 2) * w.wc) @ err + self.Q)
+            self.x_mean = centre + shift
         self.x = self.mode.estimate(centre, self.x_mean)
         self.P, self._sqrt = self._factor(P, np.arange(count))
 
@@ -347,23 +375,43 @@ class UKFBank:
         n = self.x.shape[1]
         z = np.asarray(z, dtype=float).reshape(idx.size, n)
         R = np.broadcast_to(np.asarray(R, dtype=float), (idx.size, n, n))
-        prior_x = self.x_mean[idx]
-        prior_P = self.P[idx]
-        cross = self.mode.cross_covariance(prior_P, self._sqrt[idx])
-        innov_cov = symmetrise(cross + R)
-        gain_t, resid_t = _solve_symmetric(innov_cov, cross, R)  # S^-1 P~, S^-1 R
-        gain = np.swapaxes(gain_t, -1, -2)  # K = P~ S^-1
-        x_post = prior_x + np.einsum("kij,kj->ki", gain, z - prior_x)
-        P_post = symmetrise(self.mode.posterior(prior_P, gain, innov_cov, resid_t, R))
-        tr_prior = np.trace(prior_P, axis1=1, axis2=2)
-        bad = ~(np.isfinite(x_post).all(axis=1) & np.isfinite(P_post).all(axis=(1, 2)))
-        if self.mode.guard_trace:
-            bad |= np.trace(P_post, axis1=1, axis2=2) > tr_prior * (1 + 1e-9) + 1e-12
+        prior_x, prior_P, root = self.x_mean[idx], self.P[idx], self._sqrt[idx]
+        if compiled():
+            from ssa_marl.estimation.compiled import full_state_update
+
+            x_post, P_post, singular, bad = full_state_update(
+                prior_x, prior_P, root, z, R, self.mode.joseph, self.mode.guard_trace
+            )
+            if singular.any():
+                s = np.flatnonzero(singular)
+                x_post[s], P_post[s], bad[s] = self._linear_posterior(
+                    prior_x[s], prior_P[s], root[s], z[s], R[s]
+                )
+        else:
+            x_post, P_post, bad = self._linear_posterior(prior_x, prior_P, root, z, R)
         if bad.any():
             x_post[bad] = z[bad]
             P_post[bad] = R[bad]
             self.reinitialisations[idx[bad]] += 1
         self._store(idx, x_post, P_post)
+
+    def _linear_posterior(
+        self, prior_x: np.ndarray, prior_P: np.ndarray, root: np.ndarray, z: np.ndarray,
+        R: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+        """The full-state update's ``(x+, P+, failed)`` (:meth:`update`), numpy; ``failed``: a
+        non-finite posterior or (``guard_trace``) a trace of ``P+`` above the prior's."""
+        cross = self.mode.cross_covariance(prior_P, root)
+        innov_cov = symmetrise(cross + R)
+        gain_t, resid_t = _solve_symmetric(innov_cov, cross, R)  # S^-1 P~, S^-1 R
+        gain = np.swapaxes(gain_t, -1, -2)  # K = P~ S^-1
+        x_post = prior_x + np.einsum("kij,kj->ki", gain, z - prior_x)
+        P_post = symmetrise(self.mode.posterior(prior_P, gain, innov_cov, resid_t, R))
+        bad = ~(np.isfinite(x_post).all(axis=1) & np.isfinite(P_post).all(axis=(1, 2)))
+        if self.mode.guard_trace:
+            tr_prior = np.trace(prior_P, axis1=1, axis2=2)
+            bad |= np.trace(P_post, axis1=1, axis2=2) > tr_prior * (1 + 1e-9) + 1e-12
+        return x_post, P_post, bad
 
     def _store(self, idx: np.ndarray, x_post: np.ndarray, P_post: np.ndarray) -> None:
         """Posterior estimates of targets ``idx``, factored (counting safeguards)."""
@@ -383,9 +431,7 @@ class UKFBank:
         w = self.weights
         z = np.asarray(z, dtype=float).reshape(idx.size, model.dim)
         prior_x, prior_P = self.x_mean[idx], self.P[idx]
-        offsets = self._offsets(self._sqrt[idx])
-        centre = prior_x[:, None, :]
-        sigmas = np.concatenate([centre, centre + offsets, centre - offsets], axis=1)
+        sigmas = self._sigma_points(prior_x, self._sqrt[idx])
         Z = model.h(sigmas, site)  # [k, 2n+1, p]
         z_mean = Z[:, 0] + np.einsum("s,ksj->kj", w.wm, model.residual(Z, Z[:, :1]))
         dz = model.residual(Z, z_mean[:, None, :])
@@ -414,7 +460,7 @@ class UKFBank:
 
 def _distinct(indices) -> np.ndarray:
     idx = np.asarray(indices, dtype=np.intp).reshape(-1)
-    if np.unique(idx).size != idx.size:
+    if len(set(idx.tolist())) != idx.size:
         raise ValueError("update indices must be distinct")
     return idx
 

@@ -19,11 +19,10 @@ line ``r + v dt`` (what two-body motion tends to far from the attractor) and rep
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
 from ssa_marl.physics.constants import EARTH_MU_KM3_S2
+from ssa_marl.physics.kernels import KERNELS, compiled, set_kernel
 
 _MAX_ITERATIONS = 40
 _TOLERANCE = 1e-14  # relative, on chi
@@ -35,27 +34,7 @@ _Z_FLOOR = -4.0e4  # sqrt(-z) <= 200: cosh stays finite; a larger |z| means a de
 _C_SERIES = np.array([(-1.0) ** k / np.prod(np.arange(1.0, 2 * k + 3)) for k in range(12)])
 _S_SERIES = np.array([(-1.0) ** k / np.prod(np.arange(1.0, 2 * k + 4)) for k in range(12)])
 
-
-KERNELS = ("numpy", "numba")
-_KERNEL = [os.environ.get("SSA_MARL_KERNEL", "numpy")]
-
-
-def set_kernel(name: str) -> str:
-    """Choose how :func:`propagate_counted` solves Kepler's equation: ``"numpy"`` (the default,
-    vectorised; the reference results) or ``"numba"`` (one compiled loop, the ``fast`` extra;
-    equal to 1e-12 relative, several times faster). Also the environment variable
-    ``SSA_MARL_KERNEL``, read at import (so worker processes inherit it). Returns the previous
-    kernel."""
-    if name not in KERNELS:
-        raise ValueError(f"kernel must be one of {', '.join(KERNELS)}, got {name!r}")
-    if name == "numba":
-        try:
-            import ssa_marl.physics.kepler_kernel  # noqa: F401
-        except ImportError:
-            raise ImportError("the numba kernel needs numba: pip install -e '.[fast]'") from None
-    previous, _KERNEL[0] = _KERNEL[0], name
-    os.environ["SSA_MARL_KERNEL"] = name
-    return previous
+__all__ = ["KERNELS", "propagate", "propagate_counted", "set_kernel", "stumpff"]
 
 
 def _horner(coeffs: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -108,8 +87,8 @@ def propagate_counted(
     if dt == 0.0 or flat.shape[0] == 0:
         return states.copy(), np.zeros(batch_shape, dtype=bool)
 
-    if _KERNEL[0] == "numba":
-        from ssa_marl.physics.kepler_kernel import propagate_compiled
+    if compiled():
+        from ssa_marl.physics.compiled import propagate_compiled
 
         out, degenerate = propagate_compiled(flat, dt, float(mu_km3_s2))
         return out.reshape(states.shape), degenerate.reshape(batch_shape)

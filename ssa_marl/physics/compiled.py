@@ -1,0 +1,186 @@
+"""Compiled (numba; the ``fast`` extra) kernels of the physics layer, chosen with
+:func:`ssa_marl.physics.kernels.set_kernel`: the universal-variable Kepler solver of
+:mod:`ssa_marl.physics.kepler` and the visibility of :mod:`ssa_marl.physics.visibility`, as
+loops without numpy's temporaries. Same guess, Laguerre-Conway iteration, tolerance and
+degenerate-state rule as the numpy solver; the Stumpff series stops at the term below round-off
+for the ``z`` at hand (the numpy path always sums 12). Results agree with the numpy path to
+1e-12 relative (tested), not bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ssa_marl.physics.constants import EARTH_RADIUS_KM
+from ssa_marl.physics.kepler import (
+    _C_SERIES,
+    _LAGUERRE_N,
+    _MAX_ITERATIONS,
+    _S_SERIES,
+    _SERIES_LIMIT,
+    _TOLERANCE,
+    _Z_FLOOR,
+)
+
+_TERMS = _C_SERIES.size
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _series(z: float) -> tuple[float, float]:
+    """The Stumpff functions' Taylor series (a fixed number of terms: the compiler unrolls it)."""
+    c = _C_SERIES[_TERMS - 1]
+    s = _S_SERIES[_TERMS - 1]
+    for k in range(_TERMS - 2, -1, -1):
+        c = c * z + _C_SERIES[k]
+        s = s * z + _S_SERIES[k]
+    return c, s
+
+
+@njit(cache=True, error_model="numpy")
+def _stumpff(z: float) -> tuple[float, float]:
+    if abs(z) < _SERIES_LIMIT:
+        return _series(z)
+    sq = math.sqrt(abs(z))
+    if z > 0:
+        return (1.0 - math.cos(sq)) / z, (sq - math.sin(sq)) / sq**3
+    return (math.cosh(sq) - 1.0) / -z, (math.sinh(sq) - sq) / sq**3
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _laguerre(x, z, c, s, sigma0, k0, r0, target):
+    """One Laguerre-Conway step from ``x`` (``z = max(alpha x^2, floor)``, ``C(z), S(z)``)."""
+    x2 = x * x
+    lag = _LAGUERRE_N
+    f = sigma0 * x2 * c + k0 * x2 * x * s + r0 * x - target
+    fp = sigma0 * x * (1.0 - z * s) + k0 * x2 * c + r0  # = r(chi)
+    fpp = sigma0 * (1.0 - z * c) + k0 * x * (1.0 - z * s)
+    disc = math.sqrt(abs((lag - 1.0) ** 2 * fp * fp - lag * (lag - 1.0) * f * fpp))
+    return lag * f / (fp + math.copysign(disc, fp))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _lagrange(flat, i, out, chi, z, c, s, r0, dt, sqrt_mu, converged):
+    """Row ``i`` of ``out`` from the solved ``chi`` (``z = alpha chi^2``, ``C, S`` at
+    ``max(z, floor)``); the straight line when degenerate. Returns whether it is."""
+    rx, ry, rz = flat[i, 0], flat[i, 1], flat[i, 2]
+    vx, vy, vz = flat[i, 3], flat[i, 4], flat[i, 5]
+    chi2 = chi * chi
+    f = 1.0 - chi2 * c / r0
+    g = dt - chi2 * chi * s / sqrt_mu
+    nx, ny, nz = f * rx + g * vx, f * ry + g * vy, f * rz + g * vz
+    rn = math.sqrt(nx * nx + ny * ny + nz * nz)
+    fdot = sqrt_mu / (rn * r0) * chi * (z * s - 1.0)
+    gdot = 1.0 - chi2 * c / rn
+    wx, wy, wz = fdot * rx + gdot * vx, fdot * ry + gdot * vy, fdot * rz + gdot * vz
+    finite = math.isfinite(nx + ny + nz + wx + wy + wz)
+    degenerate = not converged or z < _Z_FLOOR or not finite
+    if degenerate:
+        nx, ny, nz, wx, wy, wz = rx + dt * vx, ry + dt * vy, rz + dt * vz, vx, vy, vz
+    out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = nx, ny, nz, wx, wy, wz
+    return degenerate
+
+
+@njit(cache=True, error_model="numpy")
+def propagate_rows(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarray, np.ndarray]:
+    """``[K, 6]`` states -> (``[K, 6]`` states after ``dt``, ``[K]`` degenerate flags).
+
+    All rows iterate in lockstep (branch-free loops the compiler vectorises; a row that has
+    converged, failed or run out of iterations stops changing). A row whose ``z`` leaves the
+    Stumpff series' range is solved again on its own with the trigonometric branches."""
+    count = flat.shape[0]
+    out = np.empty_like(flat)
+    degenerate = np.zeros(count, dtype=np.bool_)
+    sqrt_mu = math.sqrt(mu)
+    target = sqrt_mu * dt
+    r0 = np.empty(count)
+    alpha = np.empty(count)
+    sigma0 = np.empty(count)
+    k0 = np.empty(count)
+    chi = np.empty(count)
+    live = np.empty(count, dtype=np.bool_)  # still iterating
+    converged = np.zeros(count, dtype=np.bool_)
+    alone = np.zeros(count, dtype=np.bool_)  # needs the trigonometric Stumpff branches
+    for i in range(count):
+        rx, ry, rz = flat[i, 0], flat[i, 1], flat[i, 2]
+        vx, vy, vz = flat[i, 3], flat[i, 4], flat[i, 5]
+        r = math.sqrt(rx * rx + ry * ry + rz * rz)
+        a = 2.0 / r - (vx * vx + vy * vy + vz * vz) / mu
+        r0[i], alpha[i], k0[i] = r, a, 1.0 - a * r
+        sigma0[i] = (rx * vx + ry * vy + rz * vz) / sqrt_mu
+        # Initial guess: exact for circular orbits; the short-step guess otherwise.
+        chi[i] = target * a if a > 0 else target / r
+        live[i] = math.isfinite(chi[i]) and r > 0
+    for _ in range(_MAX_ITERATIONS):
+        remaining = 0
+        for i in range(count):
+            x = chi[i]
+            z = max(alpha[i] * x * x, _Z_FLOOR)
+            c, s = _series(z)
+            step = _laguerre(x, z, c, s, sigma0[i], k0[i], r0[i], target)
+            in_series = abs(z) < _SERIES_LIMIT
+            moving = live[i] and in_series
+            done = abs(step) <= _TOLERANCE * max(1.0, abs(x))
+            chi[i] = x - step if moving else x
+            converged[i] = converged[i] or (moving and done)
+            alone[i] = alone[i] or (live[i] and not in_series)
+            live[i] = moving and not done and math.isfinite(step)
+            remaining += live[i]
+        if remaining == 0:
+            break
+    for i in range(count):
+        z = alpha[i] * chi[i] * chi[i]
+        c, s = _series(max(z, _Z_FLOOR))
+        degenerate[i] = _lagrange(flat, i, out, chi[i], z, c, s, r0[i], dt, sqrt_mu, converged[i])
+        alone[i] = alone[i] or (converged[i] and not abs(max(z, _Z_FLOOR)) < _SERIES_LIMIT)
+    for i in np.flatnonzero(alone):
+        x = target * alpha[i] if alpha[i] > 0 else target / r0[i]
+        done = False
+        for _ in range(_MAX_ITERATIONS):
+            z = max(alpha[i] * x * x, _Z_FLOOR)
+            c, s = _stumpff(z)
+            step = _laguerre(x, z, c, s, sigma0[i], k0[i], r0[i], target)
+            previous, x = x, x - step
+            if abs(step) <= _TOLERANCE * max(1.0, abs(previous)):
+                done = True
+                break
+            if not math.isfinite(step):
+                break
+        z = alpha[i] * x * x
+        c, s = _stumpff(max(z, _Z_FLOOR))
+        degenerate[i] = _lagrange(flat, i, out, x, z, c, s, r0[i], dt, sqrt_mu, done)
+    return out, degenerate
+
+
+def propagate_compiled(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarray, np.ndarray]:
+    return propagate_rows(np.ascontiguousarray(flat), dt, mu)
+
+
+@njit(cache=True, error_model="numpy")
+def visibility_rows(targets: np.ndarray, sites: np.ndarray, min_elevation: float) -> np.ndarray:
+    """:func:`ssa_marl.physics.visibility.visibility_map` of ``[N, 3]`` targets from ``[M, 3]``
+    sites, as one loop."""
+    count, num_sites = targets.shape[0], sites.shape[0]
+    out = np.empty((count, num_sites))
+    cos_e = math.cos(min_elevation)
+    site_norm = np.empty(num_sites)
+    site_horizon = np.empty(num_sites)
+    for m in range(num_sites):
+        ns = max(math.sqrt(sites[m, 0] ** 2 + sites[m, 1] ** 2 + sites[m, 2] ** 2), 1e-12)
+        site_norm[m] = ns
+        site_horizon[m] = math.acos(min(max(EARTH_RADIUS_KM / ns, -1.0), 1.0))
+    for i in range(count):
+        x, y, z = targets[i, 0], targets[i, 1], targets[i, 2]
+        nt = max(math.sqrt(x * x + y * y + z * z), 1e-12)
+        horizon = math.acos(min(max(EARTH_RADIUS_KM * cos_e / nt, -1.0), 1.0)) - min_elevation
+        for m in range(num_sites):
+            dot = x * sites[m, 0] + y * sites[m, 1] + z * sites[m, 2]
+            cos_sep = dot / (nt * site_norm[m])
+            separation = math.acos(min(max(cos_sep, -1.0), 1.0))
+            if nt < EARTH_RADIUS_KM:  # inside the Earth: never visible
+                out[i, m] = -separation - min_elevation
+            else:
+                out[i, m] = horizon + site_horizon[m] - separation
+    return out
