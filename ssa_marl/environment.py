@@ -84,7 +84,7 @@ from ssa_marl.masks import action_mask, masked_reason
 from ssa_marl.rewards import StepOutcome, step_rewards
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.view import CatalogueView
-from ssa_marl.world import StepEvents, WorldState, initial_world, transition
+from ssa_marl.world import StepEvents, WorldState, initial_world, median, transition
 
 DEFAULT_SCENARIO = "action_masking_study_corrected"
 """The scenario of ``parallel_env()`` with no arguments: fit for learning (module docstring)."""
@@ -124,6 +124,7 @@ class SSAParallelEnv(ParallelEnv):
         self.possible_agents = [f"sensor_{m}" for m in range(self.num_sensors)]
         self.agents: list[str] = []
         self._index = {a: m for m, a in enumerate(self.possible_agents)}
+        self._site_names = sc.site_names
         self._builder = ObservationBuilder(sc.observation, self.num_targets, self.num_sensors)
         clip = np.float32(sc.observation.clip)
         self._obs_box = gymnasium.spaces.Box(-clip, clip, (self._builder.agent_size,), np.float32)
@@ -255,9 +256,9 @@ class SSAParallelEnv(ParallelEnv):
         shared = {
             "step": world.step,
             "time_s": world.time_s,
-            "mean_trace_pos_km2": float(trace.mean()),
-            "median_trace_pos_km2": float(np.median(trace)),
-            "custody_fraction": float(world.custody.mean()),
+            "mean_trace_pos_km2": float(trace.sum()) / trace.size,  # = trace.mean()
+            "median_trace_pos_km2": float(median(trace)),
+            "custody_fraction": int(world.custody.sum()) / trace.size,
         }
         if self.catalogue_view:
             shared["view"] = CatalogueView.from_world(world)
@@ -265,7 +266,7 @@ class SSAParallelEnv(ParallelEnv):
             observations[agent] = {"observation": obs[m], "action_mask": mask_int[m]}
             info = {
                 "action_mask": mask_int[m],
-                "site": self.scenario.site_names[m],
+                "site": self._site_names[m],
                 "sensor": m,
                 **shared,
             }

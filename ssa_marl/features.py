@@ -207,7 +207,7 @@ class ObservationBuilder:
 
     def _finish(self, x: np.ndarray) -> np.ndarray:
         if self.config.transform == "symlog":
-            x = np.where(self._binary, x, np.sign(x) * np.log1p(np.abs(x)))
+            x = np.where(self._binary, x, np.copysign(np.log1p(np.abs(x)), x))
         return np.clip(x, -self.config.clip, self.config.clip).astype(np.float32)
 
     def build(self, state: WorldState, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -233,8 +233,10 @@ class ObservationBuilder:
             own = per_sensor[:, self._column_order].reshape(episodes, m, -1)
         else:
             own = per_sensor
-        shared = np.broadcast_to(cat[:, None, :], (episodes, m, cat.shape[1]))
-        return np.concatenate([shared, own], axis=2), global_state
+        observations = np.empty((episodes, m, cat.shape[1] + own.shape[2]), dtype=np.float32)
+        observations[:, :, : cat.shape[1]] = cat[:, None, :]
+        observations[:, :, cat.shape[1] :] = own
+        return observations, global_state
 
     def layout(self) -> list[tuple[str, int, int]]:
         """``(feature, start, stop)`` slices of one agent's observation (own column only)."""

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ssa_marl.world import StepEvents, WorldState
+from ssa_marl.world import StepEvents, WorldState, median
 
 METRICS = (
     "mean_trace_pos_final_km2",
@@ -72,7 +72,7 @@ class EpisodeRecorder:
     def _snapshot(self, world: WorldState) -> None:
         tr = world.trace_pos_km2
         self.mean_trace.append(float(tr.mean()))
-        self.median_trace.append(float(np.median(tr)))
+        self.median_trace.append(float(median(tr)))
         self.custody.append(float(world.custody.mean()))
         self.final = world
 

@@ -21,7 +21,7 @@ from scipy.special import expit
 
 from ssa_marl.scenario import Reward
 from ssa_marl.scenario.schema import PER_SENSOR_COMPONENTS, RewardComponent
-from ssa_marl.world import StepEvents, WorldState
+from ssa_marl.world import StepEvents, WorldState, median
 
 
 @dataclass(frozen=True)
@@ -67,11 +67,10 @@ def component_values(comp: RewardComponent, outcome: StepOutcome) -> np.ndarray:
     executed = outcome.executed.reshape(episodes, -1)
     name = comp.name
     if name == "mean_trace_sigmoid":  # Eq. 3.4-3.6
-        return comp.param("scale") * sigmoid(tr.mean(axis=1), comp.param("x0"), comp.param("k"))
+        mean = tr.sum(axis=1) / tr.shape[1]  # = tr.mean(axis=1), without its wrapper
+        return comp.param("scale") * sigmoid(mean, comp.param("x0"), comp.param("k"))
     if name == "median_trace_sigmoid":  # Eq. 5.21
-        return comp.param("scale") * sigmoid(
-            np.median(tr, axis=1), comp.param("x0"), comp.param("k")
-        )
+        return comp.param("scale") * sigmoid(median(tr), comp.param("x0"), comp.param("k"))
     if name == "active_action_subsidy":  # Eq. 3.7
         return comp.param("epsilon") * (executed != 0).astype(float)
     if name == "invalid_action_penalty":  # Eq. 3.9

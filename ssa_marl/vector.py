@@ -39,7 +39,7 @@ from ssa_marl.features import ObservationBuilder
 from ssa_marl.masks import action_masks, masked_reason
 from ssa_marl.rewards import StepOutcome, batch_rewards
 from ssa_marl.scenario import Scenario, load_scenario
-from ssa_marl.world import StepEvents, WorldState
+from ssa_marl.world import StepEvents, WorldState, median
 
 EPISODE_KEYS = ("mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction")
 """Catalogue statistics reported for every copy after every step (as the env's infos)."""
@@ -142,7 +142,7 @@ class BatchedTaskers:
         trace = state.trace_pos_km2.reshape(episodes, -1)
         custody = state.custody.reshape(episodes, -1)
         self.statistics[copies] = np.stack(
-            [trace.mean(axis=1), np.median(trace, axis=1), custody.mean(axis=1)], axis=1
+            [trace.mean(axis=1), median(trace), custody.mean(axis=1)], axis=1
         )
 
     def world(self, i: int) -> WorldState:

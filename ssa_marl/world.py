@@ -30,6 +30,7 @@ unset, as its custody mask implies, Sec. 5.3.3) keeps a lost target lost for the
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -37,6 +38,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ssa_marl.estimation.ukf import UKFBank
+from ssa_marl.physics.kernels import compiled
 from ssa_marl.physics.tle import ephemeris
 from ssa_marl.scenario import Scenario, sample_initial_conditions
 from ssa_marl.scenario.sampling import check_propagated, epoch_julian_date
@@ -121,8 +123,22 @@ def trace_pos(P: np.ndarray) -> np.ndarray:
     return P[..., 0, 0] + P[..., 1, 1] + P[..., 2, 2]
 
 
+def median(values: np.ndarray) -> np.ndarray:
+    """``np.median`` over the last axis of finite values: the same values, from one sort
+    (cheaper than numpy's partition at catalogue sizes)."""
+    ordered = np.sort(values, axis=-1)
+    half = ordered.shape[-1] // 2
+    if ordered.shape[-1] % 2:
+        return ordered[..., half]
+    return (ordered[..., half - 1] + ordered[..., half]) / 2.0
+
+
 def information_gain_nats(prior: np.ndarray, posterior: np.ndarray) -> np.ndarray:
     """Eq. 5.23 per matrix: ``0.5 ln(|P-| / |P+|)`` (nats); ``inf`` for a singular posterior."""
+    if compiled():
+        from ssa_marl.estimation.compiled import information_gain
+
+        return information_gain(prior, posterior)
     _, logdet_a = np.linalg.slogdet(prior)
     sign_b, logdet_b = np.linalg.slogdet(posterior)
     with np.errstate(invalid="ignore"):  # -inf - -inf when both are singular: inf below
@@ -235,9 +251,9 @@ def validate_assignment(
     ):
         raise ValueError(f"{name} must be integers in 0..{num_targets}, got {a.tolist()}")
     a = a.astype(np.int64)
-    bad = np.argwhere((a < 0) | (a > num_targets))
-    if bad.size:
-        where = tuple(int(i) for i in bad[0])
+    out_of_range = (a < 0) | (a > num_targets)
+    if out_of_range.any():
+        where = tuple(int(i) for i in np.argwhere(out_of_range)[0])
         raise ValueError(
             f"{name}[{', '.join(map(str, where))}] = {int(a[where])} is out of range: allowed "
             f"0 (null) .. {num_targets}"
@@ -258,27 +274,33 @@ class Tasking(NamedTuple):
     measured: np.ndarray  # [E * N] target measured this step
 
 
+@functools.cache
+def _earlier(num_sensors: int) -> np.ndarray:
+    """``[m, k]``: sensor ``k`` comes before sensor ``m`` in the list."""
+    return np.tri(num_sensors, k=-1, dtype=bool)
+
+
 def _tasking(state: WorldState, a: np.ndarray) -> Tasking:
     cfg = state.config
     episodes, num_sensors = a.shape
     count = state.num_targets // episodes  # per episode
     active = a > 0
-    offset = (np.arange(episodes) * count)[:, None]
-    target = np.where(active, a - 1 + offset, -1)
-    sensors = np.broadcast_to(np.arange(num_sensors), a.shape)
+    target = np.where(active, a - 1 + np.arange(0, episodes * count, count)[:, None], -1)
+    rows, sensors = np.nonzero(active)
     truly_visible = np.zeros(a.shape, dtype=bool)
-    truly_visible[active] = state.true_visibility[target[active], sensors[active]] > 0
-    if not cfg.measurement_requires_visibility:  # the dissertation's Ch. 3 code
-        truly_visible[active] = True
+    # The dissertation's Ch. 3 code measures whatever is tasked, visible or not.
+    truly_visible[rows, sensors] = (
+        state.true_visibility[target[rows, sensors], sensors] > 0
+        if cfg.measurement_requires_visibility
+        else True
+    )
     # Duplicate: an earlier sensor in the list already tasked this target.
-    first = np.full((episodes, count + 1), num_sensors)
-    rows = np.broadcast_to(np.arange(episodes)[:, None], a.shape)
-    np.minimum.at(first, (rows, a), sensors)
+    same = a[:, :, None] == a[:, None, :]  # [E, m, k]
+    duplicate = active & (same & _earlier(num_sensors)).any(axis=2)
     success = active & truly_visible
     measured = np.zeros(state.num_targets, dtype=bool)
     measured[target[success]] = True
-    return Tasking(a, active, target, success, active & ~truly_visible,
-                   active & (first[rows, a] < sensors), measured)  # fmt: skip
+    return Tasking(a, active, target, success, active & ~truly_visible, duplicate, measured)
 
 
 def _measure_and_update(
@@ -346,6 +368,8 @@ def _refresh(state: WorldState, tasking: Tasking, truth: np.ndarray, bank: UKFBa
     measurements = state.measurements.copy()
     measurements[idx] += 1
     episodes = tasking.assignment.shape[0]
+    # Estimated and true positions seen in one call (one Earth rotation, one site computation).
+    visibility = cfg.visibility(np.concatenate([bank.x[:, :3], truth[:, :3]]), time_s)
     failed = _per_episode(tasking.failed, episodes)
     duplicate = _per_episode(tasking.duplicate, episodes)
     if np.ndim(state.failed_observations) == 0:  # a single world keeps Python ints
@@ -356,8 +380,8 @@ def _refresh(state: WorldState, tasking: Tasking, truth: np.ndarray, bank: UKFBa
         time_s=time_s,
         truth=truth,
         bank=bank,
-        est_visibility=cfg.visibility(bank.x[:, :3], time_s),
-        true_visibility=cfg.visibility(truth[:, :3], time_s),
+        est_visibility=visibility[: state.num_targets],
+        true_visibility=visibility[state.num_targets :],
         prev_est_visibility=state.est_visibility,
         prev_covariance_diag=np.diagonal(state.bank.P, axis1=1, axis2=2).copy(),
         custody=_custody(cfg, bank.P, state.custody),

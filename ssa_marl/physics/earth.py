@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from datetime import datetime, timezone
+from functools import cached_property
 
 import numpy as np
 
@@ -107,10 +108,16 @@ class EarthModel:
     def rotation_angle_rad(self, time_s: float) -> float:
         return self.angle_at_zero_rad + self.rotation_rate_rad_s * time_s
 
+    @cached_property
+    def _site_vectors(self) -> np.ndarray:
+        """``[2M, 3]``: the site positions, then their local verticals (ECEF), turned together."""
+        return np.concatenate([self.site_ecef_km, self.site_up_ecef])
+
     def sites_eci(self, time_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Site positions and local verticals ``[M, 3]`` in ECI at ``time_s``."""
-        angle = self.rotation_angle_rad(time_s)
-        return rotate_z(self.site_ecef_km, angle), rotate_z(self.site_up_ecef, angle)
+        turned = rotate_z(self._site_vectors, self.rotation_angle_rad(time_s))
+        count = self.site_ecef_km.shape[0]
+        return turned[:count], turned[count:]
 
     def visibility(self, pos_km: np.ndarray, time_s: float) -> np.ndarray:
         """Visibility values ``[N, M]`` (> 0 visible) of ECI positions ``[N, 3]``."""
