@@ -62,11 +62,12 @@ def _laguerre(x, z, c, s, sigma0, k0, r0, target):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _lagrange(flat, i, out, chi, z, c, s, r0, dt, sqrt_mu, converged):
-    """Row ``i`` of ``out`` from the solved ``chi`` (``z = alpha chi^2``, ``C, S`` at
-    ``max(z, floor)``); the straight line when degenerate. Returns whether it is."""
-    rx, ry, rz = flat[i, 0], flat[i, 1], flat[i, 2]
-    vx, vy, vz = flat[i, 3], flat[i, 4], flat[i, 5]
+def _lagrange(cols, i, chi, z, c, s, r0, dt, sqrt_mu, converged):
+    """State ``i`` (of ``cols [6, K]``) after ``dt`` from the solved ``chi`` (``z = alpha
+    chi^2``, ``C, S`` at ``max(z, floor)``), the straight line when degenerate: ``(degenerate,
+    x, y, z, vx, vy, vz)``. Branch-free (selects), so that a loop over states vectorises."""
+    rx, ry, rz = cols[0, i], cols[1, i], cols[2, i]
+    vx, vy, vz = cols[3, i], cols[4, i], cols[5, i]
     chi2 = chi * chi
     f = 1.0 - chi2 * c / r0
     g = dt - chi2 * chi * s / sqrt_mu
@@ -75,12 +76,10 @@ def _lagrange(flat, i, out, chi, z, c, s, r0, dt, sqrt_mu, converged):
     fdot = sqrt_mu / (rn * r0) * chi * (z * s - 1.0)
     gdot = 1.0 - chi2 * c / rn
     wx, wy, wz = fdot * rx + gdot * vx, fdot * ry + gdot * vy, fdot * rz + gdot * vz
-    finite = math.isfinite(nx + ny + nz + wx + wy + wz)
-    degenerate = not converged or z < _Z_FLOOR or not finite
-    if degenerate:
-        nx, ny, nz, wx, wy, wz = rx + dt * vx, ry + dt * vy, rz + dt * vz, vx, vy, vz
-    out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = nx, ny, nz, wx, wy, wz
-    return degenerate
+    finite = abs(nx + ny + nz + wx + wy + wz) < np.inf
+    d = (not converged) | (z < _Z_FLOOR) | (not finite)
+    return (d, rx + dt * vx if d else nx, ry + dt * vy if d else ny, rz + dt * vz if d else nz,
+            vx if d else wx, vy if d else wy, vz if d else wz)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
@@ -91,7 +90,7 @@ def propagate_rows(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarray, 
     converged, failed or run out of iterations stops changing). A row whose ``z`` leaves the
     Stumpff series' range is solved again on its own with the trigonometric branches."""
     count = flat.shape[0]
-    out = np.empty_like(flat)
+    cols = np.ascontiguousarray(flat.T)  # [6, K]: coordinate by coordinate, for the vector loops
     degenerate = np.zeros(count, dtype=np.bool_)
     sqrt_mu = math.sqrt(mu)
     target = sqrt_mu * dt
@@ -104,8 +103,8 @@ def propagate_rows(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarray, 
     converged = np.zeros(count, dtype=np.bool_)
     alone = np.zeros(count, dtype=np.bool_)  # needs the trigonometric Stumpff branches
     for i in range(count):
-        rx, ry, rz = flat[i, 0], flat[i, 1], flat[i, 2]
-        vx, vy, vz = flat[i, 3], flat[i, 4], flat[i, 5]
+        rx, ry, rz = cols[0, i], cols[1, i], cols[2, i]
+        vx, vy, vz = cols[3, i], cols[4, i], cols[5, i]
         r = math.sqrt(rx * rx + ry * ry + rz * rz)
         a = 2.0 / r - (vx * vx + vy * vy + vz * vz) / mu
         r0[i], alpha[i], k0[i] = r, a, 1.0 - a * r
@@ -130,11 +129,18 @@ def propagate_rows(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarray, 
             remaining += live[i]
         if remaining == 0:
             break
+    moved = np.empty((6, count))
     for i in range(count):
         z = alpha[i] * chi[i] * chi[i]
-        c, s = _series(max(z, _Z_FLOOR))
-        degenerate[i] = _lagrange(flat, i, out, chi[i], z, c, s, r0[i], dt, sqrt_mu, converged[i])
-        alone[i] = alone[i] or (converged[i] and not abs(max(z, _Z_FLOOR)) < _SERIES_LIMIT)
+        zc = max(z, _Z_FLOOR)
+        c, s = _series(zc)
+        d, x, y, zz, vx, vy, vz = _lagrange(cols, i, chi[i], z, c, s, r0[i], dt, sqrt_mu,
+                                            converged[i])  # fmt: skip
+        degenerate[i] = d
+        moved[0, i], moved[1, i], moved[2, i] = x, y, zz
+        moved[3, i], moved[4, i], moved[5, i] = vx, vy, vz
+        alone[i] = alone[i] | (converged[i] & (abs(zc) >= _SERIES_LIMIT))
+    out = np.ascontiguousarray(moved.T)
     for i in np.flatnonzero(alone):
         x = target * alpha[i] if alpha[i] > 0 else target / r0[i]
         done = False
@@ -150,7 +156,9 @@ def propagate_rows(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarray, 
                 break
         z = alpha[i] * x * x
         c, s = _stumpff(max(z, _Z_FLOOR))
-        degenerate[i] = _lagrange(flat, i, out, x, z, c, s, r0[i], dt, sqrt_mu, done)
+        degenerate[i], out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = _lagrange(
+            cols, i, x, z, c, s, r0[i], dt, sqrt_mu, done
+        )
     return out, degenerate
 
 
