@@ -13,17 +13,22 @@ bare env on this machine, ``docs/performance.md``).
 
 from __future__ import annotations
 
-import argparse
-import time
-from collections import defaultdict
+import os
 
-import numpy as np
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")  # one core: no BLAS threads spinning on the other
 
-import ssa_marl
-import ssa_marl.environment as env_module
-import ssa_marl.world as world_module
-from ssa_marl.estimation.ukf import UKFBank
-from ssa_marl.physics import kernels
+import argparse  # noqa: E402
+import time  # noqa: E402
+from collections import defaultdict  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+import ssa_marl  # noqa: E402
+import ssa_marl.environment as env_module  # noqa: E402
+import ssa_marl.world as world_module  # noqa: E402
+from ssa_marl.estimation.ukf import UKFBank  # noqa: E402
+from ssa_marl.physics import kernels  # noqa: E402
 
 SCENARIO = "action_masking_study_corrected"
 DISSERTATION_STEP_S = 1.2

@@ -203,7 +203,7 @@ class SSAParallelEnv(ParallelEnv):
         truncated = self.world.done
         terminated = bool(self.scenario.terminate_when_all_lost and not self.world.custody.any())
         observations, infos = self._observe(executed, invalid, components)
-        rewards = {a: float(agent_rewards[m]) for m, a in enumerate(self.possible_agents)}
+        rewards = dict(zip(self.possible_agents, agent_rewards.tolist(), strict=True))
         self.last_rewards = rewards
         terminations = dict.fromkeys(self.possible_agents, terminated)
         truncations = dict.fromkeys(self.possible_agents, truncated and not terminated)
@@ -231,6 +231,9 @@ class SSAParallelEnv(ParallelEnv):
         limit = self.num_targets
         for agent, m in self._index.items():
             value = actions[agent]
+            if type(value) is int and 0 <= value <= limit:  # the common case, checked cheaply
+                out[m] = value
+                continue
             arr = np.asarray(value)
             ok = arr.shape == () and (
                 np.issubdtype(arr.dtype, np.integer)
@@ -262,6 +265,9 @@ class SSAParallelEnv(ParallelEnv):
         }
         if self.catalogue_view:
             shared["view"] = CatalogueView.from_world(world)
+        if ev is not None:  # Python scalars, converted once
+            executed, invalid = executed.tolist(), invalid.tolist()
+            failed, duplicate = ev.failed.tolist(), ev.duplicate.tolist()
         for m, agent in enumerate(self.possible_agents):
             observations[agent] = {"observation": obs[m], "action_mask": mask_int[m]}
             info = {
@@ -272,10 +278,10 @@ class SSAParallelEnv(ParallelEnv):
             }
             if ev is not None:
                 info.update(
-                    action=int(executed[m]),
-                    invalid_action=bool(invalid[m]),
-                    failed_observation=bool(ev.failed[m]),
-                    duplicate_tasking=bool(ev.duplicate[m]),
+                    action=executed[m],
+                    invalid_action=invalid[m],
+                    failed_observation=failed[m],
+                    duplicate_tasking=duplicate[m],
                     reward_components=components,
                     team_reward=self.last_team_reward,
                 )

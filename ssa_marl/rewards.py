@@ -63,18 +63,16 @@ def credited_information_gain(events: StepEvents) -> np.ndarray:
 def component_values(comp: RewardComponent, outcome: StepOutcome) -> np.ndarray:
     """Raw values per episode: ``[E]`` (catalogue component) or ``[E, M]`` (per sensor)."""
     episodes = outcome.episodes
-    tr = outcome.state.trace_pos_km2.reshape(episodes, -1)
-    executed = outcome.executed.reshape(episodes, -1)
     name = comp.name
-    if name == "mean_trace_sigmoid":  # Eq. 3.4-3.6
-        mean = tr.sum(axis=1) / tr.shape[1]  # = tr.mean(axis=1), without its wrapper
-        return comp.param("scale") * sigmoid(mean, comp.param("x0"), comp.param("k"))
-    if name == "median_trace_sigmoid":  # Eq. 5.21
-        return comp.param("scale") * sigmoid(median(tr), comp.param("x0"), comp.param("k"))
+    if name in ("mean_trace_sigmoid", "median_trace_sigmoid"):  # Eq. 3.4-3.6, 5.21
+        tr = outcome.state.trace_pos_km2.reshape(episodes, -1)
+        # tr.sum(axis=1) / N is tr.mean(axis=1), without its wrapper
+        centre = tr.sum(axis=1) / tr.shape[1] if name == "mean_trace_sigmoid" else median(tr)
+        return comp.param("scale") * sigmoid(centre, comp.param("x0"), comp.param("k"))
     if name == "active_action_subsidy":  # Eq. 3.7
-        return comp.param("epsilon") * (executed != 0).astype(float)
+        return comp.param("epsilon") * (outcome.executed.reshape(episodes, -1) != 0)
     if name == "invalid_action_penalty":  # Eq. 3.9
-        return -comp.param("epsilon") * outcome.invalid.reshape(episodes, -1).astype(float)
+        return -comp.param("epsilon") * outcome.invalid.reshape(episodes, -1)
     if name == "custody_fraction":  # Eq. 5.22
         return outcome.state.custody.reshape(episodes, -1).mean(axis=1)
     if name == "information_gain":  # Eq. 5.23

@@ -374,8 +374,8 @@ def _refresh(state: WorldState, tasking: Tasking, truth: np.ndarray, bank: UKFBa
     duplicate = _per_episode(tasking.duplicate, episodes)
     if np.ndim(state.failed_observations) == 0:  # a single world keeps Python ints
         failed, duplicate = int(failed[0]), int(duplicate[0])
-    return dataclasses.replace(
-        state,
+    return WorldState(  # every field (dataclasses.replace costs more on this hot path)
+        config=cfg,
         step=step,
         time_s=time_s,
         truth=truth,

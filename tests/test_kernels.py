@@ -14,8 +14,9 @@ pytest.importorskip("numba")
 from ssa_marl.estimation import UKFBank, psd_square_root
 from ssa_marl.estimation import compiled as ukf_kernels
 from ssa_marl.experiments import run_episode
-from ssa_marl.physics import kernels, propagate, visibility_map
+from ssa_marl.physics import kernels, propagate
 from ssa_marl.physics.constants import EARTH_RADIUS_KM
+from ssa_marl.physics.earth import EarthModel
 from ssa_marl.scenario import load_scenario
 from ssa_marl.world import information_gain_nats
 from tests.test_estimation import P0_CH3, Q_CH3, leo_catalogue
@@ -165,13 +166,16 @@ def test_visibility_inside_the_earth_with_and_without_an_elevation_mask():
     direction /= np.linalg.norm(direction, axis=1, keepdims=True)
     radius = rng.uniform(0.5 * EARTH_RADIUS_KM, 6 * EARTH_RADIUS_KM, 500)[:, None]
     targets = direction * radius
-    sites = np.array([[EARTH_RADIUS_KM, 0.0, 0.0], [0.0, 0.0, EARTH_RADIUS_KM + 2.0],
-                      [4000.0, 4000.0, 3000.0]])  # fmt: skip
-    for elevation in (0.0, np.radians(10.0)):
-        a, b = on_both(lambda elevation=elevation: visibility_map(targets, sites, elevation))
-        assert_close(a, b)
-        np.testing.assert_array_equal(a > 0, b > 0)
-        assert (b[radius[:, 0] < EARTH_RADIUS_KM] <= 0).all()
+    for elevation in (0.0, 10.0):
+        earth = EarthModel.build("dissertation", [0.0, 45.0, -80.0], [0.0, 120.0, -30.0],
+                                 [0.0, 2.0, 0.5], greenwich_angle_deg=37.0, epoch=None,
+                                 min_elevation_deg=elevation)  # fmt: skip
+        for time_s in (0.0, 5000.0):
+            a, b = on_both(lambda earth=earth, t=time_s: earth.visibility(targets, t))
+            assert_close(a, b)
+            np.testing.assert_array_equal(a > 0, b > 0)
+            assert (b[radius[:, 0] < EARTH_RADIUS_KM] <= 0).all()
+            assert 0.1 < (b > 0).mean() < 0.6
 
 
 @pytest.mark.parametrize(

@@ -374,7 +374,8 @@ class UKFBank:
             return
         n = self.x.shape[1]
         z = np.asarray(z, dtype=float).reshape(idx.size, n)
-        R = np.broadcast_to(np.asarray(R, dtype=float), (idx.size, n, n))
+        R = np.asarray(R, dtype=float)
+        R = np.repeat(R[None], idx.size, axis=0) if R.ndim == 2 else R.reshape(idx.size, n, n)
         prior_x, prior_P, root = self.x_mean[idx], self.P[idx], self._sqrt[idx]
         if compiled():
             from ssa_marl.estimation.compiled import full_state_update

@@ -167,15 +167,22 @@ def propagate_compiled(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarr
 
 
 @njit(cache=True, error_model="numpy")
-def visibility_rows(targets: np.ndarray, sites: np.ndarray, min_elevation: float) -> np.ndarray:
-    """:func:`ssa_marl.physics.visibility.visibility_map` of ``[N, 3]`` targets from ``[M, 3]``
-    sites, as one loop."""
-    count, num_sites = targets.shape[0], sites.shape[0]
+def visibility_rows(
+    targets: np.ndarray, sites_ecef: np.ndarray, angle: float, min_elevation: float
+) -> np.ndarray:
+    """:func:`ssa_marl.physics.visibility.visibility_map` of ``[N, 3]`` ECI targets from the
+    ``[M, 3]`` ECEF sites of an Earth turned by ``angle`` about z
+    (:func:`~ssa_marl.physics.earth.rotate_z`), as one loop."""
+    count, num_sites = targets.shape[0], sites_ecef.shape[0]
     out = np.empty((count, num_sites))
     cos_e = math.cos(min_elevation)
+    c, s = math.cos(angle), math.sin(angle)
+    sites = np.empty((num_sites, 3))
     site_norm = np.empty(num_sites)
     site_horizon = np.empty(num_sites)
     for m in range(num_sites):
+        x, y = sites_ecef[m, 0], sites_ecef[m, 1]
+        sites[m, 0], sites[m, 1], sites[m, 2] = c * x - s * y, s * x + c * y, sites_ecef[m, 2]
         ns = max(math.sqrt(sites[m, 0] ** 2 + sites[m, 1] ** 2 + sites[m, 2] ** 2), 1e-12)
         site_norm[m] = ns
         site_horizon[m] = math.acos(min(max(EARTH_RADIUS_KM / ns, -1.0), 1.0))

@@ -22,6 +22,7 @@ import numpy as np
 
 from ssa_marl.physics.constants import EARTH_ROTATION_RATE_RAD_S
 from ssa_marl.physics.frames import geodetic_to_ecef
+from ssa_marl.physics.kernels import compiled
 from ssa_marl.physics.visibility import visibility_map
 
 WGS84_A_KM = 6378.137
@@ -121,9 +122,16 @@ class EarthModel:
 
     def visibility(self, pos_km: np.ndarray, time_s: float) -> np.ndarray:
         """Visibility values ``[N, M]`` (> 0 visible) of ECI positions ``[N, 3]``."""
-        sites, up = self.sites_eci(time_s)
         if self.name == "dissertation":
-            return visibility_map(pos_km, sites, self.min_elevation_rad)
+            if compiled():  # the Earth's rotation and Eq. 5.3 in one compiled loop
+                from ssa_marl.physics.compiled import visibility_rows
+
+                angle = self.rotation_angle_rad(time_s)
+                return visibility_rows(
+                    np.ascontiguousarray(pos_km), self.site_ecef_km, angle, self.min_elevation_rad
+                )
+            return visibility_map(pos_km, self.sites_eci(time_s)[0], self.min_elevation_rad)
+        sites, up = self.sites_eci(time_s)
         los = pos_km[:, None, :] - sites[None, :, :]
         dist = np.maximum(np.linalg.norm(los, axis=-1), 1e-12)
         sin_el = np.einsum("nmi,mi->nm", los, up) / dist

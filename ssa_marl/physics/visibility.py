@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 from ssa_marl.physics.constants import EARTH_RADIUS_KM
-from ssa_marl.physics.kernels import compiled
 
 
 def visibility_map(
@@ -23,11 +22,6 @@ def visibility_map(
     """
     rt = np.asarray(target_pos_km, dtype=float)
     rs = np.asarray(site_pos_km, dtype=float)
-    if compiled():
-        from ssa_marl.physics.compiled import visibility_rows
-
-        return visibility_rows(np.ascontiguousarray(rt), np.ascontiguousarray(rs),
-                               float(min_elevation_rad))  # fmt: skip
     nt = np.maximum(np.linalg.norm(rt, axis=-1), 1e-12)
     ns = np.maximum(np.linalg.norm(rs, axis=-1), 1e-12)
     cos_e = np.cos(min_elevation_rad)
