@@ -8,6 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ssa_marl.physics.kernels import KERNELS, kernel, set_kernel
 from ssa_marl.scenario import ScenarioError, load_scenario, parse_override
 
 
@@ -358,6 +359,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ssa-marl", description="Multi-agent RL environments for SSA sensor tasking."
     )
+    parser.add_argument(
+        "--kernel",
+        choices=KERNELS,
+        help="numpy (default: the reference results) or numba (compiled, the fast extra; equal "
+        "to round-off, about 2.5 times faster per step); also SSA_MARL_KERNEL. Worker "
+        "processes inherit it",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
     sim = sub.add_parser(
@@ -532,13 +540,22 @@ def _common(p: argparse.ArgumentParser) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    previous_kernel = kernel()
     try:
+        if args.kernel is not None:
+            try:
+                set_kernel(args.kernel)
+            except ImportError as exc:
+                raise UsageError(str(exc)) from None
         return args.func(args)
     except (ScenarioError, UsageError) as exc:
         print(f"ssa-marl {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. piped into `head`
         return 0
+    finally:
+        if args.kernel is not None:  # main() called in-process leaves the choice as it was
+            set_kernel(previous_kernel)
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -83,3 +84,30 @@ def test_bad_argument_type_is_a_usage_error():
     result = run_cli("simulate", "action_masking_study", "--every", "-1")
     assert result.returncode == 2
     assert "--every" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_kernel_option_gives_the_numpy_results_and_restores_the_choice(capsys, monkeypatch):
+    pytest.importorskip("numba")
+    from ssa_marl.physics import kernels
+
+    args = ["simulate", "action_masking_study_corrected", "--seed", "2", "--every", "0",
+            "--set", "targets.count=12", "--set", "horizon_steps=30"]  # fmt: skip
+    assert main(["--kernel", "numpy", *args]) == 0
+    reference = capsys.readouterr().out
+    assert main(["--kernel", "numba", *args]) == 0
+    assert kernels.kernel() == "numpy"  # restored after the command
+    compiled = capsys.readouterr().out
+    # The same decisions and counts; the printed covariances agree to their 6-7 digits.
+    assert compiled == reference
+    monkeypatch.setitem(sys.modules, "numba", None)  # as if the fast extra were not installed
+    assert main(["--kernel", "numba", *args]) == 2
+    assert "the numba kernels need numba: pip install -e '.[fast]'" in capsys.readouterr().err
+
+
+def test_an_unknown_kernel_in_the_environment_is_refused():
+    result = subprocess.run(
+        [sys.executable, "-c", "import ssa_marl"], capture_output=True, text=True, timeout=120,
+        env={**os.environ, "SSA_MARL_KERNEL": "fortran"},
+    )  # fmt: skip
+    assert result.returncode != 0
+    assert "SSA_MARL_KERNEL must be one of numpy, numba, got 'fortran'" in result.stderr

@@ -15,6 +15,8 @@ import os
 
 KERNELS = ("numpy", "numba")
 _CURRENT = [os.environ.get("SSA_MARL_KERNEL", "numpy")]
+if _CURRENT[0] not in KERNELS:
+    raise ValueError(f"SSA_MARL_KERNEL must be one of {', '.join(KERNELS)}, got {_CURRENT[0]!r}")
 
 
 def set_kernel(name: str) -> str:
