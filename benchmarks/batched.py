@@ -8,9 +8,9 @@ rows need the fast extra). One thread, one core. Prints the tables of ``docs/per
   random allowed actions) and of :class:`~ssa_marl.vector.BatchedTaskers` with ``E`` copies
   (one episode each, 4 for E = 1), for the corrected
   encoding study at N in {5, 10, 20, 40} (M = 1) and the corrected masking study at N = 100
-  (M = 3), with the numpy and the numba Kepler kernel, as ratios to the single env of the same
-  kernel. Both step the world, build every observation, mask and reward and start every
-  episode (forecasts included);
+  (M = 3), with the numpy and the numba kernels (``ssa_marl.physics.kernels``), as ratios to
+  the single env of the same kernels. Both step the world, build every observation, mask and
+  reward and start every episode (forecasts included);
 * the single env's step time at N = 100, M = 3;
 * MaskablePPO (our default hyper-parameters, centralised, the encoding study at N = 10):
   environment steps per second of ``model.learn`` on ``make_vec_env(n_envs=8)`` (today's
@@ -31,7 +31,7 @@ import numpy as np
 import torch
 
 import ssa_marl
-from ssa_marl.physics import kepler
+from ssa_marl.physics import kepler, kernels
 from ssa_marl.vector import BatchedTaskers
 
 CASES = [("environment_encoding_study_corrected", n) for n in (5, 10, 20, 40)] + [
@@ -77,12 +77,12 @@ def batched_rate(name: str, n: int, copies: int, episodes: int) -> float:
 
 
 def env_table(sizes: tuple[int, ...]) -> None:
-    kernels = ["numpy"] + (["numba"] if _has_numba() else [])
+    names = ["numpy"] + (["numba"] if _has_numba() else [])
     header = "| scenario | N | M | kernel | single env | " + " | ".join(f"E = {e}" for e in sizes)
     print(header + " |")
     print("|---|---:|---:|---|---:|" + "---:|" * len(sizes))
-    for kernel in kernels:
-        kepler.set_kernel(kernel)
+    for kernel in names:
+        kernels.set_kernel(kernel)
         kepler.propagate_counted(np.array([7000.0, 0, 0, 0, 7.5, 0]), 1.0)  # load/compile first
         for name, n in CASES:
             m = 3 if "masking" in name else 1
@@ -95,7 +95,7 @@ def env_table(sizes: tuple[int, ...]) -> None:
             print(f"| {short} | {n} | {m} | {kernel} | {single:,.0f} | " + " | ".join(cells) + " |")
         if name.startswith("action"):
             print(f"single env step at N = 100, M = 3 ({kernel}): {1e3 / single:.2f} ms")
-    kepler.set_kernel("numpy")
+    kernels.set_kernel("numpy")
 
 
 def _has_numba() -> bool:

@@ -1,8 +1,9 @@
 """Parallel-env steps per second, all dict plumbing included, random masked actions.
 
-Run: ``.venv/bin/python benchmarks/env_steps.py``. The figures in ``docs/performance.md`` come
-from it. "Ch. 5 observation" = the features, scaling and mask layers of the environment
-encoding study (Table 5.1), applied to the masking study's catalogue where named so.
+Run: ``.venv/bin/python benchmarks/env_steps.py [--kernel numba]``. The figures in
+``docs/performance.md`` come from it. "Ch. 5 observation" = the features, scaling and mask
+layers of the environment encoding study (Table 5.1), applied to the masking study's catalogue
+where named so.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import numpy as np
 from common import sites
 
 import ssa_marl
+from ssa_marl.physics import kernels
 from ssa_marl.scenario import load_scenario
 
 CH5 = load_scenario("environment_encoding_study")
@@ -61,7 +63,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--kernel", choices=kernels.KERNELS, default="numpy")
     args = parser.parse_args()
+    kernels.set_kernel(args.kernel)
     print(f"{'configuration':45s} {'N':>5} {'M':>3} {'steps/s':>9} {'us/(N*M)':>9}")
     for label, name, overrides in CONFIGS:
         steps = args.steps if "1000" not in label else max(10, args.steps // 10)
