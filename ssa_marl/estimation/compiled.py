@@ -1,10 +1,12 @@
 """Compiled (numba; the ``fast`` extra) kernels of the UKF bank, chosen with
-:func:`ssa_marl.physics.kernels.set_kernel`: sigma points, the unscented transform's moments
-and batched Cholesky factors, each one loop over targets without numpy's temporaries. They
-compute what :mod:`ssa_marl.estimation.ukf`'s numpy expressions compute (the moments about the
-propagated central point, ``(P + P^T) / 2`` symmetrisation), agreeing to 1e-12 relative
-(tested), not bit for bit. A Cholesky factorisation that fails is reported per target and
-handled by the numpy path's eigendecomposition fallback.
+:func:`ssa_marl.physics.kernels.set_kernel`: sigma points, the unscented transform's moments,
+batched Cholesky factors, the full-state update and the information gain (Eq. 5.23), each one
+loop over targets without numpy's temporaries. They compute what
+:mod:`ssa_marl.estimation.ukf`'s numpy expressions compute (the moments about the propagated
+central point, ``(P + P^T) / 2`` symmetrisation, the Joseph form, the trace guard), agreeing to
+1e-12 relative (tested), not bit for bit. What a kernel cannot do the numpy way it reports per
+target and leaves to the numpy path: a failed Cholesky factorisation (the eigendecomposition
+fallback) and a singular innovation covariance (the pseudo-inverse).
 """
 
 from __future__ import annotations
@@ -107,28 +109,41 @@ def _product(A: np.ndarray, B: np.ndarray, out: np.ndarray, transpose_b: bool) -
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _solve(S: np.ndarray, rhs: np.ndarray) -> bool:
-    """``rhs <- S^-1 rhs`` by Gaussian elimination with partial pivoting (LAPACK's ``gesv``;
-    ``S`` is overwritten). False (and ``rhs`` undefined) on a zero pivot."""
-    n, width = rhs.shape
+def _eliminate(A: np.ndarray, rhs: np.ndarray) -> float:
+    """Gaussian elimination with partial pivoting (LAPACK's ``getrf``): ``A`` becomes its upper
+    factor, the same row operations applied to ``rhs``. Returns the row permutation's sign, or
+    0.0 on a zero pivot (``A`` and ``rhs`` then undefined)."""
+    n, width = A.shape[0], rhs.shape[1]
+    sign = 1.0
     for col in range(n):
         pivot = col
         for row in range(col + 1, n):
-            if abs(S[row, col]) > abs(S[pivot, col]):
+            if abs(A[row, col]) > abs(A[pivot, col]):
                 pivot = row
-        if S[pivot, col] == 0.0:
-            return False
+        if A[pivot, col] == 0.0:
+            return 0.0
         if pivot != col:
+            sign = -sign
             for b in range(n):
-                S[col, b], S[pivot, b] = S[pivot, b], S[col, b]
+                A[col, b], A[pivot, b] = A[pivot, b], A[col, b]
             for b in range(width):
                 rhs[col, b], rhs[pivot, b] = rhs[pivot, b], rhs[col, b]
         for row in range(col + 1, n):
-            factor = S[row, col] / S[col, col]
+            factor = A[row, col] / A[col, col]
             for b in range(col, n):
-                S[row, b] -= factor * S[col, b]
+                A[row, b] -= factor * A[col, b]
             for b in range(width):
                 rhs[row, b] -= factor * rhs[col, b]
+    return sign
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _solve(S: np.ndarray, rhs: np.ndarray) -> bool:
+    """``rhs <- S^-1 rhs`` (LAPACK's ``gesv``; ``S`` is overwritten). False (and ``rhs``
+    undefined) on a zero pivot."""
+    if _eliminate(S, rhs) == 0.0:
+        return False
+    n, width = rhs.shape
     for col in range(n - 1, -1, -1):
         for b in range(width):
             v = rhs[col, b]
@@ -214,42 +229,31 @@ def full_state_update(
 
 @njit(cache=True, error_model="numpy")
 def information_gain(prior: np.ndarray, posterior: np.ndarray) -> np.ndarray:
-    """:func:`ssa_marl.estimation.ukf.information_gain_nats` of ``[k, n, n]`` pairs: log
+    """:func:`ssa_marl.world.information_gain_nats` of ``[k, n, n]`` pairs: log
     determinants by LU with partial pivoting (LAPACK's ``getrf``, as ``slogdet``)."""
     count, n, _ = prior.shape
     out = np.empty(count)
-    work = np.empty((n, n))
+    work, no_rhs = np.empty((n, n)), np.empty((n, 0))
     for i in range(count):
         work[:, :] = prior[i]
-        _, logdet_prior = _log_determinant(work)
+        _, logdet_prior = _log_determinant(work, no_rhs)
         work[:, :] = posterior[i]
-        sign, logdet_post = _log_determinant(work)
+        sign, logdet_post = _log_determinant(work, no_rhs)
         out[i] = 0.5 * (logdet_prior - logdet_post) if sign > 0 else np.inf
     return out
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _log_determinant(A: np.ndarray) -> tuple[float, float]:
-    """``(sign, ln |det A|)`` of ``A`` (overwritten); ``(0, -inf)`` when singular."""
-    n = A.shape[0]
-    sign, logdet = 1.0, 0.0
-    for col in range(n):
-        pivot = col
-        for row in range(col + 1, n):
-            if abs(A[row, col]) > abs(A[pivot, col]):
-                pivot = row
-        if A[pivot, col] == 0.0:
-            return 0.0, -np.inf
-        if pivot != col:
-            sign = -sign
-            for b in range(n):
-                A[col, b], A[pivot, b] = A[pivot, b], A[col, b]
+def _log_determinant(A: np.ndarray, no_rhs: np.ndarray) -> tuple[float, float]:
+    """``(sign, ln |det A|)`` of ``A`` (overwritten; ``no_rhs`` is ``[n, 0]``); ``(0, -inf)``
+    when singular."""
+    sign = _eliminate(A, no_rhs)
+    if sign == 0.0:
+        return 0.0, -np.inf
+    logdet = 0.0
+    for col in range(A.shape[0]):
         d = A[col, col]
         if d < 0:
             sign = -sign
         logdet += math.log(abs(d))
-        for row in range(col + 1, n):
-            factor = A[row, col] / d
-            for b in range(col, n):
-                A[row, b] -= factor * A[col, b]
     return sign, logdet

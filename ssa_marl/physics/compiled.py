@@ -1,10 +1,11 @@
 """Compiled (numba; the ``fast`` extra) kernels of the physics layer, chosen with
 :func:`ssa_marl.physics.kernels.set_kernel`: the universal-variable Kepler solver of
-:mod:`ssa_marl.physics.kepler` and the visibility of :mod:`ssa_marl.physics.visibility`, as
-loops without numpy's temporaries. Same guess, Laguerre-Conway iteration, tolerance and
-degenerate-state rule as the numpy solver; the Stumpff series stops at the term below round-off
-for the ``z`` at hand (the numpy path always sums 12). Results agree with the numpy path to
-1e-12 relative (tested), not bit for bit.
+:mod:`ssa_marl.physics.kepler`, and the visibility of Eq. 5.3
+(:func:`~ssa_marl.physics.visibility.visibility_map`) with the Earth's rotation, as loops
+without numpy's temporaries. The solver has the numpy solver's guess, Laguerre-Conway
+iteration, tolerance, Stumpff functions and degenerate-state rule; it steps all states in
+lockstep, coordinate by coordinate and branch-free, so that the compiler vectorises the loops.
+Results agree with the numpy path to 1e-12 relative (tested), not bit for bit.
 """
 
 from __future__ import annotations
