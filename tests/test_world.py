@@ -14,6 +14,7 @@ from ssa_marl.world import (
     WorldConfig,
     information_gain_nats,
     initial_world,
+    median,
     trace_pos,
     transition,
     validate_assignment,
@@ -115,6 +116,24 @@ def test_successful_failed_and_duplicate_taskings():
     others = np.arange(40) != shared
     assert (ev.information_gain_nats[others] == 0).all()
     np.testing.assert_array_equal(ev.posterior_covariance[others], ev.prior_covariance[others])
+
+
+def test_every_later_sensor_on_a_target_is_a_duplicate_and_null_actions_never_are():
+    state = initial_world(small_masking(), np.random.default_rng(2))
+    rng = np.random.default_rng(3)
+    for action, duplicate in (([5, 5, 5], [False, True, True]), ([0, 0, 5], [False] * 3),
+                              ([0, 7, 7], [False, False, True]), ([7, 0, 7], [False, False, True]),
+                              ([3, 4, 3], [False, False, True])):  # fmt: skip
+        _, ev = transition(state, np.array(action), rng)
+        assert ev.duplicate.tolist() == duplicate, action
+
+
+def test_median_is_numpys():
+    rng = np.random.default_rng(4)
+    for shape in [(1,), (2,), (7,), (100,), (3, 10), (3, 11), (2, 4, 5)]:
+        values = rng.lognormal(size=shape) * 1e3
+        values.flat[0] = values.flat[-1]  # ties
+        np.testing.assert_array_equal(median(values), np.median(values, axis=-1))
 
 
 def test_information_gain_matches_determinants():
