@@ -22,6 +22,8 @@ import contextlib
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
+from ssa_marl.physics.kernels import kernel
+
 BACKENDS = ("local", "ray")
 RAY_RETRIES = 3
 """Times a Ray task is run again after its worker process died."""
@@ -59,7 +61,12 @@ def ray_session(address: str | None = None, workers: int | None = None) -> Itera
     if ray.is_initialized():
         yield ray
         return
-    options: dict[str, Any] = {"log_to_driver": False, "include_dashboard": False}
+    options: dict[str, Any] = {
+        "log_to_driver": False,
+        "include_dashboard": False,
+        # The workers use the driver's kernels, on this machine or on a cluster's other nodes.
+        "runtime_env": {"env_vars": {"SSA_MARL_KERNEL": kernel()}},
+    }
     if address is None:
         options["num_cpus"] = workers
     else:

@@ -34,6 +34,21 @@ def marker(tmp_path_factory) -> Path:
     ray.shutdown()
 
 
+def test_ray_workers_use_the_drivers_kernels(monkeypatch):
+    """Ray started here (before the module's instance) passes the kernel choice to its workers,
+    as on a cluster, where they do not inherit the driver's environment."""
+    pytest.importorskip("numba")
+    from ssa_marl.physics import kernels
+
+    monkeypatch.setenv("SSA_MARL_KERNEL", kernels.kernel())  # as it was, after the test
+    previous = kernels.set_kernel("numba")
+    monkeypatch.delenv("SSA_MARL_KERNEL")  # only Ray's runtime environment can carry it
+    try:
+        assert list(run_jobs(kernels.kernel, [(), ()], backend="ray", workers=1)) == ["numba"] * 2
+    finally:
+        kernels.set_kernel(previous)
+
+
 def rows(out: Path) -> dict:
     table = {}
     for line in (out / "episodes.jsonl").read_text().splitlines():

@@ -21,8 +21,9 @@ if _CURRENT[0] not in KERNELS:
 
 def set_kernel(name: str) -> str:
     """Choose the kernels: ``"numpy"`` or ``"numba"`` (needs numba: ``pip install -e
-    '.[fast]'``). Also the environment variable ``SSA_MARL_KERNEL``, read at import (so worker
-    processes inherit it). Returns the previous choice."""
+    '.[fast]'``; the first use after an install compiles them, about 15 s, then numba's cache
+    next to the sources serves them). Also the environment variable ``SSA_MARL_KERNEL``, read at
+    import (so worker processes inherit it). Returns the previous choice."""
     if name not in KERNELS:
         raise ValueError(f"kernel must be one of {', '.join(KERNELS)}, got {name!r}")
     if name == "numba":
