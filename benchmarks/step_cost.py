@@ -1,7 +1,8 @@
 """Per-step cost of the world transition, against filterpy UKF objects in a Python loop.
 
-Run: ``.venv/bin/python benchmarks/step_cost.py [--repeats 3]``. Prints one table; the figures
-in ``docs/performance.md`` come from it. Each configuration runs a warm-up, then times
+Run: ``.venv/bin/python benchmarks/step_cost.py [--repeats 3]``. Prints one table (a column per
+kernel: numpy, and numba with the fast extra); the figures in ``docs/performance.md`` come from
+it. Each configuration runs a warm-up, then times
 ``--steps`` transitions with the max-trace rule of ``ssa-marl simulate`` (best of
 ``--repeats``). Memory is the size of the state arrays (``WorldState`` + UKF bank).
 """
@@ -9,6 +10,7 @@ in ``docs/performance.md`` come from it. Each configuration runs a warm-up, then
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import time
 
 import numpy as np
@@ -16,7 +18,7 @@ from common import sites
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
 from ssa_marl.cli import max_trace_visible_assignment
-from ssa_marl.physics import propagate
+from ssa_marl.physics import kernels, propagate
 from ssa_marl.scenario import load_scenario
 from ssa_marl.world import initial_world, transition
 
@@ -85,18 +87,26 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
+    names = ["numpy"] + (["numba"] if importlib.util.find_spec("numba") else [])
 
-    print(f"{'N':>6} {'M':>3} {'ms/step':>9} {'state MB':>9}")
+    print(f"{'N':>6} {'M':>3} " + " ".join(f"{k + ' ms/step':>15}" for k in names) + "  state MB")
     ours = {}
     for targets in (100, 1000, 10_000):
         for sensors in (3, 10):
             steps = max(3, args.steps * 100 // targets) if targets > 1000 else args.steps
-            seconds, size = time_transition(targets, sensors, steps, args.repeats)
-            ours[targets, sensors] = seconds
-            print(f"{targets:6d} {sensors:3d} {seconds * 1e3:9.3f} {size / 1e6:9.2f}")
+            cells = []
+            for name in names:
+                kernels.set_kernel(name)
+                seconds, size = time_transition(targets, sensors, steps, args.repeats)
+                ours[targets, sensors, name] = seconds
+                cells.append(f"{seconds * 1e3:15.3f}")
+            print(f"{targets:6d} {sensors:3d} " + " ".join(cells) + f"  {size / 1e6:8.2f}")
+    kernels.set_kernel("numpy")
     ref = time_filterpy_loop(100, max(3, args.steps // 5), args.repeats)
     print(f"filterpy UnscentedKalmanFilter loop, N=100, M=3: {ref * 1e3:.1f} ms/step")
-    print(f"ratio filterpy loop / ssa_marl transition at N=100, M=3: {ref / ours[100, 3]:.0f}x")
+    for name in names:
+        ratio = ref / ours[100, 3, name]
+        print(f"ratio filterpy loop / ssa_marl transition ({name}) at N=100, M=3: {ratio:.0f}x")
 
 
 if __name__ == "__main__":
