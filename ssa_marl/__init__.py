@@ -22,7 +22,7 @@ from typing import Any
 from ssa_marl import _registration
 from ssa_marl.scenario import Scenario, ScenarioError, load_scenario
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 
 _LAZY = {
     "SSAParallelEnv": "ssa_marl.environment",

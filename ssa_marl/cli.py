@@ -363,7 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--kernel",
         choices=KERNELS,
         help="numpy (default: the reference results) or numba (compiled, the fast extra; equal "
-        "to round-off, about 2.5 times faster per step); also SSA_MARL_KERNEL. Worker "
+        "to round-off, about three times faster per step); also SSA_MARL_KERNEL. Worker "
         "processes inherit it",
     )
     sub = parser.add_subparsers(dest="command", required=True)
