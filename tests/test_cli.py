@@ -92,10 +92,11 @@ def test_kernel_option_gives_the_numpy_results_and_restores_the_choice(capsys, m
 
     args = ["simulate", "action_masking_study_corrected", "--seed", "2", "--every", "0",
             "--set", "targets.count=12", "--set", "horizon_steps=30"]  # fmt: skip
+    before = kernels.kernel()
     assert main(["--kernel", "numpy", *args]) == 0
     reference = capsys.readouterr().out
     assert main(["--kernel", "numba", *args]) == 0
-    assert kernels.kernel() == "numpy"  # restored after the command
+    assert kernels.kernel() == before  # restored after the command
     compiled = capsys.readouterr().out
     # The same decisions and counts; the printed covariances agree to their 6-7 digits.
     assert compiled == reference
