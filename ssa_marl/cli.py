@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ssa_marl.physics.kernels import KERNELS, kernel, set_kernel
+from ssa_marl.physics.kernels import KERNELS, set_kernel
 from ssa_marl.scenario import ScenarioError, load_scenario, parse_override
 
 
@@ -540,11 +540,11 @@ def _common(p: argparse.ArgumentParser) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    previous_kernel = kernel()
+    previous_kernel = None
     try:
         if args.kernel is not None:
             try:
-                set_kernel(args.kernel)
+                previous_kernel = set_kernel(args.kernel)
             except ImportError as exc:
                 raise UsageError(str(exc)) from None
         return args.func(args)
@@ -554,7 +554,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. piped into `head`
         return 0
     finally:
-        if args.kernel is not None:  # main() called in-process leaves the choice as it was
+        if previous_kernel is not None:  # main() called in-process leaves the choice as it was
             set_kernel(previous_kernel)
 
 
