@@ -86,6 +86,7 @@ def batch_rewards(
     """``(agent rewards [E, M], network rewards [E], raw network value per component [E])``."""
     episodes = outcome.episodes
     num_sensors = outcome.executed.size // episodes
+    zscore, local = config.combine == "zscore", config.credit == "local"
     agents = np.zeros((episodes, num_sensors))
     total = np.zeros(episodes)
     network_values: dict[str, np.ndarray] = {}
@@ -94,13 +95,16 @@ def batch_rewards(
         per_sensor = comp.name in PER_SENSOR_COMPONENTS
         network = value.sum(axis=1) if per_sensor else value
         network_values[comp.name] = network
-        mean, std = (comp.mean, comp.std) if config.combine == "zscore" else (0.0, 1.0)
-        total = total + (network - mean) / std
-        if config.credit == "local" and per_sensor:
+        mean, std = (comp.mean, comp.std) if zscore else (0.0, 1.0)
+        term = (network - mean) / std if zscore else network  # sum: (x - 0) / 1 is x
+        total = total + term
+        if not local:  # team credit: every agent gets the total, below
+            continue
+        if per_sensor:
             agents = agents + (value - mean / num_sensors) / std
         else:
-            agents = agents + ((network - mean) / std / num_sensors)[:, None]
-    if config.credit == "team":
+            agents = agents + (term / num_sensors)[:, None]
+    if not local:
         agents = np.repeat(total[:, None], num_sensors, axis=1)
     return agents, total, network_values
 
