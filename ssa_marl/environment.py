@@ -70,8 +70,8 @@ Version history
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import Any, ClassVar
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar, NamedTuple
 
 import gymnasium
 import numpy as np
@@ -253,7 +253,7 @@ class SSAParallelEnv(ParallelEnv):
         obs, self._global_state = self._builder.build(world, self.mask)
         self._agent_observations = obs
         mask_int = self.mask.T.astype(np.int8)  # [M, N+1]
-        observations, infos = {}, {}
+        observations = {}
         ev = self.last_events
         trace = world.trace_pos_km2
         shared = {
@@ -265,28 +265,13 @@ class SSAParallelEnv(ParallelEnv):
         }
         if self.catalogue_view:
             shared["view"] = CatalogueView.from_world(world)
-        if ev is not None:  # Python scalars, converted once
-            executed, invalid = executed.tolist(), invalid.tolist()
-            failed, duplicate = ev.failed.tolist(), ev.duplicate.tolist()
         for m, agent in enumerate(self.possible_agents):
             observations[agent] = {"observation": obs[m], "action_mask": mask_int[m]}
-            info = {
-                "action_mask": mask_int[m],
-                "site": self._site_names[m],
-                "sensor": m,
-                **shared,
-            }
-            if ev is not None:
-                info.update(
-                    action=executed[m],
-                    invalid_action=invalid[m],
-                    failed_observation=failed[m],
-                    duplicate_tasking=duplicate[m],
-                    reward_components=components,
-                    team_reward=self.last_team_reward,
-                )
-            infos[agent] = info
-        return observations, infos
+        step = None
+        if ev is not None:
+            step = StepInfo(executed, invalid, ev.failed, ev.duplicate, components,
+                            self.last_team_reward)  # fmt: skip
+        return observations, sensor_infos(self._site_names, mask_int, shared, step)
 
     def state(self) -> np.ndarray:
         """Global observation (all catalogue features, then each sensor's column), float32."""
@@ -329,6 +314,41 @@ class SSAParallelEnv(ParallelEnv):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+class StepInfo(NamedTuple):
+    """What a step adds to every agent's info: per-sensor ``[M]`` arrays and shared values."""
+
+    action: np.ndarray  # [M] executed actions
+    invalid_action: np.ndarray  # [M] bool
+    failed_observation: np.ndarray  # [M] bool
+    duplicate_tasking: np.ndarray  # [M] bool
+    reward_components: dict[str, float]
+    team_reward: float
+
+
+def sensor_infos(
+    site_names: Sequence[str], masks: np.ndarray, shared: dict[str, Any], step: StepInfo | None
+) -> dict[str, dict[str, Any]]:
+    """The agents' infos (``sensor_m``) of the parallel env and of every copy of a batch:
+    ``masks [M, N + 1]`` int8, ``shared`` the values every agent sees (step, time, catalogue
+    statistics, view), ``step`` what the last step did (``None`` after a reset)."""
+    if step is not None:  # Python scalars, converted once
+        actions, invalid, failed, duplicate = (np.asarray(v).tolist() for v in step[:4])
+    infos = {}
+    for m, site in enumerate(site_names):
+        info = {"action_mask": masks[m], "site": site, "sensor": m, **shared}
+        if step is not None:
+            info.update(
+                action=actions[m],
+                invalid_action=invalid[m],
+                failed_observation=failed[m],
+                duplicate_tasking=duplicate[m],
+                reward_components=step.reward_components,
+                team_reward=step.team_reward,
+            )
+        infos[f"sensor_{m}"] = info
+    return infos
 
 
 def with_agent_ids(observations: np.ndarray) -> np.ndarray:

@@ -34,7 +34,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from ssa_marl.batch import WorldBatch, initial_batch, stack, transition_batch
-from ssa_marl.environment import DEFAULT_SCENARIO
+from ssa_marl.environment import DEFAULT_SCENARIO, StepInfo, sensor_infos
 from ssa_marl.features import ObservationBuilder
 from ssa_marl.masks import action_masks, masked_reason
 from ssa_marl.rewards import StepOutcome, batch_rewards
@@ -166,23 +166,16 @@ class BatchedTaskers:
                   **{key: float(stats[k]) for k, key in enumerate(EPISODE_KEYS)},
                   "view": CatalogueView.from_world(world)}  # fmt: skip
         masks = self.masks[i].T.astype(np.int8)  # [M, N + 1]
-        infos = {}
-        for m in range(self.num_sensors):
-            info = {"action_mask": masks[m], "site": sc.site_names[m], "sensor": m, **shared}
-            if result is not None:
-                events = self.events(i)
-                names = [c.name for c in sc.reward.components]
-                values = map(float, self.last_components[i])
-                info.update(
-                    action=int(events.assignment[m]),
-                    invalid_action=bool(result.invalid[i, m]),
-                    failed_observation=bool(events.failed[m]),
-                    duplicate_tasking=bool(events.duplicate[m]),
-                    reward_components=dict(zip(names, values, strict=True)),
-                    team_reward=float(result.team_rewards[i]),
-                )
-                info["TimeLimit.truncated"] = bool(result.truncated[i])
-            infos[f"sensor_{m}"] = info
+        if result is None:
+            return sensor_infos(sc.site_names, masks, shared, None)
+        events = self.events(i)
+        names = [c.name for c in sc.reward.components]
+        components = dict(zip(names, self.last_components[i].tolist(), strict=True))
+        step = StepInfo(events.assignment, result.invalid[i], events.failed, events.duplicate,
+                        components, float(result.team_rewards[i]))  # fmt: skip
+        infos = sensor_infos(sc.site_names, masks, shared, step)
+        for info in infos.values():
+            info["TimeLimit.truncated"] = bool(result.truncated[i])
         return infos
 
     def events(self, i: int) -> StepEvents:
