@@ -180,7 +180,7 @@ def initial_worlds(scenario: Scenario, rngs: Sequence[np.random.Generator]) -> W
         dynamics=config.filter_dynamics,
     )
     count = truth.shape[0]
-    est_vis = config.visibility(bank.x[:, :3], 0.0)
+    est_vis, true_vis = _visibilities(config, bank.x, truth, 0.0)
     windows, time_to = config.forecast(bank.x, 0)
     return WorldState(
         config=config,
@@ -189,7 +189,7 @@ def initial_worlds(scenario: Scenario, rngs: Sequence[np.random.Generator]) -> W
         truth=truth,
         bank=bank,
         est_visibility=est_vis,
-        true_visibility=config.visibility(truth[:, :3], 0.0),
+        true_visibility=true_vis,
         prev_est_visibility=est_vis,
         prev_covariance_diag=np.diagonal(bank.P, axis1=1, axis2=2).copy(),
         custody=_custody(config, bank.P, np.ones(count, dtype=bool)),
@@ -200,6 +200,15 @@ def initial_worlds(scenario: Scenario, rngs: Sequence[np.random.Generator]) -> W
         failed_observations=np.zeros(len(rngs), dtype=np.int64),
         duplicate_taskings=np.zeros(len(rngs), dtype=np.int64),
     )
+
+
+def _visibilities(
+    cfg: WorldConfig, estimates: np.ndarray, truth: np.ndarray, time_s: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Visibility ``[N, M]`` of the estimated and of the true positions at ``time_s``, in one
+    call (one Earth rotation, one site computation)."""
+    both = cfg.visibility(np.concatenate([estimates[:, :3], truth[:, :3]]), time_s)
+    return both[: truth.shape[0]], both[truth.shape[0] :]
 
 
 def _custody(config: WorldConfig, P: np.ndarray, previous: np.ndarray) -> np.ndarray:
@@ -272,6 +281,7 @@ class Tasking(NamedTuple):
     failed: np.ndarray  # [E, M] tasked target truly not visible (Eq. 5.30)
     duplicate: np.ndarray  # [E, M] a lower-numbered sensor tasked the same target
     measured: np.ndarray  # [E * N] target measured this step
+    measured_index: np.ndarray  # the measured targets' indices, ascending
 
 
 @functools.cache
@@ -300,7 +310,8 @@ def _tasking(state: WorldState, a: np.ndarray) -> Tasking:
     success = active & truly_visible
     measured = np.zeros(state.num_targets, dtype=bool)
     measured[target[success]] = True
-    return Tasking(a, active, target, success, active & ~truly_visible, duplicate, measured)
+    return Tasking(a, active, target, success, active & ~truly_visible, duplicate, measured,
+                   np.flatnonzero(measured))  # fmt: skip
 
 
 def _measure_and_update(
@@ -314,7 +325,7 @@ def _measure_and_update(
     if not cfg.full_state_only:
         _measure_by_site(cfg, bank, state, tasking, rngs)
         return
-    idx = np.flatnonzero(tasking.measured)  # one full-state measurement per target (Sec. 3.2)
+    idx = tasking.measured_index  # one full-state measurement per target (Sec. 3.2)
     if not idx.size:
         return
     std = np.sqrt(np.diagonal(cfg.R))
@@ -356,7 +367,7 @@ def _refresh(state: WorldState, tasking: Tasking, truth: np.ndarray, bank: UKFBa
     cfg = state.config
     step = state.step + 1
     time_s = step * cfg.dt_s
-    idx = np.flatnonzero(tasking.measured)
+    idx = tasking.measured_index
     last = state.last_measurement_s.copy()
     last[idx] = state.time_s
     windows, time_to = state.windows_remaining, state.time_to_window_s
@@ -368,8 +379,7 @@ def _refresh(state: WorldState, tasking: Tasking, truth: np.ndarray, bank: UKFBa
     measurements = state.measurements.copy()
     measurements[idx] += 1
     episodes = tasking.assignment.shape[0]
-    # Estimated and true positions seen in one call (one Earth rotation, one site computation).
-    visibility = cfg.visibility(np.concatenate([bank.x[:, :3], truth[:, :3]]), time_s)
+    est_visibility, true_visibility = _visibilities(cfg, bank.x, truth, time_s)
     failed = _per_episode(tasking.failed, episodes)
     duplicate = _per_episode(tasking.duplicate, episodes)
     if np.ndim(state.failed_observations) == 0:  # a single world keeps Python ints
@@ -380,8 +390,8 @@ def _refresh(state: WorldState, tasking: Tasking, truth: np.ndarray, bank: UKFBa
         time_s=time_s,
         truth=truth,
         bank=bank,
-        est_visibility=visibility[: state.num_targets],
-        true_visibility=visibility[state.num_targets :],
+        est_visibility=est_visibility,
+        true_visibility=true_visibility,
         prev_est_visibility=state.est_visibility,
         prev_covariance_diag=np.diagonal(state.bank.P, axis1=1, axis2=2).copy(),
         custody=_custody(cfg, bank.P, state.custody),
@@ -410,7 +420,7 @@ def step_world(
     prior = state.bank.P  # the input state is never modified: no copy needed
     _measure_and_update(state, tasking, bank, rngs)
     posterior = bank.P.copy()
-    idx = np.flatnonzero(tasking.measured)
+    idx = tasking.measured_index
     gain = np.zeros(state.num_targets)
     if idx.size:
         gain[idx] = information_gain_nats(prior[idx], posterior[idx])

@@ -7,6 +7,7 @@ square-root mode) and the filter's constants; the world's state and its transiti
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -99,7 +100,7 @@ class WorldConfig:
     def num_sensors(self) -> int:
         return self.site_ecef_km.shape[0]
 
-    @property
+    @cached_property
     def full_state_only(self) -> bool:
         """Every site measures the full state (the dissertation's network)."""
         return all(m.linear for m in self.measurement_models)
