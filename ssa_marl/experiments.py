@@ -58,6 +58,27 @@ def policy_seed(seed: int, policy: str, scheme: str) -> np.random.SeedSequence:
     return np.random.SeedSequence([seed, zlib.crc32(f"{policy}/{scheme}".encode())])
 
 
+def seeded_policies(
+    policy: str, scenario: Scenario, scheme: str, seed: int, num_sensors: int, check: bool = True
+):
+    """The policy instances of one episode, each reset with its own stream of
+    :func:`policy_seed`: one per sensor (decentralised, a list) or one (centralised).
+    ``check``: :func:`~policies.check_policy` first (:class:`~policies.PolicyError`)."""
+    sequence = policy_seed(seed, policy, scheme)
+    if scheme == "decentralised":
+        instances = [make_policy(policy) for _ in range(num_sensors)]
+        if check:
+            check_policy(instances[0], policy, scenario, scheme)
+        for instance, child in zip(instances, sequence.spawn(num_sensors), strict=True):
+            instance.reset(child)
+        return instances
+    instance = make_policy(policy)
+    if check:
+        check_policy(instance, policy, scenario, scheme)
+    instance.reset(sequence)
+    return instance
+
+
 def run_episode(
     scenario: Scenario,
     policy: str,
@@ -73,18 +94,11 @@ def run_episode(
         raise ExperimentError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
     penv = SSAParallelEnv(scenario, render_mode=render_mode)
     recorder = EpisodeRecorder(scenario.custody_threshold_km2 is not None)
-    m_count = penv.num_sensors
-    sequence = policy_seed(seed, policy, scheme)
+    instances = seeded_policies(policy, scenario, scheme, seed, penv.num_sensors)
     if scheme == "decentralised":
-        instances = [make_policy(policy) for _ in range(m_count)]
-        check_policy(instances[0], policy, scenario, scheme)
-        for instance, child in zip(instances, sequence.spawn(m_count), strict=True):
-            instance.reset(child)
         observations, infos = penv.reset(seed=seed)
     else:
-        instance = make_policy(policy)
-        check_policy(instance, policy, scenario, scheme)
-        instance.reset(sequence)
+        instance = instances
         tasker = CentralisedTasker(penv)
         observation, tinfo = tasker.reset(seed=seed)
     recorder.start(penv.world)
@@ -124,19 +138,8 @@ def run_episodes(
     engine = BatchedTaskers(scenario, len(seeds), autoreset=False)
     engine.reset(list(seeds))
     m_count = engine.num_sensors
-    instances = []
-    for seed in seeds:
-        sequence = policy_seed(seed, policy, scheme)
-        if scheme == "decentralised":
-            own = [make_policy(policy) for _ in range(m_count)]
-            for instance, child in zip(own, sequence.spawn(m_count), strict=True):
-                instance.reset(child)
-        else:
-            own = make_policy(policy)
-            own.reset(sequence)
-        instances.append(own)
-    first = instances[0][0] if scheme == "decentralised" else instances[0]
-    check_policy(first, policy, scenario, scheme)
+    instances = [seeded_policies(policy, scenario, scheme, seed, m_count, check=k == 0)
+                 for k, seed in enumerate(seeds)]  # fmt: skip
     recorders = [EpisodeRecorder(scenario.custody_threshold_km2 is not None) for _ in seeds]
     for i, recorder in enumerate(recorders):
         recorder.start(engine.world(i))
