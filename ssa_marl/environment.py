@@ -360,6 +360,19 @@ def with_agent_ids(observations: np.ndarray) -> np.ndarray:
     return np.concatenate([observations, ids], axis=-1)
 
 
+def agents_view(
+    agents: np.ndarray, states: np.ndarray, agent_id: bool, with_state: bool
+) -> np.ndarray:
+    """``[..., M, D]`` agent vectors as a parameter-shared policy sees them: each followed by
+    its one-hot sensor id (``agent_id``) and by the global state ``[..., S]`` (``with_state``,
+    for a critic that sees it)."""
+    obs = with_agent_ids(agents) if agent_id else agents
+    if with_state:
+        shape = (*obs.shape[:-1], states.shape[-1])
+        obs = np.concatenate([obs, np.broadcast_to(states[..., None, :], shape)], axis=-1)
+    return obs
+
+
 def parallel_env(
     scenario: str | Scenario | Mapping = DEFAULT_SCENARIO,
     render_mode: str | None = None,

@@ -23,7 +23,7 @@ import numpy as np
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import VecEnv
 
-from ssa_marl.environment import with_agent_ids
+from ssa_marl.environment import agents_view
 from ssa_marl.scenario import Scenario
 from ssa_marl.vector import EPISODE_KEYS, BatchedTaskers
 
@@ -66,23 +66,21 @@ class BatchedCopies(VecEnv):
     def _observations(self, states: np.ndarray, agents: np.ndarray) -> np.ndarray:
         if not self.agents_observation:
             return states
-        obs = with_agent_ids(agents) if self.agent_id else agents
-        if self.with_state:  # for a critic that sees the global state
-            shape = (*obs.shape[:2], states.shape[1])
-            obs = np.concatenate([obs, np.broadcast_to(states[:, None, :], shape)], axis=2)
-        return obs
+        return agents_view(agents, states, self.agent_id, self.with_state)
 
     def _statistics(self, values: np.ndarray) -> dict[str, float]:
         return {key: float(values[k]) for k, key in enumerate(EPISODE_KEYS)}
+
+    def _reset_info(self, i: int) -> dict[str, Any]:
+        """Copy ``i``'s info at the start of its episode (as the copies' ``reset``)."""
+        return {"agent_rewards": np.zeros(self.engine.num_sensors),
+                **self._statistics(self.engine.statistics[i])}  # fmt: skip
 
     def reset(self) -> np.ndarray:
         self.engine.reset(self._seeds)
         self._reset_seeds()
         self._reset_options()
-        m = self.engine.num_sensors
-        self.reset_infos = [
-            {"agent_rewards": np.zeros(m), **self._statistics(s)} for s in self.engine.statistics
-        ]
+        self.reset_infos = [self._reset_info(i) for i in range(self.num_envs)]
         self._episode_rewards = [[] for _ in range(self.num_envs)]
         self._episode_start = [time.time()] * self.num_envs
         return self._observations(self.engine.states, self.engine.agent_observations).copy()
@@ -109,8 +107,7 @@ class BatchedCopies(VecEnv):
                 }
                 info["TimeLimit.truncated"] = bool(result.truncated[i])
                 info["terminal_observation"] = final[i].copy()
-                self.reset_infos[i] = {"agent_rewards": np.zeros(self.engine.num_sensors),
-                                       **self._statistics(self.engine.statistics[i])}  # fmt: skip
+                self.reset_infos[i] = self._reset_info(i)
                 self._episode_rewards[i] = []
                 self._episode_start[i] = time.time()
             else:

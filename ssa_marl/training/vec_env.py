@@ -33,7 +33,7 @@ import numpy as np
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
-from ssa_marl.environment import parallel_env, with_agent_ids
+from ssa_marl.environment import agents_view, parallel_env
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.tasker import CentralisedTasker
 from ssa_marl.vector import EPISODE_KEYS  # final values recorded with each finished episode
@@ -79,11 +79,7 @@ class CopyEnv(gymnasium.Wrapper):
     def _observation(self, state: np.ndarray) -> np.ndarray:
         if not self.agents_observation:
             return state
-        obs = self.penv.agent_observations()
-        obs = with_agent_ids(obs) if self.agent_id else obs
-        if self.with_state:  # for a critic that sees the global state
-            obs = np.concatenate([obs, np.broadcast_to(state, (obs.shape[0], state.size))], 1)
-        return obs
+        return agents_view(self.penv.agent_observations(), state, self.agent_id, self.with_state)
 
     def _info(self, info: dict[str, Any], agent_rewards: np.ndarray) -> dict[str, Any]:
         return {"agent_rewards": agent_rewards, **{key: info[key] for key in EPISODE_KEYS}}
