@@ -124,9 +124,7 @@ def check_sweep(spec: Any, source: str = "sweep") -> dict[str, Any]:
         _check_key(key, source, "grid")
         if not isinstance(values, list) or not values:
             raise SweepError(f"{source}: grid.{key}: allowed: a non-empty list of values")
-    random = dict(spec["random"])
-    samples = random.pop("samples", 1 if random else 0)
-    random.pop("seed", None)
+    samples, _, random = _random_section(spec)
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
         raise SweepError(f"{source}: random.samples: allowed: an integer >= 0")
     for key, dist in random.items():
@@ -146,6 +144,13 @@ def check_sweep(spec: Any, source: str = "sweep") -> dict[str, Any]:
             f"{source}: validation: unknown keys {extra}; allowed: {', '.join(VALIDATION_DEFAULTS)}"
         )
     return {**spec, "select": select, "validation": validation}
+
+
+def _random_section(spec: Mapping[str, Any]) -> tuple[Any, Any, dict[str, Any]]:
+    """``(samples, seed, {key: distribution})`` of the sweep's ``random`` section."""
+    random = dict(spec["random"])
+    samples = random.pop("samples", 1 if random else 0)
+    return samples, random.pop("seed", 0), random
 
 
 def _check_key(key: str, source: str, section: str) -> None:
@@ -187,8 +192,7 @@ def trials(spec: Mapping[str, Any]) -> list[Trial]:
     """Every trial of a checked sweep, in a fixed order (the grid in file order, each point's
     random draws from ``random.seed``)."""
     grid = spec["grid"]
-    random = dict(spec["random"])
-    samples, seed = random.pop("samples", 1 if random else 0), random.pop("seed", 0)
+    samples, seed, random = _random_section(spec)
     rng = np.random.default_rng(seed)
     out = []
     for point in itertools.product(*grid.values()) if grid else [()]:
