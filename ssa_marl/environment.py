@@ -146,6 +146,7 @@ class SSAParallelEnv(ParallelEnv):
         self.last_team_reward = 0.0
         self.last_rewards: dict[str, float] = {}
         self.last_reward_components: dict[str, float] = {}
+        self.last_invalid: np.ndarray | None = None  # [M] bool, the last step's masked requests
         self.invalid_actions = 0
         self._global_state: np.ndarray | None = None
         self._agent_observations: np.ndarray | None = None
@@ -194,6 +195,7 @@ class SSAParallelEnv(ParallelEnv):
                 )
             executed[invalid] = 0
         self.invalid_actions += int(invalid.sum())
+        self.last_invalid = invalid
         self.world, events = transition(self.world, executed, self.np_random)
         self.last_events = events
         outcome = StepOutcome(self.world, events, executed, invalid)

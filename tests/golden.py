@@ -1,10 +1,19 @@
-"""Stored episodes of the dissertation scenarios, so that refactors keep them bit-identical.
+"""Stored episodes of the dissertation scenarios, so that refactors keep their results.
 
-``tests/data/golden_episodes.npz`` holds, per case of :data:`CASES`, the per-step time series
-and metrics of ``run_episode`` and the per-step sum and sum of squares of every agent's
-observation vector. Regenerate it only for a deliberate change of results:
+``tests/data/golden_episodes.npz`` holds, per case of :data:`CASES`:
 
-    .venv/bin/python tests/golden.py
+* what must be equal on every machine (:data:`EXACT`): each step's executed actions, invalid
+  requests, failed and duplicate taskings ``[T, M]``, the measured targets and the action
+  masks after the step (bit-packed), and the integer metrics (counts);
+* what may differ in its last bits between CPUs: the per-step time series of ``run_episode``,
+  its real-valued metrics and the per-step sum and sum of squares of every agent's
+  observation vector and of the global state (``tests/test_golden.py`` states the tolerance).
+
+The real-valued arrays were stored before the refactors of the seams; the exact ones were added
+later from the same code (they record the decisions that the stored values were made with).
+Regenerate the file only for a deliberate change of results:
+
+    .venv/bin/python -m tests.golden
 """
 
 from __future__ import annotations
@@ -43,26 +52,40 @@ CASES = {  # name: (scenario, overrides, policy, scheme, seed)
         7,
     ),
 }
+EXACT = ("actions", "invalid", "failed", "duplicate", "measured", "masks", "count_values")
+"""Arrays (per case) that every machine must reproduce exactly: decisions, events, counts."""
 
 
 def record(case: str) -> dict[str, np.ndarray]:
     """The arrays stored for ``case``, keyed ``<case>/<name>``."""
     name, overrides, policy, scheme, seed = CASES[case]
     scenario = load_scenario(name, overrides)
-    observations: list[np.ndarray] = []
+    observations: list[list[float]] = []
+    steps: dict[str, list[np.ndarray]] = {k: [] for k in EXACT[:-1]}
 
-    def on_step(env, _actions) -> None:
+    def on_step(env, actions) -> None:
         agents = env.agent_observations().astype(float)  # [M, D]
         state = env.state().astype(float)
         sums = [*agents.sum(axis=1), *(agents**2).sum(axis=1), state.sum(), (state**2).sum()]
         observations.append(sums)
+        events = env.last_events
+        steps["actions"].append(events.assignment)
+        steps["invalid"].append(env.last_invalid)
+        steps["failed"].append(events.failed)
+        steps["duplicate"].append(events.duplicate)
+        steps["measured"].append(np.packbits(events.measured))
+        steps["masks"].append(np.packbits(env.mask))
 
     metrics, series = run_episode(scenario, policy, scheme, seed, on_step=on_step)
     out = {f"{case}/{k}": np.asarray(v, dtype=float) for k, v in series.items()}
     out[f"{case}/observations"] = np.asarray(observations)
-    keys = sorted(k for k, v in metrics.items() if v is not None)
-    out[f"{case}/metric_names"] = np.array(keys)
-    out[f"{case}/metrics"] = np.array([float(metrics[k]) for k in keys])
+    out.update({f"{case}/{k}": np.stack(v) for k, v in steps.items()})
+    reals = sorted(k for k, v in metrics.items() if isinstance(v, float))
+    counts = sorted(k for k, v in metrics.items() if isinstance(v, int))
+    out[f"{case}/metric_names"] = np.array(reals)
+    out[f"{case}/metrics"] = np.array([metrics[k] for k in reals])
+    out[f"{case}/count_names"] = np.array(counts)
+    out[f"{case}/count_values"] = np.array([metrics[k] for k in counts], dtype=np.int64)
     return out
 
 
