@@ -5,7 +5,7 @@ Run: ``.venv/bin/python benchmarks/batched.py [--quick]`` (needs the train extra
 rows need the fast extra). One thread, one core. Prints the tables of ``docs/performance.md``:
 
 * environment steps per second over whole episodes of the centralised tasker (the single env,
-  random allowed actions) and of :class:`~ssa_marl.vector.BatchedTaskers` with ``E`` copies
+  random allowed actions) and of :class:`~ssa_marl.envs.vector.BatchedTaskers` with ``E`` copies
   (one episode each, 4 for E = 1), for the corrected
   encoding study at N in {5, 10, 20, 40} (M = 1) and the corrected masking study at N = 100
   (M = 3), with the numpy and the numba kernels (``ssa_marl.physics.kernels``), as ratios to
@@ -31,8 +31,8 @@ import numpy as np
 import torch
 
 import ssa_marl
+from ssa_marl.envs.vector import BatchedTaskers
 from ssa_marl.physics import kepler, kernels
-from ssa_marl.vector import BatchedTaskers
 
 CASES = [("environment_encoding_study_corrected", n) for n in (5, 10, 20, 40)] + [
     ("action_masking_study_corrected", 100)

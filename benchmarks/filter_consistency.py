@@ -2,13 +2,13 @@
 
 Run: ``.venv/bin/python benchmarks/filter_consistency.py [--episodes 5]``. For each
 configuration (scenario + overrides) it plays decentralised ``greedy`` and averages every
-target's NEES against the truth at every step (``ssa_marl.consistency``). Reported: the ANEES
-over all steps, its median over steps, and the fraction of steps whose ANEES over targets and
-episodes lies inside the 95 % chi-square bounds of a consistent filter (bounds for N x episodes
-independent samples per step; steps are not independent of each other, so there is no bound on
-the overall mean). NEES needs a positive-definite P: samples where it is not (right after an
-``R = 0`` fix) are left out and counted. The figures in ``docs/performance.md`` come from it.
-"""
+target's NEES against the truth at every step (``ssa_marl.estimation.consistency``). Reported:
+the ANEES over all steps, its median over steps, and the fraction of steps whose ANEES over
+targets and episodes lies inside the 95 % chi-square bounds of a consistent filter (bounds for
+N x episodes independent samples per step; steps are not independent of each other, so there is
+no bound on the overall mean). NEES needs a positive-definite P: samples where it is not (right
+after an ``R = 0`` fix) are left out and counted. The figures in ``docs/performance.md`` come
+from it."""
 
 from __future__ import annotations
 
@@ -18,8 +18,8 @@ import time
 import numpy as np
 
 import ssa_marl
-from policies import make_policy
-from ssa_marl.consistency import anees_bounds, nees
+from ssa_marl.estimation.consistency import anees_bounds, nees
+from ssa_marl.policies import make_policy
 from ssa_marl.scenario import load_scenario
 
 MASKING = "action_masking_study_corrected"
@@ -58,7 +58,7 @@ def step_anees(scenario_name: str, overrides: dict, episodes: int) -> tuple[np.n
                 for a, p in policies.items()
             }
             observations, _, _, _, infos = env.step(actions)
-            values = nees(env.world)
+            values = nees(env.world.estimates, env.world.covariances, env.world.truth)
             row.append(np.nanmean(values) if np.isfinite(values).any() else np.nan)
             undefined.append(np.isnan(values).mean())
         rows.append(row)

@@ -25,8 +25,8 @@ from pathlib import Path
 import ray
 import torch
 
-from ssa_marl.distributed import ray_session, run_jobs
 from ssa_marl.experiments import compare
+from ssa_marl.experiments.backends import ray_session, run_jobs
 from ssa_marl.scenario import load_scenario
 from ssa_marl.training.sweep import read_sweep, run_trial, sweep, trials
 

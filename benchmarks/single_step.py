@@ -25,8 +25,8 @@ from collections import defaultdict  # noqa: E402
 import numpy as np  # noqa: E402
 
 import ssa_marl  # noqa: E402
-import ssa_marl.environment as env_module  # noqa: E402
-import ssa_marl.world as world_module  # noqa: E402
+import ssa_marl.envs.parallel as env_module  # noqa: E402
+import ssa_marl.sim.world as world_module  # noqa: E402
 from ssa_marl.estimation.ukf import UKFBank  # noqa: E402
 from ssa_marl.physics import kernels  # noqa: E402
 

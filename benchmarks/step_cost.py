@@ -20,7 +20,7 @@ from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 from ssa_marl.cli import max_trace_visible_assignment
 from ssa_marl.physics import kernels, propagate
 from ssa_marl.scenario import load_scenario
-from ssa_marl.world import initial_world, transition
+from ssa_marl.sim.world import initial_world, transition
 
 
 def scenario(targets: int, sensors: int, horizon_steps: int):

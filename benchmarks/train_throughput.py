@@ -16,10 +16,10 @@ import numpy as np
 import torch
 
 import ssa_marl
-from policies.sb3 import algorithm_class
 from ssa_marl.scenario import load_scenario
 from ssa_marl.training import make_vec_env
 from ssa_marl.training.config import TrainConfig
+from ssa_marl.training.policy import algorithm_class
 from ssa_marl.training.train import build_model
 
 SCENARIO = "action_masking_study_corrected"

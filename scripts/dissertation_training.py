@@ -31,7 +31,7 @@ import numpy as np
 import yaml
 
 from ssa_marl.experiments import compare
-from ssa_marl.rundir import read_episodes
+from ssa_marl.experiments.rundir import read_episodes
 from ssa_marl.scenario import load_scenario
 from ssa_marl.training.config import PRESET_TIMESTEPS, TrainConfig
 from ssa_marl.training.train import PROGRESS_FILE, train

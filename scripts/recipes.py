@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ssa_marl.experiments import compare
-from ssa_marl.rundir import read_episodes
+from ssa_marl.experiments.rundir import read_episodes
 from ssa_marl.scenario import load_scenario
 from ssa_marl.training.config import TrainConfig
 from ssa_marl.training.train import CURVE_FILE, train

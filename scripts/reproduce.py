@@ -31,11 +31,11 @@ import yaml
 from scipy.stats import wilcoxon
 
 from ssa_marl.experiments import compare
+from ssa_marl.experiments.rundir import load_timeseries, read_episodes
 from ssa_marl.physics.frames import ecef_to_eci
 from ssa_marl.physics.visibility import visibility_map
-from ssa_marl.rundir import load_timeseries, read_episodes
 from ssa_marl.scenario import load_scenario
-from ssa_marl.world import initial_world, transition
+from ssa_marl.sim.world import initial_world, transition
 
 REPO = Path(__file__).resolve().parents[1]
 POLICIES = ("greedy", "random")

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ssa_marl.rundir import read_config, read_episodes
+from ssa_marl.experiments.rundir import read_config, read_episodes
 
 REPO = Path(__file__).resolve().parents[1]
 FILES = ("model.zip", "train.yaml", "learning_curve.png")

@@ -1,5 +1,16 @@
 """ssa_marl: multi-agent RL environments for space-situational-awareness sensor tasking.
 
+The front door: everything the README teaches is here.
+
+* Environments: :func:`parallel_env` (PettingZoo, one agent per sensor), :func:`env` (its AEC
+  version), :class:`CentralisedTasker` (one ``MultiDiscrete`` action for every sensor),
+  :func:`vector_env` (Stable-Baselines3 copies in one batched world; the ``train`` extra).
+* Scenarios: :func:`load_scenario`, :class:`Scenario`.
+* Policies: :func:`make_policy` (``"greedy"``, ``"sb3:DIR"``, ``"module:Class"``, ...).
+* The world underneath: :func:`initial_world`, :func:`transition`.
+* The compiled kernels: :func:`set_kernel`.
+* The errors: :class:`SSAMarlError` and one subclass per kind (:mod:`ssa_marl.errors`).
+
 >>> import ssa_marl
 >>> env = ssa_marl.parallel_env("action_masking_study", **{"targets.count": 20})
 >>> observations, infos = env.reset(seed=0)
@@ -8,10 +19,12 @@
 >>> observations["sensor_0"]["action_mask"].shape
 (21,)
 
-The environment names are imported lazily, so ``import ssa_marl.physics`` (or
+The environments are imported when first used, so ``import ssa_marl.physics`` (or
 ``ssa_marl.estimation``) loads no RL library. After ``import ssa_marl``,
 ``gymnasium.make("ssa_marl/CentralisedTasker-v0", scenario=..., overrides={...})`` builds the
-centralised tasker.
+centralised tasker. Everything else is reached through its folder (``ssa_marl.sim``,
+``ssa_marl.envs``, ``ssa_marl.policies``, ``ssa_marl.experiments``, ``ssa_marl.training``, ...;
+``ARCHITECTURE.md``).
 """
 
 from __future__ import annotations
@@ -19,26 +32,61 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from ssa_marl import _registration
-from ssa_marl.scenario import Scenario, ScenarioError, load_scenario
+from ssa_marl import _compat
+from ssa_marl.envs import registration as _registration
+from ssa_marl.errors import (
+    ActionError,
+    EpisodeError,
+    ExperimentError,
+    PolicyError,
+    RunDirError,
+    ScenarioError,
+    SSAMarlError,
+    TrainingError,
+)
+from ssa_marl.physics.kernels import set_kernel
+from ssa_marl.scenario import Scenario, load_scenario
 
-__version__ = "0.4.0"
+__version__ = "0.5.0"
+"""The version of ssa_marl (the one place it is written; ``pyproject.toml`` reads it)."""
 
 _LAZY = {
-    "SSAParallelEnv": "ssa_marl.environment",
-    "env": "ssa_marl.environment",
-    "parallel_env": "ssa_marl.environment",
-    "CentralisedTasker": "ssa_marl.tasker",
-    "centralised_tasker": "ssa_marl.tasker",
+    "SSAParallelEnv": "ssa_marl.envs.parallel",
+    "env": "ssa_marl.envs.parallel",
+    "parallel_env": "ssa_marl.envs.parallel",
+    "CentralisedTasker": "ssa_marl.envs.tasker",
     "vector_env": "ssa_marl.training.vec_env",  # the train extra (Stable-Baselines3)
+    "make_policy": "ssa_marl.policies",
+    "initial_world": "ssa_marl.sim.world",
+    "transition": "ssa_marl.sim.world",
 }
-__all__ = ["Scenario", "ScenarioError", "__version__", "load_scenario", *_LAZY]
+__all__ = [
+    "ActionError",
+    "EpisodeError",
+    "ExperimentError",
+    "PolicyError",
+    "RunDirError",
+    "SSAMarlError",
+    "Scenario",
+    "ScenarioError",
+    "TrainingError",
+    "__version__",
+    "load_scenario",
+    "set_kernel",
+    *_LAZY,
+]
 
-
+_compat.install()
 _registration.install()
 
 
 def __getattr__(name: str) -> Any:
     if name in _LAZY:
         return getattr(importlib.import_module(_LAZY[name]), name)
+    if name == "centralised_tasker":  # 0.4's front door; ssa_marl.envs has it
+        return importlib.import_module("ssa_marl.envs.tasker").centralised_tasker
     raise AttributeError(f"module 'ssa_marl' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})

@@ -8,12 +8,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ssa_marl.errors import UsageError
 from ssa_marl.physics.kernels import KERNELS, set_kernel
 from ssa_marl.scenario import ScenarioError, load_scenario, parse_override
-
-
-class UsageError(Exception):
-    """Bad command-line input: reported on stderr with exit code 2."""
+from ssa_marl.types import SCHEMES, check_scheme
 
 
 def _scenario_from_args(args: argparse.Namespace):
@@ -31,7 +29,7 @@ def max_trace_visible_assignment(state) -> np.ndarray:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from ssa_marl.world import initial_world, transition
+    from ssa_marl.sim.world import initial_world, transition
 
     scenario = _scenario_from_args(args)
     rng = np.random.default_rng(args.seed)
@@ -82,13 +80,9 @@ def _policy_list(text: str) -> list[str]:
 
 
 def _schemes(text: str) -> list[str]:
-    from ssa_marl.experiments import SCHEMES
-
     if text == "both":
         return list(SCHEMES)
-    if text not in SCHEMES:
-        raise UsageError(f"--scheme must be decentralised, centralised or both, got {text!r}")
-    return [text]
+    return [check_scheme(text, UsageError, "--scheme (or both)")]
 
 
 def _backend_arguments(parser: argparse.ArgumentParser) -> None:

@@ -229,7 +229,7 @@ def full_state_update(
 
 @njit(cache=True, error_model="numpy")
 def information_gain(prior: np.ndarray, posterior: np.ndarray) -> np.ndarray:
-    """:func:`ssa_marl.world.information_gain_nats` of ``[k, n, n]`` pairs: log
+    """:func:`ssa_marl.sim.world.information_gain_nats` of ``[k, n, n]`` pairs: log
     determinants by LU with partial pivoting (LAPACK's ``getrf``, as ``slogdet``)."""
     count, n, _ = prior.shape
     out = np.empty(count)

@@ -14,9 +14,9 @@ from __future__ import annotations
 import datetime
 import math
 import numbers
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Annotated, Any, Literal, NamedTuple, NoReturn
+from typing import Annotated, Any, Literal, NoReturn
 
 import numpy as np
 from pydantic import BeforeValidator, Field, PlainSerializer, PlainValidator, StringConstraints
@@ -30,43 +30,6 @@ STATE_DIM = 6
 CUSTOM_ERROR_TYPE = "ssa_scenario"
 """pydantic error type raised by the validators here; its ``ctx["problems"]`` holds the list of
 ``(relative path, message)`` pairs, the path relative to the error's ``loc``."""
-
-
-# --------------------------------------------------------------------------------------------
-# Errors
-
-
-class Problem(NamedTuple):
-    """One problem in a scenario: where it came from, the YAML path and what is wrong."""
-
-    source: str  # e.g. "scenario 'x.yaml'" or "overrides"
-    path: str  # dotted YAML path with list indices, e.g. "sensors.sites[1].lat_deg"; may be ""
-    message: str  # "got ...; allowed: ..."
-
-    def __str__(self) -> str:
-        if self.path:
-            return f"{self.source}: {self.path}: {self.message}"
-        return f"{self.source}: {self.message}"
-
-
-class ScenarioError(ValueError):
-    """Invalid scenario file, mapping or override; one line per problem.
-
-    Attributes: ``problems`` (list of :class:`Problem`), ``path`` (the first problem's path).
-    """
-
-    def __init__(self, problems: Sequence[Problem] | str):
-        if isinstance(problems, str):
-            problems = [Problem("scenario", "", problems)]
-        self.problems: list[Problem] = list(problems)
-        super().__init__("\n".join(str(p) for p in self.problems))
-
-    @property
-    def path(self) -> str:
-        return self.problems[0].path if self.problems else ""
-
-    def __reduce__(self) -> tuple:  # keep the problems across pickling (subprocess envs)
-        return (type(self), (self.problems,))
 
 
 def _fail(*problems: tuple[str, str]) -> NoReturn:
@@ -391,7 +354,7 @@ Flag = bool  # strict: only true | false
 OptionalFlag = bool | None
 
 # --------------------------------------------------------------------------------------------
-# Names of observation features (implemented in ssa_marl.features; a test checks that the
+# Names of observation features (implemented in ssa_marl.envs.observations; a test checks that the
 # registry there matches these lists) and of the reward components computed per sensor.
 
 CATALOGUE_FEATURES = (

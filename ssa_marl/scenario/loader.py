@@ -1,6 +1,6 @@
 """Reading scenarios: bundled names, YAML files, mappings; dotted-path overrides.
 
-Every failure is a :class:`~ssa_marl.scenario.schema.ScenarioError` naming the source, the
+Every failure is a :class:`~ssa_marl.errors.ScenarioError` naming the source, the
 YAML path and what is allowed; pydantic's error list is translated here, never shown raw.
 """
 
@@ -18,15 +18,9 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
+from ssa_marl.errors import Problem, ScenarioError
 from ssa_marl.scenario.files import bundled_folder
-from ssa_marl.scenario.schema import (
-    CUSTOM_ERROR_TYPE,
-    Problem,
-    Scenario,
-    ScenarioError,
-    TaggedUnion,
-    describe,
-)
+from ssa_marl.scenario.schema import CUSTOM_ERROR_TYPE, Scenario, TaggedUnion, describe
 from ssa_marl.scenario.walk import (
     allowed_keys,
     child_schema,
@@ -102,7 +96,7 @@ def _parse_yaml(text: str, source: str) -> Any:
 
 
 def bundled_scenarios() -> dict[str, Path]:
-    """Bundled scenario names -> files: the package data ``ssa_marl/scenarios/*.yaml`` (the
+    """Bundled scenario names -> files: the package data ``ssa_marl/scenario/scenarios/*.yaml`` (the
     repository's top-level ``scenarios/`` links there), found with :mod:`importlib.resources`
     wherever the package is installed."""
     folder = bundled_folder()

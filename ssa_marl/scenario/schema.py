@@ -22,6 +22,7 @@ from pydantic import (
     model_validator,
 )
 
+from ssa_marl.errors import Problem, ScenarioError
 from ssa_marl.physics.constants import EARTH_RADIUS_KM
 from ssa_marl.scenario.fields import (  # noqa: F401 (re-exported)
     CATALOGUE_FEATURES,
@@ -55,11 +56,9 @@ from ssa_marl.scenario.fields import (  # noqa: F401 (re-exported)
     OptionalFlag,
     OptionalPositive,
     PositiveNumber,
-    Problem,
     PropagatorName,
     Scale,
     ScaleSpec,
-    ScenarioError,
     SmaSpec,
     SquareRoot,
     Text,

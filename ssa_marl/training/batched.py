@@ -3,7 +3,7 @@
 
 :class:`BatchedCopies` is a drop-in for the ``DummyVecEnv`` of :class:`~ssa_marl.training.
 vec_env.CopyEnv` copies (each in SB3's ``Monitor``) that :func:`~ssa_marl.training.vec_env.
-make_vec_env` builds, stepped by :class:`~ssa_marl.vector.BatchedTaskers`: the same spaces,
+make_vec_env` builds, stepped by :class:`~ssa_marl.envs.vector.BatchedTaskers`: the same spaces,
 observations, rewards, masks, seeds (copy ``i`` gets ``seed + i``), auto-reset with
 ``terminal_observation``, ``TimeLimit.truncated`` and Monitor's ``info["episode"]`` (return,
 length, wall time and the final catalogue statistics), bit for bit (tested). The decentralised
@@ -23,9 +23,9 @@ import numpy as np
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import VecEnv
 
-from ssa_marl.environment import agents_view
+from ssa_marl.envs.parallel import agents_view
+from ssa_marl.envs.vector import EPISODE_KEYS, BatchedTaskers
 from ssa_marl.scenario import Scenario
-from ssa_marl.vector import EPISODE_KEYS, BatchedTaskers
 
 BUILT_IN_ATTRIBUTES = ("invalid_actions", "scenario", "render_mode")
 """What ``get_attr`` answers of every copy."""

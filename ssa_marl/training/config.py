@@ -22,18 +22,16 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from policies.sb3 import ALGORITHMS
-from ssa_marl.training.vec_env import CRITICS, SCHEMES
+from ssa_marl.errors import TrainingError
+from ssa_marl.training.policy import ALGORITHMS
+from ssa_marl.training.vec_env import CRITICS
+from ssa_marl.types import check_scheme
 
 NETWORKS = ("mlp", "target_scoring")
 """Policy networks: ``mlp`` is SB3's ``MlpPolicy`` over the flat observation;
 ``target_scoring`` scores every target with one shared network
 (:class:`~ssa_marl.training.networks.TargetScoringPolicy`; ``net_arch`` sizes its per-target
 encoder). ``activation`` applies to both."""
-
-
-class TrainingError(ValueError):
-    """Bad training arguments, or an output directory of another run."""
 
 
 def _positive(kind: type) -> Callable[[Any], bool]:
@@ -184,10 +182,7 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.net not in NETWORKS:
             raise TrainingError(f"--net must be one of {', '.join(NETWORKS)}, got {self.net!r}")
-        if self.scheme not in SCHEMES:
-            raise TrainingError(
-                f"--scheme must be one of {', '.join(SCHEMES)}, got {self.scheme!r}"
-            )
+        check_scheme(self.scheme, TrainingError, "--scheme")
         if self.algo not in ALGORITHMS:
             raise TrainingError(f"--algo must be one of {', '.join(ALGORITHMS)}, got {self.algo!r}")
         if self.agent_id and self.scheme != "decentralised":
@@ -216,7 +211,7 @@ class TrainConfig:
         if self.pretrain is not None:
             if self.algo != "maskable_ppo":
                 raise TrainingError("--pretrain clones a teacher into maskable_ppo policies only")
-            from policies import PolicyError, make_policy
+            from ssa_marl.policies import PolicyError, make_policy
 
             try:
                 make_policy(self.pretrain)

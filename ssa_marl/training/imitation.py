@@ -16,10 +16,10 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from policies import make_policy
-from ssa_marl.environment import parallel_env
+from ssa_marl.envs.parallel import parallel_env
+from ssa_marl.envs.tasker import CentralisedTasker
+from ssa_marl.policies import make_policy
 from ssa_marl.scenario import Scenario
-from ssa_marl.tasker import CentralisedTasker
 from ssa_marl.training.vec_env import CopyEnv
 
 

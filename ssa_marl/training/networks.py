@@ -2,8 +2,8 @@
 
 A flat MLP over ``N x F`` inputs has to learn the same per-target judgement once per target
 index (``docs/learning.md``). :class:`TargetScoringPolicy` instead reads the observation's
-per-target layout (:class:`~ssa_marl.features.ObservationLayout`) and, for each view ``c`` (the
-deciding agent, or each sensor of the centralised joint action) and target ``n``:
+per-target layout (:class:`~ssa_marl.envs.observations.ObservationLayout`) and, for each
+view ``c`` (the deciding agent, or each sensor of the centralised joint action) and target ``n``:
 
 * encodes the target's features ``x[c, n]`` (plus a learned sensor embedding in the
   centralised view) with a shared MLP into ``h[c, n]``;
@@ -30,7 +30,7 @@ from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
 from stable_baselines3.common.policies import ActorCriticPolicy
 from torch import nn
 
-from ssa_marl.features import ObservationBuilder, ObservationLayout
+from ssa_marl.envs.observations import ObservationBuilder, ObservationLayout
 from ssa_marl.scenario import Observation
 
 SENSOR_EMBEDDING = 8

@@ -1,7 +1,7 @@
 """Training sweeps (``ssa-marl sweep``): a grid, and optionally random draws, of ``ssa-marl train``
 runs; the best trial per group validated in a paired ``compare`` (dissertation Sec. 5.7-5.8).
 
-A sweep file (``ssa_marl/sweeps/*.yaml`` are bundled; ``docs/scaling.md`` has the format)::
+A sweep file (``ssa_marl/scenario/sweeps/*.yaml`` are bundled; ``docs/scaling.md`` has the format)::
 
     name: tiny
     train:                    # every trial's TrainConfig fields (as ssa-marl train's flags)
@@ -54,7 +54,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ssa_marl.training.config import TrainConfig, TrainingError
+from ssa_marl.errors import SweepError
+from ssa_marl.scenario.files import bundled_sweeps_folder
+from ssa_marl.training.config import TrainConfig
 
 SECTIONS = ("name", "train", "grid", "random", "select", "validation")
 METRICS = {"return": "rollout/ep_rew_mean", "custody": "rollout/ep_final_custody_fraction"}
@@ -63,10 +65,6 @@ DISTRIBUTIONS = ("uniform", "loguniform", "choice")
 SWEEP_FILE, TRIALS_FILE, REPORT_FILE = "sweep.yaml", "trials.csv", "report.md"
 VALIDATION_DEFAULTS = {"episodes": 100, "seed": 1000, "baselines": ["greedy", "random"],
                        "overrides": {}, "only": {}}  # fmt: skip
-
-
-class SweepError(TrainingError):
-    """A bad sweep file or an output directory of another sweep."""
 
 
 @dataclass(frozen=True)
@@ -88,7 +86,7 @@ def _text(value: Any) -> str:
 
 
 def bundled_sweeps() -> dict[str, Path]:
-    folder = Path(__file__).resolve().parents[1] / "sweeps"
+    folder = bundled_sweeps_folder()
     return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
 
 
@@ -240,7 +238,7 @@ def run_trial(fields: dict[str, Any], out: str) -> dict[str, Any]:
 
 
 def _read_record(out: Path) -> dict[str, Any] | None:
-    from policies.sb3 import CONFIG_FILE
+    from ssa_marl.training.policy import CONFIG_FILE
 
     path = out / CONFIG_FILE
     return yaml.safe_load(path.read_text()) if path.exists() else None
@@ -256,7 +254,7 @@ def _run_tune(
 ) -> None:
     from ray import tune
 
-    from ssa_marl.distributed import RAY_RETRIES, ray_session
+    from ssa_marl.experiments.backends import RAY_RETRIES, ray_session
 
     def trainable(config: dict[str, Any]) -> None:
         trial = config["trial"]
@@ -316,8 +314,8 @@ def sweep(
 ) -> dict[str, Any]:
     """Run (or resume) a sweep into ``out`` (module docstring). Returns ``{"trials": n,
     "trained": n, "skipped_finished": n, "best": {group: trial id}, "report": path}``."""
-    from ssa_marl.distributed import BackendError, check_backend, run_jobs
-    from ssa_marl.experiments import progress_bar
+    from ssa_marl.experiments.backends import BackendError, check_backend, run_jobs
+    from ssa_marl.experiments.compare import progress_bar
 
     spec = (
         check_sweep(dict(path_or_spec))
@@ -444,8 +442,8 @@ def write_sweep_report(
 ) -> Path:
     """``DIR/report.md``: the trials (cf. Table 6.4), the return by swept value (cf. Table 6.3)
     and each group's validation against the baselines (cf. Tables 6.5-6.6)."""
-    from ssa_marl.report import load_episodes
-    from ssa_marl.report.statistics import format_number
+    from ssa_marl.experiments.report import load_episodes
+    from ssa_marl.experiments.report.statistics import format_number
 
     keys = list(dict.fromkeys(k for r in rows for k in r if k not in _STAT_COLUMNS))[1:]
     best_ids = {t.id for t in best.values()}

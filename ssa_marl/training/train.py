@@ -36,10 +36,10 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import KVWriter, Logger, TensorBoardOutputFormat
 
-from policies.sb3 import CHECKPOINT_DIR, CONFIG_FILE, MODEL_FILE, algorithm_class
-from ssa_marl.features import ObservationBuilder
+from ssa_marl.envs.observations import ObservationBuilder
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.training.config import IDENTITY_KEYS, TrainConfig, TrainingError
+from ssa_marl.training.policy import CHECKPOINT_DIR, CONFIG_FILE, MODEL_FILE, algorithm_class
 from ssa_marl.training.vec_env import EPISODE_KEYS, make_vec_env
 
 PROGRESS_FILE = "progress.csv"

@@ -33,12 +33,12 @@ import numpy as np
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
-from ssa_marl.environment import agents_view, parallel_env
+from ssa_marl.envs.parallel import agents_view, parallel_env
+from ssa_marl.envs.tasker import CentralisedTasker
+from ssa_marl.envs.vector import EPISODE_KEYS  # final values recorded with each finished episode
 from ssa_marl.scenario import Scenario, load_scenario
-from ssa_marl.tasker import CentralisedTasker
-from ssa_marl.vector import EPISODE_KEYS  # final values recorded with each finished episode
+from ssa_marl.types import check_scheme
 
-SCHEMES = ("centralised", "decentralised")
 CRITICS = ("local", "state")
 """What the value function sees: the agent's own observation, or the global state after it."""
 
@@ -256,8 +256,7 @@ def make_vec_env(
     (6, (6, 70), (6, 11))
     >>> vec.close()
     """
-    if scheme not in SCHEMES:
-        raise ValueError(f"scheme must be one of {', '.join(SCHEMES)}, got {scheme!r}")
+    scheme = check_scheme(scheme)
     if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
         raise ValueError(f"n_envs must be an integer >= 1, got {n_envs!r}")
     if agent_id and scheme == "centralised":

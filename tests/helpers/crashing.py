@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import os
 
-from policies.heuristics import GreedyPolicy
+from ssa_marl.policies.heuristics import GreedyPolicy
 
 
 class CrashOnceGreedy(GreedyPolicy):

@@ -1,0 +1,406 @@
+"""SSA sensor tasking as a PettingZoo parallel environment: one agent per sensor.
+
+All sensors share one simulated world: one catalogue of N targets whose estimates live in one
+UKF bank. A step of the environment is one :func:`ssa_marl.sim.world.transition` of that world with
+the joint assignment of every sensor.
+
+Creating
+    ``ssa_marl.parallel_env(scenario="action_masking_study_corrected", render_mode=None,
+    overrides=None, catalogue_view=True, **overrides)`` returns the parallel env;
+    ``ssa_marl.env(...)`` the AEC version (``parallel_to_aec``). ``scenario`` is a bundled
+    name, a YAML path or a :class:`~ssa_marl.scenario.Scenario` (the default is the corrected
+    action masking study, whose filter stays consistent and whose observations stay of order
+    one); overrides use the scenario's dotted keys, as keywords (``**{"targets.count": 40}``)
+    or as a dict (``overrides={...}``). ``catalogue_view=False`` leaves ``"view"`` out of the
+    infos (the training vector envs do, to keep infos small across processes).
+
+Agents
+    ``sensor_0 ... sensor_{M-1}`` in the scenario's site order (the site name is in every info
+    as ``"site"``, the index as ``"sensor"``). No agent leaves before the episode ends; at the
+    end all leave together.
+
+Action space
+    ``Discrete(N + 1)`` per agent: 0 is the null action, ``n + 1`` tasks target ``n``.
+    Out-of-range, non-integer, missing or unknown-agent actions raise ``ValueError``.
+
+Observation space
+    ``Dict({"observation": Box(float32, (D,)), "action_mask": Box(0, 1, (N + 1,), int8)})``,
+    the same for every agent, ``D`` set by the scenario's ``observation`` section (features,
+    scale, transform, ``share_other_sensors``; see ``docs/environment.md``). ``state()`` /
+    ``state_space`` give the global observation (every catalogue feature and every sensor's
+    column) for centralised training; ``agent_observations()`` the ``[M, D]`` stack of the
+    agents' vectors; ``observation_layout()`` / ``state_layout()`` say which positions belong to
+    which target (for networks that score targets with shared weights).
+    ``infos[agent]["action_mask"]`` repeats the mask.
+
+Action masks
+    The ``masks`` section selects the layers ``visibility`` (Eq. 3.8 / 5.16), ``wasted_action``
+    (Eq. 5.17) and ``custody`` (Eq. 5.18); the null action is allowed when nothing else is.
+    ``enforce: true`` refuses a masked action: with ``on_invalid_action: null`` (the default)
+    it is not executed (that sensor does nothing this step) and is counted
+    (``infos[agent]["invalid_action"]``), so clients that sample unmasked actions work
+    unmodified; with ``raise`` it raises ``ValueError`` naming agent, action and reason.
+    ``enforce: false`` is the penalty scheme: any in-range action is executed. Either way the
+    reward section decides whether a masked request is penalised (``invalid_action_penalty``).
+
+Rewards
+    The ``reward`` section: components ``mean_trace_sigmoid`` (Eq. 3.4-3.6),
+    ``median_trace_sigmoid`` (5.21), ``active_action_subsidy`` (3.7), ``invalid_action_penalty``
+    (3.9), ``custody_fraction`` (5.22), ``information_gain`` (5.23); ``combine: sum | zscore``
+    (5.24); ``credit: team`` (every agent gets the network reward) or ``local`` (own subsidy,
+    penalty and information gain plus an equal share of the rest). ``infos[agent]
+    ["reward_components"]`` has the raw network value of each component.
+
+Infos
+    Every step: ``action_mask``, ``site``, ``sensor``, ``step``, ``time_s``, the catalogue's
+    ``mean_trace_pos_km2``, ``median_trace_pos_km2`` and ``custody_fraction`` (1 when custody
+    is not tracked) and ``view``, a :class:`~ssa_marl.envs.view.CatalogueView` of the estimated
+    catalogue (what the heuristics read). After a step also ``action`` (executed),
+    ``invalid_action``, ``failed_observation``, ``duplicate_tasking``, ``reward_components``,
+    ``team_reward`` and ``TimeLimit.truncated``.
+
+Episode end
+    Truncation at ``horizon_steps``; with ``terminate_when_all_lost: true`` termination once
+    every target is out of custody (Sec. 6.2.1).
+
+Version history
+    ``ssa_marl_v0``: first release. Before 0.2: ``on_invalid_action`` defaulted to ``raise``
+    and the default scenario was the (diverging) dissertation action masking study.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar, NamedTuple
+
+import gymnasium
+import numpy as np
+from gymnasium.utils import seeding
+from pettingzoo import ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
+
+from ssa_marl.envs.masks import action_mask, masked_reason
+from ssa_marl.envs.observations import ObservationBuilder
+from ssa_marl.envs.rewards import StepOutcome, step_rewards
+from ssa_marl.envs.view import CatalogueView
+from ssa_marl.scenario import Scenario, load_scenario
+from ssa_marl.sim.world import StepEvents, WorldState, initial_world, median, transition
+from ssa_marl.types import agent_name, agent_names
+
+DEFAULT_SCENARIO = "action_masking_study_corrected"
+"""The scenario of ``parallel_env()`` with no arguments: fit for learning (module docstring)."""
+
+
+class SSAParallelEnv(ParallelEnv):
+    """PettingZoo parallel env over one shared SSA world (module docstring)."""
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "name": "ssa_marl_v0",
+        "render_modes": ["human", "rgb_array"],
+        "is_parallelizable": True,
+        "render_fps": 4,
+    }
+
+    def __init__(
+        self,
+        scenario: str | Scenario | Mapping = DEFAULT_SCENARIO,
+        render_mode: str | None = None,
+        overrides: Mapping[str, Any] | None = None,
+        *,
+        catalogue_view: bool = True,
+        **more_overrides: Any,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
+        merged = {**(overrides or {}), **more_overrides}
+        self.scenario: Scenario = load_scenario(scenario, merged or None)
+        self.render_mode = render_mode
+        self.catalogue_view = catalogue_view
+        sc = self.scenario
+        self.num_targets = sc.num_targets
+        self.num_sensors = sc.num_sensors
+        self.possible_agents = agent_names(self.num_sensors)
+        self.agents: list[str] = []
+        self._index = {a: m for m, a in enumerate(self.possible_agents)}
+        self._site_names = sc.site_names
+        self._builder = ObservationBuilder(sc.observation, self.num_targets, self.num_sensors)
+        clip = np.float32(sc.observation.clip)
+        self._obs_box = gymnasium.spaces.Box(-clip, clip, (self._builder.agent_size,), np.float32)
+        self._mask_box = gymnasium.spaces.Box(0, 1, (self.num_targets + 1,), np.int8)
+        self._observation_space = gymnasium.spaces.Dict(
+            {"observation": self._obs_box, "action_mask": self._mask_box}
+        )
+        self.state_space = gymnasium.spaces.Box(
+            -clip, clip, (self._builder.state_size,), np.float32
+        )
+        self._action_spaces = {
+            a: gymnasium.spaces.Discrete(self.num_targets + 1) for a in self.possible_agents
+        }
+        self._observation_spaces = {a: self._observation_space for a in self.possible_agents}
+        self.np_random: np.random.Generator | None = None
+        self.world: WorldState | None = None
+        self.mask: np.ndarray | None = None  # [(N+1), M] mask of the current state
+        self.last_events: StepEvents | None = None
+        self.last_team_reward = 0.0
+        self.last_rewards: dict[str, float] = {}
+        self.last_reward_components: dict[str, float] = {}
+        self.last_invalid: np.ndarray | None = None  # [M] bool, the last step's masked requests
+        self.invalid_actions = 0
+        self._global_state: np.ndarray | None = None
+        self._agent_observations: np.ndarray | None = None
+        self._renderer = None
+
+    # -- spaces ------------------------------------------------------------------------------
+
+    def observation_space(self, agent: str) -> gymnasium.spaces.Dict:
+        """The (cached, shared) observation space; the same object on every call."""
+        return self._observation_spaces[agent]
+
+    def action_space(self, agent: str) -> gymnasium.spaces.Discrete:
+        return self._action_spaces[agent]
+
+    # -- episode -----------------------------------------------------------------------------
+
+    def reset(
+        self, seed: int | None = None, options: dict | None = None
+    ) -> tuple[dict[str, dict], dict[str, dict]]:
+        if seed is not None or self.np_random is None:
+            self.np_random, self.np_random_seed = seeding.np_random(seed)
+        self.world = initial_world(self.scenario, self.np_random)
+        self.agents = list(self.possible_agents)
+        self.last_events = None
+        self.last_team_reward = 0.0
+        self.invalid_actions = 0
+        observations, infos = self._observe(executed=None, invalid=None, components=None)
+        return observations, infos
+
+    def step(self, actions: Mapping[str, Any]):
+        if self.world is None or not self.agents:
+            raise RuntimeError("call reset() before step() (and after the episode has ended)")
+        requested = self._parse_actions(actions)
+        allowed = self.mask[requested, np.arange(self.num_sensors)]
+        invalid = ~allowed
+        executed = requested.copy()
+        masks = self.scenario.masks
+        if masks.enforce and invalid.any():
+            m = int(np.flatnonzero(invalid)[0])
+            if masks.on_invalid_action == "raise":
+                reason = masked_reason(self.world, masks, int(requested[m]), m)
+                raise ValueError(
+                    f"{self.possible_agents[m]}: action {int(requested[m])} is masked: {reason}"
+                    " (masks.enforce is true; use on_invalid_action: null to replace masked"
+                    " actions by the null action)"
+                )
+            executed[invalid] = 0
+        self.invalid_actions += int(invalid.sum())
+        self.last_invalid = invalid
+        self.world, events = transition(self.world, executed, self.np_random)
+        self.last_events = events
+        outcome = StepOutcome(self.world, events, executed, invalid)
+        agent_rewards, team, components = step_rewards(self.scenario.reward, outcome)
+        self.last_team_reward = team
+        self.last_reward_components = components
+        truncated = self.world.done
+        terminated = bool(self.scenario.terminate_when_all_lost and not self.world.custody.any())
+        observations, infos = self._observe(executed, invalid, components)
+        rewards = dict(zip(self.possible_agents, agent_rewards.tolist(), strict=True))
+        self.last_rewards = rewards
+        terminations = dict.fromkeys(self.possible_agents, terminated)
+        truncations = dict.fromkeys(self.possible_agents, truncated and not terminated)
+        for info in infos.values():
+            info["TimeLimit.truncated"] = truncated and not terminated
+        if terminated or truncated:
+            self.agents = []
+        if self.render_mode == "human":
+            self.render()
+        return observations, rewards, terminations, truncations, infos
+
+    def _parse_actions(self, actions: Mapping[str, Any]) -> np.ndarray:
+        if not isinstance(actions, Mapping):
+            raise ValueError(
+                f"actions must be a dict {{agent: action}} for agents {self.agents}, "
+                f"got {type(actions).__name__}"
+            )
+        unknown = sorted(set(actions) - set(self.agents), key=str)
+        missing = [a for a in self.agents if a not in actions]
+        if unknown:
+            raise ValueError(f"unknown agent(s) {unknown}; agents are {self.agents}")
+        if missing:
+            raise ValueError(f"missing action(s) for {missing}; every live agent must act")
+        out = np.empty(self.num_sensors, dtype=np.int64)
+        limit = self.num_targets
+        for agent, m in self._index.items():
+            value = actions[agent]
+            if type(value) is int and 0 <= value <= limit:  # the common case, checked cheaply
+                out[m] = value
+                continue
+            arr = np.asarray(value)
+            ok = arr.shape == () and (
+                np.issubdtype(arr.dtype, np.integer)
+                or (arr.dtype.kind == "f" and float(arr) == round(float(arr)))
+            )
+            if not ok or isinstance(value, bool) or not 0 <= int(arr) <= limit:
+                raise ValueError(
+                    f"{agent}: action must be an integer in 0..{limit} (0 = null, n + 1 = "
+                    f"target n), got {value!r}"
+                )
+            out[m] = int(arr)
+        return out
+
+    def _observe(self, executed, invalid, components):
+        world = self.world
+        self.mask = action_mask(world, self.scenario.masks)
+        obs, self._global_state = self._builder.build(world, self.mask)
+        self._agent_observations = obs
+        mask_int = self.mask.T.astype(np.int8)  # [M, N+1]
+        observations = {}
+        ev = self.last_events
+        trace = world.trace_pos_km2
+        shared = {
+            "step": world.step,
+            "time_s": world.time_s,
+            "mean_trace_pos_km2": float(trace.sum()) / trace.size,  # = trace.mean()
+            "median_trace_pos_km2": float(median(trace)),
+            "custody_fraction": int(world.custody.sum()) / trace.size,
+        }
+        if self.catalogue_view:
+            shared["view"] = CatalogueView.from_world(world)
+        for m, agent in enumerate(self.possible_agents):
+            observations[agent] = {"observation": obs[m], "action_mask": mask_int[m]}
+        step = None
+        if ev is not None:
+            step = StepInfo(executed, invalid, ev.failed, ev.duplicate, components,
+                            self.last_team_reward)  # fmt: skip
+        return observations, sensor_infos(self._site_names, mask_int, shared, step)
+
+    def state(self) -> np.ndarray:
+        """Global observation (all catalogue features, then each sensor's column), float32."""
+        if self._global_state is None:
+            raise RuntimeError("call reset() first")
+        return self._global_state
+
+    def observation_layout(self, agent_id: bool = False):
+        """Which positions of an agent's ``"observation"`` vector belong to which target, and
+        which to none (:class:`~ssa_marl.envs.observations.ObservationLayout`; ``agent_id``: of the
+        vector followed by the one-hot sensor id)."""
+        return self._builder.agent_layout(agent_id)
+
+    def state_layout(self):
+        """The :class:`~ssa_marl.envs.observations.ObservationLayout` of ``state()`` (one view per
+        sensor)."""
+        return self._builder.state_layout()
+
+    def agent_observations(self) -> np.ndarray:
+        """``[M, D]`` float32: row ``m`` is agent ``sensor_m``'s ``"observation"`` vector."""
+        if self._agent_observations is None:
+            raise RuntimeError("call reset() first")
+        return self._agent_observations
+
+    # -- rendering ---------------------------------------------------------------------------
+
+    def render(self):
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; nothing to render")
+            return None
+        if self.world is None:
+            raise RuntimeError("call reset() before render()")
+        from ssa_marl.envs.render import Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self.scenario, human=self.render_mode == "human")
+        return self._renderer.draw(self.world, self.last_events)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+class StepInfo(NamedTuple):
+    """What a step adds to every agent's info: per-sensor ``[M]`` arrays and shared values."""
+
+    action: np.ndarray  # [M] executed actions
+    invalid_action: np.ndarray  # [M] bool
+    failed_observation: np.ndarray  # [M] bool
+    duplicate_tasking: np.ndarray  # [M] bool
+    reward_components: dict[str, float]
+    team_reward: float
+
+
+def sensor_infos(
+    site_names: Sequence[str], masks: np.ndarray, shared: dict[str, Any], step: StepInfo | None
+) -> dict[str, dict[str, Any]]:
+    """The agents' infos (``sensor_m``) of the parallel env and of every copy of a batch:
+    ``masks [M, N + 1]`` int8, ``shared`` the values every agent sees (step, time, catalogue
+    statistics, view), ``step`` what the last step did (``None`` after a reset)."""
+    if step is not None:  # Python scalars, converted once
+        actions, invalid, failed, duplicate = (np.asarray(v).tolist() for v in step[:4])
+    infos = {}
+    for m, site in enumerate(site_names):
+        info = {"action_mask": masks[m], "site": site, "sensor": m, **shared}
+        if step is not None:
+            info.update(
+                action=actions[m],
+                invalid_action=invalid[m],
+                failed_observation=failed[m],
+                duplicate_tasking=duplicate[m],
+                reward_components=step.reward_components,
+                team_reward=step.team_reward,
+            )
+        infos[agent_name(m)] = info
+    return infos
+
+
+def with_agent_ids(observations: np.ndarray) -> np.ndarray:
+    """``[..., M, D]`` agent vectors -> ``[..., M, D + M]``: each followed by its one-hot sensor
+    id (what a parameter-shared policy trained with ``agent_id=True`` sees)."""
+    num_agents = observations.shape[-2]
+    ids = np.broadcast_to(np.eye(num_agents, dtype=observations.dtype),
+                          (*observations.shape[:-1], num_agents))  # fmt: skip
+    return np.concatenate([observations, ids], axis=-1)
+
+
+def agents_view(
+    agents: np.ndarray, states: np.ndarray, agent_id: bool, with_state: bool
+) -> np.ndarray:
+    """``[..., M, D]`` agent vectors as a parameter-shared policy sees them: each followed by
+    its one-hot sensor id (``agent_id``) and by the global state ``[..., S]`` (``with_state``,
+    for a critic that sees it)."""
+    obs = with_agent_ids(agents) if agent_id else agents
+    if with_state:
+        shape = (*obs.shape[:-1], states.shape[-1])
+        obs = np.concatenate([obs, np.broadcast_to(states[..., None, :], shape)], axis=-1)
+    return obs
+
+
+def parallel_env(
+    scenario: str | Scenario | Mapping = DEFAULT_SCENARIO,
+    render_mode: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    *,
+    catalogue_view: bool = True,
+    **more_overrides: Any,
+) -> SSAParallelEnv:
+    """The parallel environment (see the module docstring)."""
+    return SSAParallelEnv(
+        scenario, render_mode, overrides, catalogue_view=catalogue_view, **more_overrides
+    )
+
+
+def env(
+    scenario: str | Scenario | Mapping = DEFAULT_SCENARIO,
+    render_mode: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    *,
+    catalogue_view: bool = True,
+    **more_overrides: Any,
+):
+    """The AEC version of :func:`parallel_env` (PettingZoo's ``parallel_to_aec``)."""
+    return parallel_to_aec(
+        parallel_env(
+            scenario, render_mode, overrides, catalogue_view=catalogue_view, **more_overrides
+        )
+    )

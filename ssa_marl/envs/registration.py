@@ -1,0 +1,59 @@
+"""Gymnasium registration of the ssa_marl environments, without importing gymnasium.
+
+``import ssa_marl`` must not import gymnasium (``ssa_marl.physics`` and ``ssa_marl.estimation``
+load no RL library), yet ``gymnasium.make("ssa_marl/CentralisedTasker-v0")`` must work after
+it. So the ids are registered at once if gymnasium is already imported, and otherwise as soon
+as gymnasium's own import has finished (a one-shot import hook).
+"""
+
+from __future__ import annotations
+
+import importlib.abc
+import importlib.util
+import sys
+
+ENTRY_POINTS = {"ssa_marl/CentralisedTasker-v0": "ssa_marl.envs.tasker:centralised_tasker"}
+"""Registered ids and the functions that build them."""
+VECTOR_ENTRY_POINTS = {"ssa_marl/CentralisedTasker-v0": "ssa_marl.envs.vector:tasker_vector_env"}
+"""Their batched versions (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``)."""
+
+
+def register() -> None:
+    """Register every id of :data:`ENTRY_POINTS` with gymnasium (idempotent)."""
+    import gymnasium
+
+    for env_id, entry_point in ENTRY_POINTS.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(
+                id=env_id,
+                entry_point=entry_point,
+                vector_entry_point=VECTOR_ENTRY_POINTS.get(env_id),
+            )
+
+
+class _RegisterAfterImport(importlib.abc.MetaPathFinder):
+    """Finds ``gymnasium`` with the other finders and registers once it has executed."""
+
+    def find_spec(self, fullname, path, target=None):
+        if fullname != "gymnasium":
+            return None
+        sys.meta_path.remove(self)  # one shot, and no recursion into this finder
+        spec = importlib.util.find_spec(fullname)
+        if spec is None or spec.loader is None:
+            return spec
+        exec_module = spec.loader.exec_module
+
+        def exec_then_register(module):
+            exec_module(module)
+            register()
+
+        spec.loader.exec_module = exec_then_register
+        return spec
+
+
+def install() -> None:
+    """Register now if gymnasium is loaded, else right after it is first imported."""
+    if "gymnasium" in sys.modules:
+        register()
+    elif not any(isinstance(f, _RegisterAfterImport) for f in sys.meta_path):
+        sys.meta_path.insert(0, _RegisterAfterImport())

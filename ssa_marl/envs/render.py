@@ -1,0 +1,93 @@
+"""Longitude-latitude map of the world for ``render_mode="rgb_array"`` / ``"human"``.
+
+Sensor sites (triangles), estimated target positions coloured by ``log10 tr(P_pos)`` (hollow
+when out of custody), lines from each sensor to the target it tasked in the last step (green:
+measured, red: failed), and the time. matplotlib is imported only when rendering.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ssa_marl.physics.frames import eci_to_lon_lat_deg
+from ssa_marl.scenario import Scenario
+from ssa_marl.sim.world import StepEvents, WorldState
+
+
+class Renderer:
+    """Draws world states on one reused matplotlib figure."""
+
+    def __init__(self, scenario: Scenario, *, human: bool = False, size_in=(8.0, 4.5), dpi=100):
+        import matplotlib
+
+        if not human:
+            matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+
+        self._plt = plt
+        self.human = human
+        self.scenario = scenario
+        self.fig, self.ax = plt.subplots(figsize=size_in, dpi=dpi)
+        self.sites = np.array([[s.lon_deg, s.lat_deg] for s in scenario.sensors.sites])
+        self.sites[:, 0] = (self.sites[:, 0] + 180.0) % 360.0 - 180.0
+        self._colorbar = None
+
+    def draw(self, state: WorldState, events: StepEvents | None) -> np.ndarray | None:
+        ax = self.ax
+        ax.clear()
+        cfg = state.config
+        angle = cfg.earth.rotation_angle_rad(state.time_s)  # the Earth model's rotation
+        lonlat = eci_to_lon_lat_deg(state.bank.x[:, :3], 0.0, angle)
+        log_tr = np.log10(np.maximum(state.trace_pos_km2, 1e-12))
+        in_custody = state.custody
+        scatter = ax.scatter(
+            lonlat[in_custody, 0],
+            lonlat[in_custody, 1],
+            c=log_tr[in_custody],
+            cmap="viridis",
+            vmin=-1,
+            vmax=8,
+            s=14,
+            label="target (estimate)",
+        )
+        if (~in_custody).any():
+            ax.scatter(
+                lonlat[~in_custody, 0],
+                lonlat[~in_custody, 1],
+                facecolors="none",
+                edgecolors="0.5",
+                s=14,
+                label="out of custody",
+            )
+        ax.scatter(self.sites[:, 0], self.sites[:, 1], marker="^", c="k", s=60, label="sensor")
+        if events is not None:
+            # The tasked targets, at the estimate the sensors acted on (start of the step).
+            for m in np.flatnonzero(events.active):
+                n = events.assignment[m] - 1
+                colour = "tab:red" if events.failed[m] else "tab:green"
+                ax.plot(
+                    [self.sites[m, 0], lonlat[n, 0]],
+                    [self.sites[m, 1], lonlat[n, 1]],
+                    color=colour,
+                    lw=1.2,
+                )
+        if self._colorbar is None:
+            self._colorbar = self.fig.colorbar(scatter, ax=ax, label="log10 tr(P_pos) [km^2]")
+        ax.set_xlim(-180, 180)
+        ax.set_ylim(-90, 90)
+        ax.set_xlabel("longitude [deg]")
+        ax.set_ylabel("latitude [deg]")
+        ax.set_title(
+            f"{self.scenario.name}  step {state.step}/{cfg.horizon_steps}  "
+            f"t = {state.time_s:.0f} s  custody {state.custody.mean():.2f}"
+        )
+        ax.legend(loc="lower left", fontsize=7)
+        ax.grid(alpha=0.3)
+        self.fig.canvas.draw()
+        if self.human:
+            self._plt.pause(0.001)
+            return None
+        return np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()
+
+    def close(self) -> None:
+        self._plt.close(self.fig)

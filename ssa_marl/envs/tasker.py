@@ -1,0 +1,126 @@
+"""The centralised tasker: the dissertation's single-agent view of the same world.
+
+``CentralisedTasker(parallel_env)`` is a ``gymnasium.Env`` that drives every sensor of an
+:class:`~ssa_marl.envs.parallel.SSAParallelEnv` with one ``MultiDiscrete([N + 1] * M)`` action
+(Eq. 3.2): ``a[m]`` is sensor ``m``'s action. Its observation is the parallel env's global
+state (one flat ``Box``; with ``dict_observation=True`` a ``Dict`` with the flat mask as well),
+its reward the network (team) reward, and :meth:`action_masks` gives the flat
+``[M * (N + 1)]`` boolean mask in the layout sb3-contrib's ``MaskablePPO`` expects (sensor 0's
+``N + 1`` entries first). Its info holds ``action_mask`` (flat), ``agents`` (every agent's
+info), ``agent_observations`` (the ``[M, D]`` per-agent vectors, so that a policy trained per
+sensor can drive the joint action), and ``view``, ``mean_trace_pos_km2``,
+``median_trace_pos_km2`` and ``custody_fraction`` as in the parallel env's infos.
+
+``centralised_tasker(scenario, overrides=None, ...)`` builds one from a scenario; it is also
+``gymnasium.make("ssa_marl/CentralisedTasker-v0", scenario=..., overrides={...})``.
+
+Because it steps the very same world, driving it with ``a`` and the parallel env with
+``{sensor_m: a[m]}`` from the same seed gives identical trajectories (tested).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import gymnasium
+import numpy as np
+
+from ssa_marl.envs.parallel import DEFAULT_SCENARIO, SSAParallelEnv, parallel_env
+from ssa_marl.scenario import Scenario
+
+SHARED_INFO_KEYS = ("view", "mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction")
+
+
+class CentralisedTasker(gymnasium.Env):
+    """One agent choosing every sensor's action (module docstring)."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
+
+    def __init__(self, parallel_env: SSAParallelEnv, *, dict_observation: bool = False) -> None:
+        if not isinstance(parallel_env, SSAParallelEnv):
+            raise TypeError(
+                f"CentralisedTasker wraps an SSAParallelEnv, got {type(parallel_env).__name__}"
+            )
+        self.parallel_env = parallel_env
+        self.render_mode = parallel_env.render_mode
+        self.dict_observation = dict_observation
+        n, m = parallel_env.num_targets, parallel_env.num_sensors
+        self.action_space = gymnasium.spaces.MultiDiscrete([n + 1] * m)
+        state_space = parallel_env.state_space
+        if dict_observation:
+            self.observation_space = gymnasium.spaces.Dict(
+                {
+                    "observation": state_space,
+                    "action_mask": gymnasium.spaces.Box(0, 1, (m * (n + 1),), np.int8),
+                }
+            )
+        else:
+            self.observation_space = state_space
+
+    @property
+    def scenario(self):
+        return self.parallel_env.scenario
+
+    def _observation(self):
+        state = self.parallel_env.state()
+        if self.dict_observation:
+            return {"observation": state, "action_mask": self.action_masks().astype(np.int8)}
+        return state
+
+    def _info(self, infos: dict[str, dict]) -> dict[str, Any]:
+        first = infos[self.parallel_env.possible_agents[0]]
+        return {
+            "action_mask": self.action_masks(),
+            "agents": infos,
+            "agent_observations": self.parallel_env.agent_observations(),
+            **{key: first[key] for key in SHARED_INFO_KEYS if key in first},
+        }
+
+    def action_masks(self) -> np.ndarray:
+        """Flat boolean mask ``[M * (N + 1)]``: sensor 0's actions, then sensor 1's, ..."""
+        if self.parallel_env.mask is None:
+            raise RuntimeError("call reset() before action_masks()")
+        return self.parallel_env.mask.T.ravel().copy()
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if seed is None and self.parallel_env.np_random is None:
+            seed = int(self.np_random.integers(2**31))
+        _, infos = self.parallel_env.reset(seed=seed, options=options)
+        return self._observation(), self._info(infos)
+
+    def step(self, action):
+        a = np.asarray(action)
+        m = self.parallel_env.num_sensors
+        if a.shape != (m,):
+            raise ValueError(f"action must have shape ({m},) (one entry per sensor), got {a.shape}")
+        actions = {agent: a[i] for i, agent in enumerate(self.parallel_env.possible_agents)}
+        _, _, terminations, truncations, infos = self.parallel_env.step(actions)
+        terminated = any(terminations.values())
+        truncated = any(truncations.values())
+        reward = float(self.parallel_env.last_team_reward)
+        return self._observation(), reward, terminated, truncated, self._info(infos)
+
+    def render(self):
+        return self.parallel_env.render()
+
+    def close(self) -> None:
+        self.parallel_env.close()
+
+
+def centralised_tasker(
+    scenario: str | Scenario | Mapping = DEFAULT_SCENARIO,
+    overrides: Mapping[str, Any] | None = None,
+    render_mode: str | None = None,
+    *,
+    dict_observation: bool = False,
+    catalogue_view: bool = True,
+    **more_overrides: Any,
+) -> CentralisedTasker:
+    """A :class:`CentralisedTasker` over a new parallel env of ``scenario`` (the entry point of
+    ``gymnasium.make("ssa_marl/CentralisedTasker-v0", ...)``)."""
+    penv = parallel_env(
+        scenario, render_mode, overrides, catalogue_view=catalogue_view, **more_overrides
+    )
+    return CentralisedTasker(penv, dict_observation=dict_observation)

@@ -1,0 +1,373 @@
+"""Many copies of the environment in one batched world: the engine of the vector envs.
+
+:class:`BatchedTaskers` runs ``num_envs`` copies of :class:`~ssa_marl.envs.tasker.CentralisedTasker`
+(each over its own :class:`~ssa_marl.envs.parallel.SSAParallelEnv` world) as
+:class:`~ssa_marl.sim.batch.WorldBatch` es: one transition, one mask, one observation and one
+reward computation per step over every copy's targets. Copy ``i`` reproduces the tasker of
+the same seed step for step, bit for bit (observations, masks, rewards, terminations; tested):
+the same masked-action handling (``masks.enforce``, ``on_invalid_action``), the same reward,
+the same end of episode (``truncated`` at the horizon; ``terminated`` when
+``terminate_when_all_lost`` and no target is in custody) and, as SB3's vector envs do, an
+automatic reset of a copy whose episode ended (its generator continues, as the tasker's reset
+without a seed does).
+
+Copies whose episodes end at the horizon together restart together, so a fixed-horizon
+scenario runs in one batch throughout. A copy that ends earlier (termination) leaves its
+batch and restarts in another, and batches at the same step are merged again; each step
+costs one pass per distinct step among the copies.
+
+Adapters: :class:`TaskerVectorEnv` (a ``gymnasium.vector.VectorEnv`` of the centralised tasker,
+``gymnasium.make_vec("ssa_marl/CentralisedTasker-v0", num_envs=E,
+vectorization_mode="vector_entry_point")``) here, and the Stable-Baselines3 ``VecEnv`` of both
+schemes in :mod:`ssa_marl.training.batched` (``ssa_marl.vector_env``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import gymnasium
+import numpy as np
+from gymnasium.utils import seeding
+
+from ssa_marl.envs.masks import action_masks, masked_reason
+from ssa_marl.envs.observations import ObservationBuilder
+from ssa_marl.envs.parallel import DEFAULT_SCENARIO, StepInfo, sensor_infos
+from ssa_marl.envs.rewards import StepOutcome, batch_rewards
+from ssa_marl.scenario import Scenario, load_scenario
+from ssa_marl.sim.batch import WorldBatch, initial_batch, stack, transition_batch
+from ssa_marl.sim.world import StepEvents, WorldState, median
+from ssa_marl.types import agent_name
+
+EPISODE_KEYS = ("mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction")
+"""Catalogue statistics reported for every copy after every step (as the env's infos)."""
+
+
+@dataclass
+class StepResult:
+    """One step of every copy (arrays by copy ``[E, ...]``)."""
+
+    team_rewards: np.ndarray  # [E] the network reward
+    agent_rewards: np.ndarray  # [E, M] each sensor's reward
+    terminated: np.ndarray  # [E] bool
+    truncated: np.ndarray  # [E] bool (not terminated)
+    final_states: np.ndarray  # [E, S] global states after the step (before any reset)
+    final_agent_observations: np.ndarray  # [E, M, D]
+    statistics: np.ndarray  # [E, 3] EPISODE_KEYS after the step (before any reset)
+    invalid: np.ndarray  # [E, M] bool, requested action was masked
+
+
+class BatchedTaskers:
+    """``num_envs`` copies of the centralised tasker of ``scenario`` (module docstring).
+
+    After :meth:`reset` and every :meth:`step`: ``states [E, S]`` (the global states),
+    ``agent_observations [E, M, D]``, ``masks [E, N + 1, M]`` (of the current, possibly reset,
+    worlds), ``invalid_actions [E]`` (masked actions requested over each copy's lifetime).
+    """
+
+    def __init__(
+        self,
+        scenario: str | Scenario | Mapping = DEFAULT_SCENARIO,
+        num_envs: int = 1,
+        overrides: Mapping[str, Any] | None = None,
+        *,
+        autoreset: bool = True,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        self.scenario = load_scenario(scenario, dict(overrides) if overrides else None)
+        sc = self.scenario
+        self.num_envs = num_envs
+        self.num_targets, self.num_sensors = sc.num_targets, sc.num_sensors
+        self.builder = ObservationBuilder(sc.observation, self.num_targets, self.num_sensors)
+        self.rngs: list[np.random.Generator | None] = [None] * num_envs
+        self.batches: list[tuple[WorldBatch, np.ndarray]] = []  # (batch, its copies)
+        e, n, m = num_envs, self.num_targets, self.num_sensors
+        self.states = np.zeros((e, self.builder.state_size), np.float32)
+        self.agent_observations = np.zeros((e, m, self.builder.agent_size), np.float32)
+        self.masks = np.zeros((e, n + 1, m), bool)
+        self.statistics = np.zeros((e, len(EPISODE_KEYS)))
+        self.invalid_actions = np.zeros(e, np.int64)
+        self.autoreset = autoreset
+        self.running = np.zeros(e, bool)  # copies in an episode (all, with autoreset)
+        self.last_events: list[tuple[StepEvents, np.ndarray]] = []  # (batch events, copies)
+        self.last_components = np.zeros((e, 0))  # [E, K] raw network value per component
+        self._final: dict[int, WorldState] = {}  # last worlds of copies ended without autoreset
+        self._views: dict[int, WorldState] = {}  # world(i) of the current step
+
+    # -- episodes ------------------------------------------------------------------------
+
+    def reset(self, seeds: Sequence[int | None] | None = None) -> None:
+        """Start every copy's episode; copy ``i`` reseeded with ``seeds[i]`` when given (a new
+        generator, as ``tasker.reset(seed=...)``), else continuing its generator."""
+        seeds = [None] * self.num_envs if seeds is None else list(seeds)
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"one seed per copy: {self.num_envs}, got {len(seeds)}")
+        for i, seed in enumerate(seeds):
+            if seed is not None or self.rngs[i] is None:
+                self.rngs[i] = seeding.np_random(seed)[0]
+        self.batches = []
+        self._final = {}
+        self.running[:] = True
+        self._start(np.arange(self.num_envs))
+
+    def _start(self, copies: np.ndarray) -> None:
+        """New episodes for ``copies`` (one batch at step 0, merged with any batch there)."""
+        self._views = {}
+        batch = initial_batch(self.scenario, [self.rngs[i] for i in copies])
+        self._observe(batch, copies)
+        self.batches.append((batch, copies))
+        self._merge()
+
+    def _merge(self) -> None:
+        by_step: dict[int, list[tuple[WorldBatch, np.ndarray]]] = {}
+        for batch, copies in self.batches:
+            by_step.setdefault(batch.step, []).append((batch, copies))
+        self.batches = [
+            group[0]
+            if len(group) == 1
+            else (stack([b for b, _ in group]), np.concatenate([c for _, c in group]))
+            for group in by_step.values()
+        ]
+
+    def _observe(self, batch: WorldBatch, copies: np.ndarray) -> None:
+        state, episodes = batch.state, batch.episodes
+        masks = action_masks(state, self.scenario.masks, episodes)
+        obs, global_states = self.builder.build_batch(state, masks)
+        self.masks[copies] = masks
+        self.agent_observations[copies] = obs
+        self.states[copies] = global_states
+        trace = state.trace_pos_km2.reshape(episodes, -1)
+        custody = state.custody.reshape(episodes, -1)
+        self.statistics[copies] = np.stack(
+            [trace.mean(axis=1), median(trace), custody.mean(axis=1)], axis=1
+        )
+
+    def world(self, i: int) -> WorldState:
+        """Copy ``i``'s world now (a single world: a copy of its part of the batch); for a
+        copy that ended without autoreset, its last world."""
+        if i in self._final:
+            return self._final[i]
+        if i not in self._views:  # one copy of copy i's part of its batch per step
+            batch, copies = next((b, c) for b, c in self.batches if i in c)
+            self._views[i] = batch.episode(int(np.flatnonzero(copies == i)[0]))
+        return self._views[i]
+
+    def agent_infos(self, i: int, result: StepResult | None = None) -> dict[str, dict]:
+        """Copy ``i``'s infos, agent by agent, as the parallel env's after ``reset`` (no
+        ``result``) or after the step that gave ``result``."""
+        from ssa_marl.envs.view import CatalogueView
+
+        sc, world = self.scenario, self.world(i)
+        stats = self.statistics[i] if result is None else result.statistics[i]
+        shared = {"step": world.step, "time_s": world.time_s,
+                  **{key: float(stats[k]) for k, key in enumerate(EPISODE_KEYS)},
+                  "view": CatalogueView.from_world(world)}  # fmt: skip
+        masks = self.masks[i].T.astype(np.int8)  # [M, N + 1]
+        if result is None:
+            return sensor_infos(sc.site_names, masks, shared, None)
+        events = self.events(i)
+        names = [c.name for c in sc.reward.components]
+        components = dict(zip(names, self.last_components[i].tolist(), strict=True))
+        step = StepInfo(events.assignment, result.invalid[i], events.failed, events.duplicate,
+                        components, float(result.team_rewards[i]))  # fmt: skip
+        infos = sensor_infos(sc.site_names, masks, shared, step)
+        for info in infos.values():
+            info["TimeLimit.truncated"] = bool(result.truncated[i])
+        return infos
+
+    def events(self, i: int) -> StepEvents:
+        """Copy ``i``'s events of the last step, as a single world's."""
+        events, copies = next((ev, c) for ev, c in self.last_events if i in c)
+        return episode_events(events, int(np.flatnonzero(copies == i)[0]), self.num_targets)
+
+    def tasker_info(self, i: int, infos: dict[str, dict]) -> dict[str, Any]:
+        """Copy ``i``'s info as the centralised tasker's, from its :meth:`agent_infos`."""
+        from ssa_marl.envs.tasker import SHARED_INFO_KEYS
+
+        first = infos[agent_name(0)]
+        return {"action_mask": self.flat_masks()[i], "agents": infos,
+                "agent_observations": self.agent_observations[i].copy(),
+                **{key: first[key] for key in SHARED_INFO_KEYS if key in first}}  # fmt: skip
+
+    def flat_masks(self) -> np.ndarray:
+        """``[E, M * (N + 1)]`` the tasker's flat masks (sensor 0's actions first)."""
+        return self.masks.transpose(0, 2, 1).reshape(self.num_envs, -1)
+
+    # -- stepping ------------------------------------------------------------------------
+
+    def _executed(self, requested: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(executed, invalid) ``[E, M]`` under the scenario's masks section."""
+        copies, sensors = np.indices(requested.shape)
+        invalid = ~self.masks[copies, requested, sensors] & self.running[:, None]
+        masks = self.scenario.masks
+        executed = requested.copy()
+        if masks.enforce and invalid.any():
+            if masks.on_invalid_action == "raise":
+                i, m = (int(k) for k in np.argwhere(invalid)[0])
+                batch, members = next((b, c) for b, c in self.batches if i in c)
+                world = batch.episode(int(np.flatnonzero(members == i)[0]))
+                reason = masked_reason(world, masks, int(requested[i, m]), m)
+                raise ValueError(
+                    f"copy {i}: {agent_name(m)}: action {int(requested[i, m])} is masked: {reason}"
+                    " (masks.enforce is true; use on_invalid_action: null to replace masked"
+                    " actions by the null action)"
+                )
+            executed[invalid] = 0
+        return executed, invalid
+
+    def step(self, actions: np.ndarray) -> StepResult:
+        """Step every copy with ``actions [E, M]`` (each sensor's action; 0 = null), then
+        restart the copies whose episodes ended (module docstring)."""
+        requested = np.asarray(actions)
+        shape = (self.num_envs, self.num_sensors)
+        if requested.shape != shape or not np.issubdtype(requested.dtype, np.integer):
+            raise ValueError(f"actions must be integers of shape {shape}, got {requested.shape}")
+        if requested.min() < 0 or requested.max() > self.num_targets:
+            raise ValueError(f"actions must be in 0..{self.num_targets} (0 = null)")
+        requested = np.where(self.running[:, None], requested, 0).astype(np.int64)
+        executed, invalid = self._executed(requested)
+        self._views = {}
+        self.invalid_actions += invalid.sum(axis=1)
+        e, m = shape
+        team, agents = np.zeros(e), np.zeros((e, m))
+        terminated, truncated = np.zeros(e, bool), np.zeros(e, bool)
+        running, ended = [], []
+        self.last_events = []
+        names = [c.name for c in self.scenario.reward.components]
+        self.last_components = np.zeros((e, len(names)))
+        for batch, copies in self.batches:
+            rngs = [self.rngs[i] for i in copies]
+            new, events = transition_batch(batch, executed[copies], rngs)
+            self.last_events.append((events, copies))
+            outcome = StepOutcome(new.state, events, executed[copies], invalid[copies])
+            agents[copies], team[copies], values = batch_rewards(self.scenario.reward, outcome)
+            self.last_components[copies] = np.stack([values[k] for k in names], axis=1)
+            if self.scenario.terminate_when_all_lost:
+                lost = ~new.state.custody.reshape(new.episodes, -1).any(axis=1)
+            else:
+                lost = np.zeros(new.episodes, bool)
+            terminated[copies] = lost
+            truncated[copies] = new.done & ~lost
+            self._observe(new, copies)
+            done = lost | new.done
+            if not self.autoreset:
+                self._final.update({int(copies[j]): new.episode(j) for j in np.flatnonzero(done)})
+            if done.all():
+                ended.append(copies)
+            elif done.any():
+                running.append((new.take(np.flatnonzero(~done)), copies[~done]))
+                ended.append(copies[done])
+            else:
+                running.append((new, copies))
+        result = StepResult(team, agents, terminated, truncated, self.states.copy(),
+                            self.agent_observations.copy(), self.statistics.copy(),
+                            invalid)  # fmt: skip
+        self.batches = running
+        if ended and self.autoreset:
+            self._start(np.concatenate(ended))
+        elif ended:
+            self.running[np.concatenate(ended)] = False
+        else:
+            self._merge()
+        return result
+
+
+def episode_events(events: StepEvents, e: int, num_targets: int) -> StepEvents:
+    """Episode ``e``'s part of a batch's events, shaped as a single world's."""
+    rows = slice(e * num_targets, (e + 1) * num_targets)
+    per_target = ("measured", "est_visibility", "true_visibility", "prior_covariance",
+                  "posterior_covariance", "information_gain_nats")  # fmt: skip
+    return dataclasses.replace(
+        events,
+        assignment=events.assignment[e],
+        active=events.active[e],
+        failed=events.failed[e],
+        duplicate=events.duplicate[e],
+        degenerate_propagations=int(events.degenerate_propagations[e]),
+        **{name: getattr(events, name)[rows] for name in per_target},
+    )
+
+
+class TaskerVectorEnv(gymnasium.vector.VectorEnv):
+    """The centralised tasker as a Gymnasium ``VectorEnv`` over :class:`BatchedTaskers`.
+
+    Observations ``[E, S]`` (the global states), actions ``MultiDiscrete`` ``[E, M]``, rewards
+    the network rewards. A copy whose episode ends is reset in the same step (``autoreset_mode``
+    ``SAME_STEP``): the returned observation starts its next episode and ``infos["final_obs"]``
+    / ``infos["final_info"]`` hold the last one. ``infos["action_mask"]`` ``[E, M * (N + 1)]``
+    are the flat masks (also :meth:`action_masks`).
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP
+    }
+
+    def __init__(
+        self,
+        scenario: str | Scenario | Mapping = DEFAULT_SCENARIO,
+        num_envs: int = 1,
+        overrides: Mapping[str, Any] | None = None,
+        **more_overrides: Any,
+    ) -> None:
+        merged = {**(overrides or {}), **more_overrides}
+        self.engine = BatchedTaskers(scenario, num_envs, merged or None)
+        self.num_envs = num_envs
+        n, m = self.engine.num_targets, self.engine.num_sensors
+        clip = np.float32(self.engine.scenario.observation.clip)
+        size = self.engine.builder.state_size
+        self.single_observation_space = gymnasium.spaces.Box(-clip, clip, (size,), np.float32)
+        self.single_action_space = gymnasium.spaces.MultiDiscrete([n + 1] * m)
+        self.observation_space = gymnasium.vector.utils.batch_space(
+            self.single_observation_space, num_envs
+        )
+        self.action_space = gymnasium.vector.utils.batch_space(self.single_action_space, num_envs)
+
+    def action_masks(self) -> np.ndarray:
+        return self.engine.flat_masks()
+
+    def _infos(self) -> dict[str, Any]:
+        infos = {"action_mask": self.engine.flat_masks()}
+        for k, key in enumerate(EPISODE_KEYS):
+            infos[key] = self.engine.statistics[:, k].copy()
+        return infos
+
+    def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None):
+        if seed is None:
+            seeds = None
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+        self.engine.reset(seeds)
+        return self.engine.states.copy(), self._infos()
+
+    def step(self, actions):
+        result = self.engine.step(np.asarray(actions))
+        done = result.terminated | result.truncated
+        infos = self._infos()
+        if done.any():
+            infos["final_obs"] = np.where(done[:, None], result.final_states, 0.0).astype(
+                np.float32
+            )
+            infos["_final_obs"] = done
+            infos["final_info"] = {
+                key: result.statistics[:, k] for k, key in enumerate(EPISODE_KEYS)
+            }
+            infos["_final_info"] = done
+        return (self.engine.states.copy(), result.team_rewards.copy(), result.terminated,
+                result.truncated, infos)  # fmt: skip
+
+
+def tasker_vector_env(
+    scenario: str | Scenario | Mapping = DEFAULT_SCENARIO,
+    num_envs: int = 1,
+    overrides: Mapping[str, Any] | None = None,
+    **kwargs: Any,
+) -> TaskerVectorEnv:
+    """The ``vector_entry_point`` of ``ssa_marl/CentralisedTasker-v0``."""
+    kwargs.pop("render_mode", None)  # gymnasium.make_vec passes it; the batch does not render
+    return TaskerVectorEnv(scenario, num_envs, overrides, **kwargs)

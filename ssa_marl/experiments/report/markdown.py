@@ -1,0 +1,401 @@
+"""``report.md`` of a comparison run: run description, results table, figures and a reading
+generated from the data; :func:`write_report` writes it with ``summary.csv`` and the figures.
+"""
+
+from __future__ import annotations
+
+import math
+import shlex
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from ssa_marl.experiments.report.figures import _custody_tracked, make_figures
+from ssa_marl.experiments.report.statistics import (
+    CUSTODY_METRICS,
+    KEY_METRICS,
+    METRICS,
+    PRIMARY,
+    SCHEMES,
+    Group,
+    _by_group,
+    _label,
+    _metric_keys,
+    _number,
+    _values,
+    format_number,
+    summarise,
+    write_summary_csv,
+)
+from ssa_marl.experiments.rundir import read_config, read_episodes
+
+# --------------------------------------------------------------------------------------------
+# Report
+
+
+def _get(mapping: Any, dotted: str) -> Any:
+    for part in dotted.split("."):
+        if not isinstance(mapping, dict):
+            return None
+        mapping = mapping.get(part)
+    return mapping
+
+
+def _schemes_of(config: dict[str, Any]) -> list[str]:
+    schemes = config.get("schemes")
+    if isinstance(schemes, list) and all(isinstance(s, str) for s in schemes):
+        return schemes
+    scheme = config.get("scheme")
+    if scheme == "both":
+        return list(SCHEMES)
+    return [scheme] if isinstance(scheme, str) else []
+
+
+def _md(text: str) -> str:
+    """Escape a table cell."""
+    return str(text).replace("|", r"\|").replace("\n", " ")
+
+
+def _code(text: str) -> str:
+    fence = "``" if "`" in text else "`"
+    return f"{fence}{text}{fence}" if fence == "`" else f"{fence} {text} {fence}"
+
+
+def _run_section(
+    config: dict[str, Any], by_group: dict[Group, list[dict[str, Any]]], skipped: int
+) -> list[str]:
+    scenario = config.get("scenario") if isinstance(config.get("scenario"), dict) else {}
+    command = config.get("command")
+    if isinstance(command, (list, tuple)):
+        command = shlex.join(str(c) for c in command)
+    sites = _get(scenario, "sensors.sites")
+    n_targets = _get(scenario, "targets.count")
+    rho = scenario.get("custody_threshold_km2")
+
+    def show(x: Any) -> str:  # configuration values in full
+        return "?" if x is None else (f"{x:g}" if _number(x) is not None else str(x))
+
+    def count(x: Any, noun: str) -> str:
+        return f"{show(x)} {noun}" + ("" if x == 1 else "s")
+
+    custody = f"rho = {show(rho)} km² (Eq. 5.1)" if rho is not None else "not tracked"
+    policies = config.get("policies") or list(dict.fromkeys(p for p, _ in by_group))
+    schemes = _schemes_of(config) or list(dict.fromkeys(s for _, s in by_group))
+    lines = [
+        "## Run",
+        "",
+        f"- Command: {_code(str(command)) if command else '?'}",
+        f"- Scenario: `{scenario.get('name', '?')}`: N = {count(n_targets, 'target')}, "
+        f"M = {count(len(sites) if isinstance(sites, list) else None, 'sensor')}, "
+        f"T = {count(scenario.get('horizon_steps'), 'step')}, "
+        f"dt = {show(scenario.get('time_step_s'))} s, "
+        f"filter.square_root = {show(_get(scenario, 'filter.square_root'))}, custody {custody}",
+        f"- Policies: {', '.join(map(str, policies)) or '?'}",
+        f"- Schemes: {', '.join(schemes) or '?'}",
+        f"- Episodes: {show(config.get('episodes'))} per policy x scheme, "
+        f"seed {show(config.get('seed'))}",
+    ]
+    if skipped:
+        lines.append(f"- Skipped {skipped} unreadable line(s) of episodes.jsonl")
+    requested = _number(config.get("episodes"))
+    expected = [(str(p), s) for p in policies for s in schemes]
+    rows = list(dict.fromkeys([*expected, *by_group]))
+    lines += ["", "| policy | scheme | episodes completed |", "|---|---|---|"]
+    for group in rows:
+        records = by_group.get(group, [])
+        done = len({r.get("episode", i) for i, r in enumerate(records)})
+        total = f" of {int(requested)}" if requested is not None else ""
+        lines.append(f"| {_md(group[0])} | {_md(group[1])} | {done}{total} |")
+    return lines
+
+
+def _results_section(
+    episodes: Sequence[dict[str, Any]],
+    by_group: dict[Group, list[dict[str, Any]]],
+    stats: dict[tuple[str, str, str], dict[str, Any]],
+    custody: bool,
+) -> list[str]:
+    present = set(_metric_keys(episodes))
+    columns = [m for m in KEY_METRICS if m in present and (custody or m not in CUSTODY_METRICS)]
+    lines = ["## Results", ""]
+    if not columns:
+        return [*lines, "No metric values were recorded."]
+    lines += [
+        "Median [25 %, 75 %] over episodes (numpy linear-interpolation percentiles).",
+        "",
+        "| policy (scheme) | " + " | ".join(METRICS[m].symbol for m in columns) + " |",
+        "|---|" + "---|" * len(columns),
+    ]
+    for group, records in by_group.items():
+        cells = []
+        for metric in columns:
+            row = stats[(*group, metric)]
+            cell = "n/a"
+            if row["n"]:
+                cell = (
+                    f"{format_number(row['median'])} "
+                    f"[{format_number(row['q25'])}, {format_number(row['q75'])}]"
+                )
+            never = len(records) - row["n"]
+            if metric.startswith("t_custody") and never:
+                cell = f"never in {never}" if not row["n"] else f"{cell}; never in {never}"
+            cells.append(cell)
+        lines.append(f"| {_md(_label(group))} | " + " | ".join(cells) + " |")
+    lines += [""]
+    lines += [
+        f"- {METRICS[m].symbol}: {METRICS[m].description}"
+        + (f", {METRICS[m].unit}" if METRICS[m].unit else "")
+        + (f" ({METRICS[m].equation})" if METRICS[m].equation else "")
+        for m in columns
+    ]
+    if custody and any(m.startswith("t_custody") for m in columns):
+        lines.append(
+            "- t_x cells are over the episodes that fell to C = x; 'never in k': k episodes "
+            "stayed above x for the whole episode."
+        )
+    return lines
+
+
+def _times(ratio: float) -> str:
+    """A ratio to 3 significant figures, trailing zeros kept: ``"1.00 times"``."""
+    return f"{ratio:#.3g}".rstrip(".") + " times"
+
+
+DIVERGED_KM2 = 1.0e10
+"""Median P̄(T) above which the report warns that the catalogue diverged (sigma > 50,000 km)."""
+
+
+def _reading_section(
+    config: dict[str, Any],
+    by_group: dict[Group, list[dict[str, Any]]],
+    stats: dict[tuple[str, str, str], dict[str, Any]],
+    custody: bool,
+) -> list[str]:
+    lines = ["## Reading", ""]
+    unit = METRICS[PRIMARY].unit
+    medians = {
+        g: stats[(*g, PRIMARY)]["median"]
+        for g in by_group
+        if (*g, PRIMARY) in stats and stats[(*g, PRIMARY)]["median"] is not None
+    }
+    if not medians:
+        return [*lines, "No episode recorded a final mean trace P̄(T), so there is nothing to rank."]
+    sentences = []
+    missing = [g for g in by_group if g not in medians]
+    ranked = sorted(medians, key=lambda g: medians[g])  # stable: ties keep table order
+    best_value = medians[ranked[0]]
+    best = [g for g in ranked if medians[g] == best_value]
+    others = [g for g in ranked if medians[g] != best_value]
+    best_names = " and ".join(_label(g) for g in best)
+    if len(medians) == 1:
+        sentences.append(
+            f"Only {best_names} has final mean trace values: median P̄(T) = "
+            f"{format_number(best_value)} {unit}."
+        )
+    elif not others:
+        sentences.append(
+            f"All {len(best)} policy x scheme combinations have the same median P̄(T), "
+            f"{format_number(best_value)} {unit}."
+        )
+    else:
+        verb = "has" if len(best) == 1 else "share"
+        text = f"{best_names} {verb} the lowest median P̄(T), {format_number(best_value)} {unit}"
+        nxt, worst = others[0], others[-1]
+
+        def compare(group: Group, role: str) -> str:
+            value = f"{format_number(medians[group])} {unit}"
+            if best_value <= 0:
+                return f"{role}, {_label(group)}, has {value}"
+            ratio = _times(medians[group] / best_value)
+            return f"{role}, {_label(group)}, has {ratio} as much ({value})"
+
+        if nxt == worst:
+            text += f"; the {compare(nxt, 'other')}."
+        else:
+            text += f"; the {compare(nxt, 'next lowest')} and the {compare(worst, 'highest')}."
+        if best_value <= 0:
+            text += " (Ratios are undefined because the lowest median is 0.)"
+        sentences.append(text)
+    if missing:
+        sentences.append("No P̄(T) values for " + ", ".join(_label(g) for g in missing) + ".")
+
+    for policy in dict.fromkeys(p for p, _ in by_group):
+        dec, cen = medians.get((policy, "decentralised")), medians.get((policy, "centralised"))
+        if dec is None or cen is None:
+            continue
+        if dec > 0:
+            word = "lower" if cen < dec else ("higher" if cen > dec else "the same")
+            sentences.append(
+                f"For {policy}, the centralised median P̄(T) is {_times(cen / dec)} the "
+                f"decentralised one ({format_number(cen)} vs {format_number(dec)} {unit}; "
+                f"centralised {word})."
+            )
+        else:
+            sentences.append(
+                f"For {policy}, the decentralised median P̄(T) is 0 and the centralised one "
+                f"{format_number(cen)} {unit}, so their ratio is undefined."
+            )
+
+    if custody:
+        sentences.extend(_custody_sentences(config, by_group))
+    lines.append(" ".join(sentences))
+
+    diverged = [g for g in ranked if medians[g] > DIVERGED_KM2]
+    if diverged:
+        lines += [
+            "",
+            f"**Warning: the catalogue diverged** for {', '.join(_label(g) for g in diverged)}: "
+            f"a median P̄(T) above {format_number(DIVERGED_KM2)} {unit} means position sigmas "
+            "larger than the orbits themselves, so the estimates no longer locate the targets "
+            "and the trace is not a meaningful performance measure. With the dissertation's "
+            "filter parameters this is what a correct filter does; see docs/reproduction.md "
+            "and the `*_corrected` scenarios, or `filter.square_root: dissertation`.",
+        ]
+
+    paired = _paired_sentences(ranked[0], by_group)
+    if paired:
+        lines += [
+            "",
+            "Paired by episode (episode k of every policy starts from the same initial "
+            f"conditions), comparing P̄(T) with {_label(ranked[0])}, the lowest median:",
+            "",
+            *[f"- {s}" for s in paired],
+        ]
+    return lines
+
+
+def _custody_sentences(
+    config: dict[str, Any], by_group: dict[Group, list[dict[str, Any]]]
+) -> list[str]:
+    """Who keeps custody longest by median t_0.9, never-reached episodes counted as longest."""
+    import numpy as np
+
+    metric = "t_custody_0_9"
+    if not any(metric in r for records in by_group.values() for r in records):
+        return []
+    horizon = _number(_get(config, "scenario.horizon_steps"))
+    censored = {}
+    for group, records in by_group.items():
+        values = _values(records, metric)
+        never = len(records) - len(values)
+        censored[group] = (float(np.median([*values, *[math.inf] * never])), never, len(records))
+    ranked = sorted(censored, key=lambda g: -censored[g][0])
+
+    def describe(group: Group, note: bool = True) -> str:
+        median, never, total = censored[group]
+        if math.isinf(median):
+            bound = f"T = {format_number(horizon)}" if horizon is not None else "the horizon"
+            text = f"more than {bound} steps"
+        else:
+            text = f"{format_number(median)} steps"
+        if note and never:
+            text += f" ({never} of {total} episodes never fell to C = 0.9)"
+        return text
+
+    top = censored[ranked[0]][0]
+    leaders = [g for g in ranked if censored[g][0] == top]
+    rest = [g for g in ranked if g not in leaders]
+    if len(ranked) == 1:
+        text = f"{_label(ranked[0])} has a median t_0.9 of {describe(ranked[0])}"
+    elif not rest:
+        common = describe(ranked[0], note=False)
+        text = f"All policy x scheme combinations have the same median t_0.9, {common}"
+    else:
+        names = " and ".join(_label(g) for g in leaders)
+        text = f"Custody is kept longest by {names}: median t_0.9 = {describe(leaders[0])}"
+        text += f", against {describe(rest[0])} for the next, {_label(rest[0])}"
+    if any(censored[g][1] for g in ranked):
+        text += " (episodes that never fell to 0.9 count as longer than any that did)"
+    return [text + "."]
+
+
+def _paired_sentences(best: Group, by_group: dict[Group, list[dict[str, Any]]]) -> list[str]:
+    """How often ``best`` had the lower P̄(T) than each other group in the same episode."""
+
+    def keyed(records: list[dict[str, Any]]) -> dict[int, tuple[float, Any]]:
+        out = {}
+        for r in records:
+            value, episode = _number(r.get(PRIMARY)), r.get("episode")
+            if value is not None and isinstance(episode, int) and not isinstance(episode, bool):
+                out[episode] = (value, r.get("seed"))
+        return out
+
+    ours = keyed(by_group[best])
+    sentences = []
+    for group, records in by_group.items():
+        if group == best:
+            continue
+        theirs = keyed(records)
+        shared = sorted(set(ours) & set(theirs))
+        mismatched = [
+            k
+            for k in shared
+            if ours[k][1] is not None and theirs[k][1] is not None and ours[k][1] != theirs[k][1]
+        ]
+        shared = [k for k in shared if k not in mismatched]
+        if not shared:
+            text = f"{_label(best)} and {_label(group)} have no paired episodes with P̄(T)"
+        else:
+            wins = sum(ours[k][0] < theirs[k][0] for k in shared)
+            ties = sum(ours[k][0] == theirs[k][0] for k in shared)
+            text = f"{_label(best)} beat {_label(group)} in {wins} of {len(shared)} paired episodes"
+            if ties:
+                text += f" (tied in {ties})"
+        if mismatched:
+            text += f"; {len(mismatched)} episode(s) with different seeds were not paired"
+        sentences.append(text + ".")
+    return sentences
+
+
+_FIGURE_CAPTIONS = {
+    "final_mean_trace_box.png": "Final mean trace P̄(T) per policy x scheme (cf. Fig. 4.5; "
+    "box: quartiles, whiskers: 1.5 IQR, outliers hidden).",
+    "action_fractions_box.png": "Null-action, wasted-opportunity and failed-observation "
+    "fractions per episode.",
+    "trace_timeseries.png": "Mean and median over targets of tr(P_pos) vs time step: median "
+    "over episodes, IQR shaded (cf. Fig. 6.7).",
+    "custody_timeseries.png": "Custody fraction: mean over episodes C̄(t) (Eq. 5.27), IQR "
+    "shaded (cf. Fig. 6.10).",
+    "custody_time_box.png": "Steps until the custody fraction falls to 0.9 and 0.7 (cf. Fig. "
+    "6.11; greater is better; 'never' counts episodes that stayed above the threshold).",
+}
+
+
+def write_report(out_dir: str | Path) -> Path:
+    """Write ``summary.csv``, ``figures/*.png`` and ``report.md`` for a comparison run.
+
+    Reads ``DIR/config.yaml`` and ``DIR/episodes.jsonl`` (see the module docstring) and
+    returns the path of ``DIR/report.md``. Without matplotlib the figures are skipped with a
+    warning and the report says so.
+    """
+    out_dir = Path(out_dir)
+    config = read_config(out_dir)
+    episodes, skipped = read_episodes(out_dir)
+    rows = summarise(episodes)
+    write_summary_csv(rows, out_dir / "summary.csv")
+    stats = {(r["policy"], r["scheme"], r["metric"]): r for r in rows}
+    by_group = _by_group(episodes)
+    custody = _custody_tracked(config, episodes)
+    try:
+        figures = make_figures(out_dir, episodes, config)
+        figure_note = ""
+    except ImportError as exc:  # pragma: no cover - depends on the installed extras
+        warnings.warn(f"figures skipped: {exc}", RuntimeWarning, stacklevel=2)
+        figures, figure_note = [], f"Figures skipped: {exc}."
+
+    name = _get(config, "scenario.name") or out_dir.name
+    lines = [f"# Comparison report: {name}", ""]
+    lines += _run_section(config, by_group, skipped)
+    lines += ["", *_results_section(episodes, by_group, stats, custody)]
+    lines += ["", "Full statistics of every metric: [summary.csv](summary.csv).", ""]
+    lines += ["## Figures", ""]
+    if figure_note:
+        lines += [figure_note, ""]
+    for path in figures:
+        caption = _FIGURE_CAPTIONS.get(path.name, path.stem)
+        lines += [f"![{path.stem}](figures/{path.name})", "", caption, ""]
+    lines += _reading_section(config, by_group, stats, custody)
+    report = out_dir / "report.md"
+    report.write_text("\n".join(lines).rstrip() + "\n", encoding="utf-8")
+    return report

@@ -1,0 +1,261 @@
+"""A comparison run directory (``ssa-marl compare --out DIR``): its files and the only code that
+reads or writes them.
+
+* ``config.yaml``: ``command`` (argv), ``scenario`` (the resolved scenario mapping),
+  ``policies``, ``scheme`` (``decentralised`` | ``centralised`` | ``both``), ``schemes``,
+  ``episodes``, ``seed``;
+* ``episodes.jsonl``: one JSON object per finished (policy, scheme, episode) with ``seed`` and
+  the metric values of :data:`ssa_marl.experiments.metrics.METRICS` (numbers, or null when
+  undefined), appended and flushed to disk one line per episode;
+* ``timeseries/<policy>__<scheme>/episode_<k:05d>.npz``: per-step arrays ``step`` (T+1),
+  ``mean_trace_pos_km2``, ``median_trace_pos_km2``, ``custody_fraction`` (T+1) and ``reward``
+  (T), written atomically before the episode's line.
+
+A line of ``episodes.jsonl`` is a record when it is a complete (newline-terminated) JSON object
+with a string ``policy`` and ``scheme`` and an integer ``episode``; anything else (the partial
+last line of a killed run, say) is skipped with a warning, or with ``repair=True`` removed from
+the file so that ``compare`` runs its episode again.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import warnings
+import zlib
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from ssa_marl.errors import RunDirError
+
+CONFIG_FILE = "config.yaml"
+EPISODES_FILE = "episodes.jsonl"
+TIMESERIES_DIR = "timeseries"
+TIMESERIES_KEYS = ("mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction", "reward")
+IDENTITY_KEYS = ("scenario", "seed")  # what a resumed run must share with the first one
+
+EpisodeKey = tuple[str, str, int]  # (policy, scheme, episode)
+
+
+# --------------------------------------------------------------------------------------------
+# config.yaml
+
+
+def read_config(out_dir: str | Path) -> dict[str, Any]:
+    """``DIR/config.yaml`` as a mapping (empty, with a warning, if missing or unreadable)."""
+    path = Path(out_dir) / CONFIG_FILE
+    try:
+        with path.open(encoding="utf-8") as f:
+            config = yaml.safe_load(f)
+    except (OSError, yaml.YAMLError) as exc:
+        warnings.warn(f"{path}: cannot read the run configuration ({exc})", stacklevel=2)
+        return {}
+    if not isinstance(config, dict):
+        warnings.warn(f"{path}: expected a mapping, got {type(config).__name__}", stacklevel=2)
+        return {}
+    return config
+
+
+def _same(key: str, old: Any, new: Any) -> bool:
+    """Whether two values of an identity key agree; scenarios by meaning (a mapping written by
+    an earlier version of the schema may spell the same scenario differently)."""
+    if old == new or key != "scenario" or not isinstance(old, dict):
+        return old == new
+    from ssa_marl.scenario import ScenarioError, load_scenario
+
+    try:
+        return load_scenario(old) == load_scenario(new)
+    except ScenarioError:
+        return False
+
+
+def write_config(out_dir: str | Path, config: Mapping[str, Any]) -> dict[str, Any]:
+    """Write ``config`` to ``DIR/config.yaml`` (atomically). A directory already holding a run
+    must share its :data:`IDENTITY_KEYS` (else :class:`RunDirError`); its policies are kept
+    beside the new ones. Returns what was written."""
+    path = Path(out_dir) / CONFIG_FILE
+    config = dict(config)
+    if path.exists():
+        old = yaml.safe_load(path.read_text()) or {}
+        for key in IDENTITY_KEYS:
+            if not _same(key, old.get(key), config[key]):
+                raise RunDirError(
+                    f"{out_dir} holds a run with a different {key}; resume only with the same "
+                    "scenario, overrides and --seed, or choose another --out"
+                )
+        config["policies"] = list(dict.fromkeys([*old.get("policies", []), *config["policies"]]))
+    tmp = path.with_suffix(".yaml.tmp")
+    tmp.write_text(yaml.safe_dump(config, sort_keys=False))
+    os.replace(tmp, path)
+    return config
+
+
+# --------------------------------------------------------------------------------------------
+# episodes.jsonl
+
+
+def _problem(line: str) -> tuple[dict | None, str]:
+    """(record, "") for a valid line, else (None, what is wrong)."""
+    if not line.endswith("\n"):
+        return None, "partial line (no newline)"
+    try:
+        record = json.loads(line)
+    except ValueError as exc:
+        return None, f"not valid JSON ({exc.__class__.__name__}: {exc})"
+    if not isinstance(record, dict):
+        return None, f"expected a JSON object, got {type(record).__name__}"
+    if not isinstance(record.get("policy"), str) or not isinstance(record.get("scheme"), str):
+        return None, "missing string 'policy' or 'scheme'"
+    if isinstance(record.get("episode"), bool) or not isinstance(record.get("episode"), int):
+        return None, "missing integer 'episode'"
+    return record, ""
+
+
+def read_episodes(out_dir: str | Path, *, repair: bool = False) -> tuple[list[dict], int]:
+    """``(records in file order, number of lines skipped)`` of ``DIR/episodes.jsonl``; blank
+    lines are ignored. ``repair`` rewrites the file without the skipped lines (one warning);
+    otherwise each is warned about. Raises ``FileNotFoundError`` without the file."""
+    path = Path(out_dir) / EPISODES_FILE
+    if not path.is_file():
+        raise FileNotFoundError(f"no episode records: {path} does not exist")
+    records: list[dict] = []
+    kept: list[str] = []
+    skipped = 0
+    with path.open(encoding="utf-8", errors="replace", newline="") as f:
+        for lineno, line in enumerate(f, start=1):
+            if not line.strip():
+                continue
+            record, problem = _problem(line)
+            if record is not None:
+                records.append(record)
+                kept.append(line)
+                continue
+            skipped += 1
+            if not repair:
+                warnings.warn(f"{path}:{lineno}: skipped: {problem}", RuntimeWarning, stacklevel=2)
+    if repair and skipped:
+        warnings.warn(
+            f"{path}: dropped {skipped} corrupt line(s); their episodes are re-run", stacklevel=2
+        )
+        tmp = path.with_suffix(".jsonl.tmp")
+        tmp.write_text("".join(kept))
+        os.replace(tmp, path)
+    return records, skipped
+
+
+def finished_episodes(out_dir: str | Path) -> dict[EpisodeKey, dict]:
+    """The finished episodes of a run, keyed by (policy, scheme, episode), repairing the file
+    (see :func:`read_episodes`); ``{}`` for a new directory."""
+    if not (Path(out_dir) / EPISODES_FILE).exists():
+        return {}
+    records, _ = read_episodes(out_dir, repair=True)
+    return {(r["policy"], r["scheme"], r["episode"]): r for r in records}
+
+
+def records_by_policy(
+    out_dir: str | Path, *, scheme: str | None = None
+) -> dict[str, dict[tuple[str, int], dict]]:
+    """``{policy: {(scheme, episode): record}}`` (of one ``scheme`` if given), policies in the
+    order they first appear: the paired view scripts compare episodes with."""
+    out: dict[str, dict[tuple[str, int], dict]] = {}
+    for r in read_episodes(out_dir)[0]:
+        if scheme is None or r["scheme"] == scheme:
+            out.setdefault(r["policy"], {})[(r["scheme"], r["episode"])] = r
+    return out
+
+
+class EpisodeWriter:
+    """Appends finished episodes to a run directory: the time series first (atomically), then
+    the record line, flushed and synced, so a killed run loses at most the episode in flight.
+    Use as a context manager."""
+
+    def __init__(self, out_dir: str | Path) -> None:
+        self.out_dir = Path(out_dir)
+        self._handle = open(self.out_dir / EPISODES_FILE, "a", encoding="utf-8")  # noqa: SIM115
+
+    def write(
+        self, policy: str, scheme: str, episode: int, seed: int, metrics: Mapping, series: Mapping
+    ) -> None:
+        path = timeseries_path(self.out_dir, policy, scheme, episode)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.stem + ".tmp.npz")
+        np.savez_compressed(tmp, **series)
+        os.replace(tmp, path)
+        record = {"policy": policy, "scheme": scheme, "episode": episode, "seed": seed, **metrics}
+        self._handle.write(json.dumps(record) + "\n")
+        self._handle.flush()
+        os.fsync(self._handle.fileno())
+
+    def close(self) -> None:
+        self._handle.close()
+
+    def __enter__(self) -> EpisodeWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+# --------------------------------------------------------------------------------------------
+# timeseries/
+
+
+def timeseries_folder(policy: str) -> str:
+    """Folder name of a policy spec under ``DIR/timeseries/`` (``:`` as ``.``; a spec with other
+    characters unsafe in a file name, e.g. ``sb3:runs/a?deterministic=false``, gets them as
+    ``_`` plus a checksum of the spec, so that different specs never share a folder)."""
+    name = policy.replace(":", ".")
+    safe = re.sub(r"[^A-Za-z0-9._-]", "_", name)
+    return safe if safe == name else f"{safe}-{zlib.crc32(policy.encode()):08x}"
+
+
+def timeseries_path(out_dir: str | Path, policy: str, scheme: str, episode: int) -> Path:
+    folder = f"{timeseries_folder(policy)}__{scheme}"
+    return Path(out_dir) / TIMESERIES_DIR / folder / f"episode_{episode:05d}.npz"
+
+
+def load_timeseries(
+    out_dir: str | Path, policy: str, scheme: str, episodes: Iterable[int] | None = None
+) -> dict[str, np.ndarray]:
+    """Per-step series of one policy x scheme, padded to a common length.
+
+    Reads the ``.npz`` files of ``DIR/timeseries/<policy>__<scheme>/`` (a ``:`` in the policy
+    name may appear as ``.`` in the folder name), only episodes ``k`` in ``episodes`` if given.
+    Returns a mapping from each of :data:`TIMESERIES_KEYS` found in the files (``[K, L]``, L =
+    longest T+1; ``reward`` ``[K, L-1]``) to a float array whose rows are episodes in episode
+    order; an episode that ended early is padded with its last value. Files that cannot be read
+    are skipped with a warning; no folder gives ``{}``.
+    """
+    root = Path(out_dir) / TIMESERIES_DIR
+    names = (timeseries_folder(policy), policy)
+    folders = [root / f"{name}__{scheme}" for name in names]
+    folder = next((f for f in folders if f.is_dir()), folders[0])
+    wanted = None if episodes is None else set(episodes)
+    files = []
+    for file in folder.glob("episode_*.npz"):
+        match = re.fullmatch(r"episode_(\d+)\.npz", file.name)  # not the writer's .tmp.npz
+        if match and (wanted is None or int(match.group(1)) in wanted):
+            files.append((int(match.group(1)), file))
+    series: dict[str, list] = {key: [] for key in TIMESERIES_KEYS}
+    for _, file in sorted(files):
+        try:
+            with np.load(file, allow_pickle=False) as data:
+                arrays = {k: np.asarray(data[k], dtype=float).ravel() for k in data.files}
+        except Exception as exc:  # a corrupt zip raises many types; never stop the report
+            warnings.warn(f"{file}: skipped: {exc}", RuntimeWarning, stacklevel=2)
+            continue
+        for key in TIMESERIES_KEYS:
+            if key in arrays and arrays[key].size:
+                series[key].append(arrays[key])
+    return {key: _pad_last(rows) for key, rows in series.items() if rows}
+
+
+def _pad_last(rows: list[np.ndarray]) -> np.ndarray:
+    """Stack 1-D rows, padding each to the longest with its last value."""
+    width = max(r.size for r in rows)
+    return np.stack([np.pad(r, (0, width - r.size), mode="edge") for r in rows])

@@ -1,0 +1,69 @@
+"""Tasking policies: benchmark heuristics, trained models and a registry by name.
+
+>>> from ssa_marl.policies import make_policy, POLICIES
+>>> sorted(POLICIES)
+['coordinated_greedy', 'forecast_greedy', 'greedy', 'null', 'random']
+>>> make_policy("greedy").name
+'greedy'
+
+A policy *spec* is one of
+
+* a registry name (``greedy``);
+* ``module:Class`` for your own (a :class:`~ssa_marl.policies.base.Policy` subclass, or any
+  object with ``reset(seed)`` and ``act(observation, mask, info)`` and/or ``act_joint``);
+* ``sb3:PATH`` for a Stable-Baselines3 model trained by ``ssa-marl train`` (``PATH`` is the
+  training directory or a ``.zip`` in it; :class:`ssa_marl.training.policy.SB3Policy`);
+* ``rllib:PATH`` for an RLlib checkpoint of :func:`ssa_marl.rllib.save_checkpoint`
+  (:class:`ssa_marl.rllib.policy.RLlibPolicy`; the ``ray`` extra);
+
+optionally followed by ``?key=value&key=value``: keyword arguments of the class, each value
+read as YAML (``sb3:runs/ppo?deterministic=false``, ``mypkg.mod:Mine?weights=w.npy&k=3``).
+"""
+
+from ssa_marl._compat import redirect_policies
+
+redirect_policies(__name__)  # the 0.4 top-level name ``policies``: deprecated, this module
+
+from ssa_marl.policies.base import (  # noqa: E402
+    CatalogueView,
+    Policy,
+    PolicyError,
+    argmax_random_tie,
+    masked_choice,
+)
+from ssa_marl.policies.heuristics import (  # noqa: E402
+    CoordinatedGreedyPolicy,
+    ForecastGreedyPolicy,
+    GreedyPolicy,
+    NullPolicy,
+    RandomPolicy,
+)
+from ssa_marl.policies.registry import (  # noqa: E402
+    POLICIES,
+    RLLIB_PREFIX,
+    SB3_PREFIX,
+    check_policy,
+    make_policy,
+    parse_spec,
+    resolve_policy,
+)
+
+__all__ = [
+    "POLICIES",
+    "RLLIB_PREFIX",
+    "SB3_PREFIX",
+    "CatalogueView",
+    "CoordinatedGreedyPolicy",
+    "ForecastGreedyPolicy",
+    "GreedyPolicy",
+    "NullPolicy",
+    "Policy",
+    "PolicyError",
+    "RandomPolicy",
+    "argmax_random_tie",
+    "check_policy",
+    "make_policy",
+    "masked_choice",
+    "parse_spec",
+    "resolve_policy",
+]

@@ -1,0 +1,171 @@
+"""The policy registry: names and specs (``greedy``, ``module:Class``, ``sb3:PATH``,
+``rllib:PATH``, each with ``?key=value`` arguments) to policy instances."""
+
+from __future__ import annotations
+
+import difflib
+import importlib
+import inspect
+from typing import Any
+
+import yaml
+
+from ssa_marl.policies.base import Policy, PolicyError
+from ssa_marl.policies.heuristics import (
+    CoordinatedGreedyPolicy,
+    ForecastGreedyPolicy,
+    GreedyPolicy,
+    NullPolicy,
+    RandomPolicy,
+)
+from ssa_marl.scenario import read_value
+
+POLICIES: dict[str, type[Policy]] = {
+    p.name: p
+    for p in (RandomPolicy, GreedyPolicy, CoordinatedGreedyPolicy, ForecastGreedyPolicy, NullPolicy)
+}
+SB3_PREFIX = "sb3:"
+RLLIB_PREFIX = "rllib:"
+MODEL_PREFIXES = {  # prefix: (the class that loads such a model, the extra it needs)
+    SB3_PREFIX: ("ssa_marl.training.policy:SB3Policy", "train"),
+    RLLIB_PREFIX: ("ssa_marl.rllib.policy:RLlibPolicy", "ray"),
+}
+"""Trained models by prefix. Their loaders live in the client's folder (the extra that can read
+such a model), named here rather than imported, so that this layer stays below them."""
+
+
+def parse_spec(spec: str) -> tuple[str, dict[str, Any]]:
+    """``"name?key=value&..."`` -> ``("name", {key: value, ...})`` (values read as YAML)."""
+    if not isinstance(spec, str) or not spec.strip():
+        raise PolicyError(f"a policy spec must be a non-empty string, got {spec!r}")
+    base, _, query = spec.strip().partition("?")
+    kwargs: dict[str, Any] = {}
+    for item in filter(None, query.split("&")):
+        key, sep, raw = item.partition("=")
+        if not sep or not key.strip():
+            raise PolicyError(f"policy {spec!r}: argument {item!r} is not key=value")
+        try:
+            kwargs[key.strip()] = read_value(raw)
+        except yaml.YAMLError as exc:
+            raise PolicyError(f"policy {spec!r}: argument {item!r}: {exc}") from None
+    return base, kwargs
+
+
+def _load_class(target: str, spec: str) -> type:
+    module_name, _, attr = target.partition(":")
+    try:
+        return getattr(importlib.import_module(module_name), attr)
+    except (ImportError, AttributeError) as exc:
+        raise PolicyError(f"cannot load policy {spec!r}: {exc}") from exc
+
+
+def resolve_policy(spec: str) -> type:
+    """The policy class of a spec.
+
+    Args:
+        spec: a registry name, ``sb3:PATH``, ``rllib:PATH`` or ``module:Class`` (arguments
+            after ``?`` are ignored here).
+
+    Returns:
+        The class (not an instance).
+
+    Raises:
+        PolicyError: an unknown name, a class that cannot be imported or that is no policy, a
+            model prefix whose extra is not installed.
+
+    Example:
+        >>> resolve_policy("greedy?x=1").__name__
+        'GreedyPolicy'
+    """
+    base, _ = parse_spec(spec)
+    if base in POLICIES:
+        return POLICIES[base]
+    for prefix, (target, extra) in MODEL_PREFIXES.items():
+        if base.startswith(prefix):
+            try:
+                return _load_class(target, spec)
+            except PolicyError as exc:
+                raise PolicyError(
+                    f"policy {spec!r} needs the {extra} extra (pip install -e '.[{extra}]'): "
+                    f"{exc.__cause__}"
+                ) from None
+    if ":" not in base:
+        raise PolicyError(
+            f"unknown policy {base!r}; allowed: {', '.join(POLICIES)}, module:Class, sb3:PATH "
+            "or rllib:PATH"
+        )
+    cls = _load_class(base, spec)
+    if not (hasattr(cls, "act") or hasattr(cls, "act_joint")) or not hasattr(cls, "reset"):
+        raise PolicyError(f"policy {base!r} needs reset(seed) and act(...) or act_joint(...)")
+    return cls
+
+
+def _check_arguments(cls: type, spec: str, given: list[str], hidden: tuple[str, ...]) -> None:
+    """:class:`PolicyError` naming an argument ``cls`` does not take, with the ones it takes
+    (never those the spec itself fills in, ``hidden``)."""
+    try:
+        parameters = inspect.signature(cls).parameters
+    except (TypeError, ValueError):  # pragma: no cover - a class without a signature
+        return
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values()):
+        return
+    kinds = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+    allowed = [n for n, p in parameters.items() if p.kind in kinds and n not in hidden]
+    for name in given:
+        if name not in allowed:
+            close = difflib.get_close_matches(name, allowed, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise PolicyError(
+                f"policy {spec!r}: unknown argument {name!r}{hint}; allowed: "
+                f"{', '.join(allowed) or 'none'}"
+            )
+
+
+def make_policy(spec: str) -> Any:
+    """A fresh policy instance of a spec, with the spec's arguments.
+
+    Args:
+        spec: a registry name (``"greedy"``), ``"sb3:DIR"``, ``"rllib:DIR"`` or
+            ``"module:Class"``, optionally followed by ``?key=value&...`` (keyword arguments of
+            the class, each value read as YAML).
+
+    Returns:
+        The policy (call ``reset(seed)`` before each episode).
+
+    Raises:
+        PolicyError: the spec cannot be built (unknown name, missing file, an argument the
+            class does not take, a bad value).
+
+    Example:
+        >>> make_policy("random").name
+        'random'
+        >>> make_policy("greedy?colour=red")
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.PolicyError: policy 'greedy?colour=red': unknown argument 'colour'; ...none
+    """
+    base, kwargs = parse_spec(spec)
+    cls = resolve_policy(spec)
+    hidden: tuple[str, ...] = ()
+    for prefix in MODEL_PREFIXES:
+        if base.startswith(prefix):
+            kwargs = {"path": base[len(prefix) :], **kwargs}
+            hidden = ("path",)
+    _check_arguments(cls, spec, [k for k in kwargs if k not in hidden], hidden)
+    try:
+        return cls(**kwargs)
+    except TypeError as exc:
+        raise PolicyError(f"policy {spec!r}: {exc}") from None
+
+
+def check_policy(policy: Any, spec: str, scenario, scheme: str) -> None:
+    """Raise :class:`PolicyError` if ``policy`` cannot run ``scenario`` in ``scheme``: a
+    centralised-only policy asked to decentralise, or the policy's own ``check`` refusing."""
+    if scheme == "decentralised" and getattr(policy, "centralised_only", False):
+        raise PolicyError(
+            f"policy {spec!r} is centralised only (it chooses the joint action of all sensors);"
+            " run it with --scheme centralised or both"
+        )
+    check = getattr(policy, "check", None)
+    if check is not None:
+        check(scenario, scheme)

@@ -1,0 +1,131 @@
+"""RLlib checkpoints as tasking policies (``rllib:PATH``; the ``ray`` extra).
+
+``PATH`` is a checkpoint written by :func:`ssa_marl.rllib.save_checkpoint` (an algorithm built
+from :func:`ssa_marl.rllib.ppo_config`): the RL modules are loaded from
+``PATH/learner_group/learner/rl_module`` and ``PATH/ssa_marl.yaml`` says the scenario, scheme
+and policies they were trained with. As for ``sb3:``, a decentralised model (one shared module
+or one per sensor) runs in both schemes, a centralised one in the centralised scheme only, and
+a scenario whose observation settings or sizes differ from the training run's is refused.
+Actions are the most probable allowed ones (``deterministic=true``, the default) or draws from
+the masked softmax with the policy's seeded generator (``rllib:PATH?deterministic=false``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from ssa_marl.policies.base import Policy, PolicyError, masked_choice
+from ssa_marl.types import agent_name
+
+MODULE_DIR = Path("learner_group") / "learner" / "rl_module"
+_MODULES: dict[tuple[str, float], Any] = {}
+
+
+def _load_modules(path: Path) -> Any:
+    """The checkpoint's ``MultiRLModule``, loaded once per process."""
+    from ray.rllib.core.rl_module.rl_module import RLModule
+
+    folder = path / MODULE_DIR
+    key = (str(folder.resolve()), folder.stat().st_mtime)
+    if key not in _MODULES:
+        _MODULES[key] = RLModule.from_checkpoint(folder)
+    return _MODULES[key]
+
+
+class RLlibPolicy(Policy):
+    """A checkpoint of :func:`ssa_marl.rllib.ppo_config` (module docstring)."""
+
+    name = "rllib"
+
+    def __init__(self, path: str, deterministic: bool = True, threads: int = 1) -> None:
+        super().__init__()
+        if not isinstance(deterministic, bool):
+            raise PolicyError(f"rllib:{path}: deterministic must be true or false")
+        try:
+            from ssa_marl.rllib import META_FILE
+        except ImportError:
+            raise PolicyError(f"rllib:{path}: needs Ray: pip install -e '.[ray]'") from None
+        import torch
+
+        torch.set_num_threads(threads)
+        folder = Path(path)
+        if not (folder / META_FILE).exists() or not (folder / MODULE_DIR).is_dir():
+            raise PolicyError(
+                f"rllib:{path}: not a checkpoint of ssa_marl.rllib.save_checkpoint (expected "
+                f"{META_FILE} and {MODULE_DIR} in it)"
+            )
+        self.path, self.deterministic = path, deterministic
+        self.meta = yaml.safe_load((folder / META_FILE).read_text())
+        self.modules = _load_modules(folder)
+
+    @property
+    def centralised_only(self) -> bool:
+        return self.meta["scheme"] == "centralised"
+
+    def check(self, scenario, scheme: str) -> None:
+        trained = self.meta["scenario"]
+        problems = []
+        if trained["observation"] != scenario.to_dict()["observation"]:
+            problems.append(
+                f"observation settings: trained with {trained['observation']}, the scenario "
+                f"has {scenario.to_dict()['observation']}"
+            )
+        sizes = (trained["targets"]["count"], len(trained["sensors"]["sites"]))
+        if sizes != (scenario.num_targets, scenario.num_sensors):
+            problems.append(
+                f"sizes: trained with N = {sizes[0]}, M = {sizes[1]}; the scenario has N = "
+                f"{scenario.num_targets}, M = {scenario.num_sensors}"
+            )
+        if problems:
+            raise PolicyError(
+                f"rllib:{self.path} (trained on {trained['name']!r}, {self.meta['scheme']}) "
+                f"does not match scenario {scenario.name!r}: " + "; ".join(problems)
+            )
+
+    def _logits(self, module_id: str, observations: np.ndarray, masks: np.ndarray) -> np.ndarray:
+        import torch
+        from ray.rllib.core.columns import Columns
+
+        from ssa_marl.rllib import MASK_KEY, OBS_KEY
+
+        obs = {
+            OBS_KEY: torch.as_tensor(np.asarray(observations, dtype=np.float32)),
+            MASK_KEY: torch.as_tensor(np.asarray(masks, dtype=np.float32)),
+        }
+        with torch.no_grad():
+            out = self.modules[module_id].forward_inference({Columns.OBS: obs})
+        return out[Columns.ACTION_DIST_INPUTS].numpy()
+
+    def _module_of(self, sensor: int) -> str:
+        from ssa_marl.rllib import SHARED_POLICY
+
+        return SHARED_POLICY if self.meta["policies"] == "shared" else agent_name(sensor)
+
+    def act(self, observation, mask, info) -> int:
+        if self.centralised_only:
+            raise PolicyError(f"rllib:{self.path} was trained centralised: it has no act()")
+        mask = np.asarray(mask, dtype=bool)[None]
+        logits = self._logits(self._module_of(int(info.get("sensor", 0))), [observation], mask)
+        return int(masked_choice(logits, mask, self.deterministic, self.rng)[0])
+
+    def act_joint(self, observations, masks: np.ndarray, info) -> np.ndarray:
+        masks = np.asarray(masks, dtype=bool)  # [M, N + 1]
+        if self.centralised_only:
+            from ray.rllib.core.rl_module.rl_module import DEFAULT_MODULE_ID
+
+            flat = masks.reshape(1, -1)
+            logits = self._logits(DEFAULT_MODULE_ID, np.asarray(observations)[None], flat)
+            return masked_choice(logits.reshape(masks.shape), masks, self.deterministic, self.rng)
+        agents = np.asarray(info["agent_observations"])
+        if self.meta["policies"] == "shared":  # one module: every sensor in one forward pass
+            logits = self._logits(self._module_of(0), agents, masks)
+        else:
+            logits = np.concatenate(
+                [self._logits(self._module_of(m), agents[m : m + 1], masks[m : m + 1])
+                 for m in range(len(masks))]
+            )  # fmt: skip
+        return masked_choice(logits, masks, self.deterministic, self.rng)

@@ -1,0 +1,300 @@
+"""RLlib as a client (the ``ray`` extra): environments, an action-masking RL module, PPO configs.
+
+::
+
+    from ssa_marl.rllib import ppo_config, save_checkpoint
+
+    config = ppo_config("action_masking_study_corrected", scheme="decentralised",
+                        policies="shared", overrides={"targets.count": 20})
+    algo = config.build_algo()
+    for _ in range(10):
+        result = algo.train()   # result["env_runners"]["invalid_actions"] == 0
+    save_checkpoint(algo, "runs/rllib_ppo")  # then: compare --policies rllib:runs/rllib_ppo
+
+Environments (registered with Ray's registry under :data:`ENV_DECENTRALISED` and
+:data:`ENV_CENTRALISED`, built from ``env_config = {"scenario": mapping}``):
+
+* :class:`RLlibParallelEnv`, a ``MultiAgentEnv`` over :class:`~ssa_marl.SSAParallelEnv`: one
+  agent per sensor, ``Discrete(N + 1)`` actions;
+* :class:`RLlibTaskerEnv`, a ``gymnasium.Env`` over the
+  :class:`~ssa_marl.envs.tasker.CentralisedTasker`: one ``MultiDiscrete([N + 1] * M)`` action.
+
+Their observations are ``Dict({"action_mask": Box(0, 1, float32), "observations": Box})``: the
+key RLlib's action-masking example module expects (PettingZoo's is ``observation``), so
+RLlib's own ``ActionMaskingTorchRLModule`` runs on them too. Infos are kept small
+(``invalid_action`` per agent, ``invalid_actions`` for the tasker: RLlib stores infos in its
+episodes); :class:`InvalidActionCounter` sums them into the results as ``invalid_actions``.
+
+:class:`MaskedPPOTorchRLModule` is RLlib's default PPO torch module fed the ``observations``
+alone, with ``log(mask)`` added to its logits (masked logits at the most negative float), so
+masked actions are never sampled (for ``MultiDiscrete`` the flat mask lines up with the
+concatenated logits of the sensors). :func:`ppo_config` builds a new-API-stack ``PPOConfig``
+with it: ``policies="shared"`` (one module for every sensor) or ``"per_agent"`` (one per
+sensor) in the decentralised scheme, one module in the centralised scheme. Defaults: the
+environment's pre-check on (it samples unmasked actions: the default ``on_invalid_action:
+null`` counts them instead of raising), no remote env runners (pass ``num_env_runners`` to
+:meth:`PPOConfig.env_runners` to scale out), our SB3 defaults for learning rate, network and
+discount (``docs/training.md``).
+
+:func:`save_checkpoint` saves an algorithm and writes ``ssa_marl.yaml`` (scenario, scheme,
+policies) beside it; the policy spec ``rllib:PATH`` (:mod:`ssa_marl.rllib.policy`) evaluates it in
+``ssa-marl compare`` and ``run``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+import numpy as np
+import yaml
+from ray.rllib.algorithms.ppo import PPOConfig
+from ray.rllib.algorithms.ppo.torch.default_ppo_torch_rl_module import DefaultPPOTorchRLModule
+from ray.rllib.callbacks.callbacks import RLlibCallback
+from ray.rllib.core.columns import Columns
+from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
+from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+from ray.rllib.env.multi_agent_env import MultiAgentEnv
+from ray.rllib.utils.torch_utils import FLOAT_MIN
+from ray.tune.registry import register_env
+
+from ssa_marl.envs.parallel import DEFAULT_SCENARIO, SSAParallelEnv
+from ssa_marl.envs.tasker import CentralisedTasker
+from ssa_marl.scenario import Scenario, load_scenario
+from ssa_marl.types import agent_names, check_scheme
+
+ENV_DECENTRALISED = "ssa_marl/RLlibParallel-v0"
+ENV_CENTRALISED = "ssa_marl/RLlibTasker-v0"
+OBS_KEY = "observations"  # RLlib's action-masking convention
+MASK_KEY = "action_mask"
+POLICY_MODES = ("shared", "per_agent")
+SHARED_POLICY = "shared"
+META_FILE = "ssa_marl.yaml"
+"""Beside a checkpoint: the scenario mapping, scheme and policies it was trained with."""
+
+
+def _masked_space(observation: gymnasium.spaces.Box, mask_size: int) -> gymnasium.spaces.Dict:
+    mask = gymnasium.spaces.Box(0.0, 1.0, (mask_size,), np.float32)
+    return gymnasium.spaces.Dict({MASK_KEY: mask, OBS_KEY: observation})
+
+
+def _masked(observation: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
+    return {MASK_KEY: mask.astype(np.float32), OBS_KEY: observation}
+
+
+def _scenario(config: Mapping[str, Any] | None) -> Scenario:
+    config = config or {}
+    return load_scenario(config.get("scenario", DEFAULT_SCENARIO), config.get("overrides") or None)
+
+
+class RLlibParallelEnv(MultiAgentEnv):
+    """The parallel env for RLlib (module docstring); ``config``: ``{"scenario": ...,
+    "overrides": {...}}`` (a bundled name, path, mapping or Scenario; default: the corrected
+    action masking study)."""
+
+    def __init__(self, config: Mapping[str, Any] | None = None) -> None:
+        super().__init__()
+        self.env = SSAParallelEnv(_scenario(config), catalogue_view=False)
+        self.possible_agents = list(self.env.possible_agents)
+        self.agents = list(self.possible_agents)
+        space = _masked_space(self.env.observation_space(self.agents[0])["observation"],
+                              self.env.num_targets + 1)  # fmt: skip
+        self.observation_spaces = {agent: space for agent in self.possible_agents}
+        self.action_spaces = {agent: self.env.action_space(agent) for agent in self.agents}
+
+    def _convert(self, observations: dict, infos: dict) -> tuple[dict, dict]:
+        obs = {a: _masked(o["observation"], o["action_mask"]) for a, o in observations.items()}
+        small = {a: {"invalid_action": bool(i.get("invalid_action", False))}
+                 for a, i in infos.items()}  # fmt: skip
+        return obs, small
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        observations, infos = self.env.reset(seed=seed, options=options)
+        self.agents = list(self.env.agents)
+        return self._convert(observations, infos)
+
+    def step(self, action_dict: Mapping[str, Any]):
+        actions = {agent: int(action) for agent, action in action_dict.items()}
+        observations, rewards, terminations, truncations, infos = self.env.step(actions)
+        obs, small = self._convert(observations, infos)
+        terminations = {**terminations, "__all__": all(terminations.values())}
+        truncations = {**truncations, "__all__": all(truncations.values())}
+        self.agents = list(self.env.agents)
+        return obs, rewards, terminations, truncations, small
+
+    def close(self) -> None:
+        self.env.close()
+
+
+class RLlibTaskerEnv(gymnasium.Env):
+    """The centralised tasker for RLlib (module docstring); ``config`` as
+    :class:`RLlibParallelEnv`'s."""
+
+    def __init__(self, config: Mapping[str, Any] | None = None) -> None:
+        penv = SSAParallelEnv(_scenario(config), catalogue_view=False)
+        self.tasker = CentralisedTasker(penv)
+        self.action_space = self.tasker.action_space
+        n, m = penv.num_targets, penv.num_sensors
+        self.observation_space = _masked_space(self.tasker.observation_space, m * (n + 1))
+
+    def _convert(self, observation: np.ndarray, info: dict) -> tuple[dict, dict]:
+        invalid = [bool(i.get("invalid_action", False)) for i in info["agents"].values()]
+        return _masked(observation, self.tasker.action_masks()), {"invalid_actions": sum(invalid)}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        return self._convert(*self.tasker.reset(seed=seed, options=options))
+
+    def step(self, action):
+        observation, reward, terminated, truncated, info = self.tasker.step(np.asarray(action))
+        obs, small = self._convert(observation, info)
+        return obs, reward, terminated, truncated, small
+
+    def close(self) -> None:
+        self.tasker.close()
+
+
+_REGISTERED: list[bool] = []
+
+
+def register_envs() -> None:
+    """Register both environments with Ray's registry (once per process)."""
+    if not _REGISTERED:
+        register_env(ENV_DECENTRALISED, RLlibParallelEnv)
+        register_env(ENV_CENTRALISED, RLlibTaskerEnv)
+        _REGISTERED.append(True)
+
+
+class InvalidActionCounter(RLlibCallback):
+    """Logs ``invalid_actions`` (masked actions requested, summed over each episode's steps and
+    agents) into the env runners' results: 0 when the masks are obeyed."""
+
+    def on_episode_step(self, *, episode: Any, **kwargs: Any) -> None:
+        infos = episode.get_infos(-1)
+        if "invalid_actions" in infos:  # the tasker: one count for every sensor
+            count = int(infos["invalid_actions"])
+        else:  # the parallel env: the agents that stepped, one flag each
+            count = sum(int(info.get("invalid_action", False)) for info in infos.values())
+        data = episode.custom_data
+        data["invalid_actions"] = data.get("invalid_actions", 0) + count
+
+    def on_episode_end(self, *, episode: Any, metrics_logger: Any = None, **kwargs: Any) -> None:
+        if metrics_logger is not None:
+            total = episode.custom_data.get("invalid_actions", 0)
+            metrics_logger.log_value("invalid_actions", total, reduce="sum")
+
+
+class MaskedPPOTorchRLModule(DefaultPPOTorchRLModule):
+    """RLlib's default PPO module on ``observations``, its logits masked by ``action_mask``."""
+
+    def __init__(self, *, observation_space: gymnasium.spaces.Space | None = None, **kwargs):
+        if not isinstance(observation_space, gymnasium.spaces.Dict) or set(
+            observation_space.spaces
+        ) != {MASK_KEY, OBS_KEY}:
+            raise ValueError(
+                f"MaskedPPOTorchRLModule needs a Dict({MASK_KEY!r}, {OBS_KEY!r}) observation "
+                f"space (ssa_marl.rllib's environments), got {observation_space}"
+            )
+        self._space_with_mask = observation_space
+        super().__init__(observation_space=observation_space[OBS_KEY], **kwargs)
+
+    def setup(self) -> None:
+        super().setup()  # the networks see the observations only
+        self.observation_space = self._space_with_mask
+
+    @staticmethod
+    def _split(batch: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
+        """(mask, batch with the observations alone); a batch already split keeps its mask."""
+        obs = batch[Columns.OBS]
+        if isinstance(obs, Mapping):
+            batch = {**batch, Columns.OBS: obs[OBS_KEY], MASK_KEY: obs[MASK_KEY]}
+        return batch[MASK_KEY], batch
+
+    @staticmethod
+    def _mask(outputs: dict[str, Any], mask: Any) -> dict[str, Any]:
+        import torch
+
+        logits = outputs[Columns.ACTION_DIST_INPUTS]
+        outputs[Columns.ACTION_DIST_INPUTS] = logits + torch.clamp(torch.log(mask), min=FLOAT_MIN)
+        return outputs
+
+    def _forward_inference(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
+        mask, batch = self._split(batch)
+        return self._mask(super()._forward_inference(batch, **kwargs), mask)
+
+    def _forward_exploration(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
+        mask, batch = self._split(batch)
+        return self._mask(super()._forward_exploration(batch, **kwargs), mask)
+
+    def _forward_train(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
+        mask, batch = self._split(batch)
+        return self._mask(super()._forward_train(batch, **kwargs), mask)
+
+    def compute_values(self, batch: dict[str, Any], embeddings: Any = None) -> Any:
+        _, batch = self._split(batch)
+        return super().compute_values(batch, embeddings)
+
+
+def shared_policy(agent_id: str, episode: Any = None, **kwargs: Any) -> str:
+    """Policy mapping of ``policies="shared"``: every sensor to one module."""
+    return SHARED_POLICY
+
+
+def own_policy(agent_id: str, episode: Any = None, **kwargs: Any) -> str:
+    """Policy mapping of ``policies="per_agent"``: each sensor to its own module."""
+    return agent_id
+
+
+def ppo_config(
+    scenario: str | Scenario | Mapping[str, Any],
+    *,
+    scheme: str = "decentralised",
+    policies: str = "shared",
+    overrides: Mapping[str, Any] | None = None,
+) -> PPOConfig:
+    """A new-API-stack ``PPOConfig`` training masked policies on ``scenario`` (module docstring).
+    Refine it with RLlib's own methods (``.training(...)``, ``.env_runners(...)``)."""
+    scheme = check_scheme(scheme)
+    if policies not in POLICY_MODES:
+        raise ValueError(f"policies must be one of {', '.join(POLICY_MODES)}, got {policies!r}")
+    if scheme == "centralised" and policies != "shared":
+        raise ValueError("the centralised scheme has one policy: policies='shared'")
+    resolved = load_scenario(scenario, overrides or None)
+    register_envs()
+    module = RLModuleSpec(
+        module_class=MaskedPPOTorchRLModule,
+        model_config={"fcnet_hiddens": [256, 256], "fcnet_activation": "tanh"},
+    )
+    env_config = {"scenario": resolved.to_dict(), "scheme": scheme, "policies": policies}
+    config = (
+        PPOConfig()
+        .environment(
+            ENV_DECENTRALISED if scheme == "decentralised" else ENV_CENTRALISED,
+            env_config=env_config,
+        )
+        .framework("torch")
+        .env_runners(num_env_runners=0)
+        .callbacks(InvalidActionCounter)
+        .training(lr=3.0e-4, gamma=0.99, lambda_=0.95, entropy_coeff=0.01)
+    )
+    if scheme == "centralised":
+        return config.rl_module(rl_module_spec=module)
+    agents = agent_names(resolved.num_sensors)
+    ids = [SHARED_POLICY] if policies == "shared" else agents
+    mapping = shared_policy if policies == "shared" else own_policy
+    return config.multi_agent(policies=set(ids), policy_mapping_fn=mapping).rl_module(
+        rl_module_spec=MultiRLModuleSpec(rl_module_specs=dict.fromkeys(ids, module))
+    )
+
+
+def save_checkpoint(algo: Any, path: str | Path) -> Path:
+    """Save ``algo`` (built from :func:`ppo_config`) to ``path`` with ``ssa_marl.yaml`` beside
+    it, so that ``rllib:PATH`` can evaluate it."""
+    path = Path(path).resolve()
+    algo.save_to_path(str(path))
+    env_config = dict(algo.config.env_config)
+    meta = {key: env_config[key] for key in ("scenario", "scheme", "policies")}
+    (path / META_FILE).write_text(yaml.safe_dump(meta, sort_keys=False))
+    return path

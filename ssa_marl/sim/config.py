@@ -1,0 +1,148 @@
+"""The static configuration of a world: what :mod:`ssa_marl.sim.world` steps with, derived once
+from a scenario. It holds the chosen models (Earth, propagators, measurement models per site,
+square-root mode) and the filter's constants; the world's state and its transition are in
+:mod:`ssa_marl.sim.world`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from ssa_marl.estimation.measurement import MeasurementModel, SiteFrame, full_state, site_frames
+from ssa_marl.physics.earth import EarthModel
+from ssa_marl.physics.propagators import PROPAGATORS, Propagator
+from ssa_marl.scenario import Scenario
+from ssa_marl.scenario.schema import parse_epoch
+from ssa_marl.sim.forecast import forecast_visibility, time_to_next_window_s, windows_remaining
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Static, per-episode configuration derived from a scenario."""
+
+    dt_s: float
+    horizon_steps: int
+    site_names: tuple[str, ...]
+    measurement_requires_visibility: bool
+    earth: EarthModel  # sites, rotation, visibility
+    Q: np.ndarray  # [6, 6] process noise per step
+    R: np.ndarray  # [6, 6] measurement noise
+    alpha: float
+    beta: float
+    kappa: float
+    square_root: str
+    custody_threshold_km2: float | None
+    custody_sticky: bool
+    closed_loop_forecast: bool
+    truth_propagator: Propagator | None  # None: the truth is an ephemeris (SGP4)
+    filter_dynamics: Propagator
+    truth_noise_std: np.ndarray | None  # [6] sqrt(diag Q) when the truth is perturbed
+    measurement_models: tuple[MeasurementModel, ...]  # one per site
+    truth_ephemeris: np.ndarray | None = None  # [N, T+1, 6] SGP4 truth of the episode's targets
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> WorldConfig:
+        sites = scenario.sensors.sites
+        epoch = scenario.epoch
+        earth = EarthModel.build(
+            scenario.earth.model,
+            [s.lat_deg for s in sites],
+            [s.lon_deg for s in sites],
+            [s.alt_km for s in sites],
+            greenwich_angle_deg=scenario.greenwich_angle_deg,
+            epoch=None if epoch is None else parse_epoch(epoch),
+            min_elevation_deg=scenario.sensors.min_elevation_deg,
+        )
+        f = scenario.filter
+        return cls(
+            dt_s=float(scenario.time_step_s),
+            horizon_steps=int(scenario.horizon_steps),
+            site_names=tuple(s.name for s in sites),
+            measurement_requires_visibility=scenario.sensors.measurement_requires_visibility,
+            earth=earth,
+            Q=np.diag(np.asarray(f.process_noise_diag, dtype=float)),
+            R=np.diag(np.asarray(f.measurement_noise_diag, dtype=float)),
+            alpha=float(f.sigma_points.alpha),
+            beta=float(f.sigma_points.beta),
+            kappa=float(f.sigma_points.kappa),
+            square_root=f.square_root,
+            custody_threshold_km2=scenario.custody_threshold_km2,
+            custody_sticky=sticky_custody(scenario),
+            closed_loop_forecast=scenario.forecast == "closed_loop",
+            truth_propagator=PROPAGATORS.get(scenario.truth.propagator),
+            filter_dynamics=PROPAGATORS[f.dynamics],
+            measurement_models=tuple(_measurement_model(s, f) for s in sites),
+            truth_noise_std=(
+                np.sqrt(np.asarray(f.process_noise_diag, dtype=float))
+                if scenario.truth.process_noise
+                else None
+            ),
+        )
+
+    @property
+    def site_ecef_km(self) -> np.ndarray:
+        """``[M, 3]`` Earth-fixed site positions (km)."""
+        return self.earth.site_ecef_km
+
+    @property
+    def min_elevation_rad(self) -> float:
+        return self.earth.min_elevation_rad
+
+    @property
+    def greenwich_angle_rad(self) -> float:
+        """Earth rotation angle at t = 0."""
+        return self.earth.angle_at_zero_rad
+
+    @property
+    def num_sensors(self) -> int:
+        return self.site_ecef_km.shape[0]
+
+    @cached_property
+    def full_state_only(self) -> bool:
+        """Every site measures the full state (the dissertation's network)."""
+        return all(m.linear for m in self.measurement_models)
+
+    def site_frames(self, time_s: float) -> list[SiteFrame]:
+        """Each site's ECI position, velocity and east-north-up axes at ``time_s``."""
+        positions, up = self.earth.sites_eci(time_s)
+        return site_frames(positions, self.earth.rotation_rate_rad_s, up)
+
+    def site_eci_km(self, time_s: float) -> np.ndarray:
+        """Sensor positions ``[M, 3]`` in ECI at ``time_s``."""
+        return self.earth.sites_eci(time_s)[0]
+
+    def visibility(self, pos_km: np.ndarray, time_s: float) -> np.ndarray:
+        """Visibility values ``[N, M]`` (> 0 visible; Eq. 5.3 on the dissertation's Earth) of
+        ECI positions ``[N, 3]``."""
+        return self.earth.visibility(pos_km, time_s)
+
+    def forecast(self, estimates: np.ndarray, start_step: int) -> tuple[np.ndarray, np.ndarray]:
+        """Windows remaining ``[N, T+1]`` and time to next window ``[N, T+1]`` (s)."""
+        visible = forecast_visibility(
+            estimates,
+            start_step,
+            self.horizon_steps,
+            self.dt_s,
+            self.earth.visibility,
+            self.filter_dynamics,
+        )
+        return windows_remaining(visible), time_to_next_window_s(visible, self.dt_s)
+
+
+def _measurement_model(site, filter_section) -> MeasurementModel:
+    m = site.measurement
+    if m.model == "full_state" and m.noise_std is None:
+        return full_state(filter_section.measurement_noise_diag)
+    return MeasurementModel(m.model, tuple(m.noise_std), m.measures_range_rate())
+
+
+def sticky_custody(scenario: Scenario) -> bool:
+    """Whether a target out of custody stays out for the episode: the scenario's
+    ``custody_sticky``, or, unset, whether its custody mask is on (under the custody mask lost
+    custody is never regained, Sec. 5.3.3)."""
+    if scenario.custody_sticky is not None:
+        return scenario.custody_sticky
+    return scenario.masks.custody
