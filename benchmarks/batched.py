@@ -13,7 +13,7 @@ rows need the fast extra). One thread, one core. Prints the tables of ``docs/per
   reward and start every episode (forecasts included);
 * the single env's step time at N = 100, M = 3;
 * MaskablePPO (our default hyper-parameters, centralised, the encoding study at N = 10):
-  environment steps per second of ``model.learn`` on ``make_vec_env(n_envs=8)`` (today's
+  environment steps per second of ``model.learn`` on ``make_vec_env(num_envs=8)`` (today's
   copies) and on ``vector_env(64)`` (batched), updates included;
 * a slice of the Chapter 6 grid (``sweeps/dissertation_ch6.yaml``: masked recurrent PPO,
   N = 10, T = 200) trained on 1 copy and on 16 batched copies, extrapolated to the 1,440 trials
@@ -113,8 +113,8 @@ def training_rate(batched: bool, copies: int, steps: int) -> float:
 
     name = "environment_encoding_study_corrected"
     overrides = {"targets.count": 10}
-    config = TrainConfig(name, "centralised", n_envs=copies, timesteps=steps, overrides=overrides)
-    vec = make_vec_env(name, scheme="centralised", n_envs=copies, overrides=overrides,
+    config = TrainConfig(name, "centralised", num_envs=copies, timesteps=steps, overrides=overrides)
+    vec = make_vec_env(name, scheme="centralised", num_envs=copies, overrides=overrides,
                        batched=batched)  # fmt: skip
     model = build_model(config, vec, 0, ssa_marl.load_scenario(name, overrides))
     t0 = time.perf_counter()
@@ -130,7 +130,7 @@ def chapter6_slice(batched: bool, copies: int, steps: int) -> float:
     spec = read_sweep("dissertation_ch6")
     trial = next(t for t in trials(spec) if t.params["set.targets.count"] == 10
                  and t.params["set.horizon_steps"] == 200)  # fmt: skip
-    fields = {**trial.fields, "timesteps": steps, "n_envs": copies, "batched": batched}
+    fields = {**trial.fields, "timesteps": steps, "num_envs": copies, "batched": batched}
     with tempfile.TemporaryDirectory() as out:
         result = run_trial(fields, str(Path(out) / "t"))
     return result["env_steps"] / result["wall_time_s"]

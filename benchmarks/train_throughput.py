@@ -40,11 +40,11 @@ def raw_parallel_env(steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def raw_vec_env(scheme: str, n_envs: int, steps: int) -> float:
-    vec = make_vec_env(SCENARIO, scheme=scheme, n_envs=n_envs)
+def raw_vec_env(scheme: str, num_envs: int, steps: int) -> float:
+    vec = make_vec_env(SCENARIO, scheme=scheme, num_envs=num_envs)
     vec.reset()
     rng = np.random.default_rng(0)
-    per_step = n_envs  # environment steps per vec step
+    per_step = num_envs  # environment steps per vec step
     t0 = time.perf_counter()
     for _ in range(steps // per_step):
         masks = np.stack(vec.env_method("action_masks")).reshape(vec.num_envs, -1, 101)
@@ -55,9 +55,9 @@ def raw_vec_env(scheme: str, n_envs: int, steps: int) -> float:
     return rate
 
 
-def training(algo: str, scheme: str, n_envs: int, steps: int) -> float:
-    config = TrainConfig(SCENARIO, scheme, algo=algo, n_envs=n_envs, timesteps=steps)
-    vec = make_vec_env(SCENARIO, scheme=scheme, n_envs=n_envs)
+def training(algo: str, scheme: str, num_envs: int, steps: int) -> float:
+    config = TrainConfig(SCENARIO, scheme, algo=algo, num_envs=num_envs, timesteps=steps)
+    vec = make_vec_env(SCENARIO, scheme=scheme, num_envs=num_envs)
     model = build_model(config, vec, 0, load_scenario(SCENARIO))
     entries = 3 if scheme == "decentralised" else 1
     t0 = time.perf_counter()
@@ -75,15 +75,15 @@ def main() -> None:
     algorithm_class("maskable_ppo")  # import outside the timings
     bare = raw_parallel_env(args.steps // 2)
     print(f"bare parallel env: {bare:.0f} env steps/s")
-    header = ("algorithm", "scheme", "n_envs", "raw vec", "training", "ratio")
+    header = ("algorithm", "scheme", "num_envs", "raw vec", "training", "ratio")
     print("{:14s} {:14s} {:>6} {:>8} {:>9} {:>6}".format(*header))
-    for n_envs in (1, 2):
+    for num_envs in (1, 2):
         for scheme in ("centralised", "decentralised"):
-            raw = raw_vec_env(scheme, n_envs, args.steps // 2)
+            raw = raw_vec_env(scheme, num_envs, args.steps // 2)
             for algo in ("ppo", "maskable_ppo"):
-                rate = training(algo, scheme, n_envs, args.steps)
+                rate = training(algo, scheme, num_envs, args.steps)
                 print(
-                    f"{algo:14s} {scheme:14s} {n_envs:6d} {raw:8.0f} {rate:9.0f} {rate / raw:6.2f}"
+                    f"{algo:14s} {scheme:14s} {num_envs:8d} {raw:8.0f} {rate:9.0f} {rate / raw:.2f}"
                 )
 
 

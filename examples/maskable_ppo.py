@@ -20,7 +20,7 @@ SCENARIO = "action_masking_study_corrected"
 def main(scheme: str, steps: int, targets: int) -> float:
     torch.set_num_threads(1)
     overrides = {"targets.count": targets}
-    vec = make_vec_env(SCENARIO, scheme=scheme, n_envs=2, seed=0, overrides=overrides)
+    vec = make_vec_env(SCENARIO, scheme=scheme, num_envs=2, seed=0, overrides=overrides)
     model = MaskablePPO("MlpPolicy", vec, n_steps=256, batch_size=256, seed=0)
     model.learn(total_timesteps=steps * (vec.num_envs // 2))  # SB3 counts one per entry
     vec.close()

@@ -41,7 +41,7 @@ class Recipe:
     overrides: dict = field(default_factory=dict)
     hyper: dict = field(default_factory=lambda: {"net_arch": [64, 64]})
     net: str = "target_scoring"
-    n_envs: int = 2
+    num_envs: int = 2
     metric: str = "mean_trace_pos_final_km2"  # lower is better
     better: str = "lower"
 
@@ -52,7 +52,7 @@ class Recipe:
             algo="maskable_ppo",
             timesteps=self.timesteps,
             seed=0,
-            n_envs=self.n_envs,
+            num_envs=self.num_envs,
             overrides=dict(self.overrides),
             hyper=dict(self.hyper),
             net=self.net,
@@ -64,7 +64,7 @@ class Recipe:
         hyper = hyper.replace("--hyper", " --hyper ")
         return (
             f"ssa-marl train {self.scenario} --scheme {self.scheme} --net {self.net} --timesteps "
-            f"{self.timesteps} --n-envs {self.n_envs}{sets}{hyper} --out {out}"
+            f"{self.timesteps} --num-envs {self.num_envs}{sets}{hyper} --out {out}"
         )
 
 

@@ -21,6 +21,7 @@ import numpy as np
 import yaml
 
 from ssa_marl.experiments.rundir import read_config, read_episodes
+from ssa_marl.training.config import upgrade_keys
 
 REPO = Path(__file__).resolve().parents[1]
 FILES = ("model.zip", "train.yaml", "learning_curve.png")
@@ -54,7 +55,7 @@ def train_command(record: dict) -> str:
     words = ["ssa-marl", "train", record["scenario_source"], "--scheme", record["scheme"],
              "--algo", record["algo"], "--net", record["net"], "--critic", record["critic"],
              "--timesteps", str(record["timesteps"]), "--seed", str(record["seed"]),
-             "--n-envs", str(record["n_envs"])]  # fmt: skip
+             "--num-envs", str(upgrade_keys(record)["num_envs"])]  # fmt: skip
     for key, value in record["overrides"].items():
         words += ["--set", f"{key}={json.dumps(value).replace(' ', '')}"]
     for key, value in record["hyper"].items():

@@ -262,7 +262,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             algo=args.algo,
             timesteps=timesteps,
             seed=args.seed,
-            n_envs=args.n_envs,
+            num_envs=args.num_envs,
             overrides=overrides,
             hyper=_key_values(args.hyper, "--hyper"),
             preset=args.preset,
@@ -464,7 +464,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help="environment steps to train (default: the preset's budget, else 100000)",
     )
-    tr.add_argument("--n-envs", type=_positive_int, default=1, help="copies of the world")
+    tr.add_argument(
+        "--num-envs",
+        "--n-envs",
+        dest="num_envs",
+        type=_positive_int,
+        default=1,
+        help="copies of the world",
+    )
     tr.add_argument("--net", default="mlp", help="policy network: mlp (default) | target_scoring")
     tr.add_argument(
         "--critic",

@@ -32,20 +32,20 @@ BUILT_IN_ATTRIBUTES = ("invalid_actions", "scenario", "render_mode")
 
 
 class BatchedCopies(VecEnv):
-    """``n_envs`` batched copies, one entry each (module docstring); ``observation`` as
+    """``num_envs`` batched copies, one entry each (module docstring); ``observation`` as
     :class:`~ssa_marl.training.vec_env.CopyEnv`'s: ``"state"`` or ``"agents"``."""
 
     def __init__(
         self,
         scenario: str | Scenario | Mapping,
-        n_envs: int,
+        num_envs: int,
         observation: str = "state",
         agent_id: bool = False,
         with_state: bool = False,
     ) -> None:
         if observation not in ("state", "agents"):
             raise ValueError(f"observation must be 'state' or 'agents', got {observation!r}")
-        self.engine = BatchedTaskers(scenario, n_envs)
+        self.engine = BatchedTaskers(scenario, num_envs)
         engine = self.engine
         n, m = engine.num_targets, engine.num_sensors
         clip = np.float32(engine.scenario.observation.clip)
@@ -57,11 +57,11 @@ class BatchedCopies(VecEnv):
             space = gymnasium.spaces.Box(-clip, clip, (m, width), np.float32)
         else:
             space = gymnasium.spaces.Box(-clip, clip, (engine.builder.state_size,), np.float32)
-        self._attributes: list[dict[str, Any]] = [{} for _ in range(n_envs)]
-        super().__init__(n_envs, space, gymnasium.spaces.MultiDiscrete([n + 1] * m))
-        self._actions = np.zeros((n_envs, m), np.int64)
-        self._episode_rewards: list[list[float]] = [[] for _ in range(n_envs)]
-        self._episode_start = [time.time()] * n_envs
+        self._attributes: list[dict[str, Any]] = [{} for _ in range(num_envs)]
+        super().__init__(num_envs, space, gymnasium.spaces.MultiDiscrete([n + 1] * m))
+        self._actions = np.zeros((num_envs, m), np.int64)
+        self._episode_rewards: list[list[float]] = [[] for _ in range(num_envs)]
+        self._episode_start = [time.time()] * num_envs
 
     def _observations(self, states: np.ndarray, agents: np.ndarray) -> np.ndarray:
         if not self.agents_observation:

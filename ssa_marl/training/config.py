@@ -7,9 +7,9 @@ Hyper-parameters are Stable-Baselines3's own PPO keyword names, plus
   the recurrent algorithm: the fully connected layers before the LSTM, Fig. 5.2);
 * ``lstm_hidden_size``: the LSTM's width (recurrent algorithm only; default 64);
 * ``activation``: ``tanh`` | ``relu``;
-* ``rollout_steps``: environment steps per policy update, summed over the ``n_envs`` copies
+* ``rollout_steps``: environment steps per policy update, summed over the ``num_envs`` copies
   (the dissertation's "training batch size"); SB3's ``n_steps`` (steps per copy and update)
-  is ``ceil(rollout_steps / n_envs)`` unless ``n_steps`` is given.
+  is ``ceil(rollout_steps / num_envs)`` unless ``n_steps`` is given.
 
 The values come from :data:`DEFAULT_HYPER`, then the preset, then ``--hyper key=value``.
 """
@@ -164,7 +164,7 @@ class TrainConfig:
     algo: str = "maskable_ppo"  # ppo | maskable_ppo
     timesteps: int = 100_000  # environment steps (world transitions), in both schemes
     seed: int = 0
-    n_envs: int = 1
+    num_envs: int = 1
     overrides: dict[str, Any] = field(default_factory=dict)  # --set
     hyper: dict[str, Any] = field(default_factory=dict)  # --hyper, before defaults/preset
     preset: str | None = None
@@ -196,7 +196,7 @@ class TrainConfig:
                 "--critic state applies to the decentralised scheme (the centralised policy's "
                 "critic already sees the state)"
             )
-        for name in ("timesteps", "n_envs", "threads"):
+        for name in ("timesteps", "num_envs", "threads"):
             if getattr(self, name) < 1:
                 raise TrainingError(f"--{name.replace('_', '-')} must be >= 1")
         if self.batched and self.subprocess:
@@ -224,7 +224,7 @@ class TrainConfig:
     def n_steps(self) -> int:
         """SB3's steps per entry and update."""
         h = self.resolved_hyper
-        return int(h.get("n_steps") or math.ceil(h["rollout_steps"] / self.n_envs))
+        return int(h.get("n_steps") or math.ceil(h["rollout_steps"] / self.num_envs))
 
     def every(self) -> int:
         """Environment steps between checkpoints."""
@@ -245,6 +245,20 @@ class TrainConfig:
         return {**data, "hyper": self.resolved_hyper}
 
 
+RENAMED_KEYS = {"n_envs": "num_envs"}
+"""Keys of ``train.yaml`` and sweep files written before 0.5, and their names now."""
+
+
+def upgrade_keys(mapping: Mapping[str, Any]) -> dict[str, Any]:
+    """``mapping`` with the keys of before 0.5 renamed (:data:`RENAMED_KEYS`).
+
+    Example:
+        >>> upgrade_keys({"n_envs": 2, "seed": 0})
+        {'num_envs': 2, 'seed': 0}
+    """
+    return {RENAMED_KEYS.get(key, key): value for key, value in mapping.items()}
+
+
 IDENTITY_KEYS = ("scenario", "scheme", "algo", "net", "critic", "hyper", "preset", "agent_id",
-                 "seed", "n_envs", "pretrain")  # fmt: skip
+                 "seed", "num_envs", "pretrain")  # fmt: skip
 """``train.yaml`` keys that define a run (compared on ``--resume``)."""

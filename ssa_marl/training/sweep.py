@@ -56,7 +56,7 @@ import yaml
 
 from ssa_marl.errors import SweepError
 from ssa_marl.scenario.files import bundled_sweeps_folder
-from ssa_marl.training.config import TrainConfig
+from ssa_marl.training.config import RENAMED_KEYS, TrainConfig, upgrade_keys
 
 SECTIONS = ("name", "train", "grid", "random", "select", "validation")
 METRICS = {"return": "rollout/ep_rew_mean", "custody": "rollout/ep_final_custody_fraction"}
@@ -155,7 +155,7 @@ def _check_key(key: str, source: str, section: str) -> None:
     kind, _, rest = key.partition(".")
     if kind in ("hyper", "set") and rest:
         return
-    if key in TRAIN_FIELDS and key not in ("hyper", "overrides"):
+    if RENAMED_KEYS.get(key, key) in TRAIN_FIELDS and key not in ("hyper", "overrides"):
         return
     raise SweepError(
         f"{source}: {section}.{key}: allowed keys: a TrainConfig field, hyper.<key> or "
@@ -198,15 +198,23 @@ def trials(spec: Mapping[str, Any]) -> list[Trial]:
             params = dict(zip(grid, point, strict=True))
             params.update({key: _draw(dist, rng) for key, dist in random.items()})
             fields = _fields(spec["train"], params)
-            digest = zlib.crc32(json.dumps(fields, sort_keys=True, default=str).encode())
+            digest = zlib.crc32(json.dumps(_spelt_as_in_0_4(fields), sort_keys=True,
+                                           default=str).encode())  # fmt: skip
             out.append(Trial(f"{len(out):04d}_{digest:08x}", params, fields))
     return out
 
 
+def _spelt_as_in_0_4(fields: Mapping[str, Any]) -> dict[str, Any]:
+    """``fields`` with the keys of 0.4 (:data:`RENAMED_KEYS`): trial ids stay those of 0.4,
+    so a sweep directory of 0.4 resumes."""
+    old = {new: old for old, new in RENAMED_KEYS.items()}
+    return {old.get(key, key): value for key, value in fields.items()}
+
+
 def _fields(base: Mapping[str, Any], params: Mapping[str, Any]) -> dict[str, Any]:
-    fields = {**base, "hyper": dict(base.get("hyper") or {}),
+    fields = {**upgrade_keys(base), "hyper": dict(base.get("hyper") or {}),
               "overrides": dict(base.get("overrides") or {})}  # fmt: skip
-    for key, value in params.items():
+    for key, value in upgrade_keys(params).items():
         kind, _, rest = key.partition(".")
         if kind == "hyper":
             fields["hyper"][rest] = value

@@ -38,7 +38,7 @@ from stable_baselines3.common.logger import KVWriter, Logger, TensorBoardOutputF
 
 from ssa_marl.envs.observations import ObservationBuilder
 from ssa_marl.scenario import Scenario, load_scenario
-from ssa_marl.training.config import IDENTITY_KEYS, TrainConfig, TrainingError
+from ssa_marl.training.config import IDENTITY_KEYS, TrainConfig, TrainingError, upgrade_keys
 from ssa_marl.training.policy import CHECKPOINT_DIR, CONFIG_FILE, MODEL_FILE, algorithm_class
 from ssa_marl.training.vec_env import EPISODE_KEYS, make_vec_env
 
@@ -127,7 +127,7 @@ def prepare_run_dir(out: Path, identity: dict, resume: bool) -> tuple[Path | Non
                 f"{out} exists and is not a training directory; choose another --out"
             )
         return None, None
-    old = yaml.safe_load(config_path.read_text()) or {}
+    old = upgrade_keys(yaml.safe_load(config_path.read_text()) or {})
     recorded = {k: old[k] for k in IDENTITY_KEYS if k in old}
     different = _differences(recorded, identity)
     if different:
@@ -348,7 +348,7 @@ def train(
     vec = make_vec_env(
         scenario,
         scheme=config.scheme,
-        n_envs=config.n_envs,
+        num_envs=config.num_envs,
         seed=config.seed,
         agent_id=config.agent_id,
         subprocess=config.subprocess,

@@ -1,6 +1,6 @@
 """Stable-Baselines3 vector environments for both tasking schemes.
 
-:func:`make_vec_env` builds ``n_envs`` copies of one scenario's world, each a
+:func:`make_vec_env` builds ``num_envs`` copies of one scenario's world, each a
 :class:`CopyEnv` (a thin ``gymnasium.Wrapper`` over the :class:`~ssa_marl.CentralisedTasker`),
 stepped by SB3's ``DummyVecEnv`` (or ``SubprocVecEnv`` with ``subprocess=True``):
 
@@ -25,6 +25,7 @@ episode in both schemes (in the decentralised scheme on the entry of agent 0).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -228,7 +229,7 @@ def vector_env(
     ((64, 101), (64, 11))
     """
     return make_vec_env(
-        scenario, scheme=scheme, n_envs=num_envs, seed=seed, overrides=overrides, batched=True
+        scenario, scheme=scheme, num_envs=num_envs, seed=seed, overrides=overrides, batched=True
     )
 
 
@@ -236,20 +237,21 @@ def make_vec_env(
     scenario: str | Scenario | Mapping,
     *,
     scheme: str,
-    n_envs: int = 1,
+    num_envs: int = 1,
     seed: int = 0,
     overrides: Mapping[str, Any] | None = None,
     agent_id: bool = False,
     subprocess: bool = False,
     critic: str = "local",
     batched: bool = False,
+    n_envs: int | None = None,
 ) -> VecEnv:
-    """A Stable-Baselines3 ``VecEnv`` of ``n_envs`` copies of ``scenario`` (module docstring).
+    """A Stable-Baselines3 ``VecEnv`` of ``num_envs`` copies of ``scenario`` (module docstring).
     ``batched=True`` steps every copy in one batched world
     (:class:`~ssa_marl.training.batched.BatchedCopies`: the same entries, bit for bit, and
     much faster for many copies of a small catalogue); ``subprocess`` does not apply then.
 
-    >>> vec = make_vec_env("action_masking_study_corrected", scheme="decentralised", n_envs=2,
+    >>> vec = make_vec_env("action_masking_study_corrected", scheme="decentralised", num_envs=2,
     ...                    overrides={"targets.count": 10})
     >>> observations = vec.reset()
     >>> vec.num_envs, observations.shape, vec.action_masks().shape
@@ -257,8 +259,11 @@ def make_vec_env(
     >>> vec.close()
     """
     scheme = check_scheme(scheme)
-    if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
-        raise ValueError(f"n_envs must be an integer >= 1, got {n_envs!r}")
+    if n_envs is not None:  # the name of before 0.5
+        warnings.warn("make_vec_env(n_envs=) is deprecated: num_envs=", DeprecationWarning, 2)
+        num_envs = n_envs
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+        raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
     if agent_id and scheme == "centralised":
         raise ValueError("agent_id applies to the decentralised scheme only")
     if critic not in CRITICS or (critic == "state" and scheme == "centralised"):
@@ -274,10 +279,10 @@ def make_vec_env(
     if batched:
         from ssa_marl.training.batched import BatchedCopies
 
-        copies = BatchedCopies(resolved, n_envs, observation, agent_id, critic == "state")
+        copies = BatchedCopies(resolved, num_envs, observation, agent_id, critic == "state")
     else:
         factory = _copy_factory(resolved.to_dict(), observation, agent_id, critic == "state")
-        fns = [factory for _ in range(n_envs)]
+        fns = [factory for _ in range(num_envs)]
         copies = SubprocVecEnv(fns) if subprocess else DummyVecEnv(fns)
     vec = (
         copies

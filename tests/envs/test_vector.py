@@ -46,7 +46,7 @@ def same_infos(a: dict, b: dict) -> None:
 )
 def test_batched_copies_are_the_copies_bit_for_bit(case, kwargs):
     name, overrides = case
-    envs = [make_vec_env(name, n_envs=4, seed=7, overrides=overrides, batched=b, **kwargs)
+    envs = [make_vec_env(name, num_envs=4, seed=7, overrides=overrides, batched=b, **kwargs)
             for b in (False, True)]  # fmt: skip
     plain, batched = envs
     assert plain.num_envs == batched.num_envs
@@ -154,7 +154,7 @@ def test_training_on_the_batched_env_is_training_on_the_copies(tmp_path):
     from ssa_marl.training.train import PROGRESS_FILE
 
     torch.set_num_threads(1)
-    args = ["train", MASKING[0], "--scheme", "decentralised", "--timesteps", "96", "--n-envs",
+    args = ["train", MASKING[0], "--scheme", "decentralised", "--timesteps", "96", "--num-envs",
             "4", "--hyper", "rollout_steps=48", "--hyper", "batch_size=24", "--hyper",
             "n_epochs=1", "--set", "targets.count=7", "--set", "horizon_steps=9",
             "--quiet"]  # fmt: skip

@@ -41,7 +41,7 @@ def masked_random(masks, rng):
 
 @pytest.mark.parametrize("scheme", ["centralised", "decentralised"])
 def test_copy_i_reproduces_the_single_env_seeded_with_seed_plus_i(scheme):
-    vec = make_vec_env(MASKING, scheme=scheme, n_envs=2, seed=5, overrides=SMALL)
+    vec = make_vec_env(MASKING, scheme=scheme, num_envs=2, seed=5, overrides=SMALL)
     obs = vec.reset()
     m = 3 if scheme == "decentralised" else 1
     for i in range(2):
@@ -53,7 +53,7 @@ def test_copy_i_reproduces_the_single_env_seeded_with_seed_plus_i(scheme):
 
 
 def test_decentralised_entries_are_the_agents_of_each_copy():
-    vec = make_vec_env(MASKING, scheme="decentralised", n_envs=2, seed=0, overrides=SMALL)
+    vec = make_vec_env(MASKING, scheme="decentralised", num_envs=2, seed=0, overrides=SMALL)
     assert vec.num_envs == 6 and vec.action_space == ssa_marl_discrete(11)
     obs = vec.reset()
     rng = np.random.default_rng(0)
@@ -107,7 +107,7 @@ def test_agent_id_appends_a_one_hot_sensor_id():
 
 
 def test_subprocess_copies_step_like_local_ones():
-    kwargs = {"scheme": "decentralised", "n_envs": 2, "seed": 3, "overrides": SMALL}
+    kwargs = {"scheme": "decentralised", "num_envs": 2, "seed": 3, "overrides": SMALL}
     local, remote = (
         make_vec_env(MASKING, **kwargs),
         make_vec_env(MASKING, subprocess=True, **kwargs),
@@ -129,8 +129,8 @@ def test_subprocess_copies_step_like_local_ones():
 def test_bad_vec_env_arguments():
     with pytest.raises(ValueError, match="scheme"):
         make_vec_env(MASKING, scheme="both")
-    with pytest.raises(ValueError, match="n_envs"):
-        make_vec_env(MASKING, scheme="centralised", n_envs=0)
+    with pytest.raises(ValueError, match="num_envs"):
+        make_vec_env(MASKING, scheme="centralised", num_envs=0)
     with pytest.raises(ValueError, match="agent_id"):
         make_vec_env(MASKING, scheme="centralised", agent_id=True)
 
@@ -140,7 +140,7 @@ def test_bad_vec_env_arguments():
 
 @pytest.mark.parametrize("scheme", ["centralised", "decentralised"])
 def test_maskable_ppo_trains_unmodified_and_never_violates_a_mask(scheme):
-    vec = make_vec_env(MASKING, scheme=scheme, n_envs=2, overrides=SMALL)
+    vec = make_vec_env(MASKING, scheme=scheme, num_envs=2, overrides=SMALL)
     model = MaskablePPO("MlpPolicy", vec, n_steps=64, batch_size=64, n_epochs=1, seed=0)
     model.learn(total_timesteps=600)
     assert model.num_timesteps >= 600
@@ -151,7 +151,7 @@ def test_maskable_ppo_trains_unmodified_and_never_violates_a_mask(scheme):
 
 @pytest.mark.parametrize("scheme", ["centralised", "decentralised"])
 def test_plain_ppo_with_a_seed_trains_and_its_masked_requests_are_counted(scheme):
-    vec = make_vec_env(MASKING, scheme=scheme, n_envs=2, overrides=SMALL)
+    vec = make_vec_env(MASKING, scheme=scheme, num_envs=2, overrides=SMALL)
     model = PPO("MlpPolicy", vec, n_steps=64, batch_size=64, n_epochs=1, seed=0)
     model.learn(total_timesteps=400)
     assert sum(vec.get_attr("invalid_actions")) > 0  # unmasked sampling: refused, counted
@@ -295,7 +295,7 @@ def test_presets_hold_the_dissertation_tables():
         0.9,
     )
     assert (ch3["learning_rate"], ch3["rollout_steps"], ch3["batch_size"]) == (1e-5, 4000, 128)
-    config = small_config(preset="dissertation_ch3", hyper={}, n_envs=3)
+    config = small_config(preset="dissertation_ch3", hyper={}, num_envs=3)
     assert config.n_steps() == 1334  # 4000 environment steps per update over 3 copies
     ch5 = small_config(preset="dissertation_ch5", hyper={"learning_rate": 1e-6}).resolved_hyper
     assert ch5["net_arch"] == [250, 100] and ch5["learning_rate"] == 1e-6
