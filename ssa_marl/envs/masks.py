@@ -14,10 +14,14 @@ Whatever the layers, a sensor with no allowed action keeps the null action.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
+from ssa_marl.errors import ActionError
 from ssa_marl.scenario import Masks
 from ssa_marl.sim.world import WorldState
+from ssa_marl.types import agent_name
 
 
 def action_mask(state: WorldState, masks: Masks) -> np.ndarray:
@@ -39,6 +43,52 @@ def action_masks(state: WorldState, masks: Masks, episodes: int) -> np.ndarray:
         mask[:, 0] &= ~visible.any(axis=1)
     mask[:, 0] |= ~mask[:, 1:].any(axis=1)  # the null action when nothing else is allowed
     return mask
+
+
+def refuse_masked(
+    requested: np.ndarray,
+    masks: np.ndarray,
+    section: Masks,
+    world_of: Callable[[int], WorldState],
+    lead: str | None = None,
+    live: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The one handling of masked actions, for the parallel env and every batched copy.
+
+    Args:
+        requested: ``[E, M]`` validated actions (``E = 1`` for one env).
+        masks: ``[E, N + 1, M]`` the masks of the states they are taken in.
+        section: the scenario's ``masks`` section (``enforce``, ``on_invalid_action``).
+        world_of: copy ``i``'s world, for the reason of an error.
+        lead: what the error calls a copy (``"copy"``), ``None`` for one env.
+        live: ``[E]`` copies whose requests count (the others' are never invalid).
+
+    Returns:
+        ``(executed, invalid)``, both ``[E, M]``: with ``enforce: true`` a masked request is
+        not executed (the null action instead), with ``enforce: false`` it is; ``invalid``
+        marks the masked requests either way.
+
+    Raises:
+        ActionError: ``on_invalid_action: raise`` and a masked request; names the agent (and
+            copy), the action and why it is masked.
+    """
+    copies = np.arange(requested.shape[0])[:, None]
+    invalid = ~masks[copies, requested, np.arange(requested.shape[1])]
+    if live is not None:
+        invalid &= live[:, None]
+    executed = requested.copy()
+    if section.enforce and invalid.any():
+        if section.on_invalid_action == "raise":
+            i, m = (int(k) for k in np.argwhere(invalid)[0])
+            action = int(requested[i, m])
+            where = agent_name(m) if lead is None else f"{lead} {i}: {agent_name(m)}"
+            raise ActionError(
+                f"{where}: action {action} is masked: "
+                f"{masked_reason(world_of(i), section, action, m)} (masks.enforce is true; use "
+                "on_invalid_action: null to replace masked actions by the null action)"
+            )
+        executed[invalid] = 0
+    return executed, invalid
 
 
 def masked_reason(state: WorldState, masks: Masks, action: int, sensor: int) -> str:

@@ -70,8 +70,8 @@ Version history
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import Any, ClassVar, NamedTuple
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import gymnasium
 import numpy as np
@@ -79,13 +79,22 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
-from ssa_marl.envs.masks import action_mask, masked_reason
+from ssa_marl.envs.infos import StepInfo, sensor_infos
+from ssa_marl.envs.masks import action_mask, refuse_masked
 from ssa_marl.envs.observations import ObservationBuilder
 from ssa_marl.envs.rewards import StepOutcome, step_rewards
 from ssa_marl.envs.view import CatalogueView
+from ssa_marl.errors import ActionError
 from ssa_marl.scenario import Scenario, load_scenario
-from ssa_marl.sim.world import StepEvents, WorldState, initial_world, median, transition
-from ssa_marl.types import agent_name, agent_names
+from ssa_marl.sim.world import (
+    StepEvents,
+    WorldState,
+    initial_world,
+    median,
+    transition,
+    validate_assignment,
+)
+from ssa_marl.types import agent_names
 
 DEFAULT_SCENARIO = "action_masking_study_corrected"
 """The scenario of ``parallel_env()`` with no arguments: fit for learning (module docstring)."""
@@ -178,23 +187,28 @@ class SSAParallelEnv(ParallelEnv):
         return observations, infos
 
     def step(self, actions: Mapping[str, Any]):
+        """PettingZoo's step: ``actions`` maps every live agent to its action."""
+        self._check_running()
+        return self.step_joint(self._parse_actions(actions))
+
+    def _check_running(self) -> None:
         if self.world is None or not self.agents:
             raise RuntimeError("call reset() before step() (and after the episode has ended)")
-        requested = self._parse_actions(actions)
-        allowed = self.mask[requested, np.arange(self.num_sensors)]
-        invalid = ~allowed
-        executed = requested.copy()
-        masks = self.scenario.masks
-        if masks.enforce and invalid.any():
-            m = int(np.flatnonzero(invalid)[0])
-            if masks.on_invalid_action == "raise":
-                reason = masked_reason(self.world, masks, int(requested[m]), m)
-                raise ValueError(
-                    f"{self.possible_agents[m]}: action {int(requested[m])} is masked: {reason}"
-                    " (masks.enforce is true; use on_invalid_action: null to replace masked"
-                    " actions by the null action)"
-                )
-            executed[invalid] = 0
+
+    def step_joint(self, assignment: Any):
+        """The step for the joint action ``assignment [M]`` (sensor ``m``'s action at ``m``; the
+        centralised tasker's); returns what :meth:`step` returns.
+
+        Raises:
+            ActionError: not one integer in ``0..N`` per sensor.
+            RuntimeError: before ``reset()``, or after the episode has ended.
+        """
+        self._check_running()
+        requested = validate_assignment(assignment, self.num_sensors, self.num_targets)
+        world = self.world
+        executed, invalid = refuse_masked(requested[None], self.mask[None], self.scenario.masks,
+                                          lambda _: world)  # fmt: skip
+        executed, invalid = executed[0], invalid[0]
         self.invalid_actions += int(invalid.sum())
         self.last_invalid = invalid
         self.world, events = transition(self.world, executed, self.np_random)
@@ -220,35 +234,17 @@ class SSAParallelEnv(ParallelEnv):
 
     def _parse_actions(self, actions: Mapping[str, Any]) -> np.ndarray:
         if not isinstance(actions, Mapping):
-            raise ValueError(
+            raise ActionError(
                 f"actions must be a dict {{agent: action}} for agents {self.agents}, "
                 f"got {type(actions).__name__}"
             )
         unknown = sorted(set(actions) - set(self.agents), key=str)
         missing = [a for a in self.agents if a not in actions]
         if unknown:
-            raise ValueError(f"unknown agent(s) {unknown}; agents are {self.agents}")
+            raise ActionError(f"unknown agent(s) {unknown}; agents are {self.agents}")
         if missing:
-            raise ValueError(f"missing action(s) for {missing}; every live agent must act")
-        out = np.empty(self.num_sensors, dtype=np.int64)
-        limit = self.num_targets
-        for agent, m in self._index.items():
-            value = actions[agent]
-            if type(value) is int and 0 <= value <= limit:  # the common case, checked cheaply
-                out[m] = value
-                continue
-            arr = np.asarray(value)
-            ok = arr.shape == () and (
-                np.issubdtype(arr.dtype, np.integer)
-                or (arr.dtype.kind == "f" and float(arr) == round(float(arr)))
-            )
-            if not ok or isinstance(value, bool) or not 0 <= int(arr) <= limit:
-                raise ValueError(
-                    f"{agent}: action must be an integer in 0..{limit} (0 = null, n + 1 = "
-                    f"target n), got {value!r}"
-                )
-            out[m] = int(arr)
-        return out
+            raise ActionError(f"missing action(s) for {missing}; every live agent must act")
+        return [actions[agent] for agent in self.possible_agents]
 
     def _observe(self, executed, invalid, components):
         world = self.world
@@ -317,63 +313,6 @@ class SSAParallelEnv(ParallelEnv):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-
-
-class StepInfo(NamedTuple):
-    """What a step adds to every agent's info: per-sensor ``[M]`` arrays and shared values."""
-
-    action: np.ndarray  # [M] executed actions
-    invalid_action: np.ndarray  # [M] bool
-    failed_observation: np.ndarray  # [M] bool
-    duplicate_tasking: np.ndarray  # [M] bool
-    reward_components: dict[str, float]
-    team_reward: float
-
-
-def sensor_infos(
-    site_names: Sequence[str], masks: np.ndarray, shared: dict[str, Any], step: StepInfo | None
-) -> dict[str, dict[str, Any]]:
-    """The agents' infos (``sensor_m``) of the parallel env and of every copy of a batch:
-    ``masks [M, N + 1]`` int8, ``shared`` the values every agent sees (step, time, catalogue
-    statistics, view), ``step`` what the last step did (``None`` after a reset)."""
-    if step is not None:  # Python scalars, converted once
-        actions, invalid, failed, duplicate = (np.asarray(v).tolist() for v in step[:4])
-    infos = {}
-    for m, site in enumerate(site_names):
-        info = {"action_mask": masks[m], "site": site, "sensor": m, **shared}
-        if step is not None:
-            info.update(
-                action=actions[m],
-                invalid_action=invalid[m],
-                failed_observation=failed[m],
-                duplicate_tasking=duplicate[m],
-                reward_components=step.reward_components,
-                team_reward=step.team_reward,
-            )
-        infos[agent_name(m)] = info
-    return infos
-
-
-def with_agent_ids(observations: np.ndarray) -> np.ndarray:
-    """``[..., M, D]`` agent vectors -> ``[..., M, D + M]``: each followed by its one-hot sensor
-    id (what a parameter-shared policy trained with ``agent_id=True`` sees)."""
-    num_agents = observations.shape[-2]
-    ids = np.broadcast_to(np.eye(num_agents, dtype=observations.dtype),
-                          (*observations.shape[:-1], num_agents))  # fmt: skip
-    return np.concatenate([observations, ids], axis=-1)
-
-
-def agents_view(
-    agents: np.ndarray, states: np.ndarray, agent_id: bool, with_state: bool
-) -> np.ndarray:
-    """``[..., M, D]`` agent vectors as a parameter-shared policy sees them: each followed by
-    its one-hot sensor id (``agent_id``) and by the global state ``[..., S]`` (``with_state``,
-    for a critic that sees it)."""
-    obs = with_agent_ids(agents) if agent_id else agents
-    if with_state:
-        shape = (*obs.shape[:-1], states.shape[-1])
-        obs = np.concatenate([obs, np.broadcast_to(states[..., None, :], shape)], axis=-1)
-    return obs
 
 
 def parallel_env(

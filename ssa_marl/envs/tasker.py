@@ -26,10 +26,9 @@ from typing import Any, ClassVar
 import gymnasium
 import numpy as np
 
+from ssa_marl.envs.infos import tasker_info
 from ssa_marl.envs.parallel import DEFAULT_SCENARIO, SSAParallelEnv, parallel_env
 from ssa_marl.scenario import Scenario
-
-SHARED_INFO_KEYS = ("view", "mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction")
 
 
 class CentralisedTasker(gymnasium.Env):
@@ -69,13 +68,7 @@ class CentralisedTasker(gymnasium.Env):
         return state
 
     def _info(self, infos: dict[str, dict]) -> dict[str, Any]:
-        first = infos[self.parallel_env.possible_agents[0]]
-        return {
-            "action_mask": self.action_masks(),
-            "agents": infos,
-            "agent_observations": self.parallel_env.agent_observations(),
-            **{key: first[key] for key in SHARED_INFO_KEYS if key in first},
-        }
+        return tasker_info(self.action_masks(), infos, self.parallel_env.agent_observations())
 
     def action_masks(self) -> np.ndarray:
         """Flat boolean mask ``[M * (N + 1)]``: sensor 0's actions, then sensor 1's, ..."""
@@ -91,12 +84,7 @@ class CentralisedTasker(gymnasium.Env):
         return self._observation(), self._info(infos)
 
     def step(self, action):
-        a = np.asarray(action)
-        m = self.parallel_env.num_sensors
-        if a.shape != (m,):
-            raise ValueError(f"action must have shape ({m},) (one entry per sensor), got {a.shape}")
-        actions = {agent: a[i] for i, agent in enumerate(self.parallel_env.possible_agents)}
-        _, _, terminations, truncations, infos = self.parallel_env.step(actions)
+        _, _, terminations, truncations, infos = self.parallel_env.step_joint(action)
         terminated = any(terminations.values())
         truncated = any(truncations.values())
         reward = float(self.parallel_env.last_team_reward)

@@ -33,17 +33,14 @@ import gymnasium
 import numpy as np
 from gymnasium.utils import seeding
 
-from ssa_marl.envs.masks import action_masks, masked_reason
+from ssa_marl.envs.infos import EPISODE_KEYS, StepInfo, sensor_infos, tasker_info
+from ssa_marl.envs.masks import action_masks, refuse_masked
 from ssa_marl.envs.observations import ObservationBuilder
-from ssa_marl.envs.parallel import DEFAULT_SCENARIO, StepInfo, sensor_infos
+from ssa_marl.envs.parallel import DEFAULT_SCENARIO
 from ssa_marl.envs.rewards import StepOutcome, batch_rewards
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.sim.batch import WorldBatch, initial_batch, stack, transition_batch
-from ssa_marl.sim.world import StepEvents, WorldState, median
-from ssa_marl.types import agent_name
-
-EPISODE_KEYS = ("mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction")
-"""Catalogue statistics reported for every copy after every step (as the env's infos)."""
+from ssa_marl.sim.world import StepEvents, WorldState, median, validate_assignment
 
 
 @dataclass
@@ -96,7 +93,7 @@ class BatchedTaskers:
         self.last_events: list[tuple[StepEvents, np.ndarray]] = []  # (batch events, copies)
         self.last_components = np.zeros((e, 0))  # [E, K] raw network value per component
         self._final: dict[int, WorldState] = {}  # last worlds of copies ended without autoreset
-        self._views: dict[int, WorldState] = {}  # world(i) of the current step
+        self._worlds: dict[int, WorldState] = {}  # world(i) of the current step
 
     # -- episodes ------------------------------------------------------------------------
 
@@ -116,7 +113,7 @@ class BatchedTaskers:
 
     def _start(self, copies: np.ndarray) -> None:
         """New episodes for ``copies`` (one batch at step 0, merged with any batch there)."""
-        self._views = {}
+        self._worlds = {}
         batch = initial_batch(self.scenario, [self.rngs[i] for i in copies])
         self._observe(batch, copies)
         self.batches.append((batch, copies))
@@ -151,10 +148,10 @@ class BatchedTaskers:
         copy that ended without autoreset, its last world."""
         if i in self._final:
             return self._final[i]
-        if i not in self._views:  # one copy of copy i's part of its batch per step
+        if i not in self._worlds:  # one copy of copy i's part of its batch per step
             batch, copies = next((b, c) for b, c in self.batches if i in c)
-            self._views[i] = batch.episode(int(np.flatnonzero(copies == i)[0]))
-        return self._views[i]
+            self._worlds[i] = batch.episode(int(np.flatnonzero(copies == i)[0]))
+        return self._worlds[i]
 
     def agent_infos(self, i: int, result: StepResult | None = None) -> dict[str, dict]:
         """Copy ``i``'s infos, agent by agent, as the parallel env's after ``reset`` (no
@@ -186,12 +183,7 @@ class BatchedTaskers:
 
     def tasker_info(self, i: int, infos: dict[str, dict]) -> dict[str, Any]:
         """Copy ``i``'s info as the centralised tasker's, from its :meth:`agent_infos`."""
-        from ssa_marl.envs.tasker import SHARED_INFO_KEYS
-
-        first = infos[agent_name(0)]
-        return {"action_mask": self.flat_masks()[i], "agents": infos,
-                "agent_observations": self.agent_observations[i].copy(),
-                **{key: first[key] for key in SHARED_INFO_KEYS if key in first}}  # fmt: skip
+        return tasker_info(self.flat_masks()[i], infos, self.agent_observations[i].copy())
 
     def flat_masks(self) -> np.ndarray:
         """``[E, M * (N + 1)]`` the tasker's flat masks (sensor 0's actions first)."""
@@ -199,38 +191,16 @@ class BatchedTaskers:
 
     # -- stepping ------------------------------------------------------------------------
 
-    def _executed(self, requested: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(executed, invalid) ``[E, M]`` under the scenario's masks section."""
-        copies, sensors = np.indices(requested.shape)
-        invalid = ~self.masks[copies, requested, sensors] & self.running[:, None]
-        masks = self.scenario.masks
-        executed = requested.copy()
-        if masks.enforce and invalid.any():
-            if masks.on_invalid_action == "raise":
-                i, m = (int(k) for k in np.argwhere(invalid)[0])
-                batch, members = next((b, c) for b, c in self.batches if i in c)
-                world = batch.episode(int(np.flatnonzero(members == i)[0]))
-                reason = masked_reason(world, masks, int(requested[i, m]), m)
-                raise ValueError(
-                    f"copy {i}: {agent_name(m)}: action {int(requested[i, m])} is masked: {reason}"
-                    " (masks.enforce is true; use on_invalid_action: null to replace masked"
-                    " actions by the null action)"
-                )
-            executed[invalid] = 0
-        return executed, invalid
-
     def step(self, actions: np.ndarray) -> StepResult:
         """Step every copy with ``actions [E, M]`` (each sensor's action; 0 = null), then
         restart the copies whose episodes ended (module docstring)."""
-        requested = np.asarray(actions)
-        shape = (self.num_envs, self.num_sensors)
-        if requested.shape != shape or not np.issubdtype(requested.dtype, np.integer):
-            raise ValueError(f"actions must be integers of shape {shape}, got {requested.shape}")
-        if requested.min() < 0 or requested.max() > self.num_targets:
-            raise ValueError(f"actions must be in 0..{self.num_targets} (0 = null)")
-        requested = np.where(self.running[:, None], requested, 0).astype(np.int64)
-        executed, invalid = self._executed(requested)
-        self._views = {}
+        requested = validate_assignment(actions, self.num_sensors, self.num_targets,
+                                        self.num_envs, lead="copy")  # fmt: skip
+        requested = np.where(self.running[:, None], requested, 0)
+        executed, invalid = refuse_masked(requested, self.masks, self.scenario.masks, self.world,
+                                          "copy", self.running)  # fmt: skip
+        shape = requested.shape
+        self._worlds = {}
         self.invalid_actions += invalid.sum(axis=1)
         e, m = shape
         team, agents = np.zeros(e), np.zeros((e, m))

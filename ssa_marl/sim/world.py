@@ -33,16 +33,18 @@ import dataclasses
 import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from ssa_marl.errors import ActionError
 from ssa_marl.estimation.ukf import UKFBank
 from ssa_marl.physics.kernels import compiled
 from ssa_marl.physics.tle import ephemeris
 from ssa_marl.scenario import Scenario, sample_initial_conditions
 from ssa_marl.scenario.sampling import check_propagated, epoch_julian_date
 from ssa_marl.sim.config import WorldConfig, sticky_custody  # noqa: F401 (re-exported)
+from ssa_marl.types import agent_name
 
 
 @dataclass(frozen=True)
@@ -245,29 +247,87 @@ def _measure_by_site(
                 bank.update_nonlinear(np.array([n]), z, model, frames[m])
 
 
-def validate_assignment(
-    assignment: np.ndarray, num_sensors: int, num_targets: int, episodes: int | None = None
-) -> np.ndarray:
-    """``[M]`` (``[E, M]`` given ``episodes``) int64 copy of ``assignment``; ValueError naming
-    the sensor (episode and sensor) if an entry is out of ``0..N``."""
-    a = np.asarray(assignment)
-    shape = (num_sensors,) if episodes is None else (episodes, num_sensors)
-    name = "assignment" if episodes is None else "assignments"
-    if a.shape != shape:
-        raise ValueError(f"{name} must have shape {shape}, got {a.shape}")
-    if not (
-        np.issubdtype(a.dtype, np.integer) or (a.dtype.kind == "f" and np.all(a == np.round(a)))
-    ):
-        raise ValueError(f"{name} must be integers in 0..{num_targets}, got {a.tolist()}")
-    a = a.astype(np.int64)
-    out_of_range = (a < 0) | (a > num_targets)
-    if out_of_range.any():
-        where = tuple(int(i) for i in np.argwhere(out_of_range)[0])
-        raise ValueError(
-            f"{name}[{', '.join(map(str, where))}] = {int(a[where])} is out of range: allowed "
-            f"0 (null) .. {num_targets}"
+def action_problem(value: Any, num_targets: int) -> str | None:
+    """What is wrong with one sensor's action ``value``, or ``None``: an action is an integer
+    (a Python or numpy integer, or a float with an integral value; never a bool) in
+    ``0..num_targets``."""
+    if type(value) is int:  # the common case, checked cheaply
+        ok = 0 <= value <= num_targets
+    else:
+        arr = np.asarray(value)
+        ok = (
+            arr.shape == ()
+            and not isinstance(value, (bool, np.bool_))
+            and (
+                np.issubdtype(arr.dtype, np.integer)
+                or (arr.dtype.kind == "f" and bool(np.isfinite(arr)) and float(arr) == int(arr))
+            )
+            and 0 <= int(arr) <= num_targets
         )
-    return a
+    if ok:
+        return None
+    return (
+        f"action must be an integer in 0..{num_targets} (0 = null, n + 1 = target n), got {value!r}"
+    )
+
+
+def validate_assignment(
+    assignment: Any, num_sensors: int, num_targets: int, episodes: int | None = None,
+    lead: str = "episode",
+) -> np.ndarray:  # fmt: skip
+    """The one rule for actions, for the world, a batch and every environment.
+
+    Args:
+        assignment: ``[M]`` actions, one per sensor (``[E, M]`` given ``episodes``); 0 is the
+            null action, ``n + 1`` target ``n``.
+        num_sensors: ``M``.
+        num_targets: ``N``.
+        episodes: ``E`` for a batch, else ``None``.
+        lead: what the message calls an entry of the batch axis (``"copy"`` for a vector env).
+
+    Returns:
+        An int64 copy of ``assignment``.
+
+    Raises:
+        ActionError: a wrong shape, or an entry that is not an integer in ``0..N`` (see
+            :func:`action_problem`); the message names the sensor (``sensor_1``, or
+            ``episode 2: sensor_1``).
+
+    Example:
+        >>> validate_assignment([0, 2.0, 12], 3, 12).tolist()
+        [0, 2, 12]
+        >>> validate_assignment([0, 13, 0], 3, 12)
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.ActionError: sensor_1: action must be an integer in 0..12 ... got 13
+    """
+    shape = (num_sensors,) if episodes is None else (episodes, num_sensors)
+    if (  # the parallel env's common case: M Python ints in range, checked cheaply
+        episodes is None
+        and isinstance(assignment, list)
+        and len(assignment) == num_sensors
+        and all(type(v) is int and 0 <= v <= num_targets for v in assignment)
+    ):
+        return np.array(assignment, dtype=np.int64)
+    # A list keeps its items as they are (numpy would turn [0, True] into [0, 1]).
+    a = np.asarray(assignment, dtype=object if isinstance(assignment, list) else None)
+    if a.shape != shape:
+        raise ActionError(
+            f"actions must have shape {shape} (one per sensor"
+            f"{'' if episodes is None else f' of each {lead}'}), got {a.shape}"
+        )
+    if a.dtype.kind in "iu" and a.size and a.min() >= 0 and a.max() <= num_targets:
+        return a.astype(np.int64)  # the common case: one vectorised check
+    for index in np.ndindex(shape):
+        value = a[index]
+        problem = action_problem(value.item() if isinstance(value, np.generic) else value,
+                                 num_targets)  # fmt: skip
+        if problem is not None:
+            where = agent_name(index[-1])
+            if episodes is not None:
+                where = f"{lead} {index[0]}: {where}"
+            raise ActionError(f"{where}: {problem}")
+    return a.astype(np.int64)
 
 
 class Tasking(NamedTuple):

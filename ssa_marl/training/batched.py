@@ -23,9 +23,10 @@ import numpy as np
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import VecEnv
 
-from ssa_marl.envs.parallel import agents_view
-from ssa_marl.envs.vector import EPISODE_KEYS, BatchedTaskers
+from ssa_marl.envs.infos import EPISODE_KEYS
+from ssa_marl.envs.vector import BatchedTaskers
 from ssa_marl.scenario import Scenario
+from ssa_marl.training.agents import shared_policy_observations, shared_policy_space
 
 BUILT_IN_ATTRIBUTES = ("invalid_actions", "scenario", "render_mode")
 """What ``get_attr`` answers of every copy."""
@@ -52,9 +53,8 @@ class BatchedCopies(VecEnv):
         self.agents_observation = observation == "agents"
         self.agent_id, self.with_state = agent_id, with_state
         if self.agents_observation:
-            width = engine.builder.agent_size + (m if agent_id else 0)
-            width += engine.builder.state_size if with_state else 0
-            space = gymnasium.spaces.Box(-clip, clip, (m, width), np.float32)
+            space = shared_policy_space(engine.builder.agent_size, engine.builder.state_size, m,
+                                        agent_id, with_state, clip)  # fmt: skip
         else:
             space = gymnasium.spaces.Box(-clip, clip, (engine.builder.state_size,), np.float32)
         self._attributes: list[dict[str, Any]] = [{} for _ in range(num_envs)]
@@ -66,7 +66,7 @@ class BatchedCopies(VecEnv):
     def _observations(self, states: np.ndarray, agents: np.ndarray) -> np.ndarray:
         if not self.agents_observation:
             return states
-        return agents_view(agents, states, self.agent_id, self.with_state)
+        return shared_policy_observations(agents, states, self.agent_id, self.with_state)
 
     def _statistics(self, values: np.ndarray) -> dict[str, float]:
         return {key: float(values[k]) for k, key in enumerate(EPISODE_KEYS)}

@@ -34,10 +34,11 @@ import numpy as np
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
-from ssa_marl.envs.parallel import agents_view, parallel_env
+from ssa_marl.envs.infos import EPISODE_KEYS  # final values recorded with each finished episode
+from ssa_marl.envs.parallel import parallel_env
 from ssa_marl.envs.tasker import CentralisedTasker
-from ssa_marl.envs.vector import EPISODE_KEYS  # final values recorded with each finished episode
 from ssa_marl.scenario import Scenario, load_scenario
+from ssa_marl.training.agents import shared_policy_observations, shared_policy_space
 from ssa_marl.types import check_scheme
 
 CRITICS = ("local", "state")
@@ -71,16 +72,16 @@ class CopyEnv(gymnasium.Wrapper):
         self.invalid_actions = 0
         if self.agents_observation:
             box = self.penv.observation_space(self.penv.possible_agents[0])["observation"]
-            width = box.shape[0] + (self.penv.num_sensors if agent_id else 0)
-            width += self.penv.state_space.shape[0] if with_state else 0
-            self.observation_space = gymnasium.spaces.Box(
-                box.low.flat[0], box.high.flat[0], (self.penv.num_sensors, width), np.float32
-            )
+            self.observation_space = shared_policy_space(
+                box.shape[0], self.penv.state_space.shape[0], self.penv.num_sensors, agent_id,
+                with_state, self.penv.scenario.observation.clip,
+            )  # fmt: skip
 
     def _observation(self, state: np.ndarray) -> np.ndarray:
         if not self.agents_observation:
             return state
-        return agents_view(self.penv.agent_observations(), state, self.agent_id, self.with_state)
+        return shared_policy_observations(self.penv.agent_observations(), state, self.agent_id,
+                                          self.with_state)  # fmt: skip
 
     def _info(self, info: dict[str, Any], agent_rewards: np.ndarray) -> dict[str, Any]:
         return {"agent_rewards": agent_rewards, **{key: info[key] for key in EPISODE_KEYS}}

@@ -125,9 +125,9 @@ def test_the_vec_env_api_and_errors():
     bad[1, 2] = int(np.flatnonzero(~engine.masks[1, :, 2])[0])
     with pytest.raises(ValueError, match=r"copy 1: sensor_2: action \d+ is masked"):
         engine.step(bad)
-    with pytest.raises(ValueError, match=r"actions must be in 0\.\.7"):
+    with pytest.raises(ValueError, match=r"copy 0: sensor_0: action must be an integer in 0\.\.7"):
         engine.step(np.full((2, 3), 8))
-    with pytest.raises(ValueError, match=r"integers of shape \(2, 3\)"):
+    with pytest.raises(ValueError, match=r"shape \(2, 3\) \(one per sensor of each copy\)"):
         engine.step(np.zeros((3, 3), int))
     with pytest.raises(ValueError, match="subprocess does not apply"):
         make_vec_env(MASKING[0], scheme="centralised", batched=True, subprocess=True)

@@ -112,7 +112,9 @@ def test_bad_assignments_name_the_episode_and_sensor():
     scenario = load_scenario("action_masking_study_corrected", {"targets.count": 5})
     rngs = [np.random.default_rng(s) for s in SEEDS]
     batch = initial_batch(scenario, rngs)
-    with pytest.raises(ValueError, match=r"assignments\[1, 2\] = 6 is out of range"):
+    with pytest.raises(
+        ValueError, match=r"episode 1: sensor_2: action must be an integer in 0\.\.5 .* got 6"
+    ):
         transition_batch(batch, np.array([[0, 0, 0], [0, 0, 6], [0, 0, 0]]), rngs)
     with pytest.raises(ValueError, match=r"must have shape \(3, 3\)"):
         transition_batch(batch, np.zeros((2, 3), int), rngs)

@@ -211,11 +211,13 @@ def test_closed_loop_forecast_recomputes_from_the_latest_estimate():
 
 
 def test_assignment_validation():
-    with pytest.raises(ValueError, match=r"assignment\[1\] = 13 is out of range: allowed 0"):
+    with pytest.raises(
+        ValueError, match=r"sensor_1: action must be an integer in 0\.\.12 .*got 13"
+    ):
         validate_assignment(np.array([0, 13, 0]), 3, 12)
     with pytest.raises(ValueError, match="shape"):
         validate_assignment(np.array([0, 1]), 3, 12)
-    with pytest.raises(ValueError, match="integers"):
+    with pytest.raises(ValueError, match=r"sensor_0: action must be an integer .* got 0\.5$"):
         validate_assignment(np.array([0.5, 1, 0]), 3, 12)
     assert validate_assignment(np.array([0.0, 2.0, 12.0]), 3, 12).tolist() == [0, 2, 12]
 

@@ -16,11 +16,11 @@ from stable_baselines3 import PPO
 
 import ssa_marl
 from ssa_marl.cli import main
-from ssa_marl.envs.parallel import with_agent_ids
 from ssa_marl.experiments import run_episode
 from ssa_marl.policies import make_policy
 from ssa_marl.scenario import load_scenario
 from ssa_marl.training import make_vec_env
+from ssa_marl.training.agents import with_agent_ids
 from ssa_marl.training.config import TrainConfig, TrainingError
 from ssa_marl.training.policy import SB3Policy, masked_choice
 from ssa_marl.training.train import checkpoints, train
