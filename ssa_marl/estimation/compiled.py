@@ -16,6 +16,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ssa_marl.estimation.ukf import eigen_square_root, linear_posterior
+
 
 @njit(cache=True, error_model="numpy")
 def sigma_points(x: np.ndarray, S: np.ndarray, gamma: float, columns: bool) -> np.ndarray:
@@ -229,7 +231,7 @@ def full_state_update(
 
 @njit(cache=True, error_model="numpy")
 def information_gain(prior: np.ndarray, posterior: np.ndarray) -> np.ndarray:
-    """:func:`ssa_marl.sim.world.information_gain_nats` of ``[k, n, n]`` pairs: log
+    """:func:`ssa_marl.estimation.ukf.information_gain_nats` of ``[k, n, n]`` pairs: log
     determinants by LU with partial pivoting (LAPACK's ``getrf``, as ``slogdet``)."""
     count, n, _ = prior.shape
     out = np.empty(count)
@@ -257,3 +259,43 @@ def _log_determinant(A: np.ndarray, no_rhs: np.ndarray) -> tuple[float, float]:
             sign = -sign
         logdet += math.log(abs(d))
     return sign, logdet
+
+
+# -- the numba FilterKernels (ssa_marl.estimation.kernels): the loops above, with the numpy
+# path for what they hand back
+
+
+def sigma_points_rows(x: np.ndarray, S: np.ndarray, gamma: float, columns: bool) -> np.ndarray:
+    return sigma_points(x, np.ascontiguousarray(S), gamma, columns)
+
+
+def unscented_moments_rows(
+    moved: np.ndarray, wm: np.ndarray, wc: np.ndarray, Q: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    return unscented_moments(moved, wm, wc, Q if Q.ndim == 3 else Q[None])
+
+
+def square_roots_rows(
+    P: np.ndarray, positive_definite: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Cholesky row by row; the rows it fails on go to the eigendecomposition fallback."""
+    no = np.zeros(P.shape[0], dtype=bool)
+    S, ok = cholesky_rows(np.ascontiguousarray(P))
+    if ok.all():
+        return S, P, no, no
+    bad = np.flatnonzero(~ok)
+    P_used, fallback, repaired = P.copy(), no.copy(), no.copy()
+    S[bad], P_used[bad], fallback[bad], repaired[bad] = eigen_square_root(P[bad], positive_definite)
+    return S, P_used, fallback, repaired
+
+
+def linear_update_rows(mode, prior_x, prior_P, root, z, R):
+    """The compiled full-state update; the rows of a singular innovation covariance by the numpy
+    path's pseudo-inverse."""
+    x_post, P_post, singular, bad = full_state_update(prior_x, prior_P, root, z, R, mode.joseph,
+                                                      mode.guard_trace)  # fmt: skip
+    if singular.any():
+        s = np.flatnonzero(singular)
+        x_post[s], P_post[s], bad[s] = linear_posterior(mode, prior_x[s], prior_P[s], root[s], z[s],
+                                                        R[s])  # fmt: skip
+    return x_post, P_post, bad

@@ -49,8 +49,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ssa_marl.estimation.kernels import FilterKernels, filter_kernels
 from ssa_marl.physics.kepler import propagate_counted
-from ssa_marl.physics.kernels import compiled
 
 SquareRoot = str  # "cholesky" | "dissertation"
 Dynamics = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
@@ -155,41 +155,52 @@ def symmetrise(P: np.ndarray) -> np.ndarray:
 
 
 def psd_square_root(
-    P: np.ndarray, *, positive_definite: bool = False
+    P: np.ndarray, *, positive_definite: bool = False, kernels: FilterKernels | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Square roots ``S [N, n, n]`` with ``S S^T = P`` for a batch of symmetric matrices.
 
     Lower Cholesky factors where Cholesky succeeds; otherwise a symmetric eigendecomposition with
     negative eigenvalues clipped to zero (to a tiny positive floor, and then Cholesky, when
-    ``positive_definite``). Returns ``(S, P_used, fallback [N], repaired [N])``: ``P_used`` equals
-    ``P`` except where eigenvalues were clipped; ``fallback`` marks the eigendecomposition path,
-    ``repaired`` the matrices whose negative eigenvalues were beyond round-off.
-    """
-    count = P.shape[0]
-    no = np.zeros(count, dtype=bool)
-    if compiled():
-        from ssa_marl.estimation.compiled import cholesky_rows
+    ``positive_definite``).
 
-        S, ok = cholesky_rows(np.ascontiguousarray(P))
-        if ok.all():
-            return S, P, no, no
-        bad = np.flatnonzero(~ok)
-        P_used, fallback, repaired = P.copy(), no.copy(), no.copy()
-        S[bad], P_used[bad], fallback[bad], repaired[bad] = _eigen_square_root(
-            P[bad], positive_definite
-        )
-        return S, P_used, fallback, repaired
+    Args:
+        P: ``[N, n, n]`` symmetric matrices.
+        positive_definite: floor the eigenvalues at a tiny positive value (the dissertation's
+            filter needs a positive definite factor).
+        kernels: the implementation (default: the current choice).
+
+    Returns:
+        ``(S, P_used, fallback [N], repaired [N])``: ``P_used`` equals ``P`` except where
+        eigenvalues were clipped; ``fallback`` marks the eigendecomposition path, ``repaired``
+        the matrices whose negative eigenvalues were beyond round-off.
+
+    Example:
+        >>> import numpy as np
+        >>> S, P_used, fallback, repaired = psd_square_root(np.zeros((1, 6, 6)))
+        >>> fallback.tolist(), repaired.tolist(), float(abs(S).max())
+        ([True], [False], 0.0)
+    """
+    return (kernels or filter_kernels()).square_roots(P, positive_definite)
+
+
+def square_roots_numpy(
+    P: np.ndarray, positive_definite: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The numpy kernel of :func:`psd_square_root`: one batched Cholesky, and when any matrix
+    fails it, the eigendecomposition path for the batch."""
+    no = np.zeros(P.shape[0], dtype=bool)
     try:
         return np.linalg.cholesky(P), P, no, no
     except np.linalg.LinAlgError:
         pass
-    return _eigen_square_root(P, positive_definite)
+    return eigen_square_root(P, positive_definite)
 
 
-def _eigen_square_root(
+def eigen_square_root(
     P: np.ndarray, positive_definite: bool
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`psd_square_root` of matrices some of which Cholesky failed on."""
+    """:func:`psd_square_root` of matrices some of which Cholesky failed on (both kernels'
+    fallback)."""
     w, V = np.linalg.eigh(P)
     scale = np.maximum(np.abs(w).max(axis=-1), np.finfo(float).tiny)
     # Matrices whose smallest eigenvalue is comfortably positive keep their Cholesky factor.
@@ -244,6 +255,7 @@ class UKFBank:
         kappa: float,
         square_root: SquareRoot = "cholesky",
         dynamics: Dynamics = propagate_counted,
+        kernels: FilterKernels | None = None,
     ) -> None:
         x0 = np.array(x0, dtype=float)
         P0 = np.array(P0, dtype=float)
@@ -261,6 +273,7 @@ class UKFBank:
         self.square_root = square_root
         self.mode = SQUARE_ROOT_MODES[square_root]
         self.dynamics = dynamics
+        self.kernels = kernels or filter_kernels()
         self.Q = Q
         self.x = x0
         self.sqrt_fallbacks = np.zeros(count, dtype=np.int64)
@@ -281,9 +294,7 @@ class UKFBank:
 
     def _factor(self, P: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Square roots of ``P`` (targets ``rows``), counting safeguards; returns ``(P, S)``."""
-        S, P_used, fallback, repaired = psd_square_root(
-            P, positive_definite=self.mode.positive_definite
-        )
+        S, P_used, fallback, repaired = self.kernels.square_roots(P, self.mode.positive_definite)
         if fallback.any():
             np.add.at(self.sqrt_fallbacks, rows[fallback], 1)
             np.add.at(self.psd_repairs, rows[repaired], 1)
@@ -291,14 +302,7 @@ class UKFBank:
 
     def _sigma_points(self, x: np.ndarray, S: np.ndarray) -> np.ndarray:
         """Sigma points ``[K, 2n+1, n]`` about ``x [K, n]`` from square roots ``S [K, n, n]``."""
-        gamma, columns = self.weights.gamma, self.mode.columns
-        if compiled():
-            from ssa_marl.estimation.compiled import sigma_points
-
-            return sigma_points(x, np.ascontiguousarray(S), gamma, columns)
-        offsets = gamma * (np.swapaxes(S, -1, -2) if columns else S)  # offset k along axis 1
-        centre = x[:, None, :]
-        return np.concatenate([centre, centre + offsets, centre - offsets], axis=1)
+        return self.kernels.sigma_points(x, S, self.weights.gamma, self.mode.columns)
 
     def sigma_points(self) -> np.ndarray:
         """Current sigma points ``[N, 2n+1, n]`` (central point first, then +offsets, -offsets)."""
@@ -344,17 +348,7 @@ class UKFBank:
         # Unscented transform about the propagated central point (mathematically the usual
         # weighted mean and covariance; far less round-off when W0 ~ -1e6).
         centre = moved[:, 0, :]
-        if compiled():
-            from ssa_marl.estimation.compiled import unscented_moments
-
-            Q = self.Q if self.Q.ndim == 3 else self.Q[None]
-            self.x_mean, P = unscented_moments(moved, w.wm, w.wc, Q)
-        else:
-            dev = moved - centre[:, None, :]
-            shift = np.einsum("s,nsj->nj", w.wm, dev)
-            err = dev - shift[:, None, :]
-            P = symmetrise((np.swapaxes(err, 1, 2) * w.wc) @ err + self.Q)
-            self.x_mean = centre + shift
+        self.x_mean, P = self.kernels.unscented_moments(moved, w.wm, w.wc, self.Q)
         self.x = self.mode.estimate(centre, self.x_mean)
         self.P, self._sqrt = self._factor(P, np.arange(count))
 
@@ -377,42 +371,12 @@ class UKFBank:
         R = np.asarray(R, dtype=float)
         R = np.repeat(R[None], idx.size, axis=0) if R.ndim == 2 else R.reshape(idx.size, n, n)
         prior_x, prior_P, root = self.x_mean[idx], self.P[idx], self._sqrt[idx]
-        if compiled():
-            from ssa_marl.estimation.compiled import full_state_update
-
-            x_post, P_post, singular, bad = full_state_update(
-                prior_x, prior_P, root, z, R, self.mode.joseph, self.mode.guard_trace
-            )
-            if singular.any():
-                s = np.flatnonzero(singular)
-                x_post[s], P_post[s], bad[s] = self._linear_posterior(
-                    prior_x[s], prior_P[s], root[s], z[s], R[s]
-                )
-        else:
-            x_post, P_post, bad = self._linear_posterior(prior_x, prior_P, root, z, R)
+        x_post, P_post, bad = self.kernels.linear_update(self.mode, prior_x, prior_P, root, z, R)
         if bad.any():
             x_post[bad] = z[bad]
             P_post[bad] = R[bad]
             self.reinitialisations[idx[bad]] += 1
         self._store(idx, x_post, P_post)
-
-    def _linear_posterior(
-        self, prior_x: np.ndarray, prior_P: np.ndarray, root: np.ndarray, z: np.ndarray,
-        R: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-        """The full-state update's ``(x+, P+, failed)`` (:meth:`update`), numpy; ``failed``: a
-        non-finite posterior or (``guard_trace``) a trace of ``P+`` above the prior's."""
-        cross = self.mode.cross_covariance(prior_P, root)
-        innov_cov = symmetrise(cross + R)
-        gain_t, resid_t = _solve_symmetric(innov_cov, cross, R)  # S^-1 P~, S^-1 R
-        gain = np.swapaxes(gain_t, -1, -2)  # K = P~ S^-1
-        x_post = prior_x + np.einsum("kij,kj->ki", gain, z - prior_x)
-        P_post = symmetrise(self.mode.posterior(prior_P, gain, innov_cov, resid_t, R))
-        bad = ~(np.isfinite(x_post).all(axis=1) & np.isfinite(P_post).all(axis=(1, 2)))
-        if self.mode.guard_trace:
-            tr_prior = np.trace(prior_P, axis1=1, axis2=2)
-            bad |= np.trace(P_post, axis1=1, axis2=2) > tr_prior * (1 + 1e-9) + 1e-12
-        return x_post, P_post, bad
 
     def _store(self, idx: np.ndarray, x_post: np.ndarray, P_post: np.ndarray) -> None:
         """Posterior estimates of targets ``idx``, factored (counting safeguards)."""
@@ -459,6 +423,30 @@ class UKFBank:
         self._store(idx, x_post, P_post)
 
 
+def linear_posterior(
+    mode: type[CholeskyRoot] | type[DissertationRoot],
+    prior_x: np.ndarray,
+    prior_P: np.ndarray,
+    root: np.ndarray,
+    z: np.ndarray,
+    R: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The numpy kernel of the full-state update (:meth:`UKFBank.update`) in the square-root
+    convention ``mode``: ``(x+, P+, failed)``; ``failed``: a non-finite posterior or
+    (``guard_trace``) a trace of ``P+`` above the prior's."""
+    cross = mode.cross_covariance(prior_P, root)
+    innov_cov = symmetrise(cross + R)
+    gain_t, resid_t = _solve_symmetric(innov_cov, cross, R)  # S^-1 P~, S^-1 R
+    gain = np.swapaxes(gain_t, -1, -2)  # K = P~ S^-1
+    x_post = prior_x + np.einsum("kij,kj->ki", gain, z - prior_x)
+    P_post = symmetrise(mode.posterior(prior_P, gain, innov_cov, resid_t, R))
+    bad = ~(np.isfinite(x_post).all(axis=1) & np.isfinite(P_post).all(axis=(1, 2)))
+    if mode.guard_trace:
+        tr_prior = np.trace(prior_P, axis1=1, axis2=2)
+        bad |= np.trace(P_post, axis1=1, axis2=2) > tr_prior * (1 + 1e-9) + 1e-12
+    return x_post, P_post, bad
+
+
 def _distinct(indices) -> np.ndarray:
     idx = np.asarray(indices, dtype=np.intp).reshape(-1)
     if len(set(idx.tolist())) != idx.size:
@@ -475,3 +463,55 @@ def _solve_symmetric(S: np.ndarray, *rhs: np.ndarray) -> list[np.ndarray]:
         sol = np.linalg.pinv(S, hermitian=True) @ stacked
     widths = np.cumsum([b.shape[-1] for b in rhs])[:-1]
     return np.split(sol, widths, axis=-1)
+
+
+def sigma_points_numpy(x: np.ndarray, S: np.ndarray, gamma: float, columns: bool) -> np.ndarray:
+    """The numpy kernel of the sigma points (:attr:`FilterKernels.sigma_points`)."""
+    offsets = gamma * (np.swapaxes(S, -1, -2) if columns else S)  # offset k along axis 1
+    centre = x[:, None, :]
+    return np.concatenate([centre, centre + offsets, centre - offsets], axis=1)
+
+
+def unscented_moments_numpy(
+    moved: np.ndarray, wm: np.ndarray, wc: np.ndarray, Q: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The numpy kernel of the unscented moments (:attr:`FilterKernels.unscented_moments`):
+    about the propagated central point (mathematically the usual weighted mean and covariance;
+    far less round-off when W0 ~ -1e6)."""
+    centre = moved[:, 0, :]
+    dev = moved - centre[:, None, :]
+    shift = np.einsum("s,nsj->nj", wm, dev)
+    err = dev - shift[:, None, :]
+    return centre + shift, symmetrise((np.swapaxes(err, 1, 2) * wc) @ err + Q)
+
+
+def information_gain_nats(
+    prior: np.ndarray, posterior: np.ndarray, kernels: FilterKernels | None = None
+) -> np.ndarray:
+    """Eq. 5.23 per matrix: ``0.5 ln(|P-| / |P+|)`` (nats), the information a measurement
+    added.
+
+    Args:
+        prior: ``[K, n, n]`` covariances before the update.
+        posterior: ``[K, n, n]`` after it.
+        kernels: the implementation (default: the current choice).
+
+    Returns:
+        ``[K]`` gains; ``inf`` for a singular posterior (a perfect measurement).
+
+    Example:
+        >>> import numpy as np
+        >>> prior = np.eye(6)[None] * 4.0
+        >>> round(float(information_gain_nats(prior, prior / 4.0)[0]), 6)  # 0.5 ln 4^6
+        4.158883
+    """
+    return (kernels or filter_kernels()).information_gain(prior, posterior)
+
+
+def information_gain_numpy(prior: np.ndarray, posterior: np.ndarray) -> np.ndarray:
+    """The numpy kernel of :func:`information_gain_nats` (``slogdet``)."""
+    _, logdet_a = np.linalg.slogdet(prior)
+    sign_b, logdet_b = np.linalg.slogdet(posterior)
+    with np.errstate(invalid="ignore"):  # -inf - -inf when both are singular: inf below
+        gain = 0.5 * (logdet_a - logdet_b)
+    return np.where(sign_b > 0, gain, np.inf)

@@ -17,13 +17,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from functools import cached_property
+from typing import ClassVar
 
 import numpy as np
 
 from ssa_marl.physics.constants import EARTH_ROTATION_RATE_RAD_S
-from ssa_marl.physics.frames import geodetic_to_ecef
-from ssa_marl.physics.kernels import compiled
-from ssa_marl.physics.visibility import visibility_map
+from ssa_marl.physics.frames import geodetic_to_ecef, rotate_z
+from ssa_marl.physics.kernels import PhysicsKernels, physics_kernels
 
 WGS84_A_KM = 6378.137
 WGS84_F = 1.0 / 298.257223563
@@ -70,41 +70,50 @@ def geodetic_up(lat_rad: np.ndarray, lon_rad: np.ndarray) -> np.ndarray:
     return np.stack([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)], axis=-1)
 
 
-def rotate_z(vectors: np.ndarray, angle: float) -> np.ndarray:
-    """ECEF -> ECI for an Earth turned by ``angle`` about z (``[..., 3]``)."""
-    c, s = np.cos(angle), np.sin(angle)
-    x, y, z = vectors[..., 0], vectors[..., 1], vectors[..., 2]
-    return np.stack([c * x - s * y, s * x + c * y, z], axis=-1)
-
-
 @dataclass(frozen=True)
 class EarthModel:
-    """Sites, rotation and visibility of one Earth model (see the module docstring)."""
+    """Sites, rotation and visibility of an Earth model (module docstring); one subclass per
+    ``earth.model``, built by :meth:`build`."""
 
-    name: str
     site_ecef_km: np.ndarray  # [M, 3]
     site_up_ecef: np.ndarray  # [M, 3] unit local verticals
     angle_at_zero_rad: float
     rotation_rate_rad_s: float
     min_elevation_rad: float
+    kernels: PhysicsKernels
 
-    @classmethod
-    def build(cls, name: str, lat_deg, lon_deg, alt_km, *, greenwich_angle_deg: float,
-              epoch: datetime | None, min_elevation_deg: float) -> EarthModel:  # fmt: skip
+    name: ClassVar[str]
+
+    @staticmethod
+    def build(name: str, lat_deg, lon_deg, alt_km, *, greenwich_angle_deg: float,
+              epoch: datetime | None, min_elevation_deg: float,
+              kernels: PhysicsKernels | None = None) -> EarthModel:  # fmt: skip
+        """The Earth model ``name`` (:data:`EARTH_MODELS`) with sites at geodetic ``lat_deg``,
+        ``lon_deg`` (deg) and ``alt_km``.
+
+        Args:
+            name: ``"dissertation"`` or ``"wgs84"``.
+            lat_deg, lon_deg, alt_km: ``[M]`` site coordinates.
+            greenwich_angle_deg: the Earth's angle at t = 0 (the dissertation's model).
+            epoch: the UTC time of t = 0 (``wgs84``: its sidereal angle).
+            min_elevation_deg: the sensors' elevation mask.
+            kernels: the implementation of the hot loops (default: the current choice).
+
+        Raises:
+            ValueError: an unknown model, or ``wgs84`` without an epoch.
+        """
+        if name not in EARTH_MODELS:
+            raise ValueError(f"unknown Earth model {name!r}; allowed: {', '.join(EARTH_MODELS)}")
         lat, lon = np.radians(lat_deg), np.radians(lon_deg)
         alt = np.asarray(alt_km, dtype=float)
-        if name == "dissertation":
-            ecef = geodetic_to_ecef(lat, lon, alt)
-            up = ecef / np.linalg.norm(ecef, axis=-1, keepdims=True)
-            angle, rate = float(np.radians(greenwich_angle_deg)), EARTH_ROTATION_RATE_RAD_S
-        elif name == "wgs84":
-            if epoch is None:
-                raise ValueError("earth.model wgs84 needs the scenario's epoch")
-            ecef, up = wgs84_to_ecef(lat, lon, alt), geodetic_up(lat, lon)
-            angle, rate = gmst_rad(julian_date(epoch)), IERS_ROTATION_RATE_RAD_S
-        else:
-            raise ValueError(f"unknown Earth model {name!r}")
-        return cls(name, ecef, up, angle, rate, float(np.radians(min_elevation_deg)))
+        return EARTH_MODELS[name].from_sites(lat, lon, alt, greenwich_angle_deg, epoch,
+                                             float(np.radians(min_elevation_deg)),
+                                             kernels or physics_kernels())  # fmt: skip
+
+    @classmethod
+    def from_sites(cls, lat_rad, lon_rad, alt_km, greenwich_angle_deg, epoch,
+                   min_elevation_rad, kernels) -> EarthModel:  # fmt: skip
+        raise NotImplementedError
 
     def rotation_angle_rad(self, time_s: float) -> float:
         return self.angle_at_zero_rad + self.rotation_rate_rad_s * time_s
@@ -122,17 +131,54 @@ class EarthModel:
 
     def visibility(self, pos_km: np.ndarray, time_s: float) -> np.ndarray:
         """Visibility values ``[N, M]`` (> 0 visible) of ECI positions ``[N, 3]``."""
-        if self.name == "dissertation":
-            if compiled():  # the Earth's rotation and Eq. 5.3 in one compiled loop
-                from ssa_marl.physics.compiled import visibility_rows
+        raise NotImplementedError
 
-                angle = self.rotation_angle_rad(time_s)
-                return visibility_rows(
-                    np.ascontiguousarray(pos_km), self.site_ecef_km, angle, self.min_elevation_rad
-                )
-            return visibility_map(pos_km, self.sites_eci(time_s)[0], self.min_elevation_rad)
+
+@dataclass(frozen=True)
+class SphericalEarth(EarthModel):
+    """The dissertation's Earth: a sphere of radius 6378.1363 km turning at 7.27e-5 rad/s from
+    ``greenwich_angle_deg``; visibility is Eq. 5.3 (the line of sight clears the sphere)."""
+
+    name: ClassVar[str] = "dissertation"
+
+    @classmethod
+    def from_sites(cls, lat_rad, lon_rad, alt_km, greenwich_angle_deg, epoch,
+                   min_elevation_rad, kernels) -> SphericalEarth:  # fmt: skip
+        ecef = geodetic_to_ecef(lat_rad, lon_rad, alt_km)
+        up = ecef / np.linalg.norm(ecef, axis=-1, keepdims=True)
+        return cls(ecef, up, float(np.radians(greenwich_angle_deg)), EARTH_ROTATION_RATE_RAD_S,
+                   min_elevation_rad, kernels)  # fmt: skip
+
+    def visibility(self, pos_km: np.ndarray, time_s: float) -> np.ndarray:
+        return self.kernels.sphere_visibility(np.ascontiguousarray(pos_km), self.site_ecef_km,
+                                              self.rotation_angle_rad(time_s),
+                                              self.min_elevation_rad)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class WGS84Earth(EarthModel):
+    """WGS84 geodetic sites, the IERS rotation rate and the Greenwich mean sidereal angle of the
+    scenario's ``epoch``; visible above ``min_elevation_deg`` of the geodetic horizon."""
+
+    name: ClassVar[str] = "wgs84"
+
+    @classmethod
+    def from_sites(cls, lat_rad, lon_rad, alt_km, greenwich_angle_deg, epoch,
+                   min_elevation_rad, kernels) -> WGS84Earth:  # fmt: skip
+        if epoch is None:
+            raise ValueError("earth.model wgs84 needs the scenario's epoch")
+        return cls(wgs84_to_ecef(lat_rad, lon_rad, alt_km), geodetic_up(lat_rad, lon_rad),
+                   gmst_rad(julian_date(epoch)), IERS_ROTATION_RATE_RAD_S, min_elevation_rad,
+                   kernels)  # fmt: skip
+
+    def visibility(self, pos_km: np.ndarray, time_s: float) -> np.ndarray:
         sites, up = self.sites_eci(time_s)
         los = pos_km[:, None, :] - sites[None, :, :]
         dist = np.maximum(np.linalg.norm(los, axis=-1), 1e-12)
         sin_el = np.einsum("nmi,mi->nm", los, up) / dist
         return np.arcsin(np.clip(sin_el, -1.0, 1.0)) - self.min_elevation_rad
+
+
+EARTH_MODELS: dict[str, type[EarthModel]] = {m.name: m for m in (SphericalEarth, WGS84Earth)}
+"""The ``earth.model`` names and their classes: a new model is one subclass and its name in
+the scenario schema."""

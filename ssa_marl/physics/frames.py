@@ -90,9 +90,20 @@ def ecef_to_eci(
     pos_ecef_km: np.ndarray, t_s: float, greenwich_angle_rad: float = 0.0
 ) -> np.ndarray:
     """Rotate Earth-fixed positions ``[..., 3]`` to ECI at time ``t_s`` (rotation about z)."""
-    theta = earth_rotation_angle_rad(t_s, greenwich_angle_rad)
-    c, s = np.cos(theta), np.sin(theta)
-    x, y, z = pos_ecef_km[..., 0], pos_ecef_km[..., 1], pos_ecef_km[..., 2]
+    return rotate_z(pos_ecef_km, earth_rotation_angle_rad(t_s, greenwich_angle_rad))
+
+
+def rotate_z(vectors: np.ndarray, angle: float) -> np.ndarray:
+    """``[..., 3]`` vectors turned by ``angle`` (rad) about z: ECEF -> ECI for an Earth turned
+    by ``angle``.
+
+    Example:
+        >>> import numpy as np
+        >>> rotate_z(np.array([1.0, 0.0, 0.5]), np.pi / 2).round(12).tolist()
+        [0.0, 1.0, 0.5]
+    """
+    c, s = np.cos(angle), np.sin(angle)
+    x, y, z = vectors[..., 0], vectors[..., 1], vectors[..., 2]
     return np.stack([c * x - s * y, s * x + c * y, z], axis=-1)
 
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ssa_marl.physics.constants import EARTH_MU_KM3_S2
-from ssa_marl.physics.kernels import KERNELS, compiled, set_kernel
+from ssa_marl.physics.kernels import KERNELS, PhysicsKernels, physics_kernels, set_kernel
 
 _MAX_ITERATIONS = 40
 _TOLERANCE = 1e-14  # relative, on chi
@@ -68,12 +68,31 @@ def stumpff(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def propagate_counted(
-    states_km_kms: np.ndarray, dt_s: float, mu_km3_s2: float = EARTH_MU_KM3_S2
+    states_km_kms: np.ndarray,
+    dt_s: float,
+    mu_km3_s2: float = EARTH_MU_KM3_S2,
+    kernels: PhysicsKernels | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Propagate ``[..., 6]`` ECI states by ``dt_s`` seconds of two-body motion.
 
-    Returns the new states (same shape) and a boolean ``[...]`` mask of degenerate states, which
-    were advanced on a straight line instead (see the module docstring).
+    Args:
+        states_km_kms: ``[..., 6]`` positions (km) and velocities (km/s), finite.
+        dt_s: the time step (s); negative steps propagate backwards.
+        mu_km3_s2: the gravitational parameter (the dissertation's Earth by default).
+        kernels: the implementation (default: the current choice, :func:`set_kernel`).
+
+    Returns:
+        The new states (same shape) and a boolean ``[...]`` mask of degenerate states, which
+        were advanced on a straight line instead (see the module docstring).
+
+    Raises:
+        ValueError: a last axis other than 6, or a non-finite state.
+
+    Example:
+        >>> import numpy as np
+        >>> states, degenerate = propagate_counted(np.array([[7000.0, 0, 0, 0, 7.5, 0]]), 60.0)
+        >>> states.shape, degenerate.tolist()
+        ((1, 6), [False])
     """
     states = np.asarray(states_km_kms, dtype=float)
     if states.shape[-1:] != (6,):
@@ -82,16 +101,16 @@ def propagate_counted(
         raise ValueError("states must be finite")
     batch_shape = states.shape[:-1]
     flat = states.reshape(-1, 6)
-    r0v, v0v = flat[:, :3], flat[:, 3:]
     dt = float(dt_s)
     if dt == 0.0 or flat.shape[0] == 0:
         return states.copy(), np.zeros(batch_shape, dtype=bool)
+    out, degenerate = (kernels or physics_kernels()).kepler(flat, dt, float(mu_km3_s2))
+    return out.reshape(states.shape), degenerate.reshape(batch_shape)
 
-    if compiled():
-        from ssa_marl.physics.compiled import propagate_compiled
 
-        out, degenerate = propagate_compiled(flat, dt, float(mu_km3_s2))
-        return out.reshape(states.shape), degenerate.reshape(batch_shape)
+def kepler_numpy(flat: np.ndarray, dt: float, mu_km3_s2: float) -> tuple[np.ndarray, np.ndarray]:
+    """The numpy kernel of :func:`propagate_counted`: ``[K, 6]`` finite states, ``dt != 0``."""
+    r0v, v0v = flat[:, :3], flat[:, 3:]
     sqrt_mu = np.sqrt(mu_km3_s2)
     r0 = np.sqrt(np.einsum("ij,ij->i", r0v, r0v))
     v0sq = np.einsum("ij,ij->i", v0v, v0v)
@@ -145,7 +164,7 @@ def propagate_counted(
     if degenerate.any():
         out[degenerate, :3] = r0v[degenerate] + dt * v0v[degenerate]
         out[degenerate, 3:] = v0v[degenerate]
-    return out.reshape(states.shape), degenerate.reshape(batch_shape)
+    return out, degenerate
 
 
 def propagate(

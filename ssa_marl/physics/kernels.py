@@ -1,17 +1,25 @@
 """Which implementation runs the hot loops of a step: ``"numpy"`` (the default; vectorised, the
 reference results) or ``"numba"`` (compiled loops, the ``fast`` extra).
 
+A kernel is a strategy object chosen once: a world takes the current choice when it is built
+(every reset), and the objects it is made of (the Earth model, the propagators, the UKF bank)
+keep the implementations of that choice; no function asks which kernel is in use. This layer's
+object is :class:`PhysicsKernels` (the Kepler solve and the spherical Earth's visibility);
+the estimation layer has its own (:class:`ssa_marl.estimation.kernels.FilterKernels`).
+
 The compiled kernels (:mod:`ssa_marl.physics.compiled`, :mod:`ssa_marl.estimation.compiled`)
-are the Kepler solve, the line-of-sight visibility, and the unscented filter's sigma points,
-moments, Cholesky factors and full-state update. They follow the numpy path's algorithms and
-safeguards and agree with it to 1e-12 relative (tested), not bit for bit (summation order,
-libm and SIMD differ), so they are chosen explicitly and the dissertation scenarios' stored
-reference episodes stay numpy's.
+follow the numpy path's algorithms and safeguards and agree with it to 1e-12 relative
+(tested), not bit for bit (summation order, libm and SIMD differ), so they are chosen
+explicitly and the dissertation scenarios' stored reference episodes stay numpy's.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
 
 KERNELS = ("numpy", "numba")
 _CURRENT = [os.environ.get("SSA_MARL_KERNEL", "numpy")]
@@ -20,10 +28,29 @@ if _CURRENT[0] not in KERNELS:
 
 
 def set_kernel(name: str) -> str:
-    """Choose the kernels: ``"numpy"`` or ``"numba"`` (needs numba: ``pip install -e
-    '.[fast]'``; the first use after an install compiles them, about 15 s, then numba's cache
-    next to the sources serves them). Also the environment variable ``SSA_MARL_KERNEL``, read at
-    import (so worker processes inherit it). Returns the previous choice."""
+    """Choose the kernels of the worlds built from now on (and of the physics and filter
+    functions called without an explicit kernel).
+
+    Args:
+        name: ``"numpy"`` or ``"numba"`` (needs numba: ``pip install -e '.[fast]'``; the first
+            use after an install compiles the kernels, about 15 s, then numba's cache next to
+            the sources serves them). Also the environment variable ``SSA_MARL_KERNEL``, read
+            at import (so worker processes inherit it).
+
+    Returns:
+        The previous choice.
+
+    Raises:
+        ValueError: an unknown name.
+        ImportError: ``"numba"`` without numba installed.
+
+    Example:
+        >>> from ssa_marl.physics.kernels import kernel, set_kernel
+        >>> previous = set_kernel("numpy")
+        >>> kernel()
+        'numpy'
+        >>> _ = set_kernel(previous)
+    """
     if name not in KERNELS:
         raise ValueError(f"kernel must be one of {', '.join(KERNELS)}, got {name!r}")
     if name == "numba":
@@ -37,10 +64,58 @@ def set_kernel(name: str) -> str:
 
 
 def kernel() -> str:
-    """The kernels in use: ``"numpy"`` or ``"numba"``."""
+    """The kernels chosen now: ``"numpy"`` or ``"numba"``."""
     return _CURRENT[0]
 
 
 def compiled() -> bool:
-    """Whether the compiled (numba) kernels are in use."""
+    """Whether the compiled (numba) kernels are chosen now."""
     return _CURRENT[0] == "numba"
+
+
+KeplerSolve = Callable[[np.ndarray, float, float], tuple[np.ndarray, np.ndarray]]
+"""``(states [K, 6], dt_s, mu) -> (states [K, 6], degenerate [K])``, finite input."""
+SphereVisibility = Callable[[np.ndarray, np.ndarray, float, float], np.ndarray]
+"""``(ECI positions [N, 3], ECEF sites [M, 3], Earth angle rad, min elevation rad) -> [N, M]``
+(Eq. 5.3)."""
+
+
+@dataclass(frozen=True)
+class PhysicsKernels:
+    """The physics layer's hot loops, one implementation each."""
+
+    name: str
+    kepler: KeplerSolve
+    sphere_visibility: SphereVisibility
+
+
+def _numpy() -> PhysicsKernels:
+    from ssa_marl.physics.kepler import kepler_numpy
+    from ssa_marl.physics.visibility import sphere_visibility
+
+    return PhysicsKernels("numpy", kepler_numpy, sphere_visibility)
+
+
+def _numba() -> PhysicsKernels:
+    from ssa_marl.physics import compiled
+
+    return PhysicsKernels("numba", compiled.propagate_compiled, compiled.visibility_rows)
+
+
+_BUILDERS = {"numpy": _numpy, "numba": _numba}
+_BUILT: dict[str, PhysicsKernels] = {}
+
+
+def physics_kernels(name: str | None = None) -> PhysicsKernels:
+    """The :class:`PhysicsKernels` of ``name`` (default: the current choice, :func:`kernel`).
+
+    Example:
+        >>> physics_kernels("numpy").name
+        'numpy'
+    """
+    name = name or kernel()
+    if name not in _BUILT:
+        if name not in _BUILDERS:
+            raise ValueError(f"kernel must be one of {', '.join(KERNELS)}, got {name!r}")
+        _BUILT[name] = _BUILDERS[name]()
+    return _BUILT[name]

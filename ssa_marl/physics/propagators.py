@@ -1,5 +1,7 @@
-"""Orbit propagators behind one seam: ``propagator(states [..., 6], dt_s) -> (states,
-degenerate [...])``, vectorised over every leading axis (targets, sigma points).
+"""Orbit propagators behind one seam: objects called as ``propagator(states [..., 6], dt_s) ->
+(states, degenerate [...])``, vectorised over every leading axis (targets, sigma points), built
+once from the scenario (``truth.propagator``, ``filter.dynamics``) with the kernels of the
+world (:mod:`ssa_marl.physics.kernels`).
 
 * ``two_body``: the universal-variable Kepler solution (:func:`~ssa_marl.physics.kepler.
   propagate_counted`), exact for a point-mass Earth; the dissertation's model.
@@ -7,7 +9,8 @@ degenerate [...])``, vectorised over every leading axis (targets, sigma points).
   spin axis), integrated with fixed-step classical Runge-Kutta (RK4) in substeps of at most
   :data:`J2_MAX_SUBSTEP_S`; metres over a 100 s step against a tight-tolerance DOP853 (tested).
 
-:data:`PROPAGATORS` maps the scenario names (``truth.propagator``, ``filter.dynamics``) to them.
+:data:`PROPAGATORS` maps the scenario names to their classes; :func:`propagator` builds one.
+A new propagator is one class here and its name in the scenario schema.
 Non-finite states are refused; a state that cannot be propagated (at the Earth's centre) moves
 on a straight line and is flagged ``degenerate``, as Kepler's does.
 """
@@ -21,17 +24,13 @@ import numpy as np
 
 from ssa_marl.physics.constants import EARTH_MU_KM3_S2, EARTH_RADIUS_KM
 from ssa_marl.physics.kepler import propagate_counted
+from ssa_marl.physics.kernels import PhysicsKernels, physics_kernels
 
 Propagator = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
 
 EARTH_J2 = 1.08262668e-3  # EGM96 / WGS84 zonal coefficient (unnormalised)
 J2_MAX_SUBSTEP_S = 10.0
 _MIN_RADIUS_KM = 1.0  # below this the accelerations are meaningless: degenerate
-
-
-def two_body(states: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Point-mass Earth, the Kepler solution (``propagate_counted``)."""
-    return propagate_counted(states, dt_s)
 
 
 def j2_acceleration(pos_km: np.ndarray) -> np.ndarray:
@@ -76,4 +75,53 @@ def j2(states: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
     return y, degenerate
 
 
-PROPAGATORS: dict[str, Propagator] = {"two_body": two_body, "j2": j2}
+class TwoBody:
+    """Point-mass Earth, the Kepler solution (:func:`~ssa_marl.physics.kepler.
+    propagate_counted`) in the given kernels."""
+
+    name = "two_body"
+
+    def __init__(self, kernels: PhysicsKernels | None = None) -> None:
+        self.kernels = kernels or physics_kernels()
+
+    def __call__(self, states: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+        return propagate_counted(states, dt_s, kernels=self.kernels)
+
+    def __repr__(self) -> str:
+        return f"TwoBody(kernels={self.kernels.name!r})"
+
+
+class J2:
+    """Point mass plus J2 (:func:`j2`; numpy in every kernel)."""
+
+    name = "j2"
+
+    def __init__(self, kernels: PhysicsKernels | None = None) -> None:
+        self.kernels = kernels or physics_kernels()
+
+    def __call__(self, states: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+        return j2(states, dt_s)
+
+    def __repr__(self) -> str:
+        return "J2()"
+
+
+PROPAGATORS: dict[str, type[TwoBody] | type[J2]] = {p.name: p for p in (TwoBody, J2)}
+"""The scenario's propagator names and their classes."""
+
+
+def propagator(name: str, kernels: PhysicsKernels | None = None) -> Propagator:
+    """The propagator ``name`` of :data:`PROPAGATORS`, running on ``kernels``.
+
+    Example:
+        >>> propagator("two_body")
+        TwoBody(kernels='numpy')
+    """
+    if name not in PROPAGATORS:
+        raise ValueError(f"unknown propagator {name!r}; allowed: {', '.join(PROPAGATORS)}")
+    return PROPAGATORS[name](kernels)
+
+
+def two_body(states: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Point-mass Earth, the Kepler solution in the current kernels (``TwoBody()``)."""
+    return propagate_counted(states, dt_s)

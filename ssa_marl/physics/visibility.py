@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ssa_marl.physics.constants import EARTH_RADIUS_KM
+from ssa_marl.physics.frames import rotate_z
 
 
 def visibility_map(
@@ -33,3 +34,11 @@ def visibility_map(
     # A position inside the Earth sees nothing: v <= 0 whatever the geometry.
     v = np.where((nt < EARTH_RADIUS_KM)[:, None], -separation - min_elevation_rad, v)
     return v
+
+
+def sphere_visibility(
+    target_pos_km: np.ndarray, site_ecef_km: np.ndarray, angle_rad: float, min_elevation_rad: float
+) -> np.ndarray:
+    """The numpy kernel of the spherical Earth's visibility: :func:`visibility_map` of ECI
+    targets ``[N, 3]`` from ECEF sites ``[M, 3]`` of an Earth turned by ``angle_rad``."""
+    return visibility_map(target_pos_km, rotate_z(site_ecef_km, angle_rad), min_elevation_rad)

@@ -11,9 +11,11 @@ from functools import cached_property
 
 import numpy as np
 
+from ssa_marl.estimation.kernels import FilterKernels, filter_kernels
 from ssa_marl.estimation.measurement import MeasurementModel, SiteFrame, full_state, site_frames
 from ssa_marl.physics.earth import EarthModel
-from ssa_marl.physics.propagators import PROPAGATORS, Propagator
+from ssa_marl.physics.kernels import physics_kernels
+from ssa_marl.physics.propagators import Propagator, propagator
 from ssa_marl.scenario import Scenario
 from ssa_marl.scenario.schema import parse_epoch
 from ssa_marl.sim.forecast import forecast_visibility, time_to_next_window_s, windows_remaining
@@ -41,10 +43,14 @@ class WorldConfig:
     filter_dynamics: Propagator
     truth_noise_std: np.ndarray | None  # [6] sqrt(diag Q) when the truth is perturbed
     measurement_models: tuple[MeasurementModel, ...]  # one per site
+    filter_kernels: FilterKernels  # the UKF bank's hot loops (the kernels chosen at build time)
     truth_ephemeris: np.ndarray | None = None  # [N, T+1, 6] SGP4 truth of the episode's targets
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario) -> WorldConfig:
+    def from_scenario(cls, scenario: Scenario, kernel: str | None = None) -> WorldConfig:
+        """The configuration of ``scenario``'s worlds, its models built on the kernels
+        ``kernel`` (default: the current choice, :func:`~ssa_marl.physics.kernels.set_kernel`)."""
+        physics = physics_kernels(kernel)
         sites = scenario.sensors.sites
         epoch = scenario.epoch
         earth = EarthModel.build(
@@ -55,6 +61,7 @@ class WorldConfig:
             greenwich_angle_deg=scenario.greenwich_angle_deg,
             epoch=None if epoch is None else parse_epoch(epoch),
             min_elevation_deg=scenario.sensors.min_elevation_deg,
+            kernels=physics,
         )
         f = scenario.filter
         return cls(
@@ -72,9 +79,14 @@ class WorldConfig:
             custody_threshold_km2=scenario.custody_threshold_km2,
             custody_sticky=sticky_custody(scenario),
             closed_loop_forecast=scenario.forecast == "closed_loop",
-            truth_propagator=PROPAGATORS.get(scenario.truth.propagator),
-            filter_dynamics=PROPAGATORS[f.dynamics],
+            truth_propagator=(
+                None
+                if scenario.truth.propagator == "sgp4"
+                else propagator(scenario.truth.propagator, physics)
+            ),
+            filter_dynamics=propagator(f.dynamics, physics),
             measurement_models=tuple(_measurement_model(s, f) for s in sites),
+            filter_kernels=filter_kernels(physics.name),
             truth_noise_std=(
                 np.sqrt(np.asarray(f.process_noise_diag, dtype=float))
                 if scenario.truth.process_noise

@@ -38,8 +38,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ssa_marl.errors import ActionError
-from ssa_marl.estimation.ukf import UKFBank
-from ssa_marl.physics.kernels import compiled
+from ssa_marl.estimation.ukf import UKFBank, information_gain_nats
 from ssa_marl.physics.tle import ephemeris
 from ssa_marl.scenario import Scenario, sample_initial_conditions
 from ssa_marl.scenario.sampling import check_propagated, epoch_julian_date
@@ -135,19 +134,6 @@ def median(values: np.ndarray) -> np.ndarray:
     return (ordered[..., half - 1] + ordered[..., half]) / 2.0
 
 
-def information_gain_nats(prior: np.ndarray, posterior: np.ndarray) -> np.ndarray:
-    """Eq. 5.23 per matrix: ``0.5 ln(|P-| / |P+|)`` (nats); ``inf`` for a singular posterior."""
-    if compiled():
-        from ssa_marl.estimation.compiled import information_gain
-
-        return information_gain(prior, posterior)
-    _, logdet_a = np.linalg.slogdet(prior)
-    sign_b, logdet_b = np.linalg.slogdet(posterior)
-    with np.errstate(invalid="ignore"):  # -inf - -inf when both are singular: inf below
-        gain = 0.5 * (logdet_a - logdet_b)
-    return np.where(sign_b > 0, gain, np.inf)
-
-
 def initial_world(scenario: Scenario, rng: np.random.Generator) -> WorldState:
     """Sample initial conditions from ``scenario`` with ``rng`` and build the step-0 state."""
     return dataclasses.replace(
@@ -180,6 +166,7 @@ def initial_worlds(scenario: Scenario, rngs: Sequence[np.random.Generator]) -> W
         kappa=config.kappa,
         square_root=config.square_root,
         dynamics=config.filter_dynamics,
+        kernels=config.filter_kernels,
     )
     count = truth.shape[0]
     est_vis, true_vis = _visibilities(config, bank.x, truth, 0.0)
@@ -483,7 +470,7 @@ def step_world(
     idx = tasking.measured_index
     gain = np.zeros(state.num_targets)
     if idx.size:
-        gain[idx] = information_gain_nats(prior[idx], posterior[idx])
+        gain[idx] = information_gain_nats(prior[idx], posterior[idx], bank.kernels)
     truth, truth_degenerate = _propagate_truth(state, rngs)
     degenerate_before = bank.degenerate_propagations.copy()
     bank.predict(cfg.dt_s)

@@ -13,12 +13,12 @@ pytest.importorskip("numba")
 
 from ssa_marl.estimation import UKFBank, psd_square_root
 from ssa_marl.estimation import compiled as ukf_kernels
+from ssa_marl.estimation.ukf import information_gain_nats
 from ssa_marl.experiments import run_episode
 from ssa_marl.physics import kernels, propagate
 from ssa_marl.physics.constants import EARTH_RADIUS_KM
 from ssa_marl.physics.earth import EarthModel
 from ssa_marl.scenario import load_scenario
-from ssa_marl.sim.world import information_gain_nats
 from tests.estimation.test_estimation import P0_CH3, Q_CH3, leo_catalogue
 
 
@@ -65,9 +65,14 @@ def test_set_kernel_checks_its_argument_and_reports_the_previous_choice():
 def test_sigma_points_are_the_numpy_ones(columns):
     rng = np.random.default_rng(0)
     x, P = rng.normal(size=(7, 6)), random_covariances(rng, 7)
-    bank = UKFBank(x, P, Q_CH3, alpha=1e-3, beta=2.0, kappa=-3.0,
-                   square_root="cholesky" if columns else "dissertation")  # fmt: skip
-    a, b = on_both(bank.sigma_points)
+
+    def points():
+        bank = UKFBank(x, P, Q_CH3, alpha=1e-3, beta=2.0, kappa=-3.0,
+                       square_root="cholesky" if columns else "dissertation")  # fmt: skip
+        return bank.kernels.name, bank.sigma_points()
+
+    (name_a, a), (name_b, b) = on_both(points)
+    assert (name_a, name_b) == ("numpy", "numba")  # a bank keeps the kernels it was built with
     assert_close(a, b, 1e-15)
 
 
@@ -166,12 +171,15 @@ def test_visibility_inside_the_earth_with_and_without_an_elevation_mask():
     direction /= np.linalg.norm(direction, axis=1, keepdims=True)
     radius = rng.uniform(0.5 * EARTH_RADIUS_KM, 6 * EARTH_RADIUS_KM, 500)[:, None]
     targets = direction * radius
+
+    def earth(elevation):
+        return EarthModel.build("dissertation", [0.0, 45.0, -80.0], [0.0, 120.0, -30.0],
+                                [0.0, 2.0, 0.5], greenwich_angle_deg=37.0, epoch=None,
+                                min_elevation_deg=elevation)  # fmt: skip
+
     for elevation in (0.0, 10.0):
-        earth = EarthModel.build("dissertation", [0.0, 45.0, -80.0], [0.0, 120.0, -30.0],
-                                 [0.0, 2.0, 0.5], greenwich_angle_deg=37.0, epoch=None,
-                                 min_elevation_deg=elevation)  # fmt: skip
         for time_s in (0.0, 5000.0):
-            a, b = on_both(lambda earth=earth, t=time_s: earth.visibility(targets, t))
+            a, b = on_both(lambda e=elevation, t=time_s: earth(e).visibility(targets, t))
             assert_close(a, b)
             np.testing.assert_array_equal(a > 0, b > 0)
             assert (b[radius[:, 0] < EARTH_RADIUS_KM] <= 0).all()
@@ -237,3 +245,25 @@ def test_whole_episodes_make_the_same_decisions_as_numpy(scenario, policy, schem
         assert_close(value, metrics_b[key], 1e-6)
     for key, value in series_a.items():
         assert_close(value, series_b[key], 1e-6)
+
+
+def test_a_world_keeps_the_kernels_it_was_built_with():
+    """Kernels are chosen once: ``set_kernel`` changes the worlds built afterwards (the next
+    reset), never the objects of a world already built."""
+    from ssa_marl.envs import SSAParallelEnv
+
+    previous = kernels.set_kernel("numpy")
+    try:
+        env = SSAParallelEnv("action_masking_study_corrected", overrides={"targets.count": 5})
+        env.reset(seed=0)
+        kernels.set_kernel("numba")
+        env.step(dict.fromkeys(env.agents, 0))
+        cfg = env.world.config
+        parts = (cfg.earth.kernels, cfg.filter_dynamics.kernels, env.world.bank.kernels)
+        assert [k.name for k in parts] == ["numpy"] * 3
+        env.reset(seed=0)
+        cfg = env.world.config
+        parts = (cfg.earth.kernels, cfg.filter_dynamics.kernels, env.world.bank.kernels)
+        assert [k.name for k in parts] == ["numba"] * 3
+    finally:
+        kernels.set_kernel(previous)

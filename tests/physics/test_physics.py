@@ -26,7 +26,7 @@ from ssa_marl.physics import (
     stumpff,
     visibility_map,
 )
-from ssa_marl.physics.propagators import EARTH_J2, PROPAGATORS, j2, j2_acceleration
+from ssa_marl.physics.propagators import EARTH_J2, PROPAGATORS, j2, j2_acceleration, propagator
 
 
 def two_body_rhs(_t: float, y: np.ndarray) -> np.ndarray:
@@ -321,7 +321,7 @@ def test_j2_regresses_the_node_as_published():
 
 def test_propagators_flag_degenerate_states_and_keep_batch_shape():
     states = np.array([[7000.0, 0, 0, 0, 7.5, 0], [0, 0, 0, 1, 0, 0]])
-    for propagate_fn in PROPAGATORS.values():
+    for propagate_fn in (propagator(name) for name in PROPAGATORS):
         moved, degenerate = propagate_fn(states, 100.0)
         assert moved.shape == states.shape and degenerate.tolist() == [False, True]
         np.testing.assert_allclose(moved[1], [100, 0, 0, 1, 0, 0])

@@ -268,16 +268,23 @@ def test_truth_and_filter_propagators_are_chosen_apart():
         )
         truth_fn, dyn_fn = (j2 if n == "j2" else two_body for n in (truth_name, dynamics_name))
         state = initial_world(scenario, np.random.default_rng(0))
-        assert state.bank.dynamics is dyn_fn and state.config.filter_dynamics is dyn_fn
+        assert state.bank.dynamics is state.config.filter_dynamics
+        np.testing.assert_array_equal(state.bank.dynamics(state.truth, 100.0)[0],
+                                      dyn_fn(state.truth, 100.0)[0])  # fmt: skip
+        assert (state.config.truth_propagator.name, state.bank.dynamics.name) == (
+            truth_name,
+            dynamics_name,
+        )
         new, _ = transition(state, np.zeros(3, dtype=int), np.random.default_rng(1))
         np.testing.assert_array_equal(new.truth, truth_fn(state.truth, 100.0)[0])
         expected = state.bank.copy()
         expected.predict(100.0)
         np.testing.assert_array_equal(new.bank.x, expected.x)
         c = state.config
-        visible = forecast_visibility(state.bank.x, 0, 5, 100.0, c.earth.visibility, dyn_fn)
+        visible = forecast_visibility(state.bank.x, 0, 5, 100.0, c.earth.visibility,
+                                      c.filter_dynamics)  # fmt: skip
         np.testing.assert_array_equal(state.windows_remaining, windows_remaining(visible))
     default = load_scenario("action_masking_study")
     config = initial_world(default, np.random.default_rng(0)).config
-    assert config.truth_propagator is two_body and config.filter_dynamics is two_body
+    assert config.truth_propagator.name == config.filter_dynamics.name == "two_body"
     assert config.truth_noise_std is None

@@ -1,0 +1,84 @@
+"""The UKF bank's hot loops as a strategy object (:class:`FilterKernels`), one per kernel
+choice (:func:`ssa_marl.physics.kernels.set_kernel`); a bank keeps the one it was built with.
+
+``numpy`` is the reference (:mod:`ssa_marl.estimation.ukf`'s vectorised expressions);
+``numba`` runs :mod:`ssa_marl.estimation.compiled`'s loops and hands what they cannot do (a
+failed Cholesky factorisation, a singular innovation covariance) to the numpy path, row by row.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ssa_marl.physics.kernels import KERNELS, kernel
+
+
+@dataclass(frozen=True)
+class FilterKernels:
+    """The filter's hot loops, one implementation each (shapes: ``K`` targets, state size
+    ``n``)."""
+
+    name: str
+    sigma_points: Callable[[np.ndarray, np.ndarray, float, bool], np.ndarray]
+    """``(x [K, n], S [K, n, n], gamma, columns) -> [K, 2n + 1, n]``: ``x``, ``x + gamma s_k``,
+    ``x - gamma s_k`` with ``s_k`` column (``columns``) or row ``k`` of ``S``."""
+    unscented_moments: Callable[..., tuple[np.ndarray, np.ndarray]]
+    """``(moved [K, 2n + 1, n], wm, wc, Q [n, n] | [K, n, n]) -> (mean [K, n], P [K, n, n])``,
+    about the propagated central point, ``P`` symmetrised."""
+    square_roots: Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
+    """``(P [K, n, n], positive_definite) -> (S, P_used, fallback [K], repaired [K])``
+    (:func:`~ssa_marl.estimation.ukf.psd_square_root`)."""
+    linear_update: Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]
+    """``(mode, x [K, n], P, root, z [K, n], R [K, n, n]) -> (x+, P+, failed [K])`` of the
+    full-state update (:meth:`~ssa_marl.estimation.ukf.UKFBank.update`)."""
+    information_gain: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    """``(prior [K, n, n], posterior [K, n, n]) -> [K]`` ``0.5 ln(|P-| / |P+|)`` (nats; inf for
+    a singular posterior)."""
+
+
+def _numpy() -> FilterKernels:
+    from ssa_marl.estimation import ukf
+
+    return FilterKernels(
+        "numpy",
+        ukf.sigma_points_numpy,
+        ukf.unscented_moments_numpy,
+        ukf.square_roots_numpy,
+        ukf.linear_posterior,
+        ukf.information_gain_numpy,
+    )
+
+
+def _numba() -> FilterKernels:
+    from ssa_marl.estimation import compiled
+
+    return FilterKernels(
+        "numba",
+        compiled.sigma_points_rows,
+        compiled.unscented_moments_rows,
+        compiled.square_roots_rows,
+        compiled.linear_update_rows,
+        compiled.information_gain,
+    )
+
+
+_BUILDERS = {"numpy": _numpy, "numba": _numba}
+_BUILT: dict[str, FilterKernels] = {}
+
+
+def filter_kernels(name: str | None = None) -> FilterKernels:
+    """The :class:`FilterKernels` of ``name`` (default: the current choice).
+
+    Example:
+        >>> filter_kernels("numpy").name
+        'numpy'
+    """
+    name = name or kernel()
+    if name not in _BUILT:
+        if name not in _BUILDERS:
+            raise ValueError(f"kernel must be one of {', '.join(KERNELS)}, got {name!r}")
+        _BUILT[name] = _BUILDERS[name]()
+    return _BUILT[name]
