@@ -228,19 +228,15 @@ def cmd_calibrate_reward(args: argparse.Namespace) -> int:
 
 
 def _key_values(items: list[str] | None, flag: str) -> dict:
-    import yaml
-
-    from ssa_marl.scenario import read_value
+    from ssa_marl.scenario.loader import read_key_value
 
     out = {}
     for text in items or []:
-        key, sep, raw = text.partition("=")
-        if not sep or not key.strip():
-            raise UsageError(f"{flag} {text!r}: expected key=value, e.g. learning_rate=3e-4")
         try:
-            out[key.strip()] = read_value(raw)
-        except yaml.YAMLError as exc:
-            raise UsageError(f"{flag} {text!r}: value is not YAML: {exc}") from None
+            key, value = read_key_value(text)
+        except ValueError as exc:
+            raise UsageError(f"{flag} {text!r}: {exc} (e.g. learning_rate=3e-4)") from None
+        out[key] = value
     return out
 
 

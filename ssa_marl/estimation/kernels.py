@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ssa_marl.physics.kernels import KERNELS, kernel
+from ssa_marl.physics.kernels import KernelChoice
 
 
 @dataclass(frozen=True)
@@ -65,20 +65,6 @@ def _numba() -> FilterKernels:
     )
 
 
-_BUILDERS = {"numpy": _numpy, "numba": _numba}
-_BUILT: dict[str, FilterKernels] = {}
-
-
-def filter_kernels(name: str | None = None) -> FilterKernels:
-    """The :class:`FilterKernels` of ``name`` (default: the current choice).
-
-    Example:
-        >>> filter_kernels("numpy").name
-        'numpy'
-    """
-    name = name or kernel()
-    if name not in _BUILT:
-        if name not in _BUILDERS:
-            raise ValueError(f"kernel must be one of {', '.join(KERNELS)}, got {name!r}")
-        _BUILT[name] = _BUILDERS[name]()
-    return _BUILT[name]
+filter_kernels = KernelChoice({"numpy": _numpy, "numba": _numba})
+"""The :class:`FilterKernels` of a kernel name (default: the current choice):
+``filter_kernels("numpy").name == "numpy"``."""

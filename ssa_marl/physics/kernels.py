@@ -18,6 +18,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Generic, TypeVar
 
 import numpy as np
 
@@ -73,6 +74,8 @@ def compiled() -> bool:
     return _CURRENT[0] == "numba"
 
 
+T = TypeVar("T")
+
 KeplerSolve = Callable[[np.ndarray, float, float], tuple[np.ndarray, np.ndarray]]
 """``(states [K, 6], dt_s, mu) -> (states [K, 6], degenerate [K])``, finite input."""
 SphereVisibility = Callable[[np.ndarray, np.ndarray, float, float], np.ndarray]
@@ -102,20 +105,24 @@ def _numba() -> PhysicsKernels:
     return PhysicsKernels("numba", compiled.propagate_compiled, compiled.visibility_rows)
 
 
-_BUILDERS = {"numpy": _numpy, "numba": _numba}
-_BUILT: dict[str, PhysicsKernels] = {}
+class KernelChoice(Generic[T]):
+    """A layer's strategy objects by kernel name, each built on first use (the numba ones
+    import numba then) and kept: ``choice(name)``, or ``choice()`` for the current choice."""
+
+    def __init__(self, builders: dict[str, Callable[[], T]]) -> None:
+        assert tuple(builders) == KERNELS
+        self._builders = builders
+        self._built: dict[str, T] = {}
+
+    def __call__(self, name: str | None = None) -> T:
+        name = name or kernel()
+        if name not in self._built:
+            if name not in self._builders:
+                raise ValueError(f"kernel must be one of {', '.join(KERNELS)}, got {name!r}")
+            self._built[name] = self._builders[name]()
+        return self._built[name]
 
 
-def physics_kernels(name: str | None = None) -> PhysicsKernels:
-    """The :class:`PhysicsKernels` of ``name`` (default: the current choice, :func:`kernel`).
-
-    Example:
-        >>> physics_kernels("numpy").name
-        'numpy'
-    """
-    name = name or kernel()
-    if name not in _BUILT:
-        if name not in _BUILDERS:
-            raise ValueError(f"kernel must be one of {', '.join(KERNELS)}, got {name!r}")
-        _BUILT[name] = _BUILDERS[name]()
-    return _BUILT[name]
+physics_kernels = KernelChoice({"numpy": _numpy, "numba": _numba})
+"""The :class:`PhysicsKernels` of a kernel name (default: the current choice, :func:`kernel`):
+``physics_kernels("numpy").name == "numpy"``."""

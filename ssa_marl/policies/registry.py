@@ -8,8 +8,6 @@ import importlib
 import inspect
 from typing import Any
 
-import yaml
-
 from ssa_marl.policies.base import Policy, PolicyError
 from ssa_marl.policies.heuristics import (
     CoordinatedGreedyPolicy,
@@ -18,7 +16,7 @@ from ssa_marl.policies.heuristics import (
     NullPolicy,
     RandomPolicy,
 )
-from ssa_marl.scenario import read_value
+from ssa_marl.scenario.loader import read_key_value
 
 POLICIES: dict[str, type[Policy]] = {
     p.name: p
@@ -41,13 +39,11 @@ def parse_spec(spec: str) -> tuple[str, dict[str, Any]]:
     base, _, query = spec.strip().partition("?")
     kwargs: dict[str, Any] = {}
     for item in filter(None, query.split("&")):
-        key, sep, raw = item.partition("=")
-        if not sep or not key.strip():
-            raise PolicyError(f"policy {spec!r}: argument {item!r} is not key=value")
         try:
-            kwargs[key.strip()] = read_value(raw)
-        except yaml.YAMLError as exc:
+            key, value = read_key_value(item)
+        except ValueError as exc:
             raise PolicyError(f"policy {spec!r}: argument {item!r}: {exc}") from None
+        kwargs[key] = value
     return base, kwargs
 
 

@@ -430,32 +430,44 @@ def read_value(text: str) -> Any:
     return yaml.load(text, Loader=_Loader)
 
 
-def parse_override(text: str) -> tuple[str, Any]:
-    """``"targets.count=40"`` -> ``("targets.count", 40)``; the value is read as YAML."""
-    if not isinstance(text, str) or "=" not in text:
-        raise ScenarioError(
-            [
-                Problem(
-                    OVERRIDES,
-                    "",
-                    f"--set {text!r}: expected key=value, e.g. targets.count=40 or "
-                    "filter.square_root=cholesky",
-                )
-            ]
-        )
-    key, _, raw = text.partition("=")
-    key = key.strip()
-    if not key:
-        raise ScenarioError(
-            [Problem(OVERRIDES, "", f"--set {text!r}: empty key; expected key=value")]
-        )
-    split_override_path(key)
+def read_key_value(text: str) -> tuple[str, Any]:
+    """The one reading of ``key=value`` (``--set``, ``--hyper``, a policy spec's arguments).
+
+    Args:
+        text: ``"key=value"``.
+
+    Returns:
+        ``(key, value)``: the key stripped, the value read by :func:`read_value`.
+
+    Raises:
+        ValueError: no ``=`` or an empty key (``"expected key=value"``), or a value that is
+            not YAML (``"value is ..."``).
+
+    Example:
+        >>> read_key_value("learning_rate=1e-4")
+        ('learning_rate', 0.0001)
+    """
+    key, sep, raw = text.partition("=") if isinstance(text, str) else ("", "", "")
+    if not sep or not key.strip():
+        raise ValueError("expected key=value")
     try:
-        value = read_value(raw)
+        return key.strip(), read_value(raw)
     except yaml.YAMLError as exc:
-        raise ScenarioError(
-            [Problem(OVERRIDES, key, f"--set {text!r}: value is {_yaml_problem(exc)}")]
-        ) from None
+        raise ValueError(f"value is {_yaml_problem(exc)}") from None
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """``"targets.count=40"`` -> ``("targets.count", 40)``; the value is read as YAML.
+
+    Raises:
+        ScenarioError: not ``key=value``, or a value that is not YAML.
+    """
+    try:
+        key, value = read_key_value(text)
+    except ValueError as exc:
+        example = " (e.g. targets.count=40 or filter.square_root=cholesky)"
+        raise ScenarioError([Problem(OVERRIDES, "", f"--set {text!r}: {exc}{example}")]) from None
+    split_override_path(key)
     return key, value
 
 

@@ -233,7 +233,7 @@ def test_policy_specs_take_arguments(user_module):
     assert (policy.power, policy.fail_at) == (2, 7)
     with pytest.raises(PolicyError, match=r"unknown argument 'colour'; allowed: power, fail_at"):
         make_policy(f"{user_module}?colour=red")
-    with pytest.raises(PolicyError, match="not key=value"):
+    with pytest.raises(PolicyError, match="argument 'power': expected key=value"):
         make_policy(f"{user_module}?power")
     with pytest.raises(PolicyError, match="unknown argument 'x'; allowed: none"):
         make_policy("greedy?x=1")
