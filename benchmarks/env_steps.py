@@ -43,7 +43,7 @@ CONFIGS = [
 def steps_per_second(
     name: str, overrides: dict, steps: int, repeats: int
 ) -> tuple[float, int, int]:
-    env = ssa_marl.parallel_env(name, **{**overrides, "horizon_steps": steps + 1})
+    env = ssa_marl.parallel_env(name, overrides={**overrides, "horizon_steps": steps + 1})
     rng = np.random.default_rng(0)
     best = 0.0
     for r in range(repeats):

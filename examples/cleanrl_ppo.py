@@ -78,7 +78,7 @@ def main(args: Args) -> dict[str, float]:
     torch.set_num_threads(1)
     torch.manual_seed(args.seed)
     env = ssa_marl.parallel_env(
-        args.scenario, **{"targets.count": args.targets, "horizon_steps": args.horizon}
+        args.scenario, overrides={"targets.count": args.targets, "horizon_steps": args.horizon}
     )
     agents = env.possible_agents
     m = len(agents)

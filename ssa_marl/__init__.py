@@ -12,7 +12,7 @@ The front door: everything the README teaches is here.
 * The errors: :class:`SSAMarlError` and one subclass per kind (:mod:`ssa_marl.errors`).
 
 >>> import ssa_marl
->>> env = ssa_marl.parallel_env("action_masking_study", **{"targets.count": 20})
+>>> env = ssa_marl.parallel_env("action_masking_study", overrides={"targets.count": 20})
 >>> observations, infos = env.reset(seed=0)
 >>> env.agents
 ['sensor_0', 'sensor_1', 'sensor_2']

@@ -90,7 +90,7 @@ def _backend_arguments(parser: argparse.ArgumentParser) -> None:
         "--backend",
         default="local",
         choices=["local", "ray"],
-        help="local: this machine's processes (default); ray: Ray tasks (the ray extra)",
+        help="local: this machine's processes; ray: Ray tasks (the ray extra)",
     )
     parser.add_argument(
         "--address",
@@ -345,9 +345,25 @@ def _positive_int(text: str) -> int:
     return value
 
 
+class _Help(argparse.HelpFormatter):
+    """``--help`` states every default (where the help text does not already)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if (
+            any(action.default is nothing for nothing in (None, False, argparse.SUPPRESS))
+            or action.required
+            or "default" in text
+        ):
+            return text
+        return f"{text} (default: %(default)s)" if text else "default: %(default)s"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="ssa-marl", description="Multi-agent RL environments for SSA sensor tasking."
+        prog="ssa-marl",
+        description="Multi-agent RL environments for SSA sensor tasking.",
+        formatter_class=_Help,
     )
     parser.add_argument(
         "--kernel",
@@ -360,6 +376,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sim = sub.add_parser(
         "simulate",
+        formatter_class=_Help,
         help="run one seeded episode with the built-in max-trace rule",
         description="Run one seeded episode of SCENARIO: every sensor tasks its estimated-"
         "visible target with the largest trace of positional covariance.",
@@ -370,12 +387,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=_non_negative_int,
         default=1,
         metavar="K",
-        help="print a progress line every K steps (0: summary only; default 1)",
+        help="print a progress line every K steps (0: summary only)",
     )
     sim.set_defaults(func=cmd_simulate)
 
     cmp_ = sub.add_parser(
         "compare",
+        formatter_class=_Help,
         help="Monte Carlo comparison of policies and schemes, with report",
         description="Run every policy in the chosen schemes for --episodes episodes (episode k "
         "of every policy uses seed + k: a paired comparison), in --workers processes or as Ray "
@@ -387,12 +405,14 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument(
         "--policies",
         default="random,greedy,coordinated_greedy,forecast_greedy",
-        help="comma-separated policy names or module:Class (default: the four benchmarks)",
+        help="comma-separated policy specs: names, sb3:DIR, rllib:DIR or module:Class",
     )
     cmp_.add_argument("--scheme", default="both", help="decentralised | centralised | both")
-    cmp_.add_argument("--episodes", type=_positive_int, default=100)
     cmp_.add_argument(
-        "--workers", type=_positive_int, default=2, help="processes (local) or Ray CPUs (2)"
+        "--episodes", type=_positive_int, default=100, help="episodes per policy and scheme"
+    )
+    cmp_.add_argument(
+        "--workers", type=_positive_int, default=2, help="processes (local) or Ray CPUs"
     )
     _backend_arguments(cmp_)
     cmp_.add_argument(
@@ -408,12 +428,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser(
         "run",
+        formatter_class=_Help,
         help="one episode of one policy with a per-step trace",
         description="Run one episode of --policy and print a per-step trace and its metrics.",
     )
     _common(run)
     run.add_argument("--policy", default="greedy", help="policy name or module:Class")
-    run.add_argument("--scheme", default="decentralised", choices=["decentralised", "centralised"])
+    run.add_argument("--scheme", default="decentralised", choices=list(SCHEMES),
+                     help="decentralised | centralised")  # fmt: skip
     run.add_argument(
         "--every",
         type=_non_negative_int,
@@ -428,12 +450,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     cal = sub.add_parser(
         "calibrate-reward",
+        formatter_class=_Help,
         help="z-score coefficients of the reward components (Sec. 5.5.5)",
         description="Run greedy and random episodes and print the mean and std of each reward "
         "component of the scenario; --write saves a copy of the scenario using them.",
     )
     _common(cal)
-    cal.add_argument("--policies", default="greedy,random")
+    cal.add_argument("--policies", default="greedy,random", help="comma-separated policies")
     cal.add_argument("--episodes", type=_positive_int, default=1, help="episodes per policy")
     cal.add_argument("--write", metavar="PATH", help="write the calibrated scenario YAML here")
     cal.add_argument("--force", action="store_true", help="overwrite --write PATH")
@@ -441,6 +464,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     tr = sub.add_parser(
         "train",
+        formatter_class=_Help,
         help="train a policy with Stable-Baselines3 (the train extra)",
         description="Train PPO or MaskablePPO on SCENARIO in the centralised scheme (one joint "
         "action) or the decentralised one (a policy shared by every sensor agent), writing "
@@ -448,11 +472,11 @@ def build_parser() -> argparse.ArgumentParser:
         "checkpoints/. Budgets count environment steps. See docs/training.md.",
     )
     _common(tr)
-    tr.add_argument("--scheme", required=True, help="centralised | decentralised")
+    tr.add_argument("--scheme", required=True, help="decentralised | centralised")
     tr.add_argument(
         "--algo",
         default="maskable_ppo",
-        help="ppo | maskable_ppo (default) | maskable_recurrent_ppo",
+        help="ppo | maskable_ppo | maskable_recurrent_ppo",
     )
     tr.add_argument(
         "--timesteps",
@@ -464,15 +488,16 @@ def build_parser() -> argparse.ArgumentParser:
         "--num-envs",
         "--n-envs",
         dest="num_envs",
+        metavar="N",
         type=_positive_int,
         default=1,
         help="copies of the world",
     )
-    tr.add_argument("--net", default="mlp", help="policy network: mlp (default) | target_scoring")
+    tr.add_argument("--net", default="mlp", help="policy network: mlp | target_scoring")
     tr.add_argument(
         "--critic",
         default="local",
-        help="what the value function sees: local (default) | state (decentralised: env.state())",
+        help="what the value function sees: local | state (decentralised: env.state())",
     )
     tr.add_argument("--out", required=True, metavar="DIR", help="output directory")
     tr.add_argument(
@@ -491,20 +516,27 @@ def build_parser() -> argparse.ArgumentParser:
         help="clone a teacher policy (e.g. forecast_greedy) before PPO (behaviour cloning)",
     )
     tr.add_argument("--pretrain-steps", type=_positive_int, default=20_000, metavar="N",
-                    help="environment steps of the teacher's demonstrations (20000)")  # fmt: skip
-    tr.add_argument("--pretrain-epochs", type=_positive_int, default=10, metavar="E")
+                    help="environment steps of the teacher's demonstrations")  # fmt: skip
+    tr.add_argument("--pretrain-epochs", type=_positive_int, default=10, metavar="E",
+                    help="passes of behaviour cloning over the demonstrations")  # fmt: skip
     tr.add_argument("--subprocess", action="store_true", help="copies in worker processes")
     tr.add_argument(
         "--batched", action="store_true", help="copies in one batched world (same results)"
     )
-    tr.add_argument("--checkpoint-every", type=_positive_int, metavar="K", help="environment steps")
-    tr.add_argument("--threads", type=_positive_int, default=1, help="torch threads (1)")
+    tr.add_argument(
+        "--checkpoint-every",
+        type=_positive_int,
+        metavar="K",
+        help="environment steps between checkpoints (default: a tenth of the budget)",
+    )
+    tr.add_argument("--threads", type=_positive_int, default=1, help="torch threads")
     tr.add_argument("--resume", action="store_true", help="continue DIR's last checkpoint")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.set_defaults(func=cmd_train)
 
     sw = sub.add_parser(
         "sweep",
+        formatter_class=_Help,
         help="grid / random search of training runs, the best per group validated",
         description="Train every trial of SWEEP (a YAML file or a bundled sweep: "
         "dissertation_ch6, tiny) into DIR/trials/<id>/, then run the best trial of each group "
@@ -525,7 +557,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="bundled scenario name or path to a YAML file")
-    p.add_argument("--seed", type=int, default=0, help="base random seed (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="base random seed")
     p.add_argument(
         "--set",
         action="append",

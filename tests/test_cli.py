@@ -112,3 +112,30 @@ def test_an_unknown_kernel_in_the_environment_is_refused():
     )  # fmt: skip
     assert result.returncode != 0
     assert "SSA_MARL_KERNEL must be one of numpy, numba, got 'fortran'" in result.stderr
+
+
+def _options(parser):
+    """Every (subcommand, option) of the parser."""
+    import argparse
+
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    for name, command in [("", parser), *sub.choices.items()]:
+        for action in command._actions:
+            if action.option_strings and action.dest != "help":
+                yield name, command, action
+
+
+def test_help_states_every_default():
+    """An option with a default shows it in --help (flags that are off say nothing)."""
+    from ssa_marl.cli import build_parser
+
+    missing = []
+    for name, command, action in _options(build_parser()):
+        flag_off = action.default is False or action.default is None
+        lines = command.format_help().splitlines()
+        flag = action.option_strings[0]
+        first = next(i for i, t in enumerate(lines) if t.lstrip().startswith(flag))
+        block = " ".join(lines[first : first + 4])
+        if not flag_off and not action.required and "default" not in block:
+            missing.append(f"{name} {action.option_strings[0]}")
+    assert not missing, missing

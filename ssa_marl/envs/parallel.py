@@ -1,75 +1,91 @@
 """SSA sensor tasking as a PettingZoo parallel environment: one agent per sensor.
 
-All sensors share one simulated world: one catalogue of N targets whose estimates live in one
-UKF bank. A step of the environment is one :func:`ssa_marl.sim.world.transition` of that world with
-the joint assignment of every sensor.
+=================== ==========================================================================
+Import              ``ssa_marl.parallel_env(scenario, overrides={...})``; AEC: ``ssa_marl.env``
+Actions             Discrete
+Parallel API        Yes
+Manual control      No
+Agents              ``sensor_0 ... sensor_{M-1}`` (one per site of the scenario)
+Action shape        ``Discrete(N + 1)`` per agent
+Action values       0 the null action, ``n + 1`` tasks target ``n``
+Observation shape   ``Dict(observation: Box(float32, (D,)), action_mask: Box(0, 1, (N + 1,)))``
+Observation values  ``[-clip, clip]`` (the scenario's ``observation.clip``); the mask 0 or 1
+State shape         ``Box(float32, (S,))``: every catalogue feature and every sensor's column
+Default             the corrected action masking study: M = 3 sensors, N = 100 targets, 288 steps
+=================== ==========================================================================
 
-Creating
-    ``ssa_marl.parallel_env(scenario="action_masking_study_corrected", render_mode=None,
-    overrides=None, catalogue_view=True, **overrides)`` returns the parallel env;
-    ``ssa_marl.env(...)`` the AEC version (``parallel_to_aec``). ``scenario`` is a bundled
-    name, a YAML path or a :class:`~ssa_marl.scenario.Scenario` (the default is the corrected
-    action masking study, whose filter stays consistent and whose observations stay of order
-    one); overrides use the scenario's dotted keys, as keywords (``**{"targets.count": 40}``)
-    or as a dict (``overrides={...}``). ``catalogue_view=False`` leaves ``"view"`` out of the
-    infos (the training vector envs do, to keep infos small across processes).
+Every sensor of a ground network is an agent; all of them share one simulated world: one
+catalogue of N resident space objects whose estimates live in one bank of unscented Kalman
+filters. A step of the environment is one :func:`ssa_marl.sim.world.transition` of that world
+with the joint assignment of every sensor: each sensor measures the target it was tasked with
+(if it truly sees it), the filters fuse the measurements, and everything moves on by one time
+step. The team's aim is a small uncertainty (the trace of the positional covariance) over the
+whole catalogue.
 
-Agents
-    ``sensor_0 ... sensor_{M-1}`` in the scenario's site order (the site name is in every info
-    as ``"site"``, the index as ``"sensor"``). No agent leaves before the episode ends; at the
-    end all leave together.
+Arguments
+    ``scenario``: a bundled name (:func:`ssa_marl.scenario.bundled_scenarios`), a YAML path, a
+    mapping or a :class:`~ssa_marl.scenario.Scenario`; the default
+    (:data:`DEFAULT_SCENARIO`) is the corrected action masking study, whose filter stays
+    consistent and whose observations stay of order one. ``overrides``: the scenario's
+    dotted keys and their values (``{"targets.count": 40}``). ``render_mode``: ``"human"``
+    or ``"rgb_array"``. ``catalogue_view=False`` leaves ``"view"`` out of the infos.
 
-Action space
-    ``Discrete(N + 1)`` per agent: 0 is the null action, ``n + 1`` tasks target ``n``.
-    Out-of-range, non-integer, missing or unknown-agent actions raise ``ValueError``.
-
-Observation space
-    ``Dict({"observation": Box(float32, (D,)), "action_mask": Box(0, 1, (N + 1,), int8)})``,
-    the same for every agent, ``D`` set by the scenario's ``observation`` section (features,
-    scale, transform, ``share_other_sensors``; see ``docs/environment.md``). ``state()`` /
-    ``state_space`` give the global observation (every catalogue feature and every sensor's
-    column) for centralised training; ``agent_observations()`` the ``[M, D]`` stack of the
-    agents' vectors; ``observation_layout()`` / ``state_layout()`` say which positions belong to
-    which target (for networks that score targets with shared weights).
-    ``infos[agent]["action_mask"]`` repeats the mask.
+Observations
+    The same space for every agent; ``D`` is set by the scenario's ``observation`` section
+    (features, scale, transform, ``share_other_sensors``: ``docs/environment.md``). ``state()``
+    gives the global observation for centralised training; ``agent_observations()`` the
+    ``[M, D]`` stack of the agents' vectors; ``observation_layout()`` and ``state_layout()`` say
+    which positions belong to which target.
 
 Action masks
-    The ``masks`` section selects the layers ``visibility`` (Eq. 3.8 / 5.16), ``wasted_action``
-    (Eq. 5.17) and ``custody`` (Eq. 5.18); the null action is allowed when nothing else is.
-    ``enforce: true`` refuses a masked action: with ``on_invalid_action: null`` (the default)
-    it is not executed (that sensor does nothing this step) and is counted
-    (``infos[agent]["invalid_action"]``), so clients that sample unmasked actions work
-    unmodified; with ``raise`` it raises ``ValueError`` naming agent, action and reason.
-    ``enforce: false`` is the penalty scheme: any in-range action is executed. Either way the
-    reward section decides whether a masked request is penalised (``invalid_action_penalty``).
+    The ``masks`` section selects the layers ``visibility`` (only targets estimated visible),
+    ``wasted_action`` (no null action while a target is visible) and ``custody`` (only targets
+    in custody); the null action is allowed when nothing else is. ``enforce: true`` refuses a
+    masked action: with ``on_invalid_action: null`` (the default) it is not executed and is
+    counted (``infos[agent]["invalid_action"]``), so clients that sample unmasked actions work
+    unmodified; with ``raise`` it raises :class:`~ssa_marl.errors.ActionError` naming the
+    agent, the action and why. ``enforce: false`` is the penalty scheme: any action in range
+    is executed. A bad action (not an integer in ``0..N``, a missing or unknown agent) raises
+    :class:`~ssa_marl.errors.ActionError`.
 
 Rewards
-    The ``reward`` section: components ``mean_trace_sigmoid`` (Eq. 3.4-3.6),
-    ``median_trace_sigmoid`` (5.21), ``active_action_subsidy`` (3.7), ``invalid_action_penalty``
-    (3.9), ``custody_fraction`` (5.22), ``information_gain`` (5.23); ``combine: sum | zscore``
-    (5.24); ``credit: team`` (every agent gets the network reward) or ``local`` (own subsidy,
-    penalty and information gain plus an equal share of the rest). ``infos[agent]
-    ["reward_components"]`` has the raw network value of each component.
+    The ``reward`` section's components (``mean_trace_sigmoid``, ``median_trace_sigmoid``,
+    ``active_action_subsidy``, ``invalid_action_penalty``, ``custody_fraction``,
+    ``information_gain``), combined as a sum or as z-scores and credited to the whole team or
+    per sensor (``docs/environment.md``).
 
 Infos
-    Every step: ``action_mask``, ``site``, ``sensor``, ``step``, ``time_s``, the catalogue's
-    ``mean_trace_pos_km2``, ``median_trace_pos_km2`` and ``custody_fraction`` (1 when custody
-    is not tracked) and ``view``, a :class:`~ssa_marl.envs.view.CatalogueView` of the estimated
-    catalogue (what the heuristics read). After a step also ``action`` (executed),
+    After a reset and after every step: ``action_mask``, ``site``, ``sensor``, ``step``,
+    ``time_s``, ``mean_trace_pos_km2``, ``median_trace_pos_km2``, ``custody_fraction`` and
+    ``view`` (:mod:`ssa_marl.envs.infos`); after a step also ``action`` (executed),
     ``invalid_action``, ``failed_observation``, ``duplicate_tasking``, ``reward_components``,
     ``team_reward`` and ``TimeLimit.truncated``.
 
 Episode end
-    Truncation at ``horizon_steps``; with ``terminate_when_all_lost: true`` termination once
-    every target is out of custody (Sec. 6.2.1).
+    Truncation at ``horizon_steps``; with ``terminate_when_all_lost: true``, termination once
+    every target is out of custody. All agents leave together.
 
 Version history
-    ``ssa_marl_v0``: first release. Before 0.2: ``on_invalid_action`` defaulted to ``raise``
-    and the default scenario was the (diverging) dissertation action masking study.
+    * ``ssa_marl_v0`` (0.1): first release. 0.2: ``on_invalid_action`` defaults to ``null``
+      (was ``raise``) and the default scenario is the corrected masking study (was the
+      dissertation's, whose filter diverges). 0.5: overrides are passed as ``overrides=``
+      (keywords are deprecated); a bad action raises ``ActionError`` (a ``ValueError``).
+
+Example:
+    >>> import ssa_marl
+    >>> env = ssa_marl.parallel_env(overrides={"targets.count": 10})
+    >>> observations, infos = env.reset(seed=0)
+    >>> env.agents, env.action_space("sensor_0")
+    (['sensor_0', 'sensor_1', 'sensor_2'], Discrete(11))
+    >>> actions = {agent: 0 for agent in env.agents}
+    >>> observations, rewards, terminations, truncations, infos = env.step(actions)
+    >>> infos["sensor_0"]["step"]
+    1
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -97,11 +113,54 @@ from ssa_marl.sim.world import (
 from ssa_marl.types import agent_names
 
 DEFAULT_SCENARIO = "action_masking_study_corrected"
-"""The scenario of ``parallel_env()`` with no arguments: fit for learning (module docstring)."""
+"""The scenario of ``parallel_env()`` with no arguments: fit for learning."""
+
+
+def merged_overrides(
+    overrides: Mapping[str, Any] | None, keywords: Mapping[str, Any], where: str
+) -> dict[str, Any] | None:
+    """``overrides`` and, deprecated since 0.5, overrides given as keywords (``**{"targets.count":
+    40}``; warned about once per call). ``None`` when there are none."""
+    if keywords:
+        warnings.warn(
+            f"{where}(**overrides) is deprecated since ssa_marl 0.5: pass "
+            f"overrides={dict(keywords)!r}",
+            DeprecationWarning,
+            stacklevel=3,
+        )
+    merged = {**(overrides or {}), **keywords}
+    return merged or None
 
 
 class SSAParallelEnv(ParallelEnv):
-    """PettingZoo parallel env over one shared SSA world (module docstring)."""
+    """The PettingZoo parallel env over one shared SSA world (its card: the module docstring of
+    :mod:`ssa_marl.envs.parallel`).
+
+    Args:
+        scenario: a bundled name, a YAML path, a mapping or a
+            :class:`~ssa_marl.scenario.Scenario`.
+        render_mode: ``None``, ``"human"`` or ``"rgb_array"``.
+        overrides: dotted scenario keys and values, e.g. ``{"targets.count": 40}``.
+        catalogue_view: put the :class:`~ssa_marl.envs.view.CatalogueView` in the infos
+            (``"view"``).
+
+    Raises:
+        ScenarioError: the scenario or an override is invalid (one line per problem).
+        ValueError: an unknown ``render_mode``.
+
+    Attributes:
+        scenario: the validated :class:`~ssa_marl.scenario.Scenario`.
+        world: the :class:`~ssa_marl.sim.world.WorldState` now (``None`` before ``reset``).
+        mask: ``[N + 1, M]`` the allowed actions now (row 0 the null action).
+        last_events: the :class:`~ssa_marl.sim.world.StepEvents` of the last step.
+        last_invalid: ``[M]`` the masked requests of the last step.
+        invalid_actions: masked requests since the last reset.
+
+    Example:
+        >>> env = SSAParallelEnv("environment_encoding_study", overrides={"targets.count": 5})
+        >>> env.num_sensors, env.num_targets, env.state_space.shape
+        (1, 5, (51,))
+    """
 
     metadata: ClassVar[dict[str, Any]] = {
         "name": "ssa_marl_v0",
@@ -124,8 +183,8 @@ class SSAParallelEnv(ParallelEnv):
                 f"render_mode must be one of {self.metadata['render_modes']} or None, "
                 f"got {render_mode!r}"
             )
-        merged = {**(overrides or {}), **more_overrides}
-        self.scenario: Scenario = load_scenario(scenario, merged or None)
+        merged = merged_overrides(overrides, more_overrides, type(self).__name__)
+        self.scenario: Scenario = load_scenario(scenario, merged)
         self.render_mode = render_mode
         self.catalogue_view = catalogue_view
         sc = self.scenario
@@ -169,6 +228,7 @@ class SSAParallelEnv(ParallelEnv):
         return self._observation_spaces[agent]
 
     def action_space(self, agent: str) -> gymnasium.spaces.Discrete:
+        """``Discrete(N + 1)`` (cached); 0 is the null action, ``n + 1`` target ``n``."""
         return self._action_spaces[agent]
 
     # -- episode -----------------------------------------------------------------------------
@@ -323,10 +383,31 @@ def parallel_env(
     catalogue_view: bool = True,
     **more_overrides: Any,
 ) -> SSAParallelEnv:
-    """The parallel environment (see the module docstring)."""
-    return SSAParallelEnv(
-        scenario, render_mode, overrides, catalogue_view=catalogue_view, **more_overrides
-    )
+    """The PettingZoo parallel env of ``scenario``: one agent per sensor over one shared world
+    (its card: the module docstring of :mod:`ssa_marl.envs.parallel`).
+
+    Args:
+        scenario: a bundled name, a YAML path, a mapping or a
+            :class:`~ssa_marl.scenario.Scenario` (default: the corrected action masking study).
+        render_mode: ``None``, ``"human"`` or ``"rgb_array"``.
+        overrides: dotted scenario keys and values, e.g. ``{"targets.count": 40}``.
+        catalogue_view: put the :class:`~ssa_marl.envs.view.CatalogueView` in the infos.
+
+    Returns:
+        An :class:`SSAParallelEnv`.
+
+    Raises:
+        ScenarioError: the scenario or an override is invalid.
+
+    Example:
+        >>> env = parallel_env("action_masking_study", overrides={"targets.count": 20})
+        >>> observations, infos = env.reset(seed=0)
+        >>> observations["sensor_0"]["action_mask"].shape
+        (21,)
+    """
+    more = merged_overrides(None, more_overrides, "parallel_env") or {}
+    return SSAParallelEnv(scenario, render_mode, {**(overrides or {}), **more},
+                          catalogue_view=catalogue_view)  # fmt: skip
 
 
 def env(
@@ -337,9 +418,22 @@ def env(
     catalogue_view: bool = True,
     **more_overrides: Any,
 ):
-    """The AEC version of :func:`parallel_env` (PettingZoo's ``parallel_to_aec``)."""
-    return parallel_to_aec(
-        parallel_env(
-            scenario, render_mode, overrides, catalogue_view=catalogue_view, **more_overrides
-        )
-    )
+    """The AEC version of :func:`parallel_env` (PettingZoo's ``parallel_to_aec``): the agents
+    act in turn, the world steps once all have acted.
+
+    Args:
+        scenario, render_mode, overrides, catalogue_view: as :func:`parallel_env`'s.
+
+    Returns:
+        A PettingZoo ``AECEnv``.
+
+    Example:
+        >>> aec = env(overrides={"targets.count": 5})
+        >>> aec.reset(seed=0)
+        >>> aec.agent_selection
+        'sensor_0'
+    """
+    more = merged_overrides(None, more_overrides, "env") or {}
+    penv = SSAParallelEnv(scenario, render_mode, {**(overrides or {}), **more},
+                          catalogue_view=catalogue_view)  # fmt: skip
+    return parallel_to_aec(penv)

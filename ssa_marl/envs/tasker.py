@@ -27,7 +27,7 @@ import gymnasium
 import numpy as np
 
 from ssa_marl.envs.infos import tasker_info
-from ssa_marl.envs.parallel import DEFAULT_SCENARIO, SSAParallelEnv, parallel_env
+from ssa_marl.envs.parallel import DEFAULT_SCENARIO, SSAParallelEnv, merged_overrides
 from ssa_marl.scenario import Scenario
 
 
@@ -106,9 +106,32 @@ def centralised_tasker(
     catalogue_view: bool = True,
     **more_overrides: Any,
 ) -> CentralisedTasker:
-    """A :class:`CentralisedTasker` over a new parallel env of ``scenario`` (the entry point of
-    ``gymnasium.make("ssa_marl/CentralisedTasker-v0", ...)``)."""
-    penv = parallel_env(
-        scenario, render_mode, overrides, catalogue_view=catalogue_view, **more_overrides
-    )
+    """A :class:`CentralisedTasker` over a new parallel env of ``scenario``: the entry point of
+    ``gymnasium.make("ssa_marl/CentralisedTasker-v0", ...)``.
+
+    Args:
+        scenario: a bundled name, a YAML path, a mapping or a
+            :class:`~ssa_marl.scenario.Scenario` (default: the corrected action masking study).
+        overrides: dotted scenario keys and values, e.g. ``{"targets.count": 40}``.
+        render_mode: ``None``, ``"human"`` or ``"rgb_array"``.
+        dict_observation: observe ``Dict(observation, action_mask)`` instead of the flat state.
+        catalogue_view: put the :class:`~ssa_marl.envs.view.CatalogueView` in the infos.
+
+    Returns:
+        A :class:`CentralisedTasker`.
+
+    Raises:
+        ScenarioError: the scenario or an override is invalid.
+
+    Example:
+        >>> import gymnasium
+        >>> import ssa_marl
+        >>> tasker = gymnasium.make("ssa_marl/CentralisedTasker-v0",
+        ...                         overrides={"targets.count": 10})
+        >>> tasker.action_space
+        MultiDiscrete([11 11 11])
+    """
+    more = merged_overrides(None, more_overrides, "centralised_tasker") or {}
+    penv = SSAParallelEnv(scenario, render_mode, {**(overrides or {}), **more},
+                          catalogue_view=catalogue_view)  # fmt: skip
     return CentralisedTasker(penv, dict_observation=dict_observation)

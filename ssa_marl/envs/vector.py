@@ -36,7 +36,7 @@ from gymnasium.utils import seeding
 from ssa_marl.envs.infos import EPISODE_KEYS, StepInfo, sensor_infos, tasker_info
 from ssa_marl.envs.masks import action_masks, refuse_masked
 from ssa_marl.envs.observations import ObservationBuilder
-from ssa_marl.envs.parallel import DEFAULT_SCENARIO
+from ssa_marl.envs.parallel import DEFAULT_SCENARIO, merged_overrides
 from ssa_marl.envs.rewards import StepOutcome, batch_rewards
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.sim.batch import WorldBatch, initial_batch, stack, transition_batch
@@ -283,8 +283,8 @@ class TaskerVectorEnv(gymnasium.vector.VectorEnv):
         overrides: Mapping[str, Any] | None = None,
         **more_overrides: Any,
     ) -> None:
-        merged = {**(overrides or {}), **more_overrides}
-        self.engine = BatchedTaskers(scenario, num_envs, merged or None)
+        merged = merged_overrides(overrides, more_overrides, type(self).__name__)
+        self.engine = BatchedTaskers(scenario, num_envs, merged)
         self.num_envs = num_envs
         n, m = self.engine.num_targets, self.engine.num_sensors
         clip = np.float32(self.engine.scenario.observation.clip)

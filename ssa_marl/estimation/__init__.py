@@ -1,5 +1,14 @@
-"""Estimation layer: the batched UKF bank shared by all sensors. No RL imports."""
+"""Estimation layer: the batched UKF bank shared by all sensors, its measurement models and
+the filter's consistency (NEES). No RL library is imported."""
 
-from ssa_marl.estimation.ukf import SQUARE_ROOTS, SigmaWeights, UKFBank, psd_square_root, symmetrise
+from ssa_marl.estimation.consistency import anees_bounds, nees
+from ssa_marl.estimation.ukf import SigmaWeights, UKFBank, information_gain_nats, psd_square_root
 
-__all__ = ["SQUARE_ROOTS", "SigmaWeights", "UKFBank", "psd_square_root", "symmetrise"]
+__all__ = [
+    "SigmaWeights",
+    "UKFBank",
+    "anees_bounds",
+    "information_gain_nats",
+    "nees",
+    "psd_square_root",
+]

@@ -38,20 +38,10 @@ from ssa_marl.policies.heuristics import (  # noqa: E402
     NullPolicy,
     RandomPolicy,
 )
-from ssa_marl.policies.registry import (  # noqa: E402
-    POLICIES,
-    RLLIB_PREFIX,
-    SB3_PREFIX,
-    check_policy,
-    make_policy,
-    parse_spec,
-    resolve_policy,
-)
+from ssa_marl.policies.registry import POLICIES, check_policy, make_policy  # noqa: E402
 
 __all__ = [
     "POLICIES",
-    "RLLIB_PREFIX",
-    "SB3_PREFIX",
     "CatalogueView",
     "CoordinatedGreedyPolicy",
     "ForecastGreedyPolicy",
@@ -64,6 +54,4 @@ __all__ = [
     "check_policy",
     "make_policy",
     "masked_choice",
-    "parse_spec",
-    "resolve_policy",
 ]

@@ -10,6 +10,7 @@ starts from the teacher's behaviour instead of a uniform policy.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,7 +55,9 @@ def demonstrations(
     policy = make_policy(teacher)
     obs, masks, actions, returns = [], [], [], []
     episode, done_steps = 0, 0
-    bar = tqdm(total=steps, desc=f"demonstrations ({teacher})", unit="step", disable=not progress)
+    horizon = scenario.horizon_steps  # whole episodes: the steps played unless one ends early
+    bar = tqdm(total=math.ceil(steps / horizon) * horizon, desc=f"demonstrations ({teacher})",
+               unit="step", disable=not progress)  # fmt: skip
     while done_steps < steps:
         state, info = tasker.reset(seed=seed + episode)
         policy.reset(np.random.SeedSequence([seed, episode]))
@@ -73,6 +76,8 @@ def demonstrations(
                 break
         returns.append(_discounted(np.array(rewards), gamma))
         episode += 1
+    bar.total = done_steps  # the same, unless an episode ended early (termination)
+    bar.refresh()
     bar.close()
     obs_arr, mask_arr, act_arr = np.array(obs), np.array(masks), np.array(actions)
     ret_arr = np.concatenate(returns)  # [S_env, M]

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import math
 import os
 import platform
 import re
@@ -375,7 +376,12 @@ def train(
             ],
         )
     )
-    callback = _RunCallback(out, entries, config.every(), config.timesteps, progress, save_record)
+    # SB3 stops after the rollout that reaches the budget: the bar's total is where it stops.
+    per_rollout = model.n_steps * vec.num_envs // entries  # environment steps
+    planned = start_steps + math.ceil(max(config.timesteps - start_steps, 0) / per_rollout) * (
+        per_rollout
+    )
+    callback = _RunCallback(out, entries, config.every(), planned, progress, save_record)
     t0 = time.perf_counter()
     try:
         if start_steps < config.timesteps:

@@ -15,6 +15,7 @@ from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
 
 import ssa_marl
 from ssa_marl import CentralisedTasker, ScenarioError
+from ssa_marl.envs import centralised_tasker
 from ssa_marl.scenario import bundled_scenarios
 
 CUSTOM = str(Path(__file__).parents[1] / "data" / "small_custom.yaml")
@@ -29,8 +30,8 @@ SCENARIOS = {
 IDS = ["masking", "encoding", "masking_corrected", "encoding_corrected", "custom"]
 
 
-def make(name, **extra):
-    return ssa_marl.parallel_env(name, **{**SCENARIOS[name], **extra})
+def make(name, render_mode=None, **extra):
+    return ssa_marl.parallel_env(name, render_mode, overrides={**SCENARIOS[name], **extra})
 
 
 def masked_random_actions(env, observations, rng):
@@ -187,7 +188,7 @@ def test_tasker_passes_gymnasium_and_sb3_checkers(name):
 
 
 def test_spaces_are_cached_and_shaped_as_documented():
-    env = ssa_marl.parallel_env("environment_encoding_study", **{"targets.count": 10})
+    env = ssa_marl.parallel_env("environment_encoding_study", overrides={"targets.count": 10})
     space = env.observation_space("sensor_0")
     assert space is env.observation_space("sensor_0")
     assert env.action_space("sensor_0") is env.action_space("sensor_0")
@@ -195,7 +196,7 @@ def test_spaces_are_cached_and_shaped_as_documented():
     assert space["action_mask"] == gymnasium.spaces.Box(0, 1, (11,), np.int8)
     n, m = 10, 1
     assert space["observation"].shape == (7 * n + 3 * n * m + m,)  # Table 5.1
-    masking = ssa_marl.parallel_env("action_masking_study", **{"targets.count": 20})
+    masking = ssa_marl.parallel_env("action_masking_study", overrides={"targets.count": 20})
     assert masking.state_space.shape == (20 * (6 + 3),)  # Table 3.2
     assert masking.observation_space("sensor_2")["observation"].shape == (20 * 6 + 20,)
     assert masking.metadata["name"] == "ssa_marl_v0" and masking.metadata["is_parallelizable"]
@@ -206,7 +207,7 @@ def test_spaces_are_cached_and_shaped_as_documented():
 def test_observations_stay_finite_when_the_filter_diverges():
     # The correct filter on the Ch. 3 parameters diverges to ~1e16 km^2 traces.
     env = ssa_marl.parallel_env(
-        "action_masking_study", **{"targets.count": 20, "horizon_steps": 150}
+        "action_masking_study", overrides={"targets.count": 20, "horizon_steps": 150}
     )
     record = run_parallel(env, seed=0, policy_seed=0)
     assert env.world.trace_pos_km2.max() > 1e12
@@ -288,7 +289,7 @@ def test_truncation_and_termination():
 
     lose_all = ssa_marl.parallel_env(
         "environment_encoding_study",
-        **{
+        overrides={
             "terminate_when_all_lost": True,
             "custody_threshold_km2": 30.0,
             "horizon_steps": 200,
@@ -306,11 +307,11 @@ def test_truncation_and_termination():
 
 def test_bad_overrides_and_arguments():
     with pytest.raises(ScenarioError, match=r"targets\.count"):
-        ssa_marl.parallel_env("action_masking_study", **{"targets.count": -1})
+        ssa_marl.parallel_env("action_masking_study", overrides={"targets.count": -1})
     with pytest.raises(ScenarioError, match=r"masks\.enforce"):
         ssa_marl.parallel_env("action_masking_study", overrides={"masks.enforce": "yes"})
     with pytest.raises(ScenarioError, match=r"masks\.custody"):
-        ssa_marl.parallel_env("action_masking_study", **{"masks.custody": True})
+        ssa_marl.parallel_env("action_masking_study", overrides={"masks.custody": True})
     with pytest.raises(ValueError, match="render_mode"):
         ssa_marl.parallel_env("action_masking_study", render_mode="video")
     with pytest.raises(TypeError, match="SSAParallelEnv"):
@@ -360,3 +361,12 @@ def test_gymnasium_make_defaults_to_the_corrected_masking_study():
     env = gymnasium.make("ssa_marl/CentralisedTasker-v0")
     assert env.unwrapped.scenario.name == "action_masking_study_corrected"
     assert env.observation_space.shape == env.unwrapped.parallel_env.state_space.shape
+
+
+def test_overrides_as_keywords_still_work_with_a_warning():
+    with pytest.warns(DeprecationWarning, match=r"pass overrides=\{'targets.count': 7\}"):
+        env = ssa_marl.parallel_env("action_masking_study", **{"targets.count": 7})
+    assert env.num_targets == 7
+    with pytest.warns(DeprecationWarning, match="centralised_tasker"):
+        tasker = centralised_tasker(overrides={"targets.count": 5}, **{"horizon_steps": 9})
+    assert (tasker.scenario.num_targets, tasker.scenario.horizon_steps) == (5, 9)

@@ -50,8 +50,12 @@ def rollout(env, seed, steps, policy_seed=0):
 def test_mask_invariants(overrides):
     env = ssa_marl.parallel_env(
         "action_masking_study",
-        **{"targets.count": 40, "horizon_steps": 60, "filter.measurement_noise_diag": [1.0] * 6},
-        **overrides,
+        overrides={
+            "targets.count": 40,
+            "horizon_steps": 60,
+            "filter.measurement_noise_diag": [1.0] * 6,
+            **overrides,
+        },
     )
     masks = env.scenario.masks
     for _ in rollout(env, seed=2, steps=60):
@@ -138,7 +142,7 @@ def test_feature_values_in_the_observation():
 def test_time_to_next_window_is_finite_when_no_window_is_left():
     env = ssa_marl.parallel_env(
         "environment_encoding_study",
-        **{"observation.features": ["time_to_next_window"], "observation.scale": "none"},
+        overrides={"observation.features": ["time_to_next_window"], "observation.scale": "none"},
     )
     observations, _ = env.reset(seed=0)
     never = np.isinf(env.world.time_to_window_s[:, 0])
@@ -199,7 +203,7 @@ def step_with_a_visible_and_a_hidden_target(env, seed):
 
 def find_step(**overrides):
     for seed in range(100):
-        env = ssa_marl.parallel_env("action_masking_study", **TINY, **overrides)
+        env = ssa_marl.parallel_env("action_masking_study", overrides={**TINY, **overrides})
         result = step_with_a_visible_and_a_hidden_target(env, seed)
         if result is not None and env.last_events.measured.any():
             return env, *result
@@ -245,7 +249,7 @@ def test_zscore_and_local_credit():
 
 
 def test_information_gain_is_credited_once_per_target():
-    env = ssa_marl.parallel_env("action_masking_study", **TINY)
+    env = ssa_marl.parallel_env("action_masking_study", overrides=TINY)
     for seed in range(100):
         env.reset(seed=seed)
         both = np.flatnonzero(
@@ -288,7 +292,7 @@ def test_pass_features_against_a_step_by_step_walk_of_the_forecast():
     visibility (windows_remaining differences) by walking the steps."""
     env = ssa_marl.parallel_env(
         "action_masking_study_corrected",
-        **{
+        overrides={
             "targets.count": 25,
             "horizon_steps": 60,
             "observation.features": ["pass_steps_remaining", "gap_after_pass"],

@@ -20,8 +20,8 @@ from ssa_marl.policies import (
     PolicyError,
     RandomPolicy,
     make_policy,
-    parse_spec,
 )
+from ssa_marl.policies.registry import parse_spec
 from ssa_marl.scenario import load_scenario
 from ssa_marl.sim.world import initial_world
 
@@ -171,7 +171,7 @@ def test_greedy_beats_random_beats_null(name, overrides):
 
 def test_heuristics_decide_from_a_raw_parallel_env_step():
     """What the env gives is enough: infos carry the catalogue view and the sensor index."""
-    env = ssa_marl.parallel_env("action_masking_study_corrected", **{"targets.count": 30})
+    env = ssa_marl.parallel_env("action_masking_study_corrected", overrides={"targets.count": 30})
     observations, infos = env.reset(seed=2)
     for name in ("greedy", "forecast_greedy", "random", "null"):
         policy = make_policy(name)

@@ -19,12 +19,12 @@ from ssa_marl.physics.constants import EARTH_MU_KM3_S2, EARTH_RADIUS_KM
 from ssa_marl.scenario import (
     Scenario,
     ScenarioError,
-    Uniform,
     bundled_scenarios,
     load_scenario,
     parse_override,
     sample_initial_conditions,
 )
+from ssa_marl.scenario.fields import Uniform
 
 CORPUS = Path(__file__).parent / "scenario_corpus"
 REPO = Path(__file__).parents[2]

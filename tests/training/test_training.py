@@ -478,3 +478,19 @@ def test_a_state_critic_sees_the_state_and_the_actor_does_not(net, tmp_path):
     scenario = load_scenario(MASKING, SMALL)
     for scheme in ("decentralised", "centralised"):
         assert run_episode(scenario, f"sb3:{out}", scheme, seed=1)[0]["steps"] == 20
+
+
+def _last_counts(text: str) -> tuple[int, int]:
+    """The last ``n/total`` a tqdm bar drew."""
+    import re
+
+    done, total = re.findall(r"(\d+)/(\d+) \[", text)[-1]
+    return int(done), int(total)
+
+
+def test_the_progress_bar_ends_at_its_total(tmp_path, capsys):
+    """SB3 finishes the rollout that reaches the budget (here 100 steps in rollouts of 64): the
+    bar's total is where training stops, and the bar ends there."""
+    result = train(small_config(timesteps=100), tmp_path / "run", progress=True)
+    done, total = _last_counts(capsys.readouterr().err)
+    assert done == total == result.env_steps == 128
