@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test lint bench reproduce clean
+.PHONY: demo test lint types docs bench reproduce clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -12,7 +12,7 @@ $(BIN)/python:
 # torch is installed first and pinned so pip takes the CPU wheel instead of a CUDA build.
 $(VENV)/.installed-dev: $(BIN)/python pyproject.toml
 	$(BIN)/pip install torch==2.13.0
-	$(BIN)/pip install -e '.[train,plot,dev,ray,fast]'
+	$(BIN)/pip install -e '.[train,plot,dev,ray,fast,docs]'
 	touch $@
 
 $(VENV)/.installed-demo: $(BIN)/python pyproject.toml
@@ -32,10 +32,21 @@ demo: $(VENV)/.installed-demo
 		--set 'observation.features=$(DEMO_FEATURES)' \
 		--scheme both --episodes 10 --seed 0 --workers 2 --out runs/demo
 
+# The suite: lint, types, the documentation's strict build (a broken link or reference fails),
+# then the tests (with the README's and the docs' code blocks, and the wheel installed outside
+# the checkout: tests/test_docs.py, tests/test_release.py).
 test: $(VENV)/.installed-dev
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/mypy
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet --site-dir $(VENV)/site-check
 	$(BIN)/python -m pytest -n 2 -q
+
+types: $(VENV)/.installed-dev
+	$(BIN)/mypy
+
+docs: $(VENV)/.installed-dev
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site
 
 lint: $(VENV)/.installed-dev
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .
@@ -48,4 +59,4 @@ reproduce: $(VENV)/.installed-dev
 	$(BIN)/python scripts/reproduce.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build site *.egg-info

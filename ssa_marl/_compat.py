@@ -13,9 +13,10 @@ from __future__ import annotations
 import importlib
 import importlib.abc
 import importlib.machinery
+import os
 import sys
 import warnings
-from types import ModuleType
+from types import FrameType, ModuleType
 
 MOVED = {
     "ssa_marl.world": "ssa_marl.sim.world",
@@ -44,7 +45,22 @@ MOVED = {
 
 
 def new_name(old: str) -> str | None:
-    """Where the module ``old`` (a 0.4 name) is now; ``None`` if it did not move."""
+    """Where a module of ssa_marl 0.4 is now.
+
+    Args:
+        old: a dotted module name as 0.4 spelled it (``"ssa_marl.world"``,
+            ``"ssa_marl.report.figures"``, ``"policies.heuristics"``).
+
+    Returns:
+        The module's name now, from :data:`MOVED` (a name under a moved package follows its
+        package), or ``None`` if the module did not move.
+
+    Example:
+        >>> new_name("ssa_marl.world"), new_name("ssa_marl.report.figures")
+        ('ssa_marl.sim.world', 'ssa_marl.experiments.report.figures')
+        >>> new_name("ssa_marl.physics") is None
+        True
+    """
     if old in MOVED:
         return MOVED[old]
     parent = old.rpartition(".")[0]
@@ -56,15 +72,29 @@ def new_name(old: str) -> str | None:
 
 
 def _warn(old: str, new: str) -> None:
+    """Warn on behalf of the code that imported ``old``: the first frame outside this package's
+    import files (``warnings`` itself passes over the import machinery's frames), so that
+    Python's default filters show the warning to a script that imports an old name."""
+    frame: FrameType | None = sys._getframe(1)
+    level = 2  # stacklevel 2: the caller of this function
+    while frame is not None and (
+        frame.f_code.co_filename.startswith("<frozen importlib")
+        or frame.f_code.co_filename == __file__
+        or frame.f_code.co_filename.endswith(f"{os.sep}policies{os.sep}__init__.py")
+    ):
+        if not frame.f_code.co_filename.startswith("<frozen importlib"):
+            level += 1  # the import machinery's frames do not count
+        frame = frame.f_back
     warnings.warn(
         f"{old} is deprecated since ssa_marl 0.5 and goes in 0.6: import {new}",
         DeprecationWarning,
-        stacklevel=3,
+        stacklevel=level,
     )
 
 
 class _MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
-    """Finds a 0.4 name and loads it as the module at its new place (module docstring)."""
+    """An import hook for the 0.4 names: it finds a name of :data:`MOVED` (or under a moved
+    package), warns, and loads the module at its new place, the very same module object."""
 
     def __init__(self) -> None:
         self._specs: dict[str, importlib.machinery.ModuleSpec] = {}
@@ -84,19 +114,31 @@ class _MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
 
     def exec_module(self, module: ModuleType) -> None:
         # The import system has set the module's __spec__ to the old name's: its own again.
-        module.__spec__ = self._specs.pop(module.__spec__.name)
+        old_spec = module.__spec__
+        assert old_spec is not None  # set by the import system before it calls exec_module
+        module.__spec__ = self._specs.pop(old_spec.name)
 
 
 def install() -> None:
-    """Serve the old names from now on (idempotent; ``import ssa_marl`` calls it)."""
+    """Serve the 0.4 module names from now on: put the import hook first on ``sys.meta_path``
+    (idempotent; ``import ssa_marl`` calls it)."""
     if not any(isinstance(f, _MovedModules) for f in sys.meta_path):
         sys.meta_path.insert(0, _MovedModules())
 
 
 def redirect_policies(name: str) -> None:
-    """Called by ``ssa_marl/policies/__init__.py`` with its ``__name__``: under the 0.4 name
-    ``policies`` (a checkout's top-level ``policies`` folder is a link to it), the module becomes
-    ``ssa_marl.policies`` itself."""
+    """Make the 0.4 top-level package ``policies`` the module ``ssa_marl.policies`` itself.
+
+    ``ssa_marl/policies/__init__.py`` calls it first thing with its ``__name__``. A checkout's
+    top-level ``policies`` folder is a link to ``ssa_marl/policies``, so ``import policies``
+    executes that file under the name ``policies``: then this warns (``DeprecationWarning``),
+    installs the import hook for the submodules and replaces ``sys.modules["policies"]`` by
+    ``ssa_marl.policies``. Under its own name it does nothing.
+
+    Args:
+        name: the ``__name__`` the package is being imported under (``"ssa_marl.policies"``
+            or ``"policies"``).
+    """
     if name == "ssa_marl.policies":
         return
     install()

@@ -1,4 +1,18 @@
-"""Command-line interface: ``ssa-marl <command> ...`` (``ssa-marl --help``)."""
+"""Command-line interface: ``ssa-marl <command> ...`` (``ssa-marl --help``).
+
+Commands: ``simulate`` (one episode of the built-in max-trace rule), ``run`` (one episode of
+one policy with a per-step trace), ``compare`` (a paired Monte Carlo comparison with its
+report), ``calibrate-reward`` (the z-score coefficients of the reward components), ``train``
+and ``sweep`` (Stable-Baselines3 training, the ``train`` extra). Every command taking a
+SCENARIO accepts ``--seed`` and repeatable ``--set KEY=VALUE`` overrides.
+
+Exit status: 0 on success; 2 for bad input (a usage or scenario error, one message line on
+stderr); 1 when an episode of ``compare`` failed (finished episodes are kept); 130 when
+interrupted.
+
+>>> build_parser().parse_args(["simulate", "action_masking_study"]).every
+1
+"""
 
 from __future__ import annotations
 
@@ -20,8 +34,25 @@ def _scenario_from_args(args: argparse.Namespace):
 
 
 def max_trace_visible_assignment(state) -> np.ndarray:
-    """Built-in rule of ``simulate``: each sensor tasks its estimated-visible target with the
-    largest ``tr(P_pos)`` (null when none is visible; sensors may pick the same target)."""
+    """The built-in rule of ``simulate``: each sensor tasks its estimated-visible target with
+    the largest ``tr(P_pos)``, the positional covariance trace (null when none is visible;
+    sensors may pick the same target).
+
+    Args:
+        state: a :class:`~ssa_marl.sim.world.WorldState` (any object with
+            ``est_visibility [N, M]``, positive where target ``n`` is estimated visible to
+            sensor ``m``, and ``trace_pos_km2 [N]``).
+
+    Returns:
+        ``[M]`` the joint action: ``n + 1`` for target ``n``, 0 for the null action.
+
+    Example:
+        >>> from types import SimpleNamespace
+        >>> state = SimpleNamespace(est_visibility=np.array([[1.0, 0], [0.5, 0], [0, 0]]),
+        ...                         trace_pos_km2=np.array([2.0, 9.0, 50.0]))
+        >>> max_trace_visible_assignment(state).tolist()  # sensor 1 sees nothing
+        [2, 0]
+    """
     visible = state.est_visibility > 0  # [N, M]
     score = np.where(visible, state.trace_pos_km2[:, None], -np.inf)
     best = np.argmax(score, axis=0)
@@ -29,6 +60,34 @@ def max_trace_visible_assignment(state) -> np.ndarray:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    """``ssa-marl simulate``: run one seeded episode of the scenario with the built-in
+    max-trace rule (:func:`max_trace_visible_assignment`), printing a progress line every
+    ``--every`` steps and a summary: the final mean and median ``tr(P_pos)``, the
+    measurements, failed observations and duplicate taskings, the custody fraction (when
+    tracked) and the filter's square-root fallbacks and repairs.
+
+    Args:
+        args: the parsed arguments (``scenario``, ``seed``, ``set``, ``every``).
+
+    Returns:
+        0, the exit status.
+
+    Raises:
+        ScenarioError: the scenario or a ``--set`` override is invalid.
+
+    Example:
+        >>> scenario = ["environment_encoding_study_corrected",
+        ...             "--set", "targets.count=4", "--set", "horizon_steps=5"]
+        >>> main(["simulate", *scenario, "--every", "0"])
+        simulate environment_encoding_study_corrected: N=4 targets, M=1 sensors, T=5 steps of
+        100 s, filter=cholesky, seed=0
+        summary
+          mean   tr(P_pos) at T : ... km^2
+          median tr(P_pos) at T : ... km^2
+          measurements made     : 4
+        ...
+        0
+    """
     from ssa_marl.sim.world import initial_world, transition
 
     scenario = _scenario_from_args(args)
@@ -101,6 +160,33 @@ def _backend_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    """``ssa-marl compare``: the paired Monte Carlo comparison of ``--policies`` in
+    ``--scheme`` (:func:`ssa_marl.experiments.compare`) into ``--out DIR``, then its report;
+    re-running the same command resumes.
+
+    Args:
+        args: the parsed arguments (``scenario``, ``seed``, ``set``, ``policies``, ``scheme``,
+            ``episodes``, ``workers``, ``backend``, ``address``, ``batch``, ``out``, ``quiet``).
+
+    Returns:
+        The exit status: 0; 1 when an episode failed (the message on stderr; the finished
+        episodes are kept); 130 when interrupted.
+
+    Raises:
+        UsageError: a bad policy list, scheme, count or backend, a policy that cannot run, or
+            an output directory of another run.
+        ScenarioError: the scenario or a ``--set`` override is invalid.
+
+    Example:
+        >>> import tempfile
+        >>> scenario = ["environment_encoding_study_corrected",
+        ...             "--set", "targets.count=4", "--set", "horizon_steps=5"]
+        >>> main(["compare", *scenario, "--policies", "greedy", "--scheme", "centralised",
+        ...       "--episodes", "1", "--workers", "1", "--quiet", "--out", tempfile.mkdtemp()])
+        ran 1 episodes (0 already finished)
+        report: .../report.md
+        0
+    """
     from ssa_marl.experiments import EpisodeError, ExperimentError, compare
 
     scenario = _scenario_from_args(args)
@@ -143,6 +229,31 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    """``ssa-marl run``: play one episode of ``--policy`` in ``--scheme``
+    (:func:`ssa_marl.experiments.run_episode`), printing a trace line every ``--every``
+    steps (the actions, measurements, traces, custody and reward) and then every metric;
+    ``--render OUT`` also saves the frames as ``OUT.gif`` or a folder of PNGs.
+
+    Args:
+        args: the parsed arguments (``scenario``, ``seed``, ``set``, ``policy``, ``scheme``,
+            ``every``, ``render``).
+
+    Returns:
+        0, the exit status.
+
+    Raises:
+        UsageError: a bad policy or scheme, or a policy that cannot run the scenario.
+        ScenarioError: the scenario or a ``--set`` override is invalid.
+
+    Example:
+        >>> scenario = ["environment_encoding_study_corrected",
+        ...             "--set", "targets.count=4", "--set", "horizon_steps=5"]
+        >>> main(["run", *scenario, "--policy", "greedy", "--every", "0"])
+        greedy (decentralised) on environment_encoding_study_corrected, seed 0:
+          mean_trace_pos_final_km2 ...
+          steps                            5
+        0
+    """
     from ssa_marl.experiments import ExperimentError, run_episode
 
     scenario = _scenario_from_args(args)
@@ -198,6 +309,34 @@ def _save_frames(frames: list[np.ndarray], target: str) -> str:
 
 
 def cmd_calibrate_reward(args: argparse.Namespace) -> int:
+    """``ssa-marl calibrate-reward``: the z-score coefficients of the scenario's reward
+    components (Sec. 5.5.5, the dissertation's calibration from greedy and random episodes;
+    :func:`ssa_marl.experiments.calibrate_reward`), printed as a table; ``--write PATH``
+    saves a copy of the scenario that uses them (``reward.combine: zscore``).
+
+    Args:
+        args: the parsed arguments (``scenario``, ``seed``, ``set``, ``policies``,
+            ``episodes``, ``write``, ``force``).
+
+    Returns:
+        0, the exit status.
+
+    Raises:
+        UsageError: an empty policy list, or ``--write PATH`` exists without ``--force``.
+        ScenarioError: the scenario or a ``--set`` override is invalid.
+
+    Example:
+        >>> scenario = ["environment_encoding_study_corrected",
+        ...             "--set", "targets.count=4", "--set", "horizon_steps=5"]
+        >>> main(["calibrate-reward", *scenario, "--episodes", "1"])
+        reward coefficients of environment_encoding_study_corrected from 1 episode(s) each of
+        greedy, random (Sec. 5.5.5, Eq. 5.24):
+          component                    mean m_i      std s_i  samples
+          median_trace_sigmoid ... 10
+          custody_fraction ... 10
+          information_gain ... 10
+        0
+    """
     import yaml
 
     from ssa_marl.experiments import calibrate_reward, calibrated_scenario
@@ -241,6 +380,30 @@ def _key_values(items: list[str] | None, flag: str) -> dict:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
+    """``ssa-marl train``: train PPO, MaskablePPO or recurrent MaskablePPO with
+    Stable-Baselines3 (the ``train`` extra; :func:`ssa_marl.training.train.train`) on the
+    scenario in ``--scheme`` into ``--out DIR``, for ``--timesteps`` environment steps (the
+    preset's budget, else 100000); ``--resume`` continues the last checkpoint.
+
+    Args:
+        args: the parsed arguments of the ``train`` subcommand (see :func:`build_parser`).
+
+    Returns:
+        The exit status: 0; 130 when interrupted (resume with ``--resume``).
+
+    Raises:
+        UsageError: the ``train`` extra is not installed, a bad ``--hyper`` or training
+            argument, or an output directory of another run.
+        ScenarioError: a ``--set`` override is invalid.
+
+    Example:
+        Training takes minutes, so this example only parses a command line:
+
+        >>> args = build_parser().parse_args(
+        ...     ["train", "action_masking_study", "--scheme", "centralised", "--out", "run"])
+        >>> args.func is cmd_train, args.algo, args.timesteps, args.num_envs
+        (True, 'maskable_ppo', None, 1)
+    """
     try:
         from ssa_marl.training.config import PRESET_TIMESTEPS, TrainConfig, TrainingError
         from ssa_marl.training.train import TrainingInterrupted, train
@@ -297,6 +460,29 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    """``ssa-marl sweep``: train every trial of a sweep (a YAML file or a bundled sweep) into
+    ``--out DIR/trials/<id>/``, then validate the best trial of each group in a paired
+    comparison against the baselines (the ``train`` extra;
+    :func:`ssa_marl.training.sweep.sweep`); re-running resumes.
+
+    Args:
+        args: the parsed arguments (``sweep``, ``out``, ``workers``, ``backend``, ``address``,
+            ``no_validation``, ``quiet``).
+
+    Returns:
+        The exit status: 0; 130 when interrupted.
+
+    Raises:
+        UsageError: the ``train`` extra is not installed, a bad sweep file, or an output
+            directory of another sweep.
+
+    Example:
+        A sweep trains many models, so this example only parses a command line:
+
+        >>> args = build_parser().parse_args(["sweep", "tiny", "--out", "sweep"])
+        >>> args.func is cmd_sweep, args.backend, args.workers, args.no_validation
+        (True, 'local', 1, False)
+    """
     try:
         from ssa_marl.training.sweep import SweepError, sweep
     except ImportError as exc:
@@ -360,6 +546,21 @@ class _Help(argparse.HelpFormatter):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``ssa-marl``: the global ``--kernel`` and one subcommand per
+    command, each with its ``func`` default (the ``cmd_*`` function that runs it); every
+    ``--help`` states the defaults.
+
+    Returns:
+        The ``argparse.ArgumentParser``.
+
+    Example:
+        >>> parser = build_parser()
+        >>> args = parser.parse_args(["compare", "action_masking_study", "--out", "runs/a"])
+        >>> args.func is cmd_compare, args.scheme, args.episodes, args.workers, args.kernel
+        (True, 'both', 100, 2, None)
+        >>> args.policies
+        'random,greedy,coordinated_greedy,forecast_greedy'
+    """
     parser = argparse.ArgumentParser(
         prog="ssa-marl",
         description="Multi-agent RL environments for SSA sensor tasking.",
@@ -567,6 +768,31 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``ssa-marl`` with the command line ``argv``.
+
+    ``--kernel`` is set for the command and restored afterwards (so an in-process call
+    leaves the choice as it was). A usage or scenario error is printed as one line,
+    ``ssa-marl <command>: error: ...``, on stderr.
+
+    Args:
+        argv: the arguments after the program name; ``None``: ``sys.argv[1:]``.
+
+    Returns:
+        The exit status: 0 on success, 2 for a usage or scenario error, or the command's
+        own (1 for a failed ``compare`` episode, 130 when interrupted).
+
+    Raises:
+        SystemExit: ``argparse`` rejected the arguments (status 2) or printed ``--help``
+            (status 0).
+
+    Example:
+        >>> main(["simulate", "no_such_scenario"])  # the message goes to stderr
+        2
+        >>> main(["simulate", "action_masking_study", "--set", "targets.count=3",
+        ...       "--set", "horizon_steps=2", "--every", "0"])
+        simulate action_masking_study: N=3 targets, M=3 sensors, T=2 steps of 100 s, ...
+        0
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     previous_kernel = None

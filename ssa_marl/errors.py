@@ -20,7 +20,8 @@ from typing import NamedTuple
 
 
 class SSAMarlError(Exception):
-    """The base class of every error ssa_marl raises on purpose."""
+    """The base class of every error ssa_marl raises on purpose: catch it to handle them all
+    (an error of a library underneath, e.g. numpy's, is not one)."""
 
 
 class Problem(NamedTuple):
@@ -40,7 +41,8 @@ class ScenarioError(SSAMarlError, ValueError):
     """An invalid scenario file, mapping or override; one line per problem.
 
     Args:
-        problems: the :class:`Problem` s, or one message.
+        problems: the :class:`Problem` s, or one message (then a single problem of source
+            ``"scenario"`` with no path).
 
     Attributes:
         problems: the list of :class:`Problem` s.
@@ -55,6 +57,8 @@ class ScenarioError(SSAMarlError, ValueError):
 
     @property
     def path(self) -> str:
+        """The dotted YAML path of the first problem (``"sensors.sites[1].lat_deg"``), or
+        ``""`` when it names none (a problem with the whole file or mapping)."""
         return self.problems[0].path if self.problems else ""
 
     def __reduce__(self) -> tuple:  # keep the problems across pickling (subprocess envs)

@@ -17,7 +17,9 @@ import numpy.typing as npt
 FloatArray = npt.NDArray[np.float64]
 """A float64 array; its shape is written beside it (``# [N, 6]``)."""
 IntArray = npt.NDArray[np.int64]
+"""An int64 array (actions, counts, indices); its shape is written beside it."""
 BoolArray = npt.NDArray[np.bool_]
+"""A boolean array (masks, flags); its shape is written beside it."""
 
 
 class Scheme(str, enum.Enum):
@@ -63,10 +65,19 @@ def check_scheme(value: object, error: type[Exception] = ValueError, what: str =
 
 
 AGENT_PREFIX = "sensor_"
+"""What every agent's name starts with; the sensor's index follows (``sensor_2``)."""
 
 
 def agent_name(sensor: int) -> str:
-    """The PettingZoo agent of sensor ``sensor`` (the scenario's site order): ``sensor_0``, ...
+    """The PettingZoo agent name of one sensor.
+
+    Args:
+        sensor: the sensor's index ``m`` in ``0..M-1`` (the order of the scenario's
+            ``sensors.sites``).
+
+    Returns:
+        ``"sensor_m"``, the key of that sensor in the parallel env's observations, actions,
+        rewards and infos (and the name error messages give it).
 
     Example:
         >>> agent_name(0)
@@ -76,7 +87,13 @@ def agent_name(sensor: int) -> str:
 
 
 def agent_names(num_sensors: int) -> list[str]:
-    """Every agent of a network of ``num_sensors`` sensors, in sensor order.
+    """Every agent name of a network, in sensor order.
+
+    Args:
+        num_sensors: ``M``, the number of sensors (sites) of the scenario.
+
+    Returns:
+        ``[agent_name(0), ..., agent_name(M - 1)]``: the parallel env's ``possible_agents``.
 
     Example:
         >>> agent_names(3)

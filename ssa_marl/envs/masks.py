@@ -1,4 +1,5 @@
-"""Action masks (dissertation Sec. 3.4 and 5.3.3): pure functions of the world state.
+"""Action masks (dissertation Sec. 3.4 and 5.3.3: which actions each sensor may take now), as
+pure functions of the world state.
 
 Masks are ``[(N + 1), M]`` boolean arrays internally: row 0 is the null action, row ``n + 1``
 target ``n``, one column per sensor; ``True`` = allowed. The layers, combined by logical AND
@@ -10,6 +11,15 @@ target ``n``, one column per sensor; ``True`` = allowed. The layers, combined by
 * ``custody`` (Eq. 5.18): targets out of custody are masked.
 
 Whatever the layers, a sensor with no allowed action keeps the null action.
+
+Example:
+    >>> import numpy as np
+    >>> from ssa_marl.scenario import load_scenario
+    >>> from ssa_marl.sim.world import initial_world
+    >>> scenario = load_scenario("environment_encoding_study", {"targets.count": 4})
+    >>> state = initial_world(scenario, np.random.default_rng(0))
+    >>> action_mask(state, scenario.masks).T.astype(int).tolist()  # all 4 visible: null masked
+    [[0, 1, 1, 1, 1]]
 """
 
 from __future__ import annotations
@@ -25,13 +35,51 @@ from ssa_marl.types import agent_name
 
 
 def action_mask(state: WorldState, masks: Masks) -> np.ndarray:
-    """``[(N + 1), M]`` bool mask of the allowed actions in ``state``."""
+    """The allowed actions of every sensor in a single world.
+
+    Args:
+        state: the world now.
+        masks: the scenario's ``masks`` section (which layers are on).
+
+    Returns:
+        ``[N + 1, M]`` bool, ``True`` = allowed: row 0 the null action, row ``n + 1`` target
+        ``n``, one column per sensor.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.scenario import load_scenario
+        >>> from ssa_marl.sim.world import initial_world
+        >>> scenario = load_scenario("action_masking_study", {"targets.count": 4})
+        >>> state = initial_world(scenario, np.random.default_rng(0))
+        >>> mask = action_mask(state, scenario.masks)  # no target is visible yet
+        >>> mask.shape, mask[0].tolist(), bool(mask[1:].any())
+        ((5, 3), [True, True, True], False)
+    """
     return action_masks(state, masks, 1)[0]
 
 
 def action_masks(state: WorldState, masks: Masks, episodes: int) -> np.ndarray:
-    """``[E, (N + 1), M]`` masks of the ``episodes`` worlds stacked in ``state`` (a
-    :class:`~ssa_marl.sim.batch.WorldBatch`'s state; ``1`` for a single world)."""
+    """The allowed actions of every sensor in each of ``E`` stacked worlds.
+
+    Args:
+        state: ``E`` worlds stacked in one state (a
+            :class:`~ssa_marl.sim.batch.WorldBatch`'s; a single world for ``E = 1``).
+        masks: the scenario's ``masks`` section (which layers are on).
+        episodes: ``E``.
+
+    Returns:
+        ``[E, N + 1, M]`` bool, ``True`` = allowed: row 0 the null action, row ``n + 1`` the
+        episode's target ``n``, one column per sensor.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.scenario import load_scenario
+        >>> from ssa_marl.sim.batch import initial_batch
+        >>> scenario = load_scenario("environment_encoding_study", {"targets.count": 4})
+        >>> batch = initial_batch(scenario, [np.random.default_rng(s) for s in (0, 1)])
+        >>> action_masks(batch.state, scenario.masks, batch.episodes).shape
+        (2, 5, 1)
+    """
     num_sensors = state.config.num_sensors
     visible = (state.est_visibility > 0).reshape(episodes, -1, num_sensors)  # [E, N, M]
     mask = np.ones((episodes, visible.shape[1] + 1, num_sensors), dtype=bool)
@@ -71,6 +119,23 @@ def refuse_masked(
     Raises:
         ActionError: ``on_invalid_action: raise`` and a masked request; names the agent (and
             copy), the action and why it is masked.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.scenario import load_scenario
+        >>> from ssa_marl.sim.world import initial_world
+        >>> scenario = load_scenario("action_masking_study", {"targets.count": 4})
+        >>> state = initial_world(scenario, np.random.default_rng(0))  # no target visible
+        >>> masks = action_mask(state, scenario.masks)[None]
+        >>> executed, invalid = refuse_masked(np.array([[1, 0, 2]]), masks, scenario.masks,
+        ...                                   lambda i: state)
+        >>> executed.tolist(), invalid.tolist()
+        ([[0, 0, 0]], [[True, False, True]])
+        >>> strict = load_scenario(scenario, {"masks.on_invalid_action": "raise"}).masks
+        >>> refuse_masked(np.array([[1, 0, 2]]), masks, strict, lambda i: state)
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.ActionError: sensor_0: action 1 is masked: target 0 is estimated not ...
     """
     copies = np.arange(requested.shape[0])[:, None]
     invalid = ~masks[copies, requested, np.arange(requested.shape[1])]
@@ -92,7 +157,26 @@ def refuse_masked(
 
 
 def masked_reason(state: WorldState, masks: Masks, action: int, sensor: int) -> str:
-    """Why ``action`` is masked for ``sensor`` (for error messages)."""
+    """Why an action is masked for a sensor, in words (for error messages).
+
+    Args:
+        state: the world the action was requested in.
+        masks: the scenario's ``masks`` section.
+        action: the masked action (0 the null action, ``n + 1`` target ``n``).
+        sensor: the sensor's index ``m``.
+
+    Returns:
+        The reasons, joined by ``"; "`` (each names its mask layer), or ``"it is masked"``.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.scenario import load_scenario
+        >>> from ssa_marl.sim.world import initial_world
+        >>> scenario = load_scenario("action_masking_study", {"targets.count": 4})
+        >>> state = initial_world(scenario, np.random.default_rng(0))
+        >>> masked_reason(state, scenario.masks, 3, 1)
+        'target 2 is estimated not visible (visibility mask)'
+    """
     if action == 0:
         return "the null action is masked while a target is available (wasted_action mask)"
     n = action - 1

@@ -1,4 +1,5 @@
-"""Observation features (Tables 3.2, 5.1) as named pure functions of the world state.
+"""Observation features (the dissertation's Tables 3.2 and 5.1, its lists of observation
+features) as named pure functions of the world state.
 
 Two kinds:
 
@@ -13,11 +14,21 @@ The value of every feature is multiplied by its scale factor, then optionally ``
 transformed (``sign(x) log(1 + |x|)``; not the 0/1 indicators ``custody``,
 ``visibility_discrete`` and ``action_mask``), then clipped to ``[-clip, clip]`` and cast to
 float32, so an observation is always finite even when a covariance diverges to 1e40 km^2.
+
+Example:
+    >>> import numpy as np
+    >>> from ssa_marl.envs.masks import action_mask
+    >>> from ssa_marl.scenario import load_scenario
+    >>> from ssa_marl.sim.world import initial_world
+    >>> scenario = load_scenario("action_masking_study", {"targets.count": 4})
+    >>> builder = ObservationBuilder(scenario.observation, 4, 3)
+    >>> builder.layout()  # 6 covariance diagonals per target, then the sensor's visibility
+    [('covariance_diagonals', 0, 24), ('visibility_discrete', 24, 28)]
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,10 +38,16 @@ from ssa_marl.sim.forecast import pass_structure
 from ssa_marl.sim.world import WorldState
 
 FeatureFn = Callable[[WorldState, np.ndarray], np.ndarray]
+"""``(state, mask [N + 1, M] or [E, N + 1, M]) -> values`` of one feature (unscaled)."""
 
 
 @dataclass(frozen=True)
 class Feature:
+    """One observation feature of the registry :data:`FEATURES`: its name (as the scenario's
+    ``observation.features`` spell it), whether it has one column per sensor, its units, where
+    the dissertation defines it, the function that computes it, and whether it is a 0/1
+    indicator (never ``symlog`` transformed)."""
+
     name: str
     per_sensor: bool  # [K, M] sensor columns (True) or [N, k] catalogue values (False)
     units: str
@@ -48,7 +65,9 @@ def _prev_trace_pos(state: WorldState) -> np.ndarray:
 
 
 def _rho(state: WorldState) -> float:
-    return float(state.config.custody_threshold_km2)
+    rho = state.config.custody_threshold_km2
+    assert rho is not None  # the scenario schema refuses custody features without it
+    return float(rho)
 
 
 def _pass(state: WorldState) -> tuple[np.ndarray, np.ndarray]:
@@ -148,7 +167,8 @@ FEATURES: dict[str, Feature] = {
 @dataclass(frozen=True)
 class ObservationLayout:
     """Where each target's values sit in a flat observation vector, for networks that score
-    targets with shared weights (``ObservationBuilder.agent_layout`` / ``state_layout``).
+    targets with shared weights (:meth:`ObservationBuilder.agent_layout` /
+    :meth:`ObservationBuilder.state_layout`).
 
     ``C`` views ("columns"): 1 for an agent's observation (its own decision), ``M`` for the
     global state (one per sensor). For view ``c``, target ``n`` is described by the ``F``
@@ -166,19 +186,54 @@ class ObservationLayout:
     context_names: tuple[str, ...]  # E
 
     def targets(self, x: np.ndarray) -> np.ndarray:
-        """``x [..., size]`` -> ``[..., C, N, F]``."""
+        """Every target's values, gathered from flat vectors ``x [..., size]``.
+
+        Returns:
+            ``[..., C, N, F]``: view ``c``'s ``F`` values of target ``n``.
+        """
         return x[..., self.target_index]
 
     def context(self, x: np.ndarray) -> np.ndarray:
-        """``x [..., size]`` -> ``[..., C, E]``."""
+        """The values that belong to no target, gathered from flat vectors ``x [..., size]``.
+
+        Returns:
+            ``[..., C, E]``: view ``c``'s ``E`` context values.
+        """
         return x[..., self.context_index]
 
 
 class ObservationBuilder:
     """Turns a world state and its mask into per-agent observations and the global state.
 
-    ``agent_size``: length of one agent's observation; ``state_size``: length of the global
-    state (all catalogue features, then every sensor's column in sensor order).
+    An agent's observation is every catalogue feature (target-major), then its own sensor
+    column (with ``share_other_sensors``, then the other sensors' columns in sensor order);
+    the global state is every catalogue feature, then every sensor's column in sensor order.
+    Values are scaled, optionally ``symlog`` transformed, clipped and cast to float32.
+
+    Args:
+        config: the scenario's ``observation`` section (features, scale, transform, clip).
+        num_targets: ``N``.
+        num_sensors: ``M``.
+
+    Attributes:
+        agent_size: ``D``, the length of one agent's observation vector.
+        state_size: ``S``, the length of the global state.
+        catalogue_size: the length of the catalogue features' part (shared by all).
+        column_size: the length of one sensor's column.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.envs.masks import action_mask
+        >>> from ssa_marl.scenario import load_scenario
+        >>> from ssa_marl.sim.world import initial_world
+        >>> scenario = load_scenario("action_masking_study", {"targets.count": 4})
+        >>> builder = ObservationBuilder(scenario.observation, 4, 3)
+        >>> builder.agent_size, builder.state_size  # 4 * 6 diagonals + 4 (+ 2 * 4) visibility
+        (28, 36)
+        >>> state = initial_world(scenario, np.random.default_rng(0))
+        >>> observations, global_state = builder.build(state, action_mask(state, scenario.masks))
+        >>> observations.shape, global_state.shape, observations.dtype
+        ((3, 28), (36,), dtype('float32'))
     """
 
     def __init__(self, config: Observation, num_targets: int, num_sensors: int) -> None:
@@ -211,14 +266,29 @@ class ObservationBuilder:
         return np.clip(x, -self.config.clip, self.config.clip).astype(np.float32)
 
     def build(self, state: WorldState, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(observations [M, agent_size], global_state [state_size])``, float32."""
+        """The observations of a single world.
+
+        Args:
+            state: the world now.
+            mask: ``[N + 1, M]`` its action mask (:func:`~ssa_marl.envs.masks.action_mask`).
+
+        Returns:
+            ``(observations [M, agent_size], global_state [state_size])``, float32.
+        """
         obs, global_state = self.build_batch(state, mask[None])
         return obs[0], global_state[0]
 
     def build_batch(self, state: WorldState, masks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(observations [E, M, agent_size], global states [E, state_size])`` of the ``E``
-        worlds stacked in ``state`` (a :class:`~ssa_marl.sim.batch.WorldBatch`'s), their masks
-        ``[E, N + 1, M]``: every feature is computed once over the ``E * N`` targets."""
+        """The observations of ``E`` stacked worlds, every feature computed once over the
+        ``E * N`` targets.
+
+        Args:
+            state: the stacked state (a :class:`~ssa_marl.sim.batch.WorldBatch`'s).
+            masks: ``[E, N + 1, M]`` their action masks.
+
+        Returns:
+            ``(observations [E, M, agent_size], global_states [E, state_size])``, float32.
+        """
         episodes, m = masks.shape[0], self.num_sensors
         parts = [f.compute(state, masks).reshape(episodes, -1) * s for f, s in self.catalogue]
         catalogue = np.concatenate(parts, axis=1) if parts else np.zeros((episodes, 0))
@@ -239,7 +309,12 @@ class ObservationBuilder:
         return observations, global_state
 
     def layout(self) -> list[tuple[str, int, int]]:
-        """``(feature, start, stop)`` slices of one agent's observation (own column only)."""
+        """Where each feature sits in one agent's observation (its own column only).
+
+        Returns:
+            ``[(feature, start, stop)]``: the slice of each selected feature, catalogue
+            features first.
+        """
         out, start = [], 0
         for f, _ in self.catalogue + self.sensor:
             out.append((f.name, start, start + self._widths[f.name]))
@@ -273,11 +348,15 @@ class ObservationBuilder:
             start += self._widths[f.name]
         return parts, names, context, context_names
 
-    def _layout(self, columns: list[list[int]], size: int, extra: list[tuple[int, str]] = ()):
+    def _layout(
+        self, columns: list[list[int]], size: int, extra: Sequence[tuple[int, str]] = ()
+    ) -> ObservationLayout:
         cat_parts, cat_names = self._catalogue_layout()
         target_index, context_index = [], []
         for starts in columns:  # one view: the column starts it sees, own first
-            parts, names, ctx, ctx_names = list(cat_parts), list(cat_names), [], []
+            parts, names = list(cat_parts), list(cat_names)
+            ctx: list[int] = []
+            ctx_names: list[str] = []
             for k, start in enumerate(starts):
                 p, nm, c, cn = self._column_layout(start, "" if k == 0 else f"@{k}")
                 parts, names, ctx, ctx_names = parts + p, names + nm, ctx + c, ctx_names + cn
@@ -294,8 +373,15 @@ class ObservationBuilder:
         )
 
     def agent_layout(self, agent_id: bool = False) -> ObservationLayout:
-        """Layout of one agent's observation (``C = 1``); with ``agent_id`` followed by the
-        one-hot sensor id (``M`` context values), as the training vector envs give it."""
+        """The layout of one agent's observation vector (``C = 1`` view).
+
+        Args:
+            agent_id: of the vector followed by the one-hot sensor id (``M`` more context
+                values), as the training vector envs give it.
+
+        Returns:
+            The :class:`ObservationLayout`.
+        """
         seen = self.num_sensors if self.config.share_other_sensors else 1
         starts = [self.catalogue_size + k * self.column_size for k in range(seen)]
         size = self.agent_size
@@ -303,7 +389,11 @@ class ObservationBuilder:
         return self._layout([starts], size + len(extra), extra)
 
     def state_layout(self) -> ObservationLayout:
-        """Layout of the global state (``C = M``: view ``m`` sees the catalogue and sensor
-        ``m``'s column)."""
+        """The layout of the global state: ``C = M`` views, view ``m`` the catalogue features
+        and sensor ``m``'s column.
+
+        Returns:
+            The :class:`ObservationLayout`.
+        """
         columns = [[self.catalogue_size + m * self.column_size] for m in range(self.num_sensors)]
         return self._layout(columns, self.state_size)

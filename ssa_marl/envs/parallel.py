@@ -97,7 +97,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 
 from ssa_marl.envs.infos import StepInfo, sensor_infos
 from ssa_marl.envs.masks import action_mask, refuse_masked
-from ssa_marl.envs.observations import ObservationBuilder
+from ssa_marl.envs.observations import ObservationBuilder, ObservationLayout
 from ssa_marl.envs.rewards import StepOutcome, step_rewards
 from ssa_marl.envs.view import CatalogueView
 from ssa_marl.errors import ActionError
@@ -119,8 +119,34 @@ DEFAULT_SCENARIO = "action_masking_study_corrected"
 def merged_overrides(
     overrides: Mapping[str, Any] | None, keywords: Mapping[str, Any], where: str
 ) -> dict[str, Any] | None:
-    """``overrides`` and, deprecated since 0.5, overrides given as keywords (``**{"targets.count":
-    40}``; warned about once per call). ``None`` when there are none."""
+    """The scenario overrides of an env constructor: ``overrides`` and, deprecated since 0.5,
+    overrides given as keywords (``**{"targets.count": 40}``).
+
+    Args:
+        overrides: the ``overrides=`` mapping of dotted scenario keys and values, or ``None``.
+        keywords: the constructor's extra keyword arguments (deprecated overrides); they win
+            over ``overrides`` on the same key.
+        where: the constructor's name, for the warning.
+
+    Returns:
+        The merged overrides, or ``None`` when there are none.
+
+    Warns:
+        DeprecationWarning: once per call, when ``keywords`` is not empty.
+
+    Example:
+        >>> merged_overrides({"targets.count": 5}, {}, "parallel_env")
+        {'targets.count': 5}
+        >>> merged_overrides(None, {}, "parallel_env") is None
+        True
+        >>> import warnings
+        >>> with warnings.catch_warnings(record=True) as caught:
+        ...     warnings.simplefilter("always")
+        ...     merged_overrides(None, {"targets.count": 5}, "parallel_env")
+        {'targets.count': 5}
+        >>> caught[0].category.__name__
+        'DeprecationWarning'
+    """
     if keywords:
         warnings.warn(
             f"{where}(**overrides) is deprecated since ssa_marl 0.5: pass "
@@ -133,8 +159,11 @@ def merged_overrides(
 
 
 class SSAParallelEnv(ParallelEnv):
-    """The PettingZoo parallel env over one shared SSA world (its card: the module docstring of
-    :mod:`ssa_marl.envs.parallel`).
+    """The PettingZoo parallel env over one shared SSA world: one agent per sensor, each
+    choosing the null action (0) or a target (``n + 1``) every step; one step of the env is one
+    :func:`~ssa_marl.sim.world.transition` of the world with every sensor's action. The full
+    card (spaces, masks, rewards, infos, episode end) is the :mod:`ssa_marl.envs.parallel`
+    module's docstring.
 
     Args:
         scenario: a bundled name, a YAML path, a mapping or a
@@ -204,7 +233,7 @@ class SSAParallelEnv(ParallelEnv):
         self.state_space = gymnasium.spaces.Box(
             -clip, clip, (self._builder.state_size,), np.float32
         )
-        self._action_spaces = {
+        self._action_spaces: dict[str, gymnasium.spaces.Discrete] = {
             a: gymnasium.spaces.Discrete(self.num_targets + 1) for a in self.possible_agents
         }
         self._observation_spaces = {a: self._observation_space for a in self.possible_agents}
@@ -224,11 +253,26 @@ class SSAParallelEnv(ParallelEnv):
     # -- spaces ------------------------------------------------------------------------------
 
     def observation_space(self, agent: str) -> gymnasium.spaces.Dict:
-        """The (cached, shared) observation space; the same object on every call."""
+        """An agent's observation space, the same for every agent (cached: the same object on
+        every call).
+
+        Args:
+            agent: an agent name of ``possible_agents`` (``"sensor_0"``, ...).
+
+        Returns:
+            ``Dict(observation: Box(float32, (D,)), action_mask: Box(int8, (N + 1,)))``.
+        """
         return self._observation_spaces[agent]
 
     def action_space(self, agent: str) -> gymnasium.spaces.Discrete:
-        """``Discrete(N + 1)`` (cached); 0 is the null action, ``n + 1`` target ``n``."""
+        """An agent's action space (cached: the same object on every call).
+
+        Args:
+            agent: an agent name of ``possible_agents``.
+
+        Returns:
+            ``Discrete(N + 1)``: 0 is the null action, ``n + 1`` target ``n``.
+        """
         return self._action_spaces[agent]
 
     # -- episode -----------------------------------------------------------------------------
@@ -236,6 +280,19 @@ class SSAParallelEnv(ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict | None = None
     ) -> tuple[dict[str, dict], dict[str, dict]]:
+        """Start a new episode: sample the world's initial conditions and observe them.
+
+        Args:
+            seed: reseeds the env's random generator (initial conditions and every step's
+                noise); ``None`` continues the current one (seeded by the OS on the first
+                reset).
+            options: ignored (PettingZoo's signature).
+
+        Returns:
+            ``(observations, infos)``, keyed by agent (every agent is live again):
+            observations ``{"observation": [D] float32, "action_mask": [N + 1] int8}``, infos
+            as the module's card lists (``action_mask``, ``site``, ``sensor``, ``step``, ...).
+        """
         if seed is not None or self.np_random is None:
             self.np_random, self.np_random_seed = seeding.np_random(seed)
         self.world = initial_world(self.scenario, self.np_random)
@@ -247,31 +304,80 @@ class SSAParallelEnv(ParallelEnv):
         return observations, infos
 
     def step(self, actions: Mapping[str, Any]):
-        """PettingZoo's step: ``actions`` maps every live agent to its action."""
+        """Advance the world by one time step with every live agent's action (PettingZoo's
+        parallel step).
+
+        Args:
+            actions: ``{agent: action}`` for every live agent: an integer in ``0..N``, 0 the
+                null action, ``n + 1`` target ``n``. A masked action is handled as the
+                scenario's ``masks`` section says (by default the null action is executed
+                instead, and it is counted).
+
+        Returns:
+            ``(observations, rewards, terminations, truncations, infos)``, dicts keyed by
+            agent: the observations as :meth:`reset`'s, float rewards, bool terminations and
+            truncations (all agents end together, and ``agents`` is then empty), and the
+            infos with the step's fields (``action``, ``invalid_action``, ``reward_components``,
+            ``TimeLimit.truncated``, ...).
+
+        Raises:
+            ActionError: ``actions`` is not a dict, names an unknown agent or misses a live
+                one, holds an action that is not an integer in ``0..N``, or (with
+                ``on_invalid_action: raise``) a masked action.
+            RuntimeError: before ``reset()``, or after the episode has ended.
+
+        Example:
+            >>> env = parallel_env(overrides={"targets.count": 5})
+            >>> _ = env.reset(seed=0)
+            >>> observations, rewards, terminations, truncations, infos = env.step(
+            ...     {"sensor_0": 0, "sensor_1": 0, "sensor_2": 0})
+            >>> sorted(rewards), terminations["sensor_0"], truncations["sensor_0"]
+            (['sensor_0', 'sensor_1', 'sensor_2'], False, False)
+            >>> infos["sensor_1"]["step"], infos["sensor_1"]["action"]
+            (1, 0)
+        """
         self._check_running()
         return self.step_joint(self._parse_actions(actions))
 
-    def _check_running(self) -> None:
-        if self.world is None or not self.agents:
+    def _check_running(self) -> tuple[WorldState, np.ndarray, np.random.Generator]:
+        """The world, its mask and the generator of a running episode (set by ``reset()``)."""
+        world, mask, rng = self.world, self.mask, self.np_random
+        if world is None or mask is None or rng is None or not self.agents:
             raise RuntimeError("call reset() before step() (and after the episode has ended)")
+        return world, mask, rng
 
     def step_joint(self, assignment: Any):
-        """The step for the joint action ``assignment [M]`` (sensor ``m``'s action at ``m``; the
-        centralised tasker's); returns what :meth:`step` returns.
+        """The step for a joint action: sensor ``m``'s action at position ``m`` (the
+        centralised tasker's step).
+
+        Args:
+            assignment: ``[M]`` one action per sensor (0 the null action, ``n + 1`` target
+                ``n``).
+
+        Returns:
+            What :meth:`step` returns: ``(observations, rewards, terminations, truncations,
+            infos)`` keyed by agent.
 
         Raises:
-            ActionError: not one integer in ``0..N`` per sensor.
+            ActionError: not one integer in ``0..N`` per sensor, or (with
+                ``on_invalid_action: raise``) a masked action.
             RuntimeError: before ``reset()``, or after the episode has ended.
+
+        Example:
+            >>> env = parallel_env(overrides={"targets.count": 5})
+            >>> _ = env.reset(seed=0)
+            >>> _, rewards, _, _, infos = env.step_joint([1, 0, 0])  # no target visible yet
+            >>> infos["sensor_0"]["invalid_action"], infos["sensor_0"]["action"]
+            (True, 0)
         """
-        self._check_running()
+        world, mask, rng = self._check_running()
         requested = validate_assignment(assignment, self.num_sensors, self.num_targets)
-        world = self.world
-        executed, invalid = refuse_masked(requested[None], self.mask[None], self.scenario.masks,
+        executed, invalid = refuse_masked(requested[None], mask[None], self.scenario.masks,
                                           lambda _: world)  # fmt: skip
         executed, invalid = executed[0], invalid[0]
         self.invalid_actions += int(invalid.sum())
         self.last_invalid = invalid
-        self.world, events = transition(self.world, executed, self.np_random)
+        self.world, events = transition(world, executed, rng)
         self.last_events = events
         outcome = StepOutcome(self.world, events, executed, invalid)
         agent_rewards, team, components = step_rewards(self.scenario.reward, outcome)
@@ -292,7 +398,7 @@ class SSAParallelEnv(ParallelEnv):
             self.render()
         return observations, rewards, terminations, truncations, infos
 
-    def _parse_actions(self, actions: Mapping[str, Any]) -> np.ndarray:
+    def _parse_actions(self, actions: Mapping[str, Any]) -> list[Any]:
         if not isinstance(actions, Mapping):
             raise ActionError(
                 f"actions must be a dict {{agent: action}} for agents {self.agents}, "
@@ -333,24 +439,55 @@ class SSAParallelEnv(ParallelEnv):
         return observations, sensor_infos(self._site_names, mask_int, shared, step)
 
     def state(self) -> np.ndarray:
-        """Global observation (all catalogue features, then each sensor's column), float32."""
+        """The global observation for centralised training (PettingZoo's ``state()``).
+
+        Returns:
+            ``[S]`` float32 (``state_space``): every catalogue feature, then each sensor's
+            column in sensor order.
+
+        Raises:
+            RuntimeError: before ``reset()``.
+
+        Example:
+            >>> env = parallel_env("environment_encoding_study", overrides={"targets.count": 5})
+            >>> _ = env.reset(seed=0)
+            >>> env.state().shape, env.state().dtype
+            ((51,), dtype('float32'))
+        """
         if self._global_state is None:
             raise RuntimeError("call reset() first")
         return self._global_state
 
-    def observation_layout(self, agent_id: bool = False):
+    def observation_layout(self, agent_id: bool = False) -> ObservationLayout:
         """Which positions of an agent's ``"observation"`` vector belong to which target, and
-        which to none (:class:`~ssa_marl.envs.observations.ObservationLayout`; ``agent_id``: of the
-        vector followed by the one-hot sensor id)."""
+        which to none.
+
+        Args:
+            agent_id: of the vector followed by the one-hot sensor id (as the training vector
+                envs give it).
+
+        Returns:
+            The :class:`~ssa_marl.envs.observations.ObservationLayout` (one view).
+        """
         return self._builder.agent_layout(agent_id)
 
-    def state_layout(self):
-        """The :class:`~ssa_marl.envs.observations.ObservationLayout` of ``state()`` (one view per
-        sensor)."""
+    def state_layout(self) -> ObservationLayout:
+        """Which positions of :meth:`state` belong to which target, and which to none.
+
+        Returns:
+            The :class:`~ssa_marl.envs.observations.ObservationLayout` (one view per sensor).
+        """
         return self._builder.state_layout()
 
     def agent_observations(self) -> np.ndarray:
-        """``[M, D]`` float32: row ``m`` is agent ``sensor_m``'s ``"observation"`` vector."""
+        """Every agent's observation vector of the current step, stacked.
+
+        Returns:
+            ``[M, D]`` float32: row ``m`` is agent ``sensor_m``'s ``"observation"`` vector.
+
+        Raises:
+            RuntimeError: before ``reset()``.
+        """
         if self._agent_observations is None:
             raise RuntimeError("call reset() first")
         return self._agent_observations
@@ -358,6 +495,16 @@ class SSAParallelEnv(ParallelEnv):
     # -- rendering ---------------------------------------------------------------------------
 
     def render(self):
+        """Draw the world now as a longitude-latitude map (:mod:`ssa_marl.envs.render`; the
+        ``plot`` extra).
+
+        Returns:
+            With ``render_mode="rgb_array"`` an ``[H, W, 3]`` uint8 image; with ``"human"``
+            ``None`` (a window is updated); with no render mode ``None`` (and a warning).
+
+        Raises:
+            RuntimeError: before ``reset()``.
+        """
         if self.render_mode is None:
             gymnasium.logger.warn("render() called without a render_mode; nothing to render")
             return None
@@ -370,6 +517,8 @@ class SSAParallelEnv(ParallelEnv):
         return self._renderer.draw(self.world, self.last_events)
 
     def close(self) -> None:
+        """Close the renderer's figure, if one was opened (the env may be reset and used
+        again)."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
@@ -422,10 +571,17 @@ def env(
     act in turn, the world steps once all have acted.
 
     Args:
-        scenario, render_mode, overrides, catalogue_view: as :func:`parallel_env`'s.
+        scenario: a bundled name, a YAML path, a mapping or a
+            :class:`~ssa_marl.scenario.Scenario` (default: the corrected action masking study).
+        render_mode: ``None``, ``"human"`` or ``"rgb_array"``.
+        overrides: dotted scenario keys and values, e.g. ``{"targets.count": 40}``.
+        catalogue_view: put the :class:`~ssa_marl.envs.view.CatalogueView` in the infos.
 
     Returns:
-        A PettingZoo ``AECEnv``.
+        A PettingZoo ``AECEnv`` over a new :class:`SSAParallelEnv`.
+
+    Raises:
+        ScenarioError: the scenario or an override is invalid.
 
     Example:
         >>> aec = env(overrides={"targets.count": 5})

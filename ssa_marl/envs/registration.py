@@ -19,7 +19,17 @@ VECTOR_ENTRY_POINTS = {"ssa_marl/CentralisedTasker-v0": "ssa_marl.envs.vector:ta
 
 
 def register() -> None:
-    """Register every id of :data:`ENTRY_POINTS` with gymnasium (idempotent)."""
+    """Register every id of :data:`ENTRY_POINTS` with gymnasium, with its vector entry point
+    of :data:`VECTOR_ENTRY_POINTS` (idempotent: an id already registered is left alone).
+    Imports gymnasium.
+
+    Example:
+        >>> import gymnasium
+        >>> register()
+        >>> spec = gymnasium.spec("ssa_marl/CentralisedTasker-v0")
+        >>> spec.entry_point, spec.vector_entry_point
+        ('ssa_marl.envs.tasker:centralised_tasker', 'ssa_marl.envs.vector:tasker_vector_env')
+    """
     import gymnasium
 
     for env_id, entry_point in ENTRY_POINTS.items():
@@ -52,7 +62,16 @@ class _RegisterAfterImport(importlib.abc.MetaPathFinder):
 
 
 def install() -> None:
-    """Register now if gymnasium is loaded, else right after it is first imported."""
+    """Register the ids now if gymnasium is loaded, else right after it is first imported (a
+    one-shot import hook on ``sys.meta_path``), so that this never imports gymnasium itself.
+    Idempotent; ``import ssa_marl`` calls it.
+
+    Example:
+        >>> install()
+        >>> import gymnasium
+        >>> "ssa_marl/CentralisedTasker-v0" in gymnasium.registry
+        True
+    """
     if "gymnasium" in sys.modules:
         register()
     elif not any(isinstance(f, _RegisterAfterImport) for f in sys.meta_path):

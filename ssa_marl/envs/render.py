@@ -7,15 +7,40 @@ measured, red: failed), and the time. matplotlib is imported only when rendering
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ssa_marl.physics.frames import eci_to_lon_lat_deg
 from ssa_marl.scenario import Scenario
 from ssa_marl.sim.world import StepEvents, WorldState
 
+if TYPE_CHECKING:
+    from matplotlib.colorbar import Colorbar
+
 
 class Renderer:
-    """Draws world states on one reused matplotlib figure."""
+    """Draws world states on one reused matplotlib figure (the ``plot`` extra): the map the
+    environments' ``render()`` returns or shows.
+
+    Args:
+        scenario: the scenario whose worlds are drawn (its sites and name).
+        human: show the figure in a window (``render_mode="human"``) instead of returning
+            images (``"rgb_array"``, drawn off screen with matplotlib's Agg backend).
+        size_in: the figure's ``(width, height)`` in inches.
+        dpi: its dots per inch (an image is ``height * dpi`` by ``width * dpi`` pixels).
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.scenario import load_scenario
+        >>> from ssa_marl.sim.world import initial_world
+        >>> scenario = load_scenario("environment_encoding_study", {"targets.count": 4})
+        >>> renderer = Renderer(scenario, size_in=(4.0, 2.0), dpi=20)
+        >>> image = renderer.draw(initial_world(scenario, np.random.default_rng(0)), None)
+        >>> image.shape, image.dtype
+        ((40, 80, 3), dtype('uint8'))
+        >>> renderer.close()
+    """
 
     def __init__(self, scenario: Scenario, *, human: bool = False, size_in=(8.0, 4.5), dpi=100):
         import matplotlib
@@ -30,9 +55,20 @@ class Renderer:
         self.fig, self.ax = plt.subplots(figsize=size_in, dpi=dpi)
         self.sites = np.array([[s.lon_deg, s.lat_deg] for s in scenario.sensors.sites])
         self.sites[:, 0] = (self.sites[:, 0] + 180.0) % 360.0 - 180.0
-        self._colorbar = None
+        self._colorbar: Colorbar | None = None
 
     def draw(self, state: WorldState, events: StepEvents | None) -> np.ndarray | None:
+        """Draw a world on the figure (replacing what was drawn before).
+
+        Args:
+            state: the world now (a single world).
+            events: the last step's events (its taskings are drawn as lines from the sensors),
+                or ``None`` after a reset.
+
+        Returns:
+            ``[H, W, 3]`` uint8 RGB image, or ``None`` when drawing for a human (the window
+            is updated instead).
+        """
         ax = self.ax
         ax.clear()
         cfg = state.config
@@ -87,7 +123,16 @@ class Renderer:
         if self.human:
             self._plt.pause(0.001)
             return None
-        return np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        canvas = self.fig.canvas
+        if not isinstance(canvas, FigureCanvasAgg):  # an image needs a raster (Agg) canvas
+            raise RuntimeError(
+                f"rgb_array rendering needs an Agg-based matplotlib canvas, got "
+                f"{type(canvas).__name__}"
+            )
+        return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
     def close(self) -> None:
+        """Close the figure (and its window, when drawing for a human)."""
         self._plt.close(self.fig)

@@ -2,11 +2,12 @@
 
 ``CentralisedTasker(parallel_env)`` is a ``gymnasium.Env`` that drives every sensor of an
 :class:`~ssa_marl.envs.parallel.SSAParallelEnv` with one ``MultiDiscrete([N + 1] * M)`` action
-(Eq. 3.2): ``a[m]`` is sensor ``m``'s action. Its observation is the parallel env's global
-state (one flat ``Box``; with ``dict_observation=True`` a ``Dict`` with the flat mask as well),
-its reward the network (team) reward, and :meth:`action_masks` gives the flat
-``[M * (N + 1)]`` boolean mask in the layout sb3-contrib's ``MaskablePPO`` expects (sensor 0's
-``N + 1`` entries first). Its info holds ``action_mask`` (flat), ``agents`` (every agent's
+(Eq. 3.2, the joint action of the whole network): ``a[m]`` is sensor ``m``'s action. Its
+observation is the parallel env's global state (one flat ``Box``; with
+``dict_observation=True`` a ``Dict`` with the flat mask as well), its reward the network
+(team) reward, and :meth:`~CentralisedTasker.action_masks` gives the flat ``[M * (N + 1)]``
+boolean mask in the layout sb3-contrib's ``MaskablePPO`` expects (sensor 0's ``N + 1`` entries
+first). Its info holds ``action_mask`` (flat), ``agents`` (every agent's
 info), ``agent_observations`` (the ``[M, D]`` per-agent vectors, so that a policy trained per
 sensor can drive the joint action), and ``view``, ``mean_trace_pos_km2``,
 ``median_trace_pos_km2`` and ``custody_fraction`` as in the parallel env's infos.
@@ -32,9 +33,41 @@ from ssa_marl.scenario import Scenario
 
 
 class CentralisedTasker(gymnasium.Env):
-    """One agent choosing every sensor's action (module docstring)."""
+    """One agent choosing every sensor's action: a ``gymnasium.Env`` over a parallel env.
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
+    Its action is ``MultiDiscrete([N + 1] * M)``, ``a[m]`` sensor ``m``'s action (0 the null
+    action, ``n + 1`` target ``n``); its observation the parallel env's global state
+    (``Box(float32, (S,))``, or with ``dict_observation`` a ``Dict`` of it and the flat mask);
+    its reward the network (team) reward. :meth:`action_masks` gives the flat
+    ``[M * (N + 1)]`` mask that sb3-contrib's ``MaskablePPO`` expects. Driving it with ``a``
+    and the parallel env with ``{sensor_m: a[m]}`` from the same seed gives the same
+    trajectory.
+
+    Args:
+        parallel_env: the :class:`~ssa_marl.envs.parallel.SSAParallelEnv` it drives (and
+            owns: closing the tasker closes it).
+        dict_observation: observe ``Dict(observation: [S], action_mask: [M * (N + 1)] int8)``
+            instead of the flat state.
+
+    Raises:
+        TypeError: ``parallel_env`` is not an ``SSAParallelEnv``.
+
+    Example:
+        >>> from ssa_marl.envs.parallel import SSAParallelEnv
+        >>> tasker = CentralisedTasker(SSAParallelEnv(overrides={"targets.count": 5}))
+        >>> observation, info = tasker.reset(seed=0)
+        >>> tasker.action_space, observation.shape, tasker.action_masks().shape
+        (MultiDiscrete([6 6 6]), (45,), (18,))
+        >>> observation, reward, terminated, truncated, info = tasker.step([0, 0, 0])
+        >>> type(reward).__name__, terminated, truncated, info["agents"]["sensor_2"]["step"]
+        ('float', False, False, 1)
+    """
+
+    # gymnasium annotates Env.metadata as an instance attribute; it is a class attribute.
+    metadata: ClassVar[dict[str, Any]] = {  # type: ignore[misc]
+        "render_modes": ["human", "rgb_array"],
+        "render_fps": 4,
+    }
 
     def __init__(self, parallel_env: SSAParallelEnv, *, dict_observation: bool = False) -> None:
         if not isinstance(parallel_env, SSAParallelEnv):
@@ -58,7 +91,8 @@ class CentralisedTasker(gymnasium.Env):
             self.observation_space = state_space
 
     @property
-    def scenario(self):
+    def scenario(self) -> Scenario:
+        """The validated :class:`~ssa_marl.scenario.Scenario` of the parallel env."""
         return self.parallel_env.scenario
 
     def _observation(self):
@@ -71,12 +105,31 @@ class CentralisedTasker(gymnasium.Env):
         return tasker_info(self.action_masks(), infos, self.parallel_env.agent_observations())
 
     def action_masks(self) -> np.ndarray:
-        """Flat boolean mask ``[M * (N + 1)]``: sensor 0's actions, then sensor 1's, ..."""
+        """The allowed actions now, flat (the layout of sb3-contrib's ``MaskablePPO``).
+
+        Returns:
+            ``[M * (N + 1)]`` bool: sensor 0's ``N + 1`` actions, then sensor 1's, ...
+
+        Raises:
+            RuntimeError: before ``reset()``.
+        """
         if self.parallel_env.mask is None:
             raise RuntimeError("call reset() before action_masks()")
         return self.parallel_env.mask.T.ravel().copy()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start a new episode of the parallel env (Gymnasium's reset).
+
+        Args:
+            seed: reseeds the episode's generator; ``None`` continues the parallel env's (on
+                the very first reset, one drawn from the tasker's own generator).
+            options: passed to the parallel env's reset (ignored there).
+
+        Returns:
+            ``(observation, info)``: the global state ``[S]`` float32 (or the ``Dict`` with
+            ``dict_observation``) and the tasker's info (``action_mask`` flat, ``agents``,
+            ``agent_observations`` ``[M, D]``, ``view`` and the catalogue statistics).
+        """
         super().reset(seed=seed)
         if seed is None and self.parallel_env.np_random is None:
             seed = int(self.np_random.integers(2**31))
@@ -84,6 +137,22 @@ class CentralisedTasker(gymnasium.Env):
         return self._observation(), self._info(infos)
 
     def step(self, action):
+        """Advance the world by one step with every sensor's action (Gymnasium's step).
+
+        Args:
+            action: ``[M]`` the joint action, ``action[m]`` sensor ``m``'s (0 the null
+                action, ``n + 1`` target ``n``).
+
+        Returns:
+            ``(observation, reward, terminated, truncated, info)``: the next observation, the
+            network reward (float), whether every target was lost (with
+            ``terminate_when_all_lost``), whether the horizon was reached, and the info.
+
+        Raises:
+            ActionError: not one integer in ``0..N`` per sensor, or (with
+                ``on_invalid_action: raise``) a masked action.
+            RuntimeError: before ``reset()``, or after the episode has ended.
+        """
         _, _, terminations, truncations, infos = self.parallel_env.step_joint(action)
         terminated = any(terminations.values())
         truncated = any(truncations.values())
@@ -91,9 +160,15 @@ class CentralisedTasker(gymnasium.Env):
         return self._observation(), reward, terminated, truncated, self._info(infos)
 
     def render(self):
+        """Draw the world now (the parallel env's :meth:`~SSAParallelEnv.render`).
+
+        Returns:
+            An ``[H, W, 3]`` uint8 image with ``render_mode="rgb_array"``, else ``None``.
+        """
         return self.parallel_env.render()
 
     def close(self) -> None:
+        """Close the parallel env (its renderer's figure, if any)."""
         self.parallel_env.close()
 
 

@@ -58,11 +58,48 @@ class StepResult:
 
 
 class BatchedTaskers:
-    """``num_envs`` copies of the centralised tasker of ``scenario`` (module docstring).
+    """``E = num_envs`` copies of the centralised tasker of one scenario, stepped together in
+    batched worlds (:class:`~ssa_marl.sim.batch.WorldBatch` es): one transition, one mask,
+    one observation and one reward computation per step over every copy's targets.
 
-    After :meth:`reset` and every :meth:`step`: ``states [E, S]`` (the global states),
-    ``agent_observations [E, M, D]``, ``masks [E, N + 1, M]`` (of the current, possibly reset,
-    worlds), ``invalid_actions [E]`` (masked actions requested over each copy's lifetime).
+    Copy ``i`` reproduces the :class:`~ssa_marl.envs.tasker.CentralisedTasker` of the same
+    seed step for step: the same masked-action handling, rewards and episode end. With
+    ``autoreset`` a copy whose episode ended restarts in the same :meth:`step` (its generator
+    continues, as a tasker's reset without a seed does); copies that end together restart
+    together, and a copy that ends earlier (termination) runs in a batch of its own until
+    batches at the same step merge again.
+
+    Args:
+        scenario: a bundled name, a YAML path, a mapping or a
+            :class:`~ssa_marl.scenario.Scenario`.
+        num_envs: ``E``, the number of copies (>= 1).
+        overrides: dotted scenario keys and values, e.g. ``{"targets.count": 40}``.
+        autoreset: restart a copy whose episode ended; without it the copy stops (its
+            actions are validated but not executed, its last world is kept) until the next
+            :meth:`reset`.
+
+    Raises:
+        ValueError: ``num_envs`` is not an integer >= 1.
+        ScenarioError: the scenario or an override is invalid.
+
+    Attributes:
+        states: ``[E, S]`` float32 global states (after :meth:`reset` and every
+            :meth:`step`; of the current, possibly reset, worlds).
+        agent_observations: ``[E, M, D]`` float32 every agent's observation vector.
+        masks: ``[E, N + 1, M]`` bool action masks.
+        statistics: ``[E, 3]`` the catalogue statistics of
+            :data:`~ssa_marl.envs.infos.EPISODE_KEYS`.
+        invalid_actions: ``[E]`` masked actions requested over each copy's lifetime.
+
+    Example:
+        >>> import numpy as np
+        >>> engine = BatchedTaskers("environment_encoding_study", 2, {"targets.count": 4})
+        >>> engine.reset(seeds=[0, 1])
+        >>> engine.states.shape, engine.masks.shape
+        ((2, 41), (2, 5, 1))
+        >>> result = engine.step(np.array([[1], [2]]))
+        >>> result.team_rewards.shape, result.terminated.tolist(), engine.world(1).step
+        ((2,), [False, False], 1)
     """
 
     def __init__(
@@ -98,8 +135,16 @@ class BatchedTaskers:
     # -- episodes ------------------------------------------------------------------------
 
     def reset(self, seeds: Sequence[int | None] | None = None) -> None:
-        """Start every copy's episode; copy ``i`` reseeded with ``seeds[i]`` when given (a new
-        generator, as ``tasker.reset(seed=...)``), else continuing its generator."""
+        """Start a new episode in every copy (and run every copy again).
+
+        Args:
+            seeds: one seed per copy, or ``None`` for all: copy ``i`` gets a new generator
+                seeded with ``seeds[i]`` (as ``tasker.reset(seed=...)``); a ``None`` seed
+                continues the copy's generator (seeded by the OS on the first reset).
+
+        Raises:
+            ValueError: not one seed per copy.
+        """
         seeds = [None] * self.num_envs if seeds is None else list(seeds)
         if len(seeds) != self.num_envs:
             raise ValueError(f"one seed per copy: {self.num_envs}, got {len(seeds)}")
@@ -144,8 +189,15 @@ class BatchedTaskers:
         )
 
     def world(self, i: int) -> WorldState:
-        """Copy ``i``'s world now (a single world: a copy of its part of the batch); for a
-        copy that ended without autoreset, its last world."""
+        """One copy's world now, as a single world.
+
+        Args:
+            i: the copy's index in ``0..E-1``.
+
+        Returns:
+            A copy of copy ``i``'s part of its batch (made once per step); for a copy that
+            ended without autoreset, its last world.
+        """
         if i in self._final:
             return self._final[i]
         if i not in self._worlds:  # one copy of copy i's part of its batch per step
@@ -154,8 +206,16 @@ class BatchedTaskers:
         return self._worlds[i]
 
     def agent_infos(self, i: int, result: StepResult | None = None) -> dict[str, dict]:
-        """Copy ``i``'s infos, agent by agent, as the parallel env's after ``reset`` (no
-        ``result``) or after the step that gave ``result``."""
+        """One copy's infos, agent by agent, equal to the parallel env's.
+
+        Args:
+            i: the copy's index.
+            result: the :class:`StepResult` of the last step, or ``None`` for the infos after
+                a reset.
+
+        Returns:
+            ``{"sensor_m": info}`` as :func:`~ssa_marl.envs.infos.sensor_infos` builds them.
+        """
         from ssa_marl.envs.view import CatalogueView
 
         sc, world = self.scenario, self.world(i)
@@ -177,23 +237,55 @@ class BatchedTaskers:
         return infos
 
     def events(self, i: int) -> StepEvents:
-        """Copy ``i``'s events of the last step, as a single world's."""
+        """One copy's :class:`~ssa_marl.sim.world.StepEvents` of the last step, as a single
+        world's (:func:`episode_events`).
+
+        Args:
+            i: the copy's index.
+        """
         events, copies = next((ev, c) for ev, c in self.last_events if i in c)
         return episode_events(events, int(np.flatnonzero(copies == i)[0]), self.num_targets)
 
     def tasker_info(self, i: int, infos: dict[str, dict]) -> dict[str, Any]:
-        """Copy ``i``'s info as the centralised tasker's, from its :meth:`agent_infos`."""
+        """One copy's info as the centralised tasker's.
+
+        Args:
+            i: the copy's index.
+            infos: its :meth:`agent_infos` of the same step.
+
+        Returns:
+            The tasker's info (:func:`~ssa_marl.envs.infos.tasker_info`).
+        """
         return tasker_info(self.flat_masks()[i], infos, self.agent_observations[i].copy())
 
     def flat_masks(self) -> np.ndarray:
-        """``[E, M * (N + 1)]`` the tasker's flat masks (sensor 0's actions first)."""
+        """Every copy's mask in the tasker's flat layout.
+
+        Returns:
+            ``[E, M * (N + 1)]`` bool: per copy, sensor 0's ``N + 1`` actions, then sensor
+            1's, ...
+        """
         return self.masks.transpose(0, 2, 1).reshape(self.num_envs, -1)
 
     # -- stepping ------------------------------------------------------------------------
 
     def step(self, actions: np.ndarray) -> StepResult:
-        """Step every copy with ``actions [E, M]`` (each sensor's action; 0 = null), then
-        restart the copies whose episodes ended (module docstring)."""
+        """Advance every running copy by one step, then (with ``autoreset``) restart the copies
+        whose episodes ended.
+
+        Args:
+            actions: ``[E, M]`` each copy's joint action (0 the null action, ``n + 1``
+                target ``n``); a stopped copy's are ignored.
+
+        Returns:
+            The :class:`StepResult`: rewards, terminations and truncations of the step and the
+            final states of the step (before any restart); ``states``, ``masks``, ... are
+            then those of the current, possibly restarted, worlds.
+
+        Raises:
+            ActionError: not one integer in ``0..N`` per copy and sensor, or (with
+                ``on_invalid_action: raise``) a masked action (naming the copy).
+        """
         requested = validate_assignment(actions, self.num_sensors, self.num_targets,
                                         self.num_envs, lead="copy")  # fmt: skip
         requested = np.where(self.running[:, None], requested, 0)
@@ -225,7 +317,9 @@ class BatchedTaskers:
             self._observe(new, copies)
             done = lost | new.done
             if not self.autoreset:
-                self._final.update({int(copies[j]): new.episode(j) for j in np.flatnonzero(done)})
+                self._final.update(
+                    {int(copies[j]): new.episode(int(j)) for j in np.flatnonzero(done)}
+                )
             if done.all():
                 ended.append(copies)
             elif done.any():
@@ -247,7 +341,29 @@ class BatchedTaskers:
 
 
 def episode_events(events: StepEvents, e: int, num_targets: int) -> StepEvents:
-    """Episode ``e``'s part of a batch's events, shaped as a single world's."""
+    """One episode's part of a batch's events, shaped as a single world's.
+
+    Args:
+        events: the batch's :class:`~ssa_marl.sim.world.StepEvents` (sensor arrays
+            ``[E, M]``, target arrays ``[E * N, ...]``).
+        e: the episode's index in the batch.
+        num_targets: ``N``, targets per episode.
+
+    Returns:
+        The episode's events: sensor arrays ``[M]``, target arrays ``[N, ...]`` and
+        ``degenerate_propagations`` an int.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.scenario import load_scenario
+        >>> from ssa_marl.sim.batch import initial_batch, transition_batch
+        >>> scenario = load_scenario("environment_encoding_study", {"targets.count": 4})
+        >>> rngs = [np.random.default_rng(s) for s in (0, 1)]
+        >>> _, events = transition_batch(initial_batch(scenario, rngs), np.array([[1], [3]]), rngs)
+        >>> one = episode_events(events, 1, 4)
+        >>> one.assignment.tolist(), one.measured.tolist(), one.degenerate_propagations
+        ([3], [False, False, True, False], 0)
+    """
     rows = slice(e * num_targets, (e + 1) * num_targets)
     per_target = ("measured", "est_visibility", "true_visibility", "prior_covariance",
                   "posterior_covariance", "information_gain_nats")  # fmt: skip
@@ -257,7 +373,7 @@ def episode_events(events: StepEvents, e: int, num_targets: int) -> StepEvents:
         active=events.active[e],
         failed=events.failed[e],
         duplicate=events.duplicate[e],
-        degenerate_propagations=int(events.degenerate_propagations[e]),
+        degenerate_propagations=int(np.asarray(events.degenerate_propagations)[e]),
         **{name: getattr(events, name)[rows] for name in per_target},
     )
 
@@ -270,9 +386,30 @@ class TaskerVectorEnv(gymnasium.vector.VectorEnv):
     ``SAME_STEP``): the returned observation starts its next episode and ``infos["final_obs"]``
     / ``infos["final_info"]`` hold the last one. ``infos["action_mask"]`` ``[E, M * (N + 1)]``
     are the flat masks (also :meth:`action_masks`).
+
+    Args:
+        scenario: a bundled name, a YAML path, a mapping or a
+            :class:`~ssa_marl.scenario.Scenario` (default: the corrected action masking study).
+        num_envs: ``E``, the number of copies.
+        overrides: dotted scenario keys and values, e.g. ``{"targets.count": 40}``.
+
+    Raises:
+        ValueError: ``num_envs`` is not an integer >= 1.
+        ScenarioError: the scenario or an override is invalid.
+
+    Example:
+        >>> import numpy as np
+        >>> envs = TaskerVectorEnv(num_envs=2, overrides={"targets.count": 5})
+        >>> observations, infos = envs.reset(seed=0)
+        >>> observations.shape, infos["action_mask"].shape, envs.single_action_space
+        ((2, 45), (2, 18), MultiDiscrete([6 6 6]))
+        >>> observations, rewards, terminated, truncated, infos = envs.step(np.zeros((2, 3), int))
+        >>> rewards.shape, terminated.tolist(), truncated.tolist()
+        ((2,), [False, False], [False, False])
     """
 
-    metadata: ClassVar[dict[str, Any]] = {
+    # gymnasium annotates VectorEnv.metadata as an instance attribute; it is a class attribute.
+    metadata: ClassVar[dict[str, Any]] = {  # type: ignore[misc]
         "autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP
     }
 
@@ -297,6 +434,11 @@ class TaskerVectorEnv(gymnasium.vector.VectorEnv):
         self.action_space = gymnasium.vector.utils.batch_space(self.single_action_space, num_envs)
 
     def action_masks(self) -> np.ndarray:
+        """Every copy's allowed actions now, flat (sb3-contrib's ``MaskablePPO`` layout).
+
+        Returns:
+            ``[E, M * (N + 1)]`` bool: per copy, sensor 0's ``N + 1`` actions first.
+        """
         return self.engine.flat_masks()
 
     def _infos(self) -> dict[str, Any]:
@@ -306,6 +448,17 @@ class TaskerVectorEnv(gymnasium.vector.VectorEnv):
         return infos
 
     def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None):
+        """Start a new episode in every copy (Gymnasium's vector reset).
+
+        Args:
+            seed: ``None`` (every copy continues its generator), an int (copy ``i`` seeded
+                with ``seed + i``) or one seed per copy.
+            options: ignored.
+
+        Returns:
+            ``(observations, infos)``: ``[E, S]`` float32 global states and the infos
+            ``{"action_mask": [E, M * (N + 1)], "mean_trace_pos_km2": [E], ...}``.
+        """
         if seed is None:
             seeds = None
         elif isinstance(seed, (int, np.integer)):
@@ -316,6 +469,23 @@ class TaskerVectorEnv(gymnasium.vector.VectorEnv):
         return self.engine.states.copy(), self._infos()
 
     def step(self, actions):
+        """Advance every copy by one step (Gymnasium's vector step, ``SAME_STEP`` autoreset).
+
+        Args:
+            actions: ``[E, M]`` each copy's joint action (0 the null action, ``n + 1`` target
+                ``n``).
+
+        Returns:
+            ``(observations, rewards, terminated, truncated, infos)``: ``[E, S]`` float32
+            observations (of the next episode for a copy that ended), ``[E]`` network rewards,
+            ``[E]`` bool terminations and truncations, and the infos; when a copy ended they
+            hold ``final_obs`` ``[E, S]`` and ``final_info`` (its catalogue statistics), with
+            the masks ``_final_obs`` / ``_final_info`` ``[E]`` saying which copies.
+
+        Raises:
+            ActionError: not one integer in ``0..N`` per copy and sensor, or (with
+                ``on_invalid_action: raise``) a masked action.
+        """
         result = self.engine.step(np.asarray(actions))
         done = result.terminated | result.truncated
         infos = self._infos()
@@ -338,6 +508,29 @@ def tasker_vector_env(
     overrides: Mapping[str, Any] | None = None,
     **kwargs: Any,
 ) -> TaskerVectorEnv:
-    """The ``vector_entry_point`` of ``ssa_marl/CentralisedTasker-v0``."""
+    """A :class:`TaskerVectorEnv`: the ``vector_entry_point`` of
+    ``ssa_marl/CentralisedTasker-v0`` (``gymnasium.make_vec(...,
+    vectorization_mode="vector_entry_point")``).
+
+    Args:
+        scenario: a bundled name, a YAML path, a mapping or a
+            :class:`~ssa_marl.scenario.Scenario`.
+        num_envs: ``E``, the number of copies.
+        overrides: dotted scenario keys and values, e.g. ``{"targets.count": 40}``.
+        kwargs: ``render_mode`` (which ``gymnasium.make_vec`` passes) is dropped, as the batch
+            does not render; the others are deprecated keyword overrides.
+
+    Returns:
+        The :class:`TaskerVectorEnv`.
+
+    Example:
+        >>> import gymnasium
+        >>> import ssa_marl
+        >>> envs = gymnasium.make_vec("ssa_marl/CentralisedTasker-v0", num_envs=2,
+        ...                           vectorization_mode="vector_entry_point",
+        ...                           overrides={"targets.count": 5})
+        >>> type(envs).__name__, envs.num_envs, envs.single_action_space
+        ('TaskerVectorEnv', 2, MultiDiscrete([6 6 6]))
+    """
     kwargs.pop("render_mode", None)  # gymnasium.make_vec passes it; the batch does not render
     return TaskerVectorEnv(scenario, num_envs, overrides, **kwargs)

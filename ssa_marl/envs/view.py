@@ -15,7 +15,12 @@ from ssa_marl.sim.world import WorldState
 
 @dataclass(frozen=True, eq=False)
 class CatalogueView:
-    """Estimated catalogue quantities at the current step (arrays are read-only views)."""
+    """Estimated catalogue quantities at the current step (arrays are read-only views of the
+    world's): what a decision maker may know. Built with :meth:`from_world`; two views are
+    equal when every field is (arrays exactly); views are not hashable.
+
+    Shapes: ``N`` targets, ``M`` sensors, ``T`` = ``horizon_steps``.
+    """
 
     step: int
     dt_s: float
@@ -23,11 +28,31 @@ class CatalogueView:
     trace_pos_km2: np.ndarray  # [N] tr(P_1:3) of the estimates
     est_visibility: np.ndarray  # [N, M] Eq. 5.3 value from the estimates (> 0 visible)
     custody: np.ndarray  # [N] bool
-    windows_remaining: np.ndarray  # [N, T+1] Algorithm 1 table (from estimates)
-    time_to_window_s: np.ndarray  # [N, T+1] Algorithm 2 table (from estimates; inf: none)
+    windows_remaining: np.ndarray  # [N, T+1] Algorithm 1: visible steps left (from estimates)
+    time_to_window_s: np.ndarray  # [N, T+1] Algorithm 2: s to the next window (inf: none)
 
     @classmethod
     def from_world(cls, world: WorldState) -> CatalogueView:
+        """The view of a world's estimated catalogue now.
+
+        Args:
+            world: the :class:`~ssa_marl.sim.world.WorldState` (a single world).
+
+        Returns:
+            A :class:`CatalogueView` whose arrays are read-only views of the world's (no
+            copies; the world's own arrays stay writeable).
+
+        Example:
+            >>> import numpy as np
+            >>> from ssa_marl.scenario import load_scenario
+            >>> from ssa_marl.sim.world import initial_world
+            >>> scenario = load_scenario("environment_encoding_study", {"targets.count": 4})
+            >>> view = CatalogueView.from_world(initial_world(scenario, np.random.default_rng(0)))
+            >>> view.step, view.trace_pos_km2.shape, view.windows_remaining.shape
+            (0, (4,), (4, 201))
+            >>> view.custody.flags.writeable
+            False
+        """
         arrays = {
             "trace_pos_km2": world.trace_pos_km2,
             "est_visibility": world.est_visibility,
@@ -50,4 +75,6 @@ class CatalogueView:
             np.array_equal(getattr(self, f.name), getattr(other, f.name)) for f in fields(self)
         )
 
-    __hash__ = None  # mutable-looking arrays: not hashable
+    # Mutable-looking arrays: not hashable. (typeshed declares object.__hash__ a method, but
+    # None is how Python marks a class unhashable.)
+    __hash__ = None  # type: ignore[assignment]

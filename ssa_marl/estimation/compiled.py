@@ -1,7 +1,8 @@
 """Compiled (numba; the ``fast`` extra) kernels of the UKF bank, chosen with
 :func:`ssa_marl.physics.kernels.set_kernel`: sigma points, the unscented transform's moments,
-batched Cholesky factors, the full-state update and the information gain (Eq. 5.23), each one
-loop over targets without numpy's temporaries. They compute what
+batched Cholesky factors, the full-state update and the information gain (Eq. 5.23, half the
+log ratio of the prior and posterior covariance determinants), each one loop over targets
+without numpy's temporaries. They compute what
 :mod:`ssa_marl.estimation.ukf`'s numpy expressions compute (the moments about the propagated
 central point, ``(P + P^T) / 2`` symmetrisation, the Joseph form, the trace guard), agreeing to
 1e-12 relative (tested), not bit for bit. What a kernel cannot do the numpy way it reports per
@@ -266,19 +267,54 @@ def _log_determinant(A: np.ndarray, no_rhs: np.ndarray) -> tuple[float, float]:
 
 
 def sigma_points_rows(x: np.ndarray, S: np.ndarray, gamma: float, columns: bool) -> np.ndarray:
+    """The numba kernel of the sigma points (:attr:`~ssa_marl.estimation.kernels.FilterKernels.
+    sigma_points`): the compiled loop on a C-contiguous ``S``.
+
+    Args:
+        x: ``[K, n]`` means.
+        S: ``[K, n, n]`` square roots of their covariances.
+        gamma: the offset scale.
+        columns: offsets along the columns of ``S`` (the correct filter), else its rows.
+
+    Returns:
+        ``[K, 2n + 1, n]``: ``x``, then ``x + gamma s_k``, then ``x - gamma s_k``.
+    """
     return sigma_points(x, np.ascontiguousarray(S), gamma, columns)
 
 
 def unscented_moments_rows(
     moved: np.ndarray, wm: np.ndarray, wc: np.ndarray, Q: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
+    """The numba kernel of the unscented moments (about the propagated central point).
+
+    Args:
+        moved: ``[K, 2n + 1, n]`` propagated sigma points, the central one first.
+        wm: ``[2n + 1]`` mean weights.
+        wc: ``[2n + 1]`` covariance weights.
+        Q: ``[n, n]`` (one for all targets) or ``[K, n, n]`` process noise.
+
+    Returns:
+        ``(mean [K, n], P [K, n, n])``, ``P`` symmetrised and including ``Q``.
+    """
     return unscented_moments(moved, wm, wc, Q if Q.ndim == 3 else Q[None])
 
 
 def square_roots_rows(
     P: np.ndarray, positive_definite: bool
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Cholesky row by row; the rows it fails on go to the eigendecomposition fallback."""
+    """The numba kernel of :func:`~ssa_marl.estimation.ukf.psd_square_root`: Cholesky row by
+    row; the rows it fails on go to the eigendecomposition fallback
+    (:func:`~ssa_marl.estimation.ukf.eigen_square_root`).
+
+    Args:
+        P: ``[N, n, n]`` symmetric matrices.
+        positive_definite: floor the fallback's eigenvalues at a tiny positive value.
+
+    Returns:
+        ``(S, P_used, fallback [N], repaired [N])``: square roots with ``S S^T = P_used``;
+        ``P_used`` equals ``P`` except where eigenvalues were clipped; the rows of the
+        eigendecomposition path, and those whose negative eigenvalues were beyond round-off.
+    """
     no = np.zeros(P.shape[0], dtype=bool)
     S, ok = cholesky_rows(np.ascontiguousarray(P))
     if ok.all():
@@ -290,8 +326,24 @@ def square_roots_rows(
 
 
 def linear_update_rows(mode, prior_x, prior_P, root, z, R):
-    """The compiled full-state update; the rows of a singular innovation covariance by the numpy
-    path's pseudo-inverse."""
+    """The numba kernel of the full-state update (:func:`full_state_update`); the rows of a
+    singular innovation covariance go to the numpy path's pseudo-inverse
+    (:func:`~ssa_marl.estimation.ukf.linear_posterior`).
+
+    Args:
+        mode: :class:`~ssa_marl.estimation.ukf.CholeskyRoot` or
+            :class:`~ssa_marl.estimation.ukf.DissertationRoot` (its ``joseph`` and
+            ``guard_trace`` flags).
+        prior_x: ``[k, n]`` prior means.
+        prior_P: ``[k, n, n]`` prior covariances.
+        root: ``[k, n, n]`` their square roots.
+        z: ``[k, n]`` measured states.
+        R: ``[k, n, n]`` measurement noise covariances.
+
+    Returns:
+        ``(x+ [k, n], P+ [k, n, n], failed [k])``; ``failed``: a non-finite posterior or
+        (``guard_trace``) a trace of ``P+`` above the prior's.
+    """
     x_post, P_post, singular, bad = full_state_update(prior_x, prior_P, root, z, R, mode.joseph,
                                                       mode.guard_trace)  # fmt: skip
     if singular.any():

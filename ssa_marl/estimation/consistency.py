@@ -43,8 +43,25 @@ def nees(estimates: np.ndarray, covariances: np.ndarray, truth: np.ndarray) -> n
 
 
 def anees_bounds(samples: int, dof: int = 6, level: float = 0.95) -> tuple[float, float]:
-    """Two-sided ``level`` bounds of the ANEES of ``samples`` independent ``dof``-dimensional
-    errors of a consistent filter."""
+    """Two-sided ``level`` bounds of the ANEES (the average NEES) of ``samples`` independent
+    ``dof``-dimensional errors of a consistent filter: the chi-square quantiles with
+    ``samples * dof`` degrees of freedom, divided by ``samples``.
+
+    Args:
+        samples: the number ``K`` of independent NEES values averaged (e.g. targets times
+            episodes), >= 1.
+        dof: the dimension of each error (6 for a position and velocity).
+        level: the probability between the bounds (0.95: 2.5 % outside on each side).
+
+    Returns:
+        ``(low, high)``: an ANEES above ``high`` means an overconfident filter, below ``low``
+        a conservative one.
+
+    Example:
+        >>> low, high = anees_bounds(100)
+        >>> round(low, 4), round(high, 4)
+        (5.3402, 6.6977)
+    """
     tail = (1.0 - level) / 2.0
     low, high = chi2.ppf([tail, 1.0 - tail], samples * dof)
     return float(low / samples), float(high / samples)

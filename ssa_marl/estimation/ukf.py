@@ -2,7 +2,7 @@
 
 State ``x = [r, v]`` (km, km/s, ECI); covariance ``P`` in the same units. Every operation works
 on all targets at once: the sigma points of the whole catalogue are one ``[N, 2n+1, n]`` array
-pushed through the vectorised two-body propagator.
+pushed through the vectorised propagator (two-body by default; ``dynamics=``, e.g. J2).
 
 Two square-root conventions (``square_root=``), each a small strategy class
 (:class:`CholeskyRoot`, :class:`DissertationRoot`):
@@ -54,6 +54,8 @@ from ssa_marl.physics.kepler import propagate_counted
 
 SquareRoot = str  # "cholesky" | "dissertation"
 Dynamics = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
+"""``f(states [..., 6], dt_s) -> (states [..., 6], degenerate [...])``: a propagator of
+:mod:`ssa_marl.physics.propagators`."""
 
 _STATE_ARRAYS = (
     "x",
@@ -72,7 +74,24 @@ _PD_FLOOR_RTOL = 1e-12  # eigenvalue floor (relative) when a positive definite m
 
 @dataclass(frozen=True)
 class SigmaWeights:
-    """Merwe scaled sigma-point weights for an ``n``-dimensional state."""
+    """Merwe scaled sigma-point weights for an ``n``-dimensional state.
+
+    With ``lambda = alpha^2 (n + kappa) - n``: ``gamma = sqrt(n + lambda)`` scales the offsets
+    of the ``2n + 1`` sigma points; ``wm[0] = lambda / (n + lambda)``, ``wc[0] = wm[0] + 1 -
+    alpha^2 + beta`` and every other weight is ``1 / (2 (n + lambda))``.
+
+    Attributes:
+        n: the state dimension.
+        alpha: the spread of the points (small: close to the mean).
+        beta: the prior knowledge of the distribution (2 for a Gaussian).
+        kappa: the secondary scaling (the dissertation's ``3 - n``).
+        gamma: ``sqrt(n + lambda)`` (derived).
+        wm: ``[2n + 1]`` the mean weights (derived).
+        wc: ``[2n + 1]`` the covariance weights (derived).
+
+    Raises:
+        ValueError: ``alpha^2 (n + kappa) <= 0``.
+    """
 
     n: int
     alpha: float
@@ -99,8 +118,21 @@ class SigmaWeights:
 
 
 class CholeskyRoot:
-    """The correct filter (module docstring): offsets from the columns of ``L``, the weighted
-    sigma mean as the estimate, a Joseph-form update whose trace may not grow."""
+    """The correct filter (``square_root="cholesky"``, the default): sigma-point offsets from
+    the columns of the lower Cholesky factor ``L`` (``L L^T = P``), so that the points
+    reconstruct ``P`` exactly; the weighted sigma mean as the estimate; the full-state update
+    in a Joseph form whose trace may not grow (a larger posterior trace is a failed update).
+
+    A strategy used as the class itself (its flags and static methods), never instantiated.
+
+    Example:
+        >>> import numpy as np
+        >>> P = np.array([[[4.0, 2.0], [2.0, 3.0]]])
+        >>> CholeskyRoot.cross_covariance(P, np.linalg.cholesky(P)) is P
+        True
+        >>> CholeskyRoot.columns, CholeskyRoot.guard_trace
+        (True, True)
+    """
 
     name = "cholesky"
     positive_definite = False  # a singular PSD P (R = 0) is factored exactly
@@ -110,21 +142,47 @@ class CholeskyRoot:
 
     @staticmethod
     def estimate(centre: np.ndarray, mean: np.ndarray) -> np.ndarray:
+        """The predicted estimate ``[K, n]``: a copy of the weighted sigma mean ``mean``
+        (``centre``, the propagated central point, unused)."""
         return mean.copy()
 
     @staticmethod
     def cross_covariance(P: np.ndarray, S: np.ndarray) -> np.ndarray:
+        """The covariance ``[K, n, n]`` used in the gain: ``P`` itself (``S`` unused)."""
         return P
 
     @staticmethod
     def posterior(P, gain, innov_cov, resid_t, R) -> np.ndarray:
+        """The Joseph-form posterior ``(R S^-1) P (R S^-1)^T + K R K^T`` ``[K, n, n]``.
+
+        Args:
+            P: ``[K, n, n]`` prior covariances.
+            gain: ``[K, n, n]`` Kalman gains ``K``.
+            innov_cov: ``[K, n, n]`` innovation covariances ``S`` (unused here).
+            resid_t: ``[K, n, n]`` ``S^-1 R``, the transpose of ``R S^-1 = I - K``.
+            R: ``[K, n, n]`` measurement noise covariances.
+
+        Returns:
+            ``[K, n, n]`` posterior covariances (not yet symmetrised).
+        """
         a = np.swapaxes(resid_t, -1, -2)  # R S^-1 = I - K
         return a @ P @ np.swapaxes(a, -1, -2) + gain @ R @ np.swapaxes(gain, -1, -2)
 
 
 class DissertationRoot:
-    """The dissertation's filter (module docstring): offsets from the rows of ``L``, the
-    propagated central point as the estimate, ``U U^T`` in the gain and ``P - K S K^T``."""
+    """The dissertation's filter (``square_root="dissertation"``, for compatibility):
+    sigma-point offsets from the rows of ``L`` (the columns of the upper factor ``U = L^T``,
+    whose outer products sum to ``U U^T != P`` when ``P`` is not diagonal), the propagated
+    central point as the estimate, ``U U^T`` in the gain and filterpy's ``P - K S K^T``.
+
+    A strategy used as the class itself (its flags and static methods), never instantiated.
+
+    Example:
+        >>> import numpy as np
+        >>> P = np.array([[[4.0, 2.0], [2.0, 3.0]]])
+        >>> DissertationRoot.cross_covariance(P, np.linalg.cholesky(P)).round(6).tolist()
+        [[[5.0, 1.414214], [1.414214, 2.0]]]
+    """
 
     name = "dissertation"
     positive_definite = True
@@ -134,23 +192,52 @@ class DissertationRoot:
 
     @staticmethod
     def estimate(centre: np.ndarray, mean: np.ndarray) -> np.ndarray:
+        """The predicted estimate ``[K, n]``: a copy of the propagated central sigma point
+        ``centre`` (``mean`` unused)."""
         return centre.copy()
 
     @staticmethod
     def cross_covariance(P: np.ndarray, S: np.ndarray) -> np.ndarray:
+        """The covariance ``[K, n, n]`` used in the gain: ``U U^T`` with ``U = L^T`` from the
+        square roots ``S [K, n, n]`` (``P`` unused)."""
         return np.swapaxes(S, -1, -2) @ S  # U U^T with U = L^T
 
     @staticmethod
     def posterior(P, gain, innov_cov, resid_t, R) -> np.ndarray:
+        """filterpy's posterior ``P - K S K^T`` ``[K, n, n]``.
+
+        Args:
+            P: ``[K, n, n]`` prior covariances.
+            gain: ``[K, n, n]`` Kalman gains ``K``.
+            innov_cov: ``[K, n, n]`` innovation covariances ``S``.
+            resid_t: ``[K, n, n]`` ``S^-1 R`` (unused here).
+            R: ``[K, n, n]`` measurement noise covariances (unused here).
+
+        Returns:
+            ``[K, n, n]`` posterior covariances (not yet symmetrised).
+        """
         return P - gain @ innov_cov @ np.swapaxes(gain, -1, -2)
 
 
 SQUARE_ROOT_MODES = {mode.name: mode for mode in (CholeskyRoot, DissertationRoot)}
+"""The ``square_root=`` names and their strategy classes."""
 SQUARE_ROOTS = tuple(SQUARE_ROOT_MODES)
 
 
 def symmetrise(P: np.ndarray) -> np.ndarray:
-    """``(P + P^T) / 2`` over the last two axes."""
+    """The symmetric part ``(P + P^T) / 2`` of matrices, which removes round-off asymmetry.
+
+    Args:
+        P: ``[..., n, n]`` matrices.
+
+    Returns:
+        ``[..., n, n]`` symmetric matrices.
+
+    Example:
+        >>> import numpy as np
+        >>> symmetrise(np.array([[1.0, 2.0], [0.0, 1.0]])).tolist()
+        [[1.0, 1.0], [1.0, 1.0]]
+    """
     return 0.5 * (P + np.swapaxes(P, -1, -2))
 
 
@@ -187,7 +274,22 @@ def square_roots_numpy(
     P: np.ndarray, positive_definite: bool
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The numpy kernel of :func:`psd_square_root`: one batched Cholesky, and when any matrix
-    fails it, the eigendecomposition path for the batch."""
+    fails it, the eigendecomposition path for the batch (:func:`eigen_square_root`).
+
+    Args:
+        P: ``[N, n, n]`` symmetric matrices.
+        positive_definite: floor the eigenvalues at a tiny positive value on the fallback.
+
+    Returns:
+        ``(S, P_used, fallback [N], repaired [N])`` as :func:`psd_square_root`.
+
+    Example:
+        >>> import numpy as np
+        >>> S, P_used, fallback, repaired = square_roots_numpy(np.array([[[4.0, 2.0], [2.0, 3.0]]]),
+        ...                                                    False)
+        >>> S.round(6).tolist(), fallback.tolist()
+        ([[[2.0, 0.0], [1.0, 1.414214]]], [False])
+    """
     no = np.zeros(P.shape[0], dtype=bool)
     try:
         return np.linalg.cholesky(P), P, no, no
@@ -200,7 +302,29 @@ def eigen_square_root(
     P: np.ndarray, positive_definite: bool
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`psd_square_root` of matrices some of which Cholesky failed on (both kernels'
-    fallback)."""
+    fallback): matrices whose smallest eigenvalue is comfortably positive keep their Cholesky
+    factor; the others get ``V sqrt(w)`` from their eigendecomposition with negative
+    eigenvalues clipped to zero (or, ``positive_definite``, floored at a tiny positive value
+    and then factored by Cholesky).
+
+    Args:
+        P: ``[N, n, n]`` symmetric matrices.
+        positive_definite: floor the eigenvalues at a tiny positive value instead of 0.
+
+    Returns:
+        ``(S, P_used, fallback [N], repaired [N])``: ``S S^T = P_used``; ``P_used`` equals
+        ``P`` except where eigenvalues were clipped; ``fallback`` marks the eigendecomposition
+        path, ``repaired`` the matrices whose negative eigenvalues were beyond round-off.
+
+    Example:
+        >>> import numpy as np
+        >>> S, P_used, fallback, repaired = eigen_square_root(np.array([[[1.0, 0], [0, -1.0]]]),
+        ...                                                   False)
+        >>> P_used.tolist(), (S @ S.swapaxes(1, 2)).round(9).tolist()
+        ([[[1.0, 0.0], [0.0, 0.0]]], [[[1.0, 0.0], [0.0, 0.0]]])
+        >>> fallback.tolist(), repaired.tolist()
+        ([True], [True])
+    """
     w, V = np.linalg.eigh(P)
     scale = np.maximum(np.abs(w).max(axis=-1), np.finfo(float).tiny)
     # Matrices whose smallest eigenvalue is comfortably positive keep their Cholesky factor.
@@ -228,20 +352,66 @@ def eigen_square_root(
 
 
 class UKFBank:
-    """Unscented Kalman filters of ``N`` targets with full-state measurements ``h(x) = x``.
+    """Unscented Kalman filters of ``N`` targets, stepped together as numpy batches.
 
-    Parameters
-    ----------
-    x0 : ``[N, 6]`` initial estimates (km, km/s).
-    P0 : ``[N, 6, 6]`` initial covariances.
-    Q : ``[6, 6]`` or ``[N, 6, 6]`` process noise added at every :meth:`predict`.
-    alpha, beta, kappa : Merwe sigma-point parameters.
-    square_root : ``"cholesky"`` (correct, default) or ``"dissertation"`` (module docstring).
-    dynamics : ``f(states [..., 6], dt_s) -> (states, degenerate [...])``; two-body by default.
+    :meth:`predict` pushes every target's sigma points through ``dynamics``. Measurements are
+    fused by :meth:`update` (full-state measurements ``h(x) = x``, the dissertation's, by the
+    exact closed-form update) or by :meth:`update_nonlinear` (a non-linear model of
+    :mod:`ssa_marl.estimation.measurement`: radar range, azimuth and elevation, optionally
+    range rate, or optical right ascension and declination, by the unscented update).
 
-    Attributes ``x [N, 6]``, ``P [N, 6, 6]`` are the current estimates; the counters
-    ``sqrt_fallbacks``, ``psd_repairs``, ``degenerate_propagations``, ``reinitialisations`` are
-    ``[N]`` integer arrays (module docstring).
+    Args:
+        x0: ``[N, 6]`` initial estimates (km, km/s, ECI).
+        P0: ``[N, 6, 6]`` initial covariances (km^2, km^2/s, km^2/s^2).
+        Q: ``[6, 6]`` or ``[N, 6, 6]`` process noise added at every :meth:`predict`.
+        alpha: Merwe sigma-point spread (:class:`SigmaWeights`).
+        beta: Merwe prior-distribution parameter (2 for a Gaussian).
+        kappa: Merwe secondary scaling.
+        square_root: ``"cholesky"`` (correct, default; :class:`CholeskyRoot`) or
+            ``"dissertation"`` (the dissertation's filter; :class:`DissertationRoot`).
+        dynamics: ``f(states [..., 6], dt_s) -> (states, degenerate [...])``; two-body by
+            default (:func:`~ssa_marl.physics.kepler.propagate_counted`).
+        kernels: the implementation of the hot loops (default: the current choice).
+
+    Attributes:
+        x: ``[N, 6]`` the current estimates.
+        P: ``[N, 6, 6]`` their covariances.
+        x_mean: ``[N, 6]`` the prior mean of the next update (the weighted sigma mean; equal
+            to ``x`` except in dissertation mode, where ``x`` of an unmeasured target is the
+            propagated central sigma point).
+        sqrt_fallbacks: ``[N]`` times Cholesky failed and the square root came from an
+            eigendecomposition.
+        psd_repairs: ``[N]`` times a negative eigenvalue (beyond round-off) was clipped.
+        degenerate_propagations: ``[N]`` predictions in which a sigma point could not be
+            propagated and moved on a straight line.
+        reinitialisations: ``[N]`` failed updates after which the track was re-initialised
+            from the measurement (full state; range, azimuth and elevation).
+        rejected_updates: ``[N]`` failed updates of a model that gives no state (angles
+            only), after which the prior was kept.
+
+    The counters are ``int64`` arrays, counting per target and never reset by the bank.
+
+    Raises:
+        ValueError: ``x0`` not ``[N, n]``, ``P0`` not ``[N, n, n]``, ``Q`` of another shape,
+            an unknown ``square_root`` or ``alpha^2 (n + kappa) <= 0``.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.estimation.measurement import measurement_model, site_frames
+        >>> x0 = np.array([[7000.0, 0, 0, 0, 7.546053, 0], [0, 7000.0, 0, -7.546053, 0, 0]])
+        >>> bank = UKFBank(x0, np.broadcast_to(np.eye(6), (2, 6, 6)), np.zeros((6, 6)),
+        ...                alpha=1e-3, beta=2.0, kappa=-3.0)
+        >>> bank.predict(100.0)
+        >>> bank.count, bank.x.shape, bank.P.shape
+        (2, (2, 6), (2, 6, 6))
+        >>> bank.update(np.array([0]), bank.x[:1].copy(), 0.01 * np.eye(6))  # a full state
+        >>> (site,) = site_frames(np.array([[6378.1363, 0, 0]]), 7.27e-5, np.array([[1.0, 0, 0]]))
+        >>> radar = measurement_model("range_az_el", (0.1, 1e-3, 1e-3))
+        >>> bank.update_nonlinear(np.array([1]), radar.h(bank.x[1:], site), radar, site)
+        >>> [round(float(np.trace(P[:3, :3])), 1) for P in bank.P]  # km^2, was 30003.4
+        [0.0, 149.0]
+        >>> bank.reinitialisations.tolist(), bank.rejected_updates.tolist()
+        ([0, 0], [0, 0])
     """
 
     def __init__(
@@ -290,6 +460,7 @@ class UKFBank:
 
     @property
     def count(self) -> int:
+        """The number ``N`` of targets in the bank."""
         return self.x.shape[0]
 
     def _factor(self, P: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -338,7 +509,8 @@ class UKFBank:
     # -- filter steps ------------------------------------------------------------------------
 
     def predict(self, dt_s: float) -> None:
-        """Propagate every target's sigma points by ``dt_s`` and re-form mean and covariance."""
+        """Propagate every target's sigma points by ``dt_s`` seconds through ``dynamics`` and
+        re-form mean and covariance (plus ``Q``), counting degenerate propagations."""
         count, n = self.x.shape
         w = self.weights
         sigmas = self.sigma_points()
@@ -362,6 +534,17 @@ class UKFBank:
         measurement still gives an accurate, PSD posterior). Dissertation mode: the sigma
         covariance ``P~ = U U^T`` replaces ``P`` in ``S``, ``K`` and the cross covariance and
         ``P+ = P - K S K^T`` (filterpy's formula).
+
+        A non-finite posterior (or, default mode, one whose trace grew) re-initialises the
+        track: ``x = z``, ``P = R``, counted in ``reinitialisations``.
+
+        Args:
+            indices: ``[k]`` distinct target indices.
+            z: ``[k, n]`` measured states (km, km/s).
+            R: ``[n, n]`` or ``[k, n, n]`` measurement noise covariances.
+
+        Raises:
+            ValueError: repeated indices.
         """
         idx = _distinct(indices)
         if idx.size == 0:
@@ -387,9 +570,24 @@ class UKFBank:
         self._sqrt[idx] = S_post
 
     def update_nonlinear(self, indices: np.ndarray, z: np.ndarray, model, site) -> None:
-        """Fuse measurements ``z [k, p]`` of targets ``indices [k]`` (distinct) made by one site
-        (``site``, a :class:`~ssa_marl.estimation.measurement.SiteFrame`) with a non-linear
-        ``model`` (a :class:`~ssa_marl.estimation.measurement.MeasurementModel`)."""
+        """Fuse measurements of a non-linear model (radar or optical) made by one site.
+
+        The prior's sigma points are pushed through ``model.h(x, site)``; angle residuals are
+        wrapped; the standard unscented update ``K = Pxz Pzz^-1``, ``P+ = P - K Pzz K^T``. A
+        non-finite posterior or one with a negative variance has failed: the track is
+        re-initialised from the measurement where the model gives a state (counted in
+        ``reinitialisations``), else the prior is kept (``rejected_updates``).
+
+        Args:
+            indices: ``[k]`` distinct target indices.
+            z: ``[k, p]`` measurements (km, rad, km/s as the model measures).
+            model: the site's :class:`~ssa_marl.estimation.measurement.MeasurementModel`.
+            site: the :class:`~ssa_marl.estimation.measurement.SiteFrame` at the time of the
+                measurement.
+
+        Raises:
+            ValueError: repeated indices.
+        """
         idx = _distinct(indices)
         if idx.size == 0:
             return
@@ -432,8 +630,30 @@ def linear_posterior(
     R: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The numpy kernel of the full-state update (:meth:`UKFBank.update`) in the square-root
-    convention ``mode``: ``(x+, P+, failed)``; ``failed``: a non-finite posterior or
-    (``guard_trace``) a trace of ``P+`` above the prior's."""
+    convention ``mode``.
+
+    Args:
+        mode: :class:`CholeskyRoot` or :class:`DissertationRoot`.
+        prior_x: ``[k, n]`` prior means.
+        prior_P: ``[k, n, n]`` prior covariances.
+        root: ``[k, n, n]`` their square roots (used by the dissertation's ``U U^T``).
+        z: ``[k, n]`` measured states.
+        R: ``[k, n, n]`` measurement noise covariances (may be singular).
+
+    Returns:
+        ``(x+ [k, n], P+ [k, n, n], failed [k])``; ``failed``: a non-finite posterior or
+        (``guard_trace``) a trace of ``P+`` above the prior's.
+
+    Example:
+        >>> import numpy as np
+        >>> P = np.eye(2)[None] * 4.0
+        >>> x, P_post, failed = linear_posterior(CholeskyRoot, np.zeros((1, 2)), P,
+        ...                                      np.sqrt(P), np.ones((1, 2)), np.eye(2)[None])
+        >>> x.round(6).tolist(), np.diagonal(P_post, axis1=1, axis2=2).round(6).tolist()
+        ([[0.8, 0.8]], [[0.8, 0.8]])
+        >>> failed.tolist()
+        [False]
+    """
     cross = mode.cross_covariance(prior_P, root)
     innov_cov = symmetrise(cross + R)
     gain_t, resid_t = _solve_symmetric(innov_cov, cross, R)  # S^-1 P~, S^-1 R
@@ -466,7 +686,23 @@ def _solve_symmetric(S: np.ndarray, *rhs: np.ndarray) -> list[np.ndarray]:
 
 
 def sigma_points_numpy(x: np.ndarray, S: np.ndarray, gamma: float, columns: bool) -> np.ndarray:
-    """The numpy kernel of the sigma points (:attr:`FilterKernels.sigma_points`)."""
+    """The numpy kernel of the sigma points (:attr:`FilterKernels.sigma_points`).
+
+    Args:
+        x: ``[K, n]`` means.
+        S: ``[K, n, n]`` square roots of their covariances.
+        gamma: the offset scale (:attr:`SigmaWeights.gamma`).
+        columns: offsets along the columns of ``S`` (the correct filter), else its rows.
+
+    Returns:
+        ``[K, 2n + 1, n]``: ``x``, then ``x + gamma s_k``, then ``x - gamma s_k``.
+
+    Example:
+        >>> import numpy as np
+        >>> points = sigma_points_numpy(np.zeros((1, 2)), np.eye(2)[None], 2.0, True)
+        >>> points.shape, points[0, 1].tolist(), points[0, 4].tolist()
+        ((1, 5, 2), [2.0, 0.0], [0.0, -2.0])
+    """
     offsets = gamma * (np.swapaxes(S, -1, -2) if columns else S)  # offset k along axis 1
     centre = x[:, None, :]
     return np.concatenate([centre, centre + offsets, centre - offsets], axis=1)
@@ -477,7 +713,26 @@ def unscented_moments_numpy(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The numpy kernel of the unscented moments (:attr:`FilterKernels.unscented_moments`):
     about the propagated central point (mathematically the usual weighted mean and covariance;
-    far less round-off when W0 ~ -1e6)."""
+    far less round-off when W0 ~ -1e6).
+
+    Args:
+        moved: ``[K, 2n + 1, n]`` propagated sigma points, the central one first.
+        wm: ``[2n + 1]`` mean weights.
+        wc: ``[2n + 1]`` covariance weights.
+        Q: ``[n, n]`` or ``[K, n, n]`` process noise added to the covariance.
+
+    Returns:
+        ``(mean [K, n], P [K, n, n])``, ``P`` symmetrised.
+
+    Example:
+        >>> import numpy as np
+        >>> w = SigmaWeights(2, 1.0, 2.0, 1.0)
+        >>> P = np.array([[[4.0, 2.0], [2.0, 3.0]]])
+        >>> points = sigma_points_numpy(np.zeros((1, 2)), np.linalg.cholesky(P), w.gamma, True)
+        >>> mean, P_back = unscented_moments_numpy(points, w.wm, w.wc, np.zeros((2, 2)))
+        >>> bool(np.allclose(mean, 0.0)), bool(np.allclose(P_back, P))
+        (True, True)
+    """
     centre = moved[:, 0, :]
     dev = moved - centre[:, None, :]
     shift = np.einsum("s,nsj->nj", wm, dev)
@@ -488,8 +743,9 @@ def unscented_moments_numpy(
 def information_gain_nats(
     prior: np.ndarray, posterior: np.ndarray, kernels: FilterKernels | None = None
 ) -> np.ndarray:
-    """Eq. 5.23 per matrix: ``0.5 ln(|P-| / |P+|)`` (nats), the information a measurement
-    added.
+    """Eq. 5.23 per matrix, the information gain of an update: ``0.5 ln(|P-| / |P+|)``
+    (nats), half the log ratio of the covariance determinants before and after it, the
+    information a measurement added.
 
     Args:
         prior: ``[K, n, n]`` covariances before the update.
@@ -509,7 +765,23 @@ def information_gain_nats(
 
 
 def information_gain_numpy(prior: np.ndarray, posterior: np.ndarray) -> np.ndarray:
-    """The numpy kernel of :func:`information_gain_nats` (``slogdet``)."""
+    """The numpy kernel of :func:`information_gain_nats` (``slogdet``).
+
+    Args:
+        prior: ``[K, n, n]`` covariances before the update.
+        posterior: ``[K, n, n]`` after it.
+
+    Returns:
+        ``[K]`` gains (nats); ``inf`` where the posterior is singular.
+
+    Example:
+        >>> import numpy as np
+        >>> prior = np.eye(2)[None] * 4.0
+        >>> information_gain_numpy(prior, np.eye(2)[None]).round(6).tolist()  # ln 4
+        [1.386294]
+        >>> information_gain_numpy(prior, np.zeros((1, 2, 2))).tolist()
+        [inf]
+    """
     _, logdet_a = np.linalg.slogdet(prior)
     sign_b, logdet_b = np.linalg.slogdet(posterior)
     with np.errstate(invalid="ignore"):  # -inf - -inf when both are singular: inf below

@@ -1,6 +1,23 @@
 """Experiments over the environments: episodes of named policies, paired Monte Carlo
 comparisons (``ssa-marl compare``) on local processes or Ray, their metrics, the run directory
-and the report, and the reward calibration of Sec. 5.5.5."""
+and the report, and the reward calibration (Sec. 5.5.5: the z-score coefficients of the reward
+components, measured over greedy and random episodes).
+
+* :mod:`~ssa_marl.experiments.compare`: :func:`run_episode`, :func:`run_episodes`,
+  :func:`compare`, :func:`calibrate_reward`, :func:`calibrated_scenario`;
+* :mod:`~ssa_marl.experiments.metrics`: the episode metrics;
+* :mod:`~ssa_marl.experiments.rundir`: the files of a run directory;
+* :mod:`~ssa_marl.experiments.backends`: where the episodes run (``local`` or ``ray``);
+* :mod:`~ssa_marl.experiments.report`: ``summary.csv``, the figures and ``report.md``.
+
+>>> from ssa_marl.experiments import run_episode
+>>> from ssa_marl.scenario import load_scenario
+>>> scenario = load_scenario("environment_encoding_study_corrected",
+...                          {"targets.count": 4, "horizon_steps": 5})
+>>> metrics, _ = run_episode(scenario, "random", "centralised", seed=0)
+>>> metrics["steps"], metrics["invalid_action_fraction"]
+(5, 0.0)
+"""
 
 from ssa_marl.experiments.compare import (
     EpisodeError,

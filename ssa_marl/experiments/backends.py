@@ -31,7 +31,28 @@ RAY_RETRIES = 3
 
 
 def check_backend(backend: str, address: str | None = None) -> None:
-    """:class:`BackendError` unless ``backend`` can run (Ray installed for ``ray``)."""
+    """Check that ``backend`` can run here, before any job starts.
+
+    Args:
+        backend: ``"local"`` or ``"ray"`` (:data:`BACKENDS`).
+        address: the Ray cluster to join (``"auto"``, ``"ray://host:10001"``), or ``None``;
+            only meaningful with ``backend="ray"``.
+
+    Raises:
+        BackendError: an unknown ``backend``, an ``address`` without ``backend="ray"``, or
+            ``"ray"`` without Ray installed (the ``ray`` extra).
+
+    Example:
+        >>> check_backend("local")
+        >>> check_backend("gpu")
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.BackendError: --backend must be one of local, ray, got 'gpu'
+        >>> check_backend("local", address="auto")
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.BackendError: --address applies to --backend ray only
+    """
     if backend not in BACKENDS:
         raise BackendError(f"--backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     if address is not None and backend != "ray":
@@ -41,6 +62,25 @@ def check_backend(backend: str, address: str | None = None) -> None:
 
 
 def import_ray() -> Any:
+    """Import Ray, or say how to install it.
+
+    Returns:
+        The ``ray`` module.
+
+    Raises:
+        BackendError: Ray is not installed (it comes with the ``ray`` extra,
+            ``pip install -e '.[ray]'``).
+
+    Example:
+        >>> try:
+        ...     ray = import_ray()
+        ... except BackendError as exc:
+        ...     ray = None
+        ...     print(exc)
+        ... else:
+        ...     print(ray.__name__)
+        ray
+    """
     try:
         import ray
     except ImportError:
@@ -52,8 +92,33 @@ def import_ray() -> Any:
 
 @contextlib.contextmanager
 def ray_session(address: str | None = None, workers: int | None = None) -> Iterator[Any]:
-    """Ray, initialised for the block: joins ``address``, or starts a local instance of
-    ``workers`` CPUs; an instance already initialised by the caller is used as it is."""
+    """A context manager giving Ray, initialised for the ``with`` block.
+
+    On entry it joins the cluster at ``address``, or (no ``address``) starts a local Ray
+    instance of ``workers`` CPUs, and on exit shuts that instance or connection down. A Ray
+    already initialised by the caller is used as it is and left running. The workers get the
+    driver's physics kernel (``SSA_MARL_KERNEL``), so every node computes the same way.
+
+    Args:
+        address: the cluster to join (``"auto"``, ``"ray://host:10001"``), or ``None`` for a
+            local instance.
+        workers: CPUs of the local instance (ignored with ``address``); ``None``: Ray's
+            default, every CPU of the machine.
+
+    Yields:
+        The initialised ``ray`` module.
+
+    Raises:
+        BackendError: Ray is not installed (raised on entering the block).
+
+    Example:
+        Building the context manager starts nothing; entering it starts Ray (seconds), so
+        this example only builds it:
+
+        >>> session = ray_session(workers=2)
+        >>> hasattr(session, "__enter__") and hasattr(session, "__exit__")
+        True
+    """
     ray = import_ray()
     if ray.is_initialized():
         yield ray
@@ -83,9 +148,37 @@ def run_jobs(
     workers: int = 1,
     address: str | None = None,
 ) -> Iterator[Any]:
-    """Yield ``fn(*args)`` for every ``args`` in ``jobs``, in completion order (module doc).
-    The first exception of a job is raised after the jobs already running have finished and
-    been yielded; jobs not yet started are cancelled."""
+    """Run ``fn(*args)`` for every ``args`` in ``jobs`` and yield the results as they finish.
+
+    ``local`` with one worker (or one job) runs the jobs in this process, in order; with more
+    it uses a ``ProcessPoolExecutor`` of ``workers`` processes (``fn`` and its arguments must
+    pickle). ``ray`` runs each job as a one-CPU Ray task, on a local instance of ``workers``
+    CPUs or on the cluster at ``address``; a task whose worker process died is run again up
+    to :data:`RAY_RETRIES` times. The first exception raised by ``fn`` is re-raised (as
+    itself) after the jobs already running have finished and been yielded; jobs not yet
+    started are cancelled.
+
+    Args:
+        fn: the job function (a module-level function, to be picklable).
+        jobs: the argument tuples, one per job.
+        backend: ``"local"`` or ``"ray"``.
+        workers: processes (``local``) or CPUs of the local Ray instance (``ray``).
+        address: the Ray cluster to join (``ray`` only), or ``None``.
+
+    Yields:
+        ``fn(*args)`` of each job, in completion order (``jobs`` order in one process).
+
+    Raises:
+        BackendError: ``backend`` or ``address`` cannot run here (:func:`check_backend`);
+            raised when the iteration starts.
+        Exception: whatever ``fn`` raised first.
+
+    Example:
+        >>> list(run_jobs(pow, [(2, 3), (3, 2)]))
+        [8, 9]
+        >>> sorted(run_jobs(divmod, [(7, 2), (9, 4)], workers=1))
+        [(2, 1), (3, 1)]
+    """
     check_backend(backend, address)
     if not jobs:
         return

@@ -1,4 +1,5 @@
-"""Episode metrics (dissertation Sec. 3.9, 5.9) from the environment's events.
+"""Episode metrics from the environment's events: the catalogue's uncertainty, the action
+fractions, custody and the return (the dissertation's evaluation metrics, Sec. 3.9 and 5.9).
 
 An :class:`EpisodeRecorder` accumulates, step by step, the quantities the metrics need — the
 mask each sensor acted under, the executed actions and the step's events — and the per-step
@@ -8,6 +9,8 @@ Undefined values (no attempts, threshold never reached, custody not tracked) are
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -40,12 +43,29 @@ METRICS = (
 """Per-episode metric names, in report order."""
 
 
-def custody_threshold_time(custody: np.ndarray, level: float) -> int | None:
-    """Eq. 5.33, the step at which ``C(t)`` reaches ``x``: the first ``t`` with ``C(t) <= x``;
-    ``None`` if never. This equals ``argmin_t |C(t) - x|`` whenever ``C`` takes the value ``x``;
-    for a catalogue too small for that (N = 2: C in {1, 0.5, 0}) the argmin would return t = 0
-    for x = 0.9, while the dissertation's Tables C.5 and 6.6 give t_0.9 = t_0.7 for N = 2, i.e.
-    the first step at or below the threshold."""
+def custody_threshold_time(custody: Sequence[float] | np.ndarray, level: float) -> int | None:
+    """``t_x``, the step at which the custody fraction ``C(t)`` first falls to ``x`` (Eq. 5.33):
+    the first ``t`` with ``C(t) <= x``.
+
+    This equals Eq. 5.33's ``argmin_t |C(t) - x|`` whenever ``C`` takes the value ``x``; for a
+    catalogue too small for that (N = 2: C in {1, 0.5, 0}) the argmin would return t = 0 for
+    x = 0.9, while the dissertation's tables of t_0.9 and t_0.7 (Tables C.5 and 6.6) give
+    t_0.9 = t_0.7 for N = 2, i.e. the first step at or below the threshold.
+
+    Args:
+        custody: ``C(t)`` at steps ``0..T`` ``[T + 1]``, fractions in ``[0, 1]``.
+        level: the threshold ``x`` (0.9, 0.7).
+
+    Returns:
+        The first step ``t`` with ``C(t) <= x`` (to within 1e-12), or ``None`` if ``C`` never
+        falls to ``x``.
+
+    Example:
+        >>> custody_threshold_time([1.0, 0.95, 0.9, 0.5], 0.9)
+        2
+        >>> custody_threshold_time([1.0, 0.5, 0.5], 0.7), custody_threshold_time([1.0], 0.9)
+        (1, None)
+    """
     below = np.flatnonzero(np.asarray(custody, dtype=float) <= level + 1e-12)
     return int(below[0]) if below.size else None
 
@@ -55,7 +75,32 @@ def _ratio(num: float, den: float) -> float | None:
 
 
 class EpisodeRecorder:
-    """Accumulates one episode; call :meth:`start` after reset and :meth:`record` after a step."""
+    """Accumulates the metrics and time series of one episode: call :meth:`start` after the
+    reset and :meth:`record` after every step, then read :meth:`metrics` and
+    :meth:`timeseries`.
+
+    Args:
+        custody_tracked: whether the scenario tracks custody (a custody threshold is set);
+            without it the custody metrics are ``None``.
+
+    Example:
+        >>> from ssa_marl.envs.parallel import SSAParallelEnv
+        >>> env = SSAParallelEnv("environment_encoding_study_corrected",
+        ...                      overrides={"targets.count": 4, "horizon_steps": 5})
+        >>> _ = env.reset(seed=0)
+        >>> recorder = EpisodeRecorder(custody_tracked=True)
+        >>> recorder.start(env.world)
+        >>> while env.agents:  # every sensor always takes the null action
+        ...     mask = env.mask
+        ...     _, _, _, _, infos = env.step({agent: 0 for agent in env.agents})
+        ...     invalid = np.array([infos[a]["invalid_action"] for a in env.possible_agents])
+        ...     recorder.record(mask, env.last_events, invalid, env.world, env.last_team_reward)
+        >>> metrics = recorder.metrics()
+        >>> metrics["steps"], metrics["null_action_fraction"], metrics["measurements"]
+        (5, 1.0, 0)
+        >>> recorder.timeseries()["custody_fraction"].shape
+        (6,)
+    """
 
     def __init__(self, custody_tracked: bool) -> None:
         self.custody_tracked = custody_tracked
@@ -77,6 +122,7 @@ class EpisodeRecorder:
         self.final = world
 
     def start(self, world: WorldState) -> None:
+        """Begin the episode at ``world``, the state after the reset (step 0 of the series)."""
         self.measured_ever = np.zeros(world.num_targets, dtype=bool)
         self._snapshot(world)
 
@@ -88,8 +134,21 @@ class EpisodeRecorder:
         world: WorldState,
         reward: float,
     ) -> None:
-        """One step: ``mask [(N+1), M]`` acted under, its events, ``invalid [M]`` requests, the
-        world after the step and the network reward."""
+        """Add one step.
+
+        Args:
+            mask: ``[N + 1, M]`` the actions the sensors were allowed (row 0 the null action),
+                as they acted.
+            events: the step's :class:`~ssa_marl.sim.world.StepEvents`.
+            invalid: ``[M]`` whether each sensor requested a masked action.
+            world: the world after the step.
+            reward: the network (team) reward of the step.
+
+        Raises:
+            RuntimeError: before :meth:`start`.
+        """
+        if self.measured_ever is None:
+            raise RuntimeError("call start() before record()")
         executed = events.assignment
         null = executed == 0
         nontrivial = mask.sum(axis=0) > 1  # Eq. 3.16b: more than one allowed action
@@ -117,6 +176,15 @@ class EpisodeRecorder:
         }
 
     def metrics(self) -> dict[str, float | int | None]:
+        """The episode's metrics, keyed by the names of :data:`METRICS`, in that order;
+        ``None`` where undefined (no attempts, a threshold never reached, custody not
+        tracked). ``docs/metrics.md`` gives their equations.
+
+        Raises:
+            RuntimeError: before :meth:`start`.
+        """
+        if self.final is None or self.measured_ever is None:
+            raise RuntimeError("call start() before metrics()")
         bank = self.final.bank
         custody = self.custody if self.custody_tracked else None
         return {

@@ -47,7 +47,22 @@ EpisodeKey = tuple[str, str, int]  # (policy, scheme, episode)
 
 
 def read_config(out_dir: str | Path) -> dict[str, Any]:
-    """``DIR/config.yaml`` as a mapping (empty, with a warning, if missing or unreadable)."""
+    """Read a run directory's ``config.yaml``.
+
+    Args:
+        out_dir: the run directory ``DIR``.
+
+    Returns:
+        ``DIR/config.yaml`` as a mapping; ``{}``, with a warning, when the file is missing,
+        is not YAML or does not hold a mapping (a report is still written without it).
+
+    Example:
+        >>> import tempfile
+        >>> out = tempfile.mkdtemp()
+        >>> _ = write_config(out, {"scenario": {"name": "x"}, "seed": 0, "policies": ["greedy"]})
+        >>> sorted(read_config(out))
+        ['policies', 'scenario', 'seed']
+    """
     path = Path(out_dir) / CONFIG_FILE
     try:
         with path.open(encoding="utf-8") as f:
@@ -75,9 +90,38 @@ def _same(key: str, old: Any, new: Any) -> bool:
 
 
 def write_config(out_dir: str | Path, config: Mapping[str, Any]) -> dict[str, Any]:
-    """Write ``config`` to ``DIR/config.yaml`` (atomically). A directory already holding a run
-    must share its :data:`IDENTITY_KEYS` (else :class:`RunDirError`); its policies are kept
-    beside the new ones. Returns what was written."""
+    """Write a run's configuration to ``DIR/config.yaml`` (atomically: a temporary file
+    renamed over it).
+
+    A directory already holding a run must share its :data:`IDENTITY_KEYS` (the scenario,
+    compared by meaning, and the seed), so that a resumed run is the same run; the policies
+    of the earlier run are kept before the new ones.
+
+    Args:
+        out_dir: the run directory ``DIR`` (it must exist).
+        config: the configuration; it must hold ``scenario``, ``seed`` and ``policies``
+            (a list) when ``DIR`` already holds a run.
+
+    Returns:
+        The mapping written (``config`` with the merged ``policies``).
+
+    Raises:
+        RunDirError: ``DIR`` holds a run with a different scenario or seed.
+
+    Example:
+        >>> import tempfile
+        >>> out = tempfile.mkdtemp()
+        >>> run = {"scenario": {"name": "x"}, "seed": 0, "policies": ["random"]}
+        >>> write_config(out, run)["policies"]
+        ['random']
+        >>> write_config(out, {**run, "policies": ["greedy"]})["policies"]
+        ['random', 'greedy']
+        >>> write_config(out, {**run, "seed": 1})
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.RunDirError: ... holds a run with a different seed; resume only with the
+        same scenario, overrides and --seed, or choose another --out
+    """
     path = Path(out_dir) / CONFIG_FILE
     config = dict(config)
     if path.exists():
@@ -117,9 +161,36 @@ def _problem(line: str) -> tuple[dict | None, str]:
 
 
 def read_episodes(out_dir: str | Path, *, repair: bool = False) -> tuple[list[dict], int]:
-    """``(records in file order, number of lines skipped)`` of ``DIR/episodes.jsonl``; blank
-    lines are ignored. ``repair`` rewrites the file without the skipped lines (one warning);
-    otherwise each is warned about. Raises ``FileNotFoundError`` without the file."""
+    """Read the episode records of ``DIR/episodes.jsonl``.
+
+    A line is a record when it is a complete (newline-terminated) JSON object with a string
+    ``policy`` and ``scheme`` and an integer ``episode``; blank lines are ignored, and any
+    other line is skipped.
+
+    Args:
+        out_dir: the run directory ``DIR``.
+        repair: rewrite the file without the skipped lines (atomically, with one warning),
+            so that their episodes are run again; otherwise each skipped line is warned about
+            (a ``RuntimeWarning`` naming the line).
+
+    Returns:
+        ``(records, skipped)``: the records in file order, and the number of lines skipped.
+
+    Raises:
+        FileNotFoundError: ``DIR/episodes.jsonl`` does not exist.
+
+    Example:
+        >>> import tempfile, warnings
+        >>> out = tempfile.mkdtemp()
+        >>> with open(Path(out) / EPISODES_FILE, "w") as f:
+        ...     print('{"policy": "greedy", "scheme": "centralised", "episode": 0}', file=f)
+        ...     _ = f.write('{"policy": "greedy", "sch')  # the partial line of a killed run
+        >>> with warnings.catch_warnings(record=True) as caught:
+        ...     warnings.simplefilter("always")
+        ...     records, skipped = read_episodes(out)
+        >>> [r["episode"] for r in records], skipped, len(caught)
+        ([0], 1, 1)
+    """
     path = Path(out_dir) / EPISODES_FILE
     if not path.is_file():
         raise FileNotFoundError(f"no episode records: {path} does not exist")
@@ -149,8 +220,29 @@ def read_episodes(out_dir: str | Path, *, repair: bool = False) -> tuple[list[di
 
 
 def finished_episodes(out_dir: str | Path) -> dict[EpisodeKey, dict]:
-    """The finished episodes of a run, keyed by (policy, scheme, episode), repairing the file
-    (see :func:`read_episodes`); ``{}`` for a new directory."""
+    """The finished episodes of a run, for a resumed run to skip.
+
+    Lines of ``DIR/episodes.jsonl`` that are not a record (the partial last line of a killed
+    run, say) are removed from the file, with a warning, so that their episodes run again
+    (:func:`read_episodes` with ``repair=True``).
+
+    Args:
+        out_dir: the run directory ``DIR``.
+
+    Returns:
+        ``{(policy, scheme, episode): record}``; ``{}`` for a directory without
+        ``episodes.jsonl``.
+
+    Example:
+        >>> import tempfile
+        >>> out = tempfile.mkdtemp()
+        >>> finished_episodes(out)
+        {}
+        >>> with EpisodeWriter(out) as writer:
+        ...     writer.write("greedy", "decentralised", 0, 0, {"steps": 5}, {})
+        >>> list(finished_episodes(out))
+        [('greedy', 'decentralised', 0)]
+    """
     if not (Path(out_dir) / EPISODES_FILE).exists():
         return {}
     records, _ = read_episodes(out_dir, repair=True)
@@ -160,8 +252,29 @@ def finished_episodes(out_dir: str | Path) -> dict[EpisodeKey, dict]:
 def records_by_policy(
     out_dir: str | Path, *, scheme: str | None = None
 ) -> dict[str, dict[tuple[str, int], dict]]:
-    """``{policy: {(scheme, episode): record}}`` (of one ``scheme`` if given), policies in the
-    order they first appear: the paired view scripts compare episodes with."""
+    """The records of a run grouped by policy: the paired view scripts compare episodes with.
+
+    Args:
+        out_dir: the run directory ``DIR`` (lines that are not a record are skipped with a
+            warning, as by :func:`read_episodes`).
+        scheme: only the records of this scheme; ``None``: every scheme.
+
+    Returns:
+        ``{policy: {(scheme, episode): record}}``, policies in the order they first appear.
+
+    Raises:
+        FileNotFoundError: ``DIR/episodes.jsonl`` does not exist.
+
+    Example:
+        >>> import tempfile
+        >>> out = tempfile.mkdtemp()
+        >>> with EpisodeWriter(out) as writer:
+        ...     for policy in ("random", "greedy"):
+        ...         writer.write(policy, "decentralised", 0, 0, {"return": 1.0}, {})
+        >>> by_policy = records_by_policy(out, scheme="decentralised")
+        >>> list(by_policy), list(by_policy["greedy"])
+        (['random', 'greedy'], [('decentralised', 0)])
+    """
     out: dict[str, dict[tuple[str, int], dict]] = {}
     for r in read_episodes(out_dir)[0]:
         if scheme is None or r["scheme"] == scheme:
@@ -172,7 +285,23 @@ def records_by_policy(
 class EpisodeWriter:
     """Appends finished episodes to a run directory: the time series first (atomically), then
     the record line, flushed and synced, so a killed run loses at most the episode in flight.
-    Use as a context manager."""
+    Use it as a context manager (or call :meth:`close`).
+
+    Args:
+        out_dir: the run directory ``DIR`` (it must exist); ``DIR/episodes.jsonl`` is opened
+            for appending (created if missing).
+
+    Example:
+        >>> import tempfile
+        >>> out = tempfile.mkdtemp()
+        >>> series = {"step": np.arange(3), "reward": np.array([1.0, 2.0])}
+        >>> with EpisodeWriter(out) as writer:
+        ...     writer.write("greedy", "centralised", 0, 7, {"return": 3.0}, series)
+        >>> read_episodes(out)[0]
+        [{'policy': 'greedy', 'scheme': 'centralised', 'episode': 0, 'seed': 7, 'return': 3.0}]
+        >>> timeseries_path(out, "greedy", "centralised", 0).is_file()
+        True
+    """
 
     def __init__(self, out_dir: str | Path) -> None:
         self.out_dir = Path(out_dir)
@@ -181,6 +310,18 @@ class EpisodeWriter:
     def write(
         self, policy: str, scheme: str, episode: int, seed: int, metrics: Mapping, series: Mapping
     ) -> None:
+        """Write one finished episode: its time series to
+        ``DIR/timeseries/<policy>__<scheme>/episode_<k>.npz`` (atomically), then its record as
+        one line of ``DIR/episodes.jsonl``, flushed and synced to disk.
+
+        Args:
+            policy: the policy spec.
+            scheme: ``"decentralised"`` or ``"centralised"``.
+            episode: the episode number ``k``.
+            seed: the episode's environment seed.
+            metrics: the metric values (JSON numbers or ``None``).
+            series: the per-step arrays, by name (see :data:`TIMESERIES_KEYS`).
+        """
         path = timeseries_path(self.out_dir, policy, scheme, episode)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.stem + ".tmp.npz")
@@ -192,6 +333,7 @@ class EpisodeWriter:
         os.fsync(self._handle.fileno())
 
     def close(self) -> None:
+        """Close ``DIR/episodes.jsonl``; every line written is already on disk."""
         self._handle.close()
 
     def __enter__(self) -> EpisodeWriter:
@@ -206,15 +348,44 @@ class EpisodeWriter:
 
 
 def timeseries_folder(policy: str) -> str:
-    """Folder name of a policy spec under ``DIR/timeseries/`` (``:`` as ``.``; a spec with other
-    characters unsafe in a file name, e.g. ``sb3:runs/a?deterministic=false``, gets them as
-    ``_`` plus a checksum of the spec, so that different specs never share a folder)."""
+    """The folder name of a policy spec under ``DIR/timeseries/`` (before ``__<scheme>``).
+
+    Args:
+        policy: the policy spec.
+
+    Returns:
+        The spec with ``:`` as ``.``; a spec with other characters unsafe in a file name
+        gets them as ``_`` plus a checksum (CRC-32) of the spec, so that different specs never
+        share a folder.
+
+    Example:
+        >>> timeseries_folder("greedy"), timeseries_folder("mypackage.policies:Mine")
+        ('greedy', 'mypackage.policies.Mine')
+        >>> timeseries_folder("sb3:runs/a?deterministic=false")
+        'sb3.runs_a_deterministic_false-d7038a8c'
+    """
     name = policy.replace(":", ".")
     safe = re.sub(r"[^A-Za-z0-9._-]", "_", name)
     return safe if safe == name else f"{safe}-{zlib.crc32(policy.encode()):08x}"
 
 
 def timeseries_path(out_dir: str | Path, policy: str, scheme: str, episode: int) -> Path:
+    """Where the time series of one episode is written.
+
+    Args:
+        out_dir: the run directory ``DIR``.
+        policy: the policy spec.
+        scheme: ``"decentralised"`` or ``"centralised"``.
+        episode: the episode number ``k``.
+
+    Returns:
+        ``DIR/timeseries/<folder>__<scheme>/episode_<k:05d>.npz``, ``<folder>`` the
+        :func:`timeseries_folder` of ``policy``.
+
+    Example:
+        >>> timeseries_path("run", "sb3:model", "centralised", 12).as_posix()
+        'run/timeseries/sb3.model__centralised/episode_00012.npz'
+    """
     folder = f"{timeseries_folder(policy)}__{scheme}"
     return Path(out_dir) / TIMESERIES_DIR / folder / f"episode_{episode:05d}.npz"
 
@@ -222,14 +393,36 @@ def timeseries_path(out_dir: str | Path, policy: str, scheme: str, episode: int)
 def load_timeseries(
     out_dir: str | Path, policy: str, scheme: str, episodes: Iterable[int] | None = None
 ) -> dict[str, np.ndarray]:
-    """Per-step series of one policy x scheme, padded to a common length.
+    """The per-step series of one policy x scheme, episodes stacked and padded to a common
+    length.
 
-    Reads the ``.npz`` files of ``DIR/timeseries/<policy>__<scheme>/`` (a ``:`` in the policy
-    name may appear as ``.`` in the folder name), only episodes ``k`` in ``episodes`` if given.
-    Returns a mapping from each of :data:`TIMESERIES_KEYS` found in the files (``[K, L]``, L =
-    longest T+1; ``reward`` ``[K, L-1]``) to a float array whose rows are episodes in episode
-    order; an episode that ended early is padded with its last value. Files that cannot be read
-    are skipped with a warning; no folder gives ``{}``.
+    Reads the ``.npz`` files of ``DIR/timeseries/<policy>__<scheme>/`` (the folder of
+    :func:`timeseries_folder`, or one named after the raw spec, as older runs wrote it).
+    Files that cannot be read are skipped with a warning.
+
+    Args:
+        out_dir: the run directory ``DIR``.
+        policy: the policy spec.
+        scheme: ``"decentralised"`` or ``"centralised"``.
+        episodes: only the episodes ``k`` in it; ``None``: every episode.
+
+    Returns:
+        A mapping from each of :data:`TIMESERIES_KEYS` found in the files to a float array
+        whose rows are the episodes in episode order: ``[K, L]``, L the longest T + 1
+        (``reward`` ``[K, L - 1]``); an episode that ended early is padded with its last
+        value. ``{}`` when there is no folder or no readable file.
+
+    Example:
+        >>> import tempfile
+        >>> out = tempfile.mkdtemp()
+        >>> with EpisodeWriter(out) as writer:
+        ...     for k, steps in enumerate((3, 2)):
+        ...         series = {"reward": np.arange(steps, dtype=float)}
+        ...         writer.write("greedy", "decentralised", k, k, {}, series)
+        >>> load_timeseries(out, "greedy", "decentralised")["reward"].tolist()
+        [[0.0, 1.0, 2.0], [0.0, 1.0, 1.0]]
+        >>> load_timeseries(out, "random", "decentralised")
+        {}
     """
     root = Path(out_dir) / TIMESERIES_DIR
     names = (timeseries_folder(policy), policy)

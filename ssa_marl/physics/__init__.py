@@ -1,4 +1,23 @@
-"""Physics layer: constants, frames, two-body propagation, visibility. numpy only."""
+"""Physics layer: constants, frames, orbit propagation, Earth models, visibility and TLEs.
+
+* :mod:`~ssa_marl.physics.constants`: the Earth's radius, gravitational parameter and rotation
+  rate of the dissertation;
+* :mod:`~ssa_marl.physics.frames`: orbital elements to states, sites, the Earth-fixed to
+  inertial rotation;
+* :mod:`~ssa_marl.physics.kepler` and :mod:`~ssa_marl.physics.propagators`: two-body (Kepler)
+  and J2 propagation;
+* :mod:`~ssa_marl.physics.earth`: the Earth models (the dissertation's sphere and WGS84) and
+  :mod:`~ssa_marl.physics.visibility`, the sphere's line-of-sight visibility;
+* :mod:`~ssa_marl.physics.tle`: TLE files and their SGP4 ephemerides (the ``sgp4`` package);
+* :mod:`~ssa_marl.physics.kernels`: numpy (default) or compiled numba implementations of the
+  hot loops (:mod:`~ssa_marl.physics.compiled`, the ``fast`` extra).
+
+>>> import numpy as np
+>>> from ssa_marl.physics import elements_to_state, propagate
+>>> state = elements_to_state(7000.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+>>> propagate(state, 60.0).shape
+(6,)
+"""
 
 from ssa_marl.physics.constants import (
     EARTH_MU_KM3_S2,

@@ -1,7 +1,8 @@
 """Compiled (numba; the ``fast`` extra) kernels of the physics layer, chosen with
 :func:`ssa_marl.physics.kernels.set_kernel`: the universal-variable Kepler solver of
-:mod:`ssa_marl.physics.kepler`, and the visibility of Eq. 5.3
-(:func:`~ssa_marl.physics.visibility.visibility_map`) with the Earth's rotation, as loops
+:mod:`ssa_marl.physics.kepler`, and the visibility of Eq. 5.3 (the line of sight clears the
+spherical Earth; :func:`~ssa_marl.physics.visibility.visibility_map`) with the Earth's rotation,
+as loops
 without numpy's temporaries. The solver has the numpy solver's guess, Laguerre-Conway
 iteration, tolerance, Stumpff functions and degenerate-state rule; it steps all states in
 lockstep, coordinate by coordinate and branch-free, so that the compiler vectorises the loops.
@@ -142,28 +143,39 @@ def propagate_rows(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarray, 
         moved[3, i], moved[4, i], moved[5, i] = vx, vy, vz
         alone[i] = alone[i] | (converged[i] & (abs(zc) >= _SERIES_LIMIT))
     out = np.ascontiguousarray(moved.T)
-    for i in np.flatnonzero(alone):
-        x = target * alpha[i] if alpha[i] > 0 else target / r0[i]
+    for row in np.flatnonzero(alone):
+        x = target * alpha[row] if alpha[row] > 0 else target / r0[row]
         done = False
         for _ in range(_MAX_ITERATIONS):
-            z = max(alpha[i] * x * x, _Z_FLOOR)
+            z = max(alpha[row] * x * x, _Z_FLOOR)
             c, s = _stumpff(z)
-            step = _laguerre(x, z, c, s, sigma0[i], k0[i], r0[i], target)
+            step = _laguerre(x, z, c, s, sigma0[row], k0[row], r0[row], target)
             previous, x = x, x - step
             if abs(step) <= _TOLERANCE * max(1.0, abs(previous)):
                 done = True
                 break
             if not math.isfinite(step):
                 break
-        z = alpha[i] * x * x
+        z = alpha[row] * x * x
         c, s = _stumpff(max(z, _Z_FLOOR))
-        degenerate[i], out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = _lagrange(
-            cols, i, x, z, c, s, r0[i], dt, sqrt_mu, done
-        )
+        (degenerate[row], out[row, 0], out[row, 1], out[row, 2], out[row, 3], out[row, 4],
+         out[row, 5]) = _lagrange(cols, row, x, z, c, s, r0[row], dt, sqrt_mu, done)  # fmt: skip
     return out, degenerate
 
 
 def propagate_compiled(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarray, np.ndarray]:
+    """The numba kernel of :func:`~ssa_marl.physics.kepler.propagate_counted`: the compiled
+    Kepler solve (:func:`propagate_rows`) of a C-contiguous copy of ``flat`` if needed.
+
+    Args:
+        flat: ``[K, 6]`` finite ECI states (km, km/s).
+        dt: the time step (s), not 0.
+        mu: the gravitational parameter (km^3/s^2).
+
+    Returns:
+        ``(states [K, 6], degenerate [K])``: the states after ``dt``; degenerate ones moved on
+        the straight line ``r + v dt``.
+    """
     return propagate_rows(np.ascontiguousarray(flat), dt, mu)
 
 
@@ -173,7 +185,7 @@ def visibility_rows(
 ) -> np.ndarray:
     """:func:`ssa_marl.physics.visibility.visibility_map` of ``[N, 3]`` ECI targets from the
     ``[M, 3]`` ECEF sites of an Earth turned by ``angle`` about z
-    (:func:`~ssa_marl.physics.earth.rotate_z`), as one loop."""
+    (:func:`~ssa_marl.physics.frames.rotate_z`), as one loop."""
     count, num_sites = targets.shape[0], sites_ecef.shape[0]
     out = np.empty((count, num_sites))
     cos_e = math.cos(min_elevation)

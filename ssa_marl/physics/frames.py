@@ -1,9 +1,16 @@
 """Orbital elements, geodetic sites and the Earth-fixed to inertial rotation.
 
 Frames: ECI is an Earth-centred inertial frame whose x axis points to the Greenwich meridian at
-t = 0 rotated by ``greenwich_angle_rad``; ECEF rotates with the Earth about z at
-:data:`EARTH_ROTATION_RATE_RAD_S`. The Earth is a sphere of radius :data:`EARTH_RADIUS_KM`
-(dissertation Sec. 3.2), so geodetic and geocentric latitude coincide.
+t = 0 rotated by ``greenwich_angle_rad``; ECEF rotates with the Earth about z (at
+:data:`EARTH_ROTATION_RATE_RAD_S` in the dissertation's model).
+
+The functions here are those of the dissertation's Earth: a sphere of radius
+:data:`EARTH_RADIUS_KM` (dissertation Sec. 3.2, the problem setting: an Earth-fixed ground
+network on a spherical, uniformly turning Earth), on which geodetic and geocentric latitude
+coincide. There are two Earth models now (``earth.model``, :mod:`ssa_marl.physics.earth`):
+``dissertation``, this sphere, and ``wgs84``, with sites on the WGS84 ellipsoid
+(:func:`~ssa_marl.physics.earth.wgs84_to_ecef`), the IERS rotation rate and the sidereal angle
+of the scenario's epoch. :func:`rotate_z` serves both.
 """
 
 from __future__ import annotations
@@ -22,12 +29,31 @@ def elements_to_state(
     arg_lat_rad: np.ndarray,
     mu_km3_s2: float = EARTH_MU_KM3_S2,
 ) -> np.ndarray:
-    """Classical elements -> ECI state ``[..., 6]`` (km, km/s).
+    """The ECI state (position and velocity) of classical orbital elements.
 
     The anomaly is given as the argument of latitude ``u = argp + true anomaly`` so that
     circular and equatorial orbits (where argp and RAAN are undefined) need no special case:
     the perifocal construction below stays well defined for ``ecc = 0`` and ``inc = 0``.
-    All inputs broadcast against each other. ``0 <= ecc < 1``.
+    All inputs broadcast against each other (shape ``[...]``).
+
+    Args:
+        sma_km: semi-major axes (km).
+        ecc: eccentricities, ``0 <= ecc < 1``.
+        inc_rad: inclinations (rad).
+        raan_rad: right ascensions of the ascending node (rad).
+        argp_rad: arguments of perigee (rad).
+        arg_lat_rad: arguments of latitude ``u`` (rad).
+        mu_km3_s2: the gravitational parameter (km^3/s^2; the Earth's by default).
+
+    Returns:
+        ``[..., 6]`` ECI states: position (km), then velocity (km/s).
+
+    Example:
+        >>> elements_to_state(7000.0, 0.0, 0.0, 0.0, 0.0, 0.0).round(6).tolist()
+        [7000.0, 0.0, 0.0, 0.0, 7.546053, 0.0]
+        >>> import numpy as np
+        >>> elements_to_state(np.array([7000.0, 8000.0]), 0.0, 0.0, 0.0, 0.0, 0.0).shape
+        (2, 6)
     """
     sma, ecc, inc, raan, argp, u = np.broadcast_arrays(
         *(
@@ -69,7 +95,24 @@ def elements_to_state(
 
 
 def geodetic_to_ecef(lat_rad: np.ndarray, lon_rad: np.ndarray, alt_km: np.ndarray) -> np.ndarray:
-    """Site on the spherical Earth -> ECEF position ``[..., 3]`` (km)."""
+    """Earth-fixed (ECEF) positions of sites on the dissertation's spherical Earth.
+
+    Latitude is geocentric (equal to geodetic on the sphere); for the WGS84 ellipsoid see
+    :func:`ssa_marl.physics.earth.wgs84_to_ecef`.
+
+    Args:
+        lat_rad: latitudes (rad), any shape ``[...]``.
+        lon_rad: longitudes (rad), broadcast against ``lat_rad``.
+        alt_km: altitudes above the sphere of radius :data:`EARTH_RADIUS_KM` (km), broadcast.
+
+    Returns:
+        ``[..., 3]`` ECEF positions (km).
+
+    Example:
+        >>> import numpy as np
+        >>> geodetic_to_ecef(np.radians([0.0, 90.0]), 0.0, 0.0).round(6).tolist()
+        [[6378.1363, 0.0, 0.0], [0.0, 0.0, 6378.1363]]
+    """
     lat, lon, alt = np.broadcast_arrays(
         *(np.asarray(a, dtype=float) for a in (lat_rad, lon_rad, alt_km))
     )
@@ -82,20 +125,57 @@ def geodetic_to_ecef(lat_rad: np.ndarray, lon_rad: np.ndarray, alt_km: np.ndarra
 def earth_rotation_angle_rad(
     t_s: float | np.ndarray, greenwich_angle_rad: float = 0.0
 ) -> np.ndarray:
-    """Angle of the Greenwich meridian from the ECI x axis at time ``t_s`` (constant rate)."""
+    """Angle of the Greenwich meridian from the ECI x axis at time ``t_s``, for the
+    dissertation's Earth turning at the constant :data:`EARTH_ROTATION_RATE_RAD_S`.
+
+    Args:
+        t_s: time(s) since t = 0 (s), a number or any array.
+        greenwich_angle_rad: the angle at t = 0 (rad).
+
+    Returns:
+        The angle(s) (rad, not wrapped), an array of the shape of ``t_s`` (0-d for a number).
+
+    Example:
+        >>> import numpy as np
+        >>> earth_rotation_angle_rad(np.array([0.0, 100.0]), 1.0).round(9).tolist()
+        [1.0, 1.00727]
+    """
     return greenwich_angle_rad + EARTH_ROTATION_RATE_RAD_S * np.asarray(t_s, dtype=float)
 
 
 def ecef_to_eci(
     pos_ecef_km: np.ndarray, t_s: float, greenwich_angle_rad: float = 0.0
 ) -> np.ndarray:
-    """Rotate Earth-fixed positions ``[..., 3]`` to ECI at time ``t_s`` (rotation about z)."""
+    """ECI positions of Earth-fixed ones at time ``t_s`` on the dissertation's Earth: a
+    rotation about z by :func:`earth_rotation_angle_rad`.
+
+    Args:
+        pos_ecef_km: ``[..., 3]`` ECEF positions (km).
+        t_s: the time since t = 0 (s).
+        greenwich_angle_rad: the Earth's angle at t = 0 (rad).
+
+    Returns:
+        ``[..., 3]`` ECI positions (km).
+
+    Example:
+        >>> import numpy as np
+        >>> ecef_to_eci(np.array([6378.1363, 0.0, 0.0]), 0.0, np.pi / 2).round(6).tolist()
+        [0.0, 6378.1363, 0.0]
+    """
     return rotate_z(pos_ecef_km, earth_rotation_angle_rad(t_s, greenwich_angle_rad))
 
 
-def rotate_z(vectors: np.ndarray, angle: float) -> np.ndarray:
+def rotate_z(vectors: np.ndarray, angle: float | np.ndarray) -> np.ndarray:
     """``[..., 3]`` vectors turned by ``angle`` (rad) about z: ECEF -> ECI for an Earth turned
-    by ``angle``.
+    by ``angle`` (either Earth model).
+
+    Args:
+        vectors: ``[..., 3]`` vectors (any units).
+        angle: the rotation angle (rad), a number or an array broadcast against
+            ``vectors[..., 0]``; positive is counter-clockwise seen from +z.
+
+    Returns:
+        ``[..., 3]`` the turned vectors (same units).
 
     Example:
         >>> import numpy as np
@@ -110,7 +190,24 @@ def rotate_z(vectors: np.ndarray, angle: float) -> np.ndarray:
 def eci_to_lon_lat_deg(
     pos_eci_km: np.ndarray, t_s: float, greenwich_angle_rad: float = 0.0
 ) -> np.ndarray:
-    """ECI positions ``[..., 3]`` -> ``[..., 2]`` geocentric (lon in [-180, 180), lat) degrees."""
+    """Geocentric longitude and latitude of ECI positions on the dissertation's Earth at
+    time ``t_s`` (the sub-satellite points, e.g. for ground tracks).
+
+    Args:
+        pos_eci_km: ``[..., 3]`` ECI positions (km).
+        t_s: the time since t = 0 (s).
+        greenwich_angle_rad: the Earth's angle at t = 0 (rad).
+
+    Returns:
+        ``[..., 2]`` longitude in ``[-180, 180)`` and geocentric latitude in ``[-90, 90]``
+        (deg).
+
+    Example:
+        >>> import numpy as np
+        >>> positions = np.array([[0.0, 7000.0, 0.0], [0.0, 0.0, 7000.0]])
+        >>> eci_to_lon_lat_deg(positions, 0.0).round(9).tolist()
+        [[90.0, 0.0], [0.0, 90.0]]
+    """
     theta = earth_rotation_angle_rad(t_s, greenwich_angle_rad)
     lon = np.arctan2(pos_eci_km[..., 1], pos_eci_km[..., 0]) - theta
     lon = (lon + np.pi) % (2 * np.pi) - np.pi

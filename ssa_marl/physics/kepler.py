@@ -46,7 +46,23 @@ def _horner(coeffs: np.ndarray, z: np.ndarray) -> np.ndarray:
 
 
 def stumpff(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Stumpff functions ``C(z), S(z)`` for any real ``z`` (series near 0, trig/hyperbolic else)."""
+    """Stumpff functions ``C(z), S(z)`` of the universal-variable Kepler equation, any real
+    ``z``: ``C = (1 - cos sqrt z) / z`` and ``S = (sqrt z - sin sqrt z) / sqrt z^3`` for
+    ``z > 0`` (their hyperbolic forms for ``z < 0``), and their Taylor series for ``|z| < 1``
+    (``C(0) = 1/2``, ``S(0) = 1/6``), where the closed forms lose precision.
+
+    Args:
+        z: the argument ``alpha chi^2`` (dimensionless), any shape ``[...]``.
+
+    Returns:
+        ``(C, S)``, each of the shape of ``z``.
+
+    Example:
+        >>> import numpy as np
+        >>> c, s = stumpff(np.array([0.0, 1.0, -1.0]))
+        >>> c.round(9).tolist(), s.round(9).tolist()
+        ([0.5, 0.459697694, 0.543080635], [0.166666667, 0.158529015, 0.175201194])
+    """
     z = np.asarray(z, dtype=float)
     c = _horner(_C_SERIES, z)
     s = _horner(_S_SERIES, z)
@@ -82,8 +98,10 @@ def propagate_counted(
         kernels: the implementation (default: the current choice, :func:`set_kernel`).
 
     Returns:
-        The new states (same shape) and a boolean ``[...]`` mask of degenerate states, which
-        were advanced on a straight line instead (see the module docstring).
+        The new states (same shape) and a boolean ``[...]`` mask of degenerate states: those
+        the solver cannot advance to a finite, converged answer (an orbit through the origin,
+        an overflowing hyperbolic anomaly), which were moved on the straight line
+        ``r + v dt`` with ``v`` unchanged instead.
 
     Raises:
         ValueError: a last axis other than 6, or a non-finite state.
@@ -109,7 +127,25 @@ def propagate_counted(
 
 
 def kepler_numpy(flat: np.ndarray, dt: float, mu_km3_s2: float) -> tuple[np.ndarray, np.ndarray]:
-    """The numpy kernel of :func:`propagate_counted`: ``[K, 6]`` finite states, ``dt != 0``."""
+    """The numpy kernel of :func:`propagate_counted`: the universal-variable Kepler solve by
+    Laguerre-Conway iteration, vectorised over states.
+
+    Args:
+        flat: ``[K, 6]`` finite ECI states (km, km/s).
+        dt: the time step (s), not 0.
+        mu_km3_s2: the gravitational parameter (km^3/s^2).
+
+    Returns:
+        ``(states [K, 6], degenerate [K])``: the states after ``dt``; degenerate ones moved on
+        a straight line.
+
+    Example:
+        >>> import numpy as np
+        >>> states = np.array([[7000.0, 0, 0, 0, 7.5, 0], [0.0, 0, 0, 0, 0, 0]])
+        >>> out, degenerate = kepler_numpy(states, 60.0, 398600.4418)
+        >>> out.shape, degenerate.tolist()  # the state at the origin cannot be solved
+        ((2, 6), [False, True])
+    """
     r0v, v0v = flat[:, :3], flat[:, 3:]
     sqrt_mu = np.sqrt(mu_km3_s2)
     r0 = np.sqrt(np.einsum("ij,ij->i", r0v, r0v))
@@ -170,14 +206,27 @@ def kepler_numpy(flat: np.ndarray, dt: float, mu_km3_s2: float) -> tuple[np.ndar
 def propagate(
     states_km_kms: np.ndarray, dt_s: float, mu_km3_s2: float = EARTH_MU_KM3_S2
 ) -> np.ndarray:
-    """Propagate ``[..., 6]`` ECI states (km, km/s) by ``dt_s`` seconds of two-body motion.
+    """Propagate ``[..., 6]`` ECI states (km, km/s) by ``dt_s`` seconds of two-body motion
+    (:func:`propagate_counted` without the mask of degenerate states).
 
-    >>> import numpy as np
-    >>> from ssa_marl.physics import propagate
-    >>> r = 7000.0; v = np.sqrt(398600.4418 / r)
-    >>> period = 2 * np.pi * np.sqrt(r**3 / 398600.4418)
-    >>> out = propagate(np.array([r, 0, 0, 0, v, 0]), period)
-    >>> bool(np.allclose(out, [r, 0, 0, 0, v, 0], atol=1e-8))
-    True
+    Args:
+        states_km_kms: ``[..., 6]`` positions (km) and velocities (km/s), finite.
+        dt_s: the time step (s); negative steps propagate backwards.
+        mu_km3_s2: the gravitational parameter (km^3/s^2; the Earth's by default).
+
+    Returns:
+        The states after ``dt_s``, of the input's shape.
+
+    Raises:
+        ValueError: a last axis other than 6, or a non-finite state.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.physics import propagate
+        >>> r = 7000.0; v = np.sqrt(398600.4418 / r)
+        >>> period = 2 * np.pi * np.sqrt(r**3 / 398600.4418)
+        >>> out = propagate(np.array([r, 0, 0, 0, v, 0]), period)  # one whole orbit
+        >>> bool(np.allclose(out, [r, 0, 0, 0, v, 0], atol=1e-8))
+        True
     """
     return propagate_counted(states_km_kms, dt_s, mu_km3_s2)[0]

@@ -65,12 +65,28 @@ def set_kernel(name: str) -> str:
 
 
 def kernel() -> str:
-    """The kernels chosen now: ``"numpy"`` or ``"numba"``."""
+    """The kernels chosen now (by :func:`set_kernel` or ``SSA_MARL_KERNEL``).
+
+    Returns:
+        ``"numpy"`` or ``"numba"``.
+
+    Example:
+        >>> kernel() in KERNELS
+        True
+    """
     return _CURRENT[0]
 
 
 def compiled() -> bool:
-    """Whether the compiled (numba) kernels are chosen now."""
+    """Whether the compiled (numba) kernels are chosen now.
+
+    Returns:
+        ``True`` when :func:`kernel` is ``"numba"``.
+
+    Example:
+        >>> compiled() == (kernel() == "numba")
+        True
+    """
     return _CURRENT[0] == "numba"
 
 
@@ -80,12 +96,18 @@ KeplerSolve = Callable[[np.ndarray, float, float], tuple[np.ndarray, np.ndarray]
 """``(states [K, 6], dt_s, mu) -> (states [K, 6], degenerate [K])``, finite input."""
 SphereVisibility = Callable[[np.ndarray, np.ndarray, float, float], np.ndarray]
 """``(ECI positions [N, 3], ECEF sites [M, 3], Earth angle rad, min elevation rad) -> [N, M]``
-(Eq. 5.3)."""
+(Eq. 5.3: by how much, in rad, the line of sight clears the spherical Earth; > 0 visible)."""
 
 
 @dataclass(frozen=True)
 class PhysicsKernels:
-    """The physics layer's hot loops, one implementation each."""
+    """The physics layer's hot loops, one implementation each.
+
+    Attributes:
+        name: the kernel name, ``"numpy"`` or ``"numba"``.
+        kepler: the Kepler solve (:data:`KeplerSolve`).
+        sphere_visibility: the spherical Earth's visibility (:data:`SphereVisibility`).
+    """
 
     name: str
     kepler: KeplerSolve
@@ -107,7 +129,21 @@ def _numba() -> PhysicsKernels:
 
 class KernelChoice(Generic[T]):
     """A layer's strategy objects by kernel name, each built on first use (the numba ones
-    import numba then) and kept: ``choice(name)``, or ``choice()`` for the current choice."""
+    import numba then) and kept: ``choice(name)``, or ``choice()`` for the current choice.
+
+    Args:
+        builders: one builder per kernel name, in the order of :data:`KERNELS`
+            (``{"numpy": ..., "numba": ...}``), each returning that kernel's object.
+
+    Example:
+        >>> choice = KernelChoice({"numpy": lambda: "vectorised", "numba": lambda: "compiled"})
+        >>> choice("numpy"), choice("numpy") is choice("numpy")
+        ('vectorised', True)
+        >>> choice("fortran")
+        Traceback (most recent call last):
+        ...
+        ValueError: kernel must be one of numpy, numba, got 'fortran'
+    """
 
     def __init__(self, builders: dict[str, Callable[[], T]]) -> None:
         assert tuple(builders) == KERNELS
@@ -115,6 +151,8 @@ class KernelChoice(Generic[T]):
         self._built: dict[str, T] = {}
 
     def __call__(self, name: str | None = None) -> T:
+        """The object of kernel ``name`` (default: the current choice, :func:`kernel`), built
+        on the first call; ``ValueError`` for an unknown name."""
         name = name or kernel()
         if name not in self._built:
             if name not in self._builders:

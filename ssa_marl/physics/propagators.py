@@ -27,6 +27,7 @@ from ssa_marl.physics.kepler import propagate_counted
 from ssa_marl.physics.kernels import PhysicsKernels, physics_kernels
 
 Propagator = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
+"""``(states [..., 6] km and km/s ECI, dt_s) -> (states [..., 6], degenerate [...])``."""
 
 EARTH_J2 = 1.08262668e-3  # EGM96 / WGS84 zonal coefficient (unnormalised)
 J2_MAX_SUBSTEP_S = 10.0
@@ -34,7 +35,21 @@ _MIN_RADIUS_KM = 1.0  # below this the accelerations are meaningless: degenerate
 
 
 def j2_acceleration(pos_km: np.ndarray) -> np.ndarray:
-    """Acceleration ``[..., 3]`` (km/s^2) of a point-mass Earth with J2 at ECI positions."""
+    """Gravitational acceleration of a point-mass Earth plus its oblateness (the zonal
+    harmonic J2 about the ECI z axis, :data:`EARTH_J2`).
+
+    Args:
+        pos_km: ``[..., 3]`` ECI positions (km), away from the Earth's centre.
+
+    Returns:
+        ``[..., 3]`` accelerations (km/s^2).
+
+    Example:
+        >>> import numpy as np
+        >>> a = j2_acceleration(np.array([[7000.0, 0, 0], [0, 0, 7000.0]]))
+        >>> round(float(a[0, 0]), 9), round(float(a[1, 2]), 9)  # point mass: -0.008134703
+        (-0.00814567, -0.008112768)
+    """
     x, y, z = pos_km[..., 0], pos_km[..., 1], pos_km[..., 2]
     r2 = x * x + y * y + z * z
     r = np.sqrt(r2)
@@ -46,7 +61,26 @@ def j2_acceleration(pos_km: np.ndarray) -> np.ndarray:
 
 
 def j2(states: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Point mass plus J2, RK4 in equal substeps of at most :data:`J2_MAX_SUBSTEP_S`."""
+    """Propagate states under a point mass plus J2 (:func:`j2_acceleration`) by classical
+    Runge-Kutta (RK4) in equal substeps of at most :data:`J2_MAX_SUBSTEP_S`.
+
+    Args:
+        states: ``[..., 6]`` finite ECI states (km, km/s).
+        dt_s: the time step (s); negative steps propagate backwards, 0 returns a copy.
+
+    Returns:
+        ``(states [..., 6], degenerate [...])``: the states after ``dt_s``; a state within
+        1 km of the Earth's centre is degenerate and moves on the straight line ``r + v dt``.
+
+    Raises:
+        ValueError: a last axis other than 6, or a non-finite state.
+
+    Example:
+        >>> import numpy as np
+        >>> states, degenerate = j2(np.array([[7000.0, 0, 0, 0, 7.546053, 0]]), 100.0)
+        >>> states.shape, degenerate.tolist()
+        ((1, 6), [False])
+    """
     y = np.array(states, dtype=float)
     if y.shape[-1:] != (6,):
         raise ValueError(f"states must have shape [..., 6], got {y.shape}")
@@ -76,8 +110,19 @@ def j2(states: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 class TwoBody:
-    """Point-mass Earth, the Kepler solution (:func:`~ssa_marl.physics.kepler.
-    propagate_counted`) in the given kernels."""
+    """The ``two_body`` propagator: a point-mass Earth, the Kepler solution
+    (:func:`~ssa_marl.physics.kepler.propagate_counted`) in the given kernels. Called as
+    ``propagator(states [..., 6], dt_s) -> (states, degenerate [...])``.
+
+    Args:
+        kernels: the implementation of the Kepler solve (default: the current choice).
+
+    Example:
+        >>> import numpy as np
+        >>> states, degenerate = TwoBody()(np.array([[7000.0, 0, 0, 0, 7.5, 0]]), 60.0)
+        >>> states.shape, degenerate.tolist()
+        ((1, 6), [False])
+    """
 
     name = "two_body"
 
@@ -85,6 +130,8 @@ class TwoBody:
         self.kernels = kernels or physics_kernels()
 
     def __call__(self, states: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(states [..., 6], degenerate [...])`` of ECI ``states [..., 6]`` (km, km/s)
+        after ``dt_s`` seconds of two-body motion."""
         return propagate_counted(states, dt_s, kernels=self.kernels)
 
     def __repr__(self) -> str:
@@ -92,7 +139,19 @@ class TwoBody:
 
 
 class J2:
-    """Point mass plus J2 (:func:`j2`; numpy in every kernel)."""
+    """The ``j2`` propagator: a point mass plus the Earth's oblateness J2, integrated by RK4
+    (:func:`j2`; numpy in every kernel). Called as ``propagator(states [..., 6], dt_s) ->
+    (states, degenerate [...])``.
+
+    Args:
+        kernels: kept for the common interface; the integration is numpy's in every kernel.
+
+    Example:
+        >>> import numpy as np
+        >>> states, degenerate = J2()(np.array([[7000.0, 0, 0, 0, 7.5, 0]]), 60.0)
+        >>> states.shape, degenerate.tolist()
+        ((1, 6), [False])
+    """
 
     name = "j2"
 
@@ -100,6 +159,8 @@ class J2:
         self.kernels = kernels or physics_kernels()
 
     def __call__(self, states: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(states [..., 6], degenerate [...])`` of ECI ``states [..., 6]`` (km, km/s)
+        after ``dt_s`` seconds under a point mass plus J2."""
         return j2(states, dt_s)
 
     def __repr__(self) -> str:
@@ -113,9 +174,23 @@ PROPAGATORS: dict[str, type[TwoBody] | type[J2]] = {p.name: p for p in (TwoBody,
 def propagator(name: str, kernels: PhysicsKernels | None = None) -> Propagator:
     """The propagator ``name`` of :data:`PROPAGATORS`, running on ``kernels``.
 
+    Args:
+        name: ``"two_body"`` or ``"j2"`` (the scenario's ``truth.propagator`` or
+            ``filter.dynamics``).
+        kernels: the implementation of the hot loops (default: the current choice).
+
+    Returns:
+        A :data:`Propagator`: a :class:`TwoBody` or :class:`J2` instance.
+
+    Raises:
+        ValueError: an unknown name.
+
     Example:
-        >>> propagator("two_body")
+        >>> from ssa_marl.physics.kernels import physics_kernels
+        >>> propagator("two_body", physics_kernels("numpy"))
         TwoBody(kernels='numpy')
+        >>> propagator("j2")
+        J2()
     """
     if name not in PROPAGATORS:
         raise ValueError(f"unknown propagator {name!r}; allowed: {', '.join(PROPAGATORS)}")
@@ -123,5 +198,24 @@ def propagator(name: str, kernels: PhysicsKernels | None = None) -> Propagator:
 
 
 def two_body(states: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Point-mass Earth, the Kepler solution in the current kernels (``TwoBody()``)."""
+    """Propagate states under a point-mass Earth: the Kepler solution in the current kernels
+    (what ``TwoBody()`` does).
+
+    Args:
+        states: ``[..., 6]`` finite ECI states (km, km/s).
+        dt_s: the time step (s).
+
+    Returns:
+        ``(states [..., 6], degenerate [...])``: the states after ``dt_s`` and the mask of
+        those moved on a straight line instead.
+
+    Raises:
+        ValueError: a last axis other than 6, or a non-finite state.
+
+    Example:
+        >>> import numpy as np
+        >>> states, degenerate = two_body(np.zeros((2, 3, 6)) + [7000.0, 0, 0, 0, 7.5, 0], 60.0)
+        >>> states.shape, degenerate.shape
+        ((2, 3, 6), (2, 3))
+    """
     return propagate_counted(states, dt_s)

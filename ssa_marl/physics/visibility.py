@@ -1,4 +1,6 @@
-"""Line-of-sight visibility over a spherical Earth (dissertation Eq. 5.3)."""
+"""Line-of-sight visibility over a spherical Earth (dissertation Eq. 5.3: a target is visible
+from a site when the straight line between them clears the Earth), the visibility of the
+``dissertation`` Earth model (:class:`~ssa_marl.physics.earth.SphericalEarth`)."""
 
 from __future__ import annotations
 
@@ -13,13 +15,32 @@ def visibility_map(
 ) -> np.ndarray:
     """Visibility function value ``v [N, M]`` (rad) of targets ``[N, 3]`` from sites ``[M, 3]``.
 
-    Eq. 5.3: ``v = acos(RE/|r_t|) + acos(RE/|r_s|) - angle(r_t, r_s)``, positive when the line of
-    sight clears the Earth. A minimum elevation ``e`` shrinks the target's horizon angle to
-    ``acos(RE cos(e) / |r_t|) - e``, so for ground sites ``v > 0`` exactly when the target is
-    more than ``e`` above the site's horizon (and ``e = 0`` gives Eq. 5.3 unchanged). For a site
-    above the ground the mask is applied from its geometric horizon (the dip angle
-    ``acos(RE/|r_s|)``). Positions below the surface (possible for poor estimates) are never
-    visible; both positions in the same (ECI or ECEF) frame.
+    Eq. 5.3 (the line of sight clears the Earth): ``v = acos(RE/|r_t|) + acos(RE/|r_s|) -
+    angle(r_t, r_s)``, the sum of the two horizon angles minus the angle between the
+    positions, positive when the line of sight clears the Earth. A minimum elevation ``e``
+    shrinks the target's horizon angle to ``acos(RE cos(e) / |r_t|) - e``, so for ground sites
+    ``v > 0`` exactly when the target is more than ``e`` above the site's horizon (and
+    ``e = 0`` gives Eq. 5.3 unchanged). For a site above the ground the mask is applied from
+    its geometric horizon (the dip angle ``acos(RE/|r_s|)``). Positions below the surface
+    (possible for poor estimates) are never visible; both positions in the same (ECI or ECEF)
+    frame.
+
+    Args:
+        target_pos_km: ``[N, 3]`` target positions (km).
+        site_pos_km: ``[M, 3]`` site positions (km), in the targets' frame.
+        min_elevation_rad: the elevation mask ``e`` (rad), ``0`` for the horizon.
+
+    Returns:
+        ``[N, M]`` visibility values (rad); ``v > 0`` means visible.
+
+    Example:
+        >>> import numpy as np
+        >>> targets = np.array([[7000.0, 0, 0], [0, 7000.0, 0]])
+        >>> site = np.array([[6378.1363, 0, 0]])
+        >>> visibility_map(targets, site).round(6).tolist()  # overhead; a quarter orbit away
+        [[0.4247], [-1.146096]]
+        >>> visibility_map(targets, site, np.radians(10.0)).round(6).tolist()
+        [[0.282604], [-1.288192]]
     """
     rt = np.asarray(target_pos_km, dtype=float)
     rs = np.asarray(site_pos_km, dtype=float)
@@ -40,5 +61,22 @@ def sphere_visibility(
     target_pos_km: np.ndarray, site_ecef_km: np.ndarray, angle_rad: float, min_elevation_rad: float
 ) -> np.ndarray:
     """The numpy kernel of the spherical Earth's visibility: :func:`visibility_map` of ECI
-    targets ``[N, 3]`` from ECEF sites ``[M, 3]`` of an Earth turned by ``angle_rad``."""
+    targets from Earth-fixed sites of an Earth turned by ``angle_rad``.
+
+    Args:
+        target_pos_km: ``[N, 3]`` ECI target positions (km).
+        site_ecef_km: ``[M, 3]`` ECEF site positions (km).
+        angle_rad: the Earth's rotation angle now (rad): the sites are turned by it about z.
+        min_elevation_rad: the elevation mask (rad).
+
+    Returns:
+        ``[N, M]`` visibility values (rad, > 0 visible).
+
+    Example:
+        >>> import numpy as np
+        >>> targets = np.array([[7000.0, 0, 0], [0, 7000.0, 0]])
+        >>> site = np.array([[6378.1363, 0, 0]])
+        >>> sphere_visibility(targets, site, np.pi / 2, 0.0).round(6).tolist()  # turned 90 deg
+        [[-1.146096], [0.4247]]
+    """
     return visibility_map(target_pos_km, rotate_z(site_ecef_km, angle_rad), min_elevation_rad)

@@ -30,7 +30,30 @@ __all__ = ["CatalogueView", "Policy", "PolicyError", "argmax_random_tie", "maske
 
 
 class Policy:
-    """Base class: override :meth:`act` (per sensor) and/or :meth:`act_joint` (network)."""
+    """The base class of tasking policies: override :meth:`act` (one sensor's decision) and/or
+    :meth:`act_joint` (the whole network's); the default :meth:`act_joint` calls :meth:`act`
+    for each sensor in turn. :meth:`reset` seeds :attr:`rng`, which every random choice of
+    the policy must use.
+
+    Attributes:
+        name: the policy's registry name (``"greedy"``, ...).
+        centralised_only: ``True`` for a policy that cannot decide for one sensor alone (it
+            chooses the joint action; the decentralised scheme refuses it).
+        rng: the policy's ``numpy.random.Generator``.
+
+    Example:
+        >>> import numpy as np
+        >>> class FirstAllowed(Policy):
+        ...     name = "first_allowed"
+        ...     def act(self, observation, mask, info):
+        ...         return int(np.flatnonzero(mask)[0])
+        >>> policy = FirstAllowed()
+        >>> policy.reset(seed=0)
+        >>> policy.act(None, np.array([False, False, True]), {})
+        2
+        >>> policy.act_joint(None, np.array([[True, False], [False, True]]), {}).tolist()
+        [0, 1]
+    """
 
     name = "policy"
     centralised_only = False  # True: cannot decide for one sensor alone
@@ -39,18 +62,54 @@ class Policy:
         self.rng = np.random.default_rng(0)
 
     def reset(self, seed: int | np.random.SeedSequence | None = None) -> None:
-        """Start an episode; ``seed`` drives every random choice of the policy."""
+        """Start an episode: a new :attr:`rng` from ``seed``, which drives every random choice
+        of the policy (``None``: seeded by the OS)."""
         self.rng = np.random.default_rng(seed)
 
     def act(self, observation: np.ndarray, mask: np.ndarray, info: dict[str, Any]) -> int:
+        """One sensor's action.
+
+        Args:
+            observation: ``[D]`` the agent's ``"observation"`` vector.
+            mask: ``[N + 1]`` bool, the allowed actions (index 0 the null action, ``n + 1``
+                target ``n``).
+            info: the agent's info from the environment (``"view"``, ``"sensor"``, ...).
+
+        Returns:
+            The action, an int in ``0..N``.
+
+        Raises:
+            NotImplementedError: the policy does not decide for a single sensor (the base
+                class's; override it).
+        """
         raise NotImplementedError(f"{self.name} does not decide for a single sensor")
 
     def check(self, scenario, scheme: str) -> None:
-        """Raise :class:`PolicyError` if this policy cannot run ``scenario`` in ``scheme``
-        (e.g. a trained model of another observation size); the default accepts everything."""
+        """Refuse a scenario or scheme this policy cannot run (e.g. a trained model of another
+        observation size); the default accepts everything.
+
+        Args:
+            scenario: the :class:`~ssa_marl.scenario.Scenario` to be run.
+            scheme: ``"decentralised"`` or ``"centralised"``.
+
+        Raises:
+            PolicyError: the policy cannot run it.
+        """
 
     def act_joint(self, observations: Any, masks: np.ndarray, info: dict[str, Any]) -> np.ndarray:
-        """``[M]`` actions for all sensors; ``masks`` is ``[M, N + 1]`` bool."""
+        """Every sensor's action at once (the centralised scheme).
+
+        Args:
+            observations: the tasker's observation (its global state), used as every
+                sensor's observation when ``info`` has no ``"agent_observations"``.
+            masks: ``[M, N + 1]`` bool, each sensor's allowed actions.
+            info: the centralised tasker's info (``"view"``, ``"agent_observations"``
+                ``[M, D]``, ...).
+
+        Returns:
+            ``[M]`` int64 actions; by default :meth:`act` of each sensor ``m`` with its row of
+            ``agent_observations``, its mask and ``info["sensor"] = m``.
+        """
         agents = info.get("agent_observations")
         return np.array(
             [
@@ -64,7 +123,23 @@ class Policy:
 
 
 def argmax_random_tie(values: np.ndarray, rng: np.random.Generator) -> int:
-    """Index of the largest value, ties broken uniformly at random."""
+    """The index of the largest value, ties broken uniformly at random.
+
+    Args:
+        values: ``[K]`` values (``-inf`` for excluded entries).
+        rng: draws among tied entries (not used when the maximum is unique).
+
+    Returns:
+        An index in ``0..K-1``.
+
+    Example:
+        >>> import numpy as np
+        >>> rng = np.random.default_rng(0)
+        >>> argmax_random_tie(np.array([1.0, 3.0, 2.0]), rng)
+        1
+        >>> sorted({argmax_random_tie(np.array([3.0, 1.0, 3.0]), rng) for _ in range(20)})
+        [0, 2]
+    """
     best = np.flatnonzero(values == values.max())
     return int(best[0] if best.size == 1 else rng.choice(best))
 
@@ -72,8 +147,27 @@ def argmax_random_tie(values: np.ndarray, rng: np.random.Generator) -> int:
 def masked_choice(
     logits: np.ndarray, masks: np.ndarray, deterministic: bool, rng: np.random.Generator
 ) -> np.ndarray:
-    """One action per row of ``logits [B, K]`` among the allowed ``masks [B, K]``: the largest
-    allowed logit, or a draw from the masked softmax."""
+    """One action per row of logits, among the allowed actions only (for trained policies).
+
+    Args:
+        logits: ``[B, K]`` unnormalised log-probabilities.
+        masks: ``[B, K]`` bool, the allowed actions (at least one per row).
+        deterministic: take the largest allowed logit (the first on a tie) instead of a draw.
+        rng: draws from the masked softmax when not ``deterministic``.
+
+    Returns:
+        ``[B]`` int actions in ``0..K-1``.
+
+    Example:
+        >>> import numpy as np
+        >>> logits = np.array([[0.0, 2.0, 1.0], [5.0, 0.0, 0.0]])
+        >>> masks = np.array([[True, False, True], [False, True, True]])
+        >>> masked_choice(logits, masks, True, np.random.default_rng(0)).tolist()
+        [2, 1]
+        >>> drawn = masked_choice(logits, masks, False, np.random.default_rng(0))
+        >>> bool(masks[[0, 1], drawn].all())
+        True
+    """
     masked = np.where(masks, logits.astype(np.float64), -np.inf)
     if deterministic:
         return masked.argmax(axis=1)

@@ -1,7 +1,19 @@
-"""Benchmark tasking heuristics (dissertation Sec. 3.7, 5.4) and two additions.
+"""Benchmark tasking heuristics (dissertation Sec. 3.7 and 5.4: the random and greedy
+baselines of its two studies) and two additions (a coordinated greedy assignment and a greedy
+weighted by the access-window forecast), with the null policy as a floor.
 
 All read only estimated quantities: the action mask and
 :class:`~ssa_marl.envs.view.CatalogueView`.
+
+Example:
+    >>> import ssa_marl
+    >>> env = ssa_marl.parallel_env("environment_encoding_study", overrides={"targets.count": 4})
+    >>> observations, infos = env.reset(seed=0)
+    >>> policy = GreedyPolicy()
+    >>> policy.reset(seed=0)
+    >>> obs = observations["sensor_0"]
+    >>> policy.act(obs["observation"], obs["action_mask"] > 0, infos["sensor_0"])
+    1
 """
 
 from __future__ import annotations
@@ -15,40 +27,89 @@ from ssa_marl.policies.base import CatalogueView, Policy, argmax_random_tie
 from ssa_marl.sim.forecast import pass_structure
 
 NULL_ACTION_SUBSIDY = np.nextafter(0.0, 1.0)
-"""epsilon_na of Eq. 3.12: the smallest positive float, so null wins only when nothing else can."""
+"""epsilon_na of Eq. 3.12 (the greedy value of the null action): the smallest positive float,
+so the null action wins only when nothing else can."""
 
 
 class NullPolicy(Policy):
-    """Always the null action where it is allowed (else the first allowed action): the floor."""
+    """Always the null action where it is allowed (else the first allowed action): the floor
+    any other policy should beat.
+
+    Example:
+        >>> import numpy as np
+        >>> policy = NullPolicy()
+        >>> policy.act(None, np.array([True, True, True]), {})
+        0
+        >>> policy.act(None, np.array([False, False, True]), {})  # the null action is masked
+        2
+    """
 
     name = "null"
 
     def act(self, observation, mask, info) -> int:
+        """The null action (0) if ``mask [N + 1]`` allows it, else the first allowed action;
+        ``observation`` and ``info`` are not read."""
         return 0 if mask[0] else int(np.flatnonzero(mask)[0])
 
 
 class RandomPolicy(Policy):
-    """Eq. 3.11 / 5.19: uniform over the allowed actions, the null action included if allowed."""
+    """The random baseline (Eq. 3.11 / 5.19): uniform over the allowed actions, the null action
+    included if allowed.
+
+    Example:
+        >>> import numpy as np
+        >>> policy = RandomPolicy()
+        >>> policy.reset(seed=0)
+        >>> {policy.act(None, np.array([True, False, True, True]), {}) for _ in range(20)}
+        {0, 2, 3}
+    """
 
     name = "random"
 
     def act(self, observation, mask, info) -> int:
+        """An allowed action of ``mask [N + 1]``, drawn uniformly with the policy's ``rng``;
+        ``observation`` and ``info`` are not read."""
         return int(self.rng.choice(np.flatnonzero(mask)))
 
 
 def greedy_values(trace_km2: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Eq. 3.12 / 5.20 action values ``[N + 1]``: null epsilon_na, allowed targets tr(P_1:3)."""
+    """The greedy heuristic's action values (Eq. 3.12 / 5.20): an allowed target is worth its
+    positional uncertainty, the null action (if allowed) almost nothing.
+
+    Args:
+        trace_km2: ``[N]`` the targets' ``tr(P_1:3)`` (km^2).
+        mask: ``[N + 1]`` bool, the allowed actions.
+
+    Returns:
+        ``[N + 1]`` values: :data:`NULL_ACTION_SUBSIDY` for an allowed null action, the trace
+        for an allowed target, ``-inf`` for a masked action.
+
+    Example:
+        >>> import numpy as np
+        >>> greedy_values(np.array([5.0, 3.0]), np.array([True, False, True])).tolist()
+        [5e-324, -inf, 3.0]
+    """
     values = np.where(mask[1:], trace_km2, -np.inf)
     return np.concatenate([[NULL_ACTION_SUBSIDY if mask[0] else -np.inf], values])
 
 
 class GreedyPolicy(Policy):
-    """Eq. 3.12 / 5.20: the allowed target with the largest tr(P_1:3); ties at random; null only
-    when no target is allowed."""
+    """The greedy baseline (Eq. 3.12 / 5.20): the allowed target with the largest positional
+    uncertainty ``tr(P_1:3)``; ties at random; the null action only when no target is allowed.
+
+    Example:
+        >>> import numpy as np
+        >>> from types import SimpleNamespace
+        >>> info = {"view": SimpleNamespace(trace_pos_km2=np.array([5.0, 3.0, 9.0]))}
+        >>> GreedyPolicy().act(None, np.array([True, True, True, False]), info)  # 9.0 is masked
+        1
+    """
 
     name = "greedy"
 
     def act(self, observation, mask, info) -> int:
+        """The allowed action of ``mask [N + 1]`` with the largest :func:`greedy_values`, from
+        ``info["view"].trace_pos_km2``; ``observation`` is not read."""
         view: CatalogueView = info["view"]
         return argmax_random_tie(greedy_values(view.trace_pos_km2, mask), self.rng)
 
@@ -59,12 +120,30 @@ class CoordinatedGreedyPolicy(Policy):
 
     A sensor whose null action is masked (wasted-action mask) but that lost every target it sees to
     other sensors falls back to its greedy choice (a duplicate is then unavoidable).
+
+    Example:
+        >>> import numpy as np
+        >>> from types import SimpleNamespace
+        >>> info = {"view": SimpleNamespace(trace_pos_km2=np.array([5.0, 3.0, 1.0]))}
+        >>> masks = np.array([[True, True, True, False], [True, True, False, True]])  # [M, N + 1]
+        >>> CoordinatedGreedyPolicy().act_joint(None, masks, info).tolist()  # greedy: [1, 1]
+        [2, 1]
     """
 
     name = "coordinated_greedy"
     centralised_only = True
 
     def act_joint(self, observations, masks: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+        """The joint action of distinct targets with the largest summed trace.
+
+        Args:
+            observations: not read.
+            masks: ``[M, N + 1]`` bool, each sensor's allowed actions.
+            info: the tasker's info; its ``"view"`` gives the traces.
+
+        Returns:
+            ``[M]`` int64 actions (0 where a sensor has no target left).
+        """
         view: CatalogueView = info["view"]
         num_sensors = masks.shape[0]
         allowed = masks[:, 1:]  # [M, N]
@@ -93,11 +172,27 @@ class ForecastGreedyPolicy(Policy):
     estimate sees now); ``gap_n``: forecast time from the end of that pass to the next window (to
     the end of the episode if none, 0 if the pass outlasts the episode). A target about to leave
     view for a long time is urgent; one that stays in view, or comes back soon, can wait.
+
+    Example:
+        >>> import ssa_marl
+        >>> env = ssa_marl.parallel_env("environment_encoding_study",
+        ...                             overrides={"targets.count": 4})
+        >>> observations, infos = env.reset(seed=0)
+        >>> policy = ForecastGreedyPolicy()
+        >>> policy.reset(seed=0)
+        >>> (-policy.scores(infos["sensor_0"]["view"])).argsort().tolist()  # most urgent first
+        [0, 1, 2, 3]
+        >>> obs = observations["sensor_0"]
+        >>> policy.act(obs["observation"], obs["action_mask"] > 0, infos["sensor_0"])
+        1
     """
 
     name = "forecast_greedy"
 
     def act(self, observation, mask, info) -> int:
+        """The allowed target of ``mask [N + 1]`` with the largest :meth:`scores` of
+        ``info["view"]`` (ties at random); the null action only when no target is allowed;
+        ``observation`` is not read."""
         view: CatalogueView = info["view"]
         score = self.scores(view)
         values = np.where(mask[1:], score, -np.inf)
@@ -107,6 +202,14 @@ class ForecastGreedyPolicy(Policy):
 
     @staticmethod
     def scores(view: CatalogueView) -> np.ndarray:
+        """Every target's score ``tr(P_1:3) * (gap + dt) / max(run, 1)``.
+
+        Args:
+            view: the :class:`~ssa_marl.envs.view.CatalogueView` now.
+
+        Returns:
+            ``[N]`` scores (km^2 s), masked or not.
+        """
         run, gap = pass_structure(
             view.windows_remaining, view.time_to_window_s, view.step, view.horizon_steps, view.dt_s
         )

@@ -22,8 +22,11 @@ POLICIES: dict[str, type[Policy]] = {
     p.name: p
     for p in (RandomPolicy, GreedyPolicy, CoordinatedGreedyPolicy, ForecastGreedyPolicy, NullPolicy)
 }
+"""The heuristics by registry name."""
 SB3_PREFIX = "sb3:"
+"""The prefix of a Stable-Baselines3 model's spec (``sb3:PATH``)."""
 RLLIB_PREFIX = "rllib:"
+"""The prefix of an RLlib checkpoint's spec (``rllib:PATH``)."""
 MODEL_PREFIXES = {  # prefix: (the class that loads such a model, the extra it needs)
     SB3_PREFIX: ("ssa_marl.training.policy:SB3Policy", "train"),
     RLLIB_PREFIX: ("ssa_marl.rllib.policy:RLlibPolicy", "ray"),
@@ -33,7 +36,24 @@ such a model), named here rather than imported, so that this layer stays below t
 
 
 def parse_spec(spec: str) -> tuple[str, dict[str, Any]]:
-    """``"name?key=value&..."`` -> ``("name", {key: value, ...})`` (values read as YAML)."""
+    """Split a policy spec into its base and its arguments.
+
+    Args:
+        spec: ``"base?key=value&key=value"`` (the ``?...`` part optional).
+
+    Returns:
+        ``(base, kwargs)``: the spec before ``?`` (stripped) and its arguments, each value
+        read as YAML.
+
+    Raises:
+        PolicyError: ``spec`` is not a non-empty string, or an argument is not ``key=value``.
+
+    Example:
+        >>> parse_spec("sb3:runs/ppo?deterministic=false&k=3")
+        ('sb3:runs/ppo', {'deterministic': False, 'k': 3})
+        >>> parse_spec("greedy")
+        ('greedy', {})
+    """
     if not isinstance(spec, str) or not spec.strip():
         raise PolicyError(f"a policy spec must be a non-empty string, got {spec!r}")
     base, _, query = spec.strip().partition("?")
@@ -155,8 +175,28 @@ def make_policy(spec: str) -> Any:
 
 
 def check_policy(policy: Any, spec: str, scenario, scheme: str) -> None:
-    """Raise :class:`PolicyError` if ``policy`` cannot run ``scenario`` in ``scheme``: a
-    centralised-only policy asked to decentralise, or the policy's own ``check`` refusing."""
+    """Refuse a policy that cannot run a scenario in a scheme, before any episode.
+
+    Args:
+        policy: the policy instance (:func:`make_policy`).
+        spec: its spec, for the message.
+        scenario: the :class:`~ssa_marl.scenario.Scenario` to be run.
+        scheme: ``"decentralised"`` or ``"centralised"``.
+
+    Raises:
+        PolicyError: a centralised-only policy asked to decentralise, or the policy's own
+            ``check(scenario, scheme)`` refusing.
+
+    Example:
+        >>> from ssa_marl.scenario import load_scenario
+        >>> scenario = load_scenario("action_masking_study")
+        >>> check_policy(make_policy("greedy"), "greedy", scenario, "decentralised")
+        >>> check_policy(make_policy("coordinated_greedy"), "coordinated_greedy", scenario,
+        ...              "decentralised")
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.PolicyError: policy 'coordinated_greedy' is centralised only ...
+    """
     if scheme == "decentralised" and getattr(policy, "centralised_only", False):
         raise PolicyError(
             f"policy {spec!r} is centralised only (it chooses the joint action of all sensors);"

@@ -17,11 +17,13 @@ from typing import Any
 
 import numpy as np
 import yaml
+from numpy.typing import ArrayLike
 
 from ssa_marl.policies.base import Policy, PolicyError, masked_choice
 from ssa_marl.types import agent_name
 
 MODULE_DIR = Path("learner_group") / "learner" / "rl_module"
+"""Where a checkpoint of an RLlib algorithm keeps its RL modules."""
 _MODULES: dict[tuple[str, float], Any] = {}
 
 
@@ -37,7 +39,46 @@ def _load_modules(path: Path) -> Any:
 
 
 class RLlibPolicy(Policy):
-    """A checkpoint of :func:`ssa_marl.rllib.ppo_config` (module docstring)."""
+    """A checkpoint of an algorithm of :func:`ssa_marl.rllib.ppo_config` as a tasking policy
+    (the spec ``rllib:PATH``): its RL modules pick the most probable allowed action (or sample
+    the masked softmax); a decentralised model (one shared module or one per sensor) runs in
+    both schemes, a centralised one in the centralised scheme only.
+
+    Args:
+        path: the checkpoint directory (:func:`ssa_marl.rllib.save_checkpoint`).
+        deterministic: take the most probable allowed action; ``False`` samples the masked
+            softmax with the policy's seeded generator.
+        threads: torch threads (CPU).
+
+    Raises:
+        PolicyError: ``deterministic`` is not a boolean, Ray is not installed, or ``path`` is
+            no checkpoint of :func:`~ssa_marl.rllib.save_checkpoint`.
+
+    Example:
+        >>> import tempfile
+        >>> import ssa_marl
+        >>> from ssa_marl.rllib import RLlibParallelEnv, ppo_config, save_checkpoint
+        >>> config = ppo_config("action_masking_study_corrected", overrides={"targets.count": 4})
+        >>> class Untrained:  # stands in for config.build_algo(): saves untrained modules
+        ...     def __init__(self):
+        ...         self.config = config
+        ...     def save_to_path(self, path):
+        ...         env = RLlibParallelEnv(config.env_config)
+        ...         config.get_multi_rl_module_spec(env=env).build().save_to_path(
+        ...             Path(path) / MODULE_DIR)
+        >>> path = save_checkpoint(Untrained(), Path(tempfile.mkdtemp()) / "ppo")
+        >>> policy = RLlibPolicy(str(path))
+        >>> policy.centralised_only, policy.meta["policies"]
+        (False, 'shared')
+        >>> scenario = ssa_marl.load_scenario("action_masking_study_corrected",
+        ...                                   overrides={"targets.count": 4})
+        >>> policy.check(scenario, "decentralised")
+        >>> observations, infos = ssa_marl.parallel_env(scenario).reset(seed=0)
+        >>> obs = observations["sensor_0"]
+        >>> action = policy.act(obs["observation"], obs["action_mask"] > 0, infos["sensor_0"])
+        >>> bool(obs["action_mask"][action])
+        True
+    """
 
     name = "rllib"
 
@@ -63,10 +104,21 @@ class RLlibPolicy(Policy):
         self.modules = _load_modules(folder)
 
     @property
-    def centralised_only(self) -> bool:
+    def centralised_only(self) -> bool:  # type: ignore[override]  # Policy's is a class attribute
+        """Whether the checkpoint was trained centralised (one module for the joint action)."""
         return self.meta["scheme"] == "centralised"
 
     def check(self, scenario, scheme: str) -> None:
+        """Refuse a scenario whose observation settings, catalogue size ``N`` or number of
+        sensors ``M`` differ from the training run's.
+
+        Args:
+            scenario: the :class:`~ssa_marl.scenario.Scenario` to run.
+            scheme: the scheme to run it in.
+
+        Raises:
+            PolicyError: the scenario does not match; names both.
+        """
         trained = self.meta["scenario"]
         problems = []
         if trained["observation"] != scenario.to_dict()["observation"]:
@@ -86,7 +138,7 @@ class RLlibPolicy(Policy):
                 f"does not match scenario {scenario.name!r}: " + "; ".join(problems)
             )
 
-    def _logits(self, module_id: str, observations: np.ndarray, masks: np.ndarray) -> np.ndarray:
+    def _logits(self, module_id: str, observations: ArrayLike, masks: ArrayLike) -> np.ndarray:
         import torch
         from ray.rllib.core.columns import Columns
 
@@ -106,6 +158,9 @@ class RLlibPolicy(Policy):
         return SHARED_POLICY if self.meta["policies"] == "shared" else agent_name(sensor)
 
     def act(self, observation, mask, info) -> int:
+        """One sensor's action from its observation vector ``[D]`` and mask ``[N + 1]``
+        (``info["sensor"]`` picks the module of ``per_agent`` policies); raises
+        :class:`~ssa_marl.errors.PolicyError` for a checkpoint trained centralised."""
         if self.centralised_only:
             raise PolicyError(f"rllib:{self.path} was trained centralised: it has no act()")
         mask = np.asarray(mask, dtype=bool)[None]
@@ -113,6 +168,9 @@ class RLlibPolicy(Policy):
         return int(masked_choice(logits, mask, self.deterministic, self.rng)[0])
 
     def act_joint(self, observations, masks: np.ndarray, info) -> np.ndarray:
+        """Every sensor's action ``[M]`` from the masks ``[M, N + 1]``: a centralised module
+        reads the state ``observations``, decentralised ones each sensor's vector of
+        ``info["agent_observations"]`` (a shared module in one batch)."""
         masks = np.asarray(masks, dtype=bool)  # [M, N + 1]
         if self.centralised_only:
             from ray.rllib.core.rl_module.rl_module import DEFAULT_MODULE_ID

@@ -39,12 +39,35 @@ def _fail(*problems: tuple[str, str]) -> NoReturn:
     )
 
 
+def _problems_of(exc: PydanticCustomError) -> list[tuple[str, str]]:
+    """The ``(relative path, message)`` problems of an error raised by :func:`_fail` (any
+    other error, which has no problems, is raised again)."""
+    if exc.context is None:
+        raise exc
+    return exc.context["problems"]
+
+
 # --------------------------------------------------------------------------------------------
 # Formatting of offending values
 
 
 def describe(value: Any) -> str:
-    """Short YAML-flavoured rendering of a value for error messages (``got ...``)."""
+    """Short YAML-flavoured rendering of a value for error messages (``got ...``).
+
+    Args:
+        value: any value read from YAML or given in Python.
+
+    Returns:
+        ``null``, ``true (a boolean)``, a quoted string (cut at 40 characters), a number,
+        a short list of numbers, or a description such as ``a mapping with keys ...`` or
+        ``a list of 10 values``.
+
+    Example:
+        >>> describe(None), describe(True), describe("abc"), describe(1.5)
+        ('null', 'true (a boolean)', "'abc' (a string)", '1.5')
+        >>> describe([1, 2.5]), describe(list(range(10))), describe({"a": 1})
+        ('[1, 2.5]', 'a list of 10 values', 'a mapping with keys a')
+    """
     if value is None:
         return "null"
     if isinstance(value, (bool, np.bool_)):
@@ -89,7 +112,20 @@ def _as_list(value: Any) -> list | None:
 
 @dataclass(frozen=True)
 class Interval:
-    """Allowed range of a number; ``None`` means unbounded on that side."""
+    """Allowed range of a number; ``None`` means unbounded on that side.
+
+    Attributes:
+        lo: the lower bound, or ``None``.
+        hi: the upper bound, or ``None``.
+        lo_open: the lower bound itself is excluded.
+        hi_open: the upper bound itself is excluded.
+        note: a remark appended to the range's wording in messages.
+
+    Example:
+        >>> unit = Interval(0.0, 1.0, hi_open=True)
+        >>> str(unit), unit.contains(0.0), unit.contains(1.0)
+        ('a number in [0, 1)', True, False)
+    """
 
     lo: float | None = None
     hi: float | None = None
@@ -98,6 +134,7 @@ class Interval:
     note: str = ""
 
     def contains(self, x: float) -> bool:
+        """Whether the number ``x`` lies in the range (open bounds excluded)."""
         if self.lo is not None and (x <= self.lo if self.lo_open else x < self.lo):
             return False
         return not (self.hi is not None and (x >= self.hi if self.hi_open else x > self.hi))
@@ -141,7 +178,7 @@ def _check_numbers(items: list, interval: Interval, prefix: str = "") -> tuple[f
         try:
             out.append(_check_number(item, interval, f"{prefix}[{i}]"))
         except PydanticCustomError as exc:
-            problems.extend(exc.context["problems"])
+            problems.extend(_problems_of(exc))
     if problems:
         _fail(*problems)
     return tuple(out)
@@ -178,12 +215,18 @@ def _vector_validator(length: int, interval: Interval) -> Callable[[Any], tuple[
 
 @dataclass(frozen=True)
 class Uniform:
-    """Continuous uniform distribution on ``[lo, hi)``; drawn once per target."""
+    """Continuous uniform distribution on ``[lo, hi)``; drawn once per target.
+
+    Attributes:
+        lo: the lowest value.
+        hi: the upper end (``lo <= hi``).
+    """
 
     lo: float
     hi: float
 
     def to_dict(self) -> dict[str, list[float]]:
+        """The YAML form ``{"uniform": [lo, hi]}``."""
         return {"uniform": [self.lo, self.hi]}
 
 
@@ -198,7 +241,18 @@ class _SpecMarker:
 
 
 def spec_bounds(spec: ElementSpec) -> tuple[float, float]:
-    """Lowest and highest value a spec can produce."""
+    """Lowest and highest value an element spec can produce.
+
+    Args:
+        spec: a fixed number, a :class:`Uniform` or a tuple with one value per target.
+
+    Returns:
+        ``(lowest, highest)``.
+
+    Example:
+        >>> spec_bounds(Uniform(1.0, 2.0)), spec_bounds((3.0, 1.0, 2.0)), spec_bounds(5)
+        ((1.0, 2.0), (1.0, 3.0), (5.0, 5.0))
+    """
     if isinstance(spec, Uniform):
         return spec.lo, spec.hi
     if isinstance(spec, tuple):
@@ -249,7 +303,27 @@ def _spec_serializer(spec: ElementSpec) -> Any:
 
 
 def spec_field(interval: Interval = ANY) -> Any:
-    """Annotated type of an element field whose values must lie in ``interval``."""
+    """Annotated type of an element field (an :data:`ElementSpec`: a number,
+    ``{uniform: [lo, hi]}`` or one number per target) whose values must lie in ``interval``.
+
+    Args:
+        interval: the allowed range of every value (and of both uniform bounds).
+
+    Returns:
+        The ``Annotated`` type, with its validator, its serializer (back to the YAML form)
+        and the marker the schema walker reads.
+
+    Example:
+        >>> from pydantic import TypeAdapter
+        >>> spec = TypeAdapter(spec_field(POSITIVE))
+        >>> spec.validate_python({"uniform": [1, 2]}), spec.validate_python([1, 2])
+        (Uniform(lo=1.0, hi=2.0), (1.0, 2.0))
+        >>> spec.validate_python(-1)
+        Traceback (most recent call last):
+        ...
+        pydantic_core._pydantic_core.ValidationError: 1 validation error for ...
+        ...got -1; allowed: a number > 0...
+    """
     return Annotated[
         ElementSpec,
         PlainValidator(_spec_validator(interval)),
@@ -259,15 +333,56 @@ def spec_field(interval: Interval = ANY) -> Any:
 
 
 def number_field(interval: Interval = ANY) -> Any:
+    """Annotated type of a finite number in ``interval`` (an integer is read as a float;
+    booleans, ``nan`` and ``inf`` are refused).
+
+    Args:
+        interval: the allowed range.
+
+    Returns:
+        The ``Annotated`` float type with its validator.
+
+    Example:
+        >>> from pydantic import TypeAdapter
+        >>> TypeAdapter(number_field(Interval(-90.0, 90.0))).validate_python(45)
+        45.0
+    """
     return Annotated[float, PlainValidator(_number_validator(interval))]
 
 
 def integer_field(lo: int) -> Any:
-    """A strict integer >= ``lo`` (pydantic's own check: ``10.0`` and ``true`` are refused)."""
+    """A strict integer >= ``lo`` (pydantic's own check: ``10.0`` and ``true`` are refused).
+
+    Args:
+        lo: the smallest allowed value.
+
+    Returns:
+        The ``Annotated`` int type with its bound.
+
+    Example:
+        >>> from pydantic import TypeAdapter
+        >>> TypeAdapter(integer_field(1)).validate_python(3, strict=True)
+        3
+    """
     return Annotated[int, Field(ge=lo)]
 
 
 def vector_field(interval: Interval, length: int = STATE_DIM) -> Any:
+    """Annotated type of a list of exactly ``length`` numbers in ``interval`` (e.g. a
+    diagonal of the filter's 6-dimensional state), stored as a tuple, written as a list.
+
+    Args:
+        interval: the allowed range of every number.
+        length: the number of values.
+
+    Returns:
+        The ``Annotated`` tuple type with its validator and serializer.
+
+    Example:
+        >>> from pydantic import TypeAdapter
+        >>> TypeAdapter(vector_field(NON_NEGATIVE)).validate_python([1, 1, 1, 0, 0, 0])
+        (1.0, 1.0, 1.0, 0.0, 0.0, 0.0)
+    """
     return Annotated[
         tuple[float, ...],
         PlainValidator(_vector_validator(length, interval)),
@@ -276,7 +391,18 @@ def vector_field(interval: Interval, length: int = STATE_DIM) -> Any:
 
 
 def choice_field(*choices: str) -> Any:
-    """One of ``choices`` (a strict ``Literal``)."""
+    """The type of a string that is one of ``choices`` (a strict ``Literal``).
+
+    Args:
+        choices: the allowed strings.
+
+    Returns:
+        ``Literal[choices]``.
+
+    Example:
+        >>> choice_field("sum", "zscore")
+        typing.Literal['sum', 'zscore']
+    """
     return Literal[choices]
 
 
@@ -302,7 +428,26 @@ EarthName = choice_field("dissertation", "wgs84")
 
 
 def parse_epoch(value: Any) -> datetime.datetime:
-    """A UTC moment from an ISO 8601 string (``2024-06-01T00:00:00Z``) or a datetime."""
+    """A UTC moment from an ISO 8601 string (``2024-06-01T00:00:00Z``) or a datetime.
+
+    Args:
+        value: an ISO 8601 string (``Z`` or an offset; none means UTC) or a ``datetime``
+            (naive means UTC).
+
+    Returns:
+        The time as an aware UTC ``datetime``.
+
+    Raises:
+        pydantic_core.PydanticCustomError: (a ``ValueError``) not an ISO 8601 time.
+
+    Example:
+        >>> parse_epoch("2024-06-01T02:00:00+02:00").isoformat()
+        '2024-06-01T00:00:00+00:00'
+        >>> parse_epoch("yesterday")
+        Traceback (most recent call last):
+        ...
+        pydantic_core._pydantic_core.PydanticCustomError: got 'yesterday'; allowed: ...
+    """
     if isinstance(value, datetime.datetime):
         moment = value
     elif isinstance(value, str):
@@ -392,7 +537,9 @@ DISSERTATION_SCALE = {
     "covariance_trace": 1.0e-3,
     "covariance_trace_rate": 1.0e-1,
 }
-"""Feature scale factors of the dissertation: Table 5.7, and 1e-4 on diag(P) (Sec. 3.5)."""
+"""Feature scale factors of the dissertation (``observation.scale: dissertation``): Table 5.7,
+the encoding study's factor per observation feature, and 1e-4 on diag(P) (Sec. 3.5, the action
+masking study's preprocessing of the covariance diagonals)."""
 
 PER_SENSOR_COMPONENTS = ("active_action_subsidy", "invalid_action_penalty", "information_gain")
 
@@ -434,7 +581,7 @@ def _scale_validator(value: Any) -> str | tuple[tuple[str, float], ...]:
         try:
             out.append((key, _check_number(factor, POSITIVE, f".{key}")))
         except PydanticCustomError as exc:
-            problems.extend(exc.context["problems"])
+            problems.extend(_problems_of(exc))
     if problems:
         _fail(*problems)
     return tuple(out)

@@ -36,7 +36,19 @@ class Section(BaseModel):
 class TaggedUnion:
     """Schema marker of a union of sections told apart by the value of one key (``key``; its
     ``default`` when absent), e.g. the measurement ``model`` or the reward component ``name``.
-    :func:`tagged_union` builds the field type; the schema walker reads this marker."""
+    :func:`tagged_union` builds the field type; the schema walker reads this marker.
+
+    Args:
+        key: the key whose value (the tag) names the member.
+        members: the member sections by tag.
+        default: the tag of a mapping without ``key`` (``None``: the key is required).
+
+    Example:
+        >>> union = TaggedUnion("model", {"full_state": FullStateMeasurement,
+        ...                               "ra_dec": RaDecMeasurement}, default="full_state")
+        >>> union.tag({}), union.member({"model": "ra_dec"}).__name__, union.member("lidar")
+        ('full_state', 'RaDecMeasurement', None)
+    """
 
     def __init__(self, key: str, members: dict[str, type[Section]], default: str | None = None):
         self.key, self.members, self.default = key, members, default
@@ -48,7 +60,8 @@ class TaggedUnion:
         return getattr(value, self.key, None)
 
     def member(self, value: Any) -> type[Section] | None:
-        """The member a mapping with this tag builds (``None`` for an unknown tag)."""
+        """The member section of ``value``: a raw mapping (by its tag) or a tag itself
+        (``None`` for an unknown or missing tag)."""
         tag = self.tag(value) if isinstance(value, dict) else value
         return self.members.get(tag) if isinstance(tag, str) else None
 
@@ -60,24 +73,55 @@ def tagged_union(
     shorthand: Callable[[Any], Any] | None = None,
 ) -> Any:
     """Field type of one of ``members`` (each with a ``Literal`` field ``key``), chosen by
-    pydantic's discriminated union; ``shorthand`` rewrites raw input first (e.g. a bare name)."""
+    pydantic's discriminated union on the value of ``key``.
+
+    Args:
+        key: the key whose value names the member (``"model"``, ``"name"``).
+        members: the member sections, each with a ``Literal`` field ``key`` giving its tag.
+        default: the tag of a mapping without ``key`` (``None``: the key is required).
+        shorthand: rewrites raw input before validation (e.g. a bare name to ``{name: ...}``).
+
+    Returns:
+        The ``Annotated`` union type, carrying its :class:`TaggedUnion` marker.
+
+    Example:
+        >>> from pydantic import TypeAdapter
+        >>> spec = TypeAdapter(tagged_union("model", *MEASUREMENTS, default="full_state"))
+        >>> spec.validate_python({})
+        FullStateMeasurement(model='full_state', noise_std=None)
+        >>> spec.validate_python({"model": "ra_dec", "noise_std": [1e-5, 1e-5]}).UNITS
+        'right ascension rad, declination rad'
+    """
     tags = {_tag(m, key): m for m in members}
     marker = TaggedUnion(key, tags, default)
-    union = typing.Union[tuple(Annotated[m, Tag(t)] for t, m in tags.items())]  # noqa: UP007
+    union: Any = typing.Union[tuple(Annotated[m, Tag(t)] for t, m in tags.items())]  # noqa: UP007
     validators = [BeforeValidator(shorthand)] if shorthand else []
     return Annotated[(union, Discriminator(marker.tag), *validators, marker)]
 
 
 class Measurement(Section):
     """What a site measures (``ssa_marl.estimation.measurement``): one member per model, with
-    ``noise_std`` one standard deviation per measured component (units in :attr:`UNITS`)."""
+    ``noise_std`` one standard deviation per measured component (units in :attr:`UNITS`).
+
+    Attributes:
+        COMPONENTS: the number of measured components without the range rate (class).
+        model: the model's name, the member's tag.
+        noise_std: one standard deviation per measured component, or ``None`` (only
+            ``full_state``: then the filter's ``measurement_noise_diag``).
+    """
 
     COMPONENTS: ClassVar[int]
-    UNITS: ClassVar[str]
     model: str
     noise_std: NoiseStd = None
 
+    @property
+    def UNITS(self) -> str:
+        """The measured components and their units, in order (for messages); a class
+        constant of each member, worded per instance where it depends on the settings."""
+        raise NotImplementedError(f"{type(self).__name__} names no units")
+
     def measures_range_rate(self) -> bool:
+        """Whether the range rate is measured too (only radar with ``range_rate``)."""
         return False
 
     @model_validator(mode="before")
@@ -129,11 +173,14 @@ class RangeAzElMeasurement(Measurement):
 
     @property
     def UNITS(self) -> str:  # the other members' class attribute, worded per instance
+        """``"range km, azimuth rad, elevation rad"``, and ``", range rate km/s"`` with
+        ``range_rate``."""
         return "range km, azimuth rad, elevation rad" + (
             ", range rate km/s" if self.range_rate else ""
         )
 
     def measures_range_rate(self) -> bool:
+        """Whether the range rate is measured too: the ``range_rate`` flag."""
         return self.range_rate
 
 
@@ -158,13 +205,21 @@ MEASURED_COMPONENTS = {_tag(m, "model"): m.COMPONENTS for m in MEASUREMENTS}
 class RewardComponent(Section):
     """One reward component (one member per component, named by ``name``, with its own
     parameters and the dissertation's defaults); ``mean`` and ``std`` are the z-score
-    coefficients (Eq. 5.24)."""
+    coefficients (Eq. 5.24: with ``combine: zscore`` the reward is the sum over components of
+    ``(value - mean) / std``).
+
+    Attributes:
+        name: the component's name, the member's tag (:data:`REWARD_COMPONENTS`).
+        mean: the z-score offset, or ``None``.
+        std: the z-score scale (> 0), or ``None``.
+    """
 
     name: str
     mean: OptionalNumber = None
     std: OptionalPositiveStd = None
 
     def param(self, key: str) -> float:
+        """The value of parameter ``key`` (e.g. ``"x0"``, ``"epsilon"``) as a float."""
         return float(getattr(self, key))
 
     @model_validator(mode="before")
@@ -196,7 +251,8 @@ class _Sigmoid(RewardComponent):
 
 
 class MeanTraceSigmoid(_Sigmoid):
-    """Eq. 3.4-3.6, Table 3.3: sigmoid of the mean positional trace (km^2)."""
+    """Eq. 3.4-3.6, Table 3.3 (the action masking study's reward and its parameters): sigmoid
+    of the mean positional trace (km^2) of the catalogue's covariances."""
 
     name: Literal["mean_trace_sigmoid"] = "mean_trace_sigmoid"
     x0: AnyNumber = 5.0e3
@@ -204,7 +260,8 @@ class MeanTraceSigmoid(_Sigmoid):
 
 
 class MedianTraceSigmoid(_Sigmoid):
-    """Eq. 5.21, Table 5.3: sigmoid of the median positional trace (km^2)."""
+    """Eq. 5.21, Table 5.3 (the encoding study's reward term and its parameters): sigmoid of
+    the median positional trace (km^2) of the catalogue's covariances."""
 
     name: Literal["median_trace_sigmoid"] = "median_trace_sigmoid"
     x0: AnyNumber = 1.0e4
@@ -212,27 +269,31 @@ class MedianTraceSigmoid(_Sigmoid):
 
 
 class ActiveActionSubsidy(RewardComponent):
-    """Eq. 3.7, Table 3.3: ``epsilon`` per sensor that measured a target."""
+    """Eq. 3.7, Table 3.3 (the action masking study's active-action subsidy): ``epsilon`` per
+    sensor that measured a target (executed a non-null action)."""
 
     name: Literal["active_action_subsidy"] = "active_action_subsidy"
     epsilon: AnyNumber = 0.1
 
 
 class InvalidActionPenalty(RewardComponent):
-    """Eq. 3.9, Table 3.3: ``-epsilon`` per sensor that chose a masked action."""
+    """Eq. 3.9, Table 3.3 (the action masking study's invalid-action penalty): ``-epsilon`` per
+    sensor that chose a masked action."""
 
     name: Literal["invalid_action_penalty"] = "invalid_action_penalty"
     epsilon: AnyNumber = 0.1
 
 
 class CustodyFraction(RewardComponent):
-    """Eq. 5.22: the fraction of targets in custody."""
+    """Eq. 5.22 (the custody reward): the fraction of targets in custody, i.e. whose
+    positional covariance trace is below ``custody_threshold_km2``."""
 
     name: Literal["custody_fraction"] = "custody_fraction"
 
 
 class InformationGain(RewardComponent):
-    """Eq. 5.23: the information gained by each sensor's update (nats)."""
+    """Eq. 5.23 (the information gain): the information gained by each sensor's update (nats),
+    half the log ratio of the covariance determinants before and after it."""
 
     name: Literal["information_gain"] = "information_gain"
 

@@ -96,9 +96,21 @@ def _parse_yaml(text: str, source: str) -> Any:
 
 
 def bundled_scenarios() -> dict[str, Path]:
-    """Bundled scenario names -> files: the package data ``ssa_marl/scenario/scenarios/*.yaml`` (the
+    """The bundled scenarios: the package data ``ssa_marl/scenario/scenarios/*.yaml`` (the
     repository's top-level ``scenarios/`` links there), found with :mod:`importlib.resources`
-    wherever the package is installed."""
+    wherever the package is installed.
+
+    Returns:
+        Scenario names (the file stems) -> their files, sorted by name; empty if the folder
+        is missing.
+
+    Example:
+        >>> scenarios = bundled_scenarios()
+        >>> scenarios["action_masking_study"].name
+        'action_masking_study.yaml'
+        >>> "action_masking_study_corrected" in scenarios
+        True
+    """
     folder = bundled_folder()
     if not folder.is_dir():
         return {}
@@ -171,7 +183,18 @@ def _check_document(data: Any, label: str) -> dict:
 
 
 def format_path(parts: tuple | list) -> str:
-    """``("sensors", "sites", 1, "lat_deg")`` -> ``"sensors.sites[1].lat_deg"``."""
+    """The dotted YAML path of path components, with list indices in brackets.
+
+    Args:
+        parts: the components: keys (strings) and list indices (integers).
+
+    Returns:
+        The path as messages write it (``""`` for no components).
+
+    Example:
+        >>> format_path(("sensors", "sites", 1, "lat_deg"))
+        'sensors.sites[1].lat_deg'
+    """
     out = ""
     for part in parts:
         if isinstance(part, int):
@@ -297,8 +320,9 @@ def _attribute(path: str, label: str, override_paths: list[str]) -> str:
     return f"{label} (with overrides of {shown})"
 
 
-def _check_keys(data: Any, parts: tuple = ()) -> list[Problem]:
-    """Mapping keys must be strings (YAML ``yes:``, ``1:`` or ``null:`` are not)."""
+def _check_keys(data: Any, parts: tuple = ()) -> list[tuple[str, str]]:
+    """Mapping keys must be strings (YAML ``yes:``, ``1:`` or ``null:`` are not): the
+    ``(YAML path, message)`` of every other key."""
     problems = []
     if isinstance(data, Mapping):
         for key, value in data.items():
@@ -323,7 +347,26 @@ def _check_keys(data: Any, parts: tuple = ()) -> list[Problem]:
 
 
 def split_override_path(key: Any) -> list[str | int]:
-    """``"sensors.sites.0.lat_deg"`` or ``"sensors.sites[0].lat_deg"`` -> components."""
+    """The components of an override's dotted path: keys, and integer list indices written
+    ``.0`` or ``[0]``.
+
+    Args:
+        key: the path, e.g. ``"sensors.sites.0.lat_deg"`` or ``"sensors.sites[0].lat_deg"``.
+
+    Returns:
+        The components: strings for keys, integers for list indices.
+
+    Raises:
+        ScenarioError: not a non-empty string, or an empty component (``"a..b"``).
+
+    Example:
+        >>> split_override_path("sensors.sites[0].lat_deg")
+        ['sensors', 'sites', 0, 'lat_deg']
+        >>> split_override_path("a..b")
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.ScenarioError: overrides: a..b: malformed path; allowed: ...
+    """
     if not isinstance(key, str) or not key.strip():
         raise ScenarioError(
             [Problem(OVERRIDES, "", f"got key {describe(key)}; allowed: a dotted path string")]
@@ -345,10 +388,31 @@ def split_override_path(key: Any) -> list[str | int]:
 
 
 def apply_overrides(data: dict, overrides: Mapping[str, Any]) -> tuple[dict, list[str]]:
-    """Apply dotted-path ``overrides`` to a copy of a raw mapping -> (data, normalised paths).
+    """Apply dotted-path ``overrides`` to a copy of a raw scenario mapping (not validated).
 
     Unknown keys are errors listing the keys allowed at that level (from the schema, so keys
-    left to their defaults can be set too); integer components index lists.
+    left to their defaults can be set too); integer components index lists. A section left to
+    its defaults is created when a key below it is set.
+
+    Args:
+        data: the raw scenario mapping (as read from YAML); not modified.
+        overrides: dotted paths (``"targets.count"``, ``"sensors.sites.0.lat_deg"``) -> values.
+
+    Returns:
+        ``(data, paths)``: the overridden copy (tuples turned into lists) and the overrides'
+        paths as :func:`format_path` writes them.
+
+    Raises:
+        ScenarioError: ``overrides`` not a mapping, or bad paths (every problem listed).
+
+    Example:
+        >>> data, paths = apply_overrides({"targets": {"count": 10}}, {"targets.count": 5})
+        >>> data, paths
+        ({'targets': {'count': 5}}, ['targets.count'])
+        >>> apply_overrides({"targets": {"count": 10}}, {"targets.cont": 5})
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.ScenarioError: overrides: targets.cont: unknown key 'cont' (did you ...
     """
     if not isinstance(overrides, Mapping):
         raise ScenarioError(
@@ -425,8 +489,22 @@ def _set_path(data: dict, parts: list[str | int], value: Any) -> None:
 
 
 def read_value(text: str) -> Any:
-    """A value written on a command line, read as YAML 1.2 numbers would be (``1e-4`` is a
-    float, not PyYAML 1.1's string). Raises ``yaml.YAMLError``."""
+    """A value written on a command line, read as YAML with YAML 1.2 numbers (``1e-4`` is a
+    float, not PyYAML 1.1's string); duplicate mapping keys are refused.
+
+    Args:
+        text: the value's text, e.g. ``"40"``, ``"1e-4"``, ``"[1, 2]"`` or ``"cholesky"``.
+
+    Returns:
+        The value: a number, string, boolean, ``None``, list or mapping.
+
+    Raises:
+        yaml.YAMLError: the text is not YAML.
+
+    Example:
+        >>> read_value("1e-4"), read_value("[1, 2]"), read_value("null"), read_value("cholesky")
+        (0.0001, [1, 2], None, 'cholesky')
+    """
     return yaml.load(text, Loader=_Loader)
 
 
@@ -457,10 +535,25 @@ def read_key_value(text: str) -> tuple[str, Any]:
 
 
 def parse_override(text: str) -> tuple[str, Any]:
-    """``"targets.count=40"`` -> ``("targets.count", 40)``; the value is read as YAML.
+    """An override written on a command line (``--set``): ``key=value``, the value read as
+    YAML (:func:`read_value`).
+
+    Args:
+        text: ``"path=value"``, e.g. ``"targets.count=40"``.
+
+    Returns:
+        ``(path, value)``.
 
     Raises:
-        ScenarioError: not ``key=value``, or a value that is not YAML.
+        ScenarioError: not ``key=value``, a malformed path, or a value that is not YAML.
+
+    Example:
+        >>> parse_override("targets.count=40")
+        ('targets.count', 40)
+        >>> parse_override("targets.count")
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.ScenarioError: overrides: --set 'targets.count': expected key=value ...
     """
     try:
         key, value = read_key_value(text)
@@ -495,10 +588,32 @@ def load_scenario(
 ) -> Scenario:
     """Load and validate a scenario.
 
-    ``name_or_path``: a bundled name (``"action_masking_study"``), a path to a YAML file, a
-    mapping, or a :class:`Scenario` (then ``overrides`` apply on top of it). ``overrides`` maps
-    dotted paths (``"targets.count"``, ``"sensors.sites.0.lat_deg"``) to values; they are
-    applied to the raw mapping before validation. Raises :class:`ScenarioError`.
+    Args:
+        name_or_path: a bundled name (``"action_masking_study"``,
+            :func:`bundled_scenarios`), a path to a YAML file, a mapping, or a
+            :class:`Scenario` (then ``overrides`` apply on top of it). A relative
+            ``targets.tle_file`` of a file outside the bundled folder is taken relative to
+            that file.
+        overrides: dotted paths (``"targets.count"``, ``"sensors.sites.0.lat_deg"``) ->
+            values, applied to the raw mapping before validation.
+
+    Returns:
+        The validated, immutable :class:`Scenario` (the given one if it has no overrides);
+        its ``source`` names where it came from.
+
+    Raises:
+        ScenarioError: an unknown name, an unreadable file or invalid YAML, or an invalid
+            scenario or override; one line per problem, naming the source, the YAML path and
+            what is allowed.
+
+    Example:
+        >>> scenario = load_scenario("action_masking_study", {"targets.count": 5})
+        >>> scenario.num_targets, scenario.source
+        (5, 'action_masking_study')
+        >>> load_scenario("action_masking_study", {"targets.count": 0})
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.ScenarioError: overrides: targets.count: got 0; allowed: an integer >= 1
     """
     if isinstance(name_or_path, Scenario):
         if not overrides:

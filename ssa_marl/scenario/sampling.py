@@ -36,7 +36,17 @@ _RADIAN_KEYS = {
 
 @dataclass(frozen=True)
 class InitialConditions:
-    """Initial truth, estimates and covariances of the N targets (ECI, km and km/s)."""
+    """Initial truth, estimates and covariances of the N targets (ECI, km and km/s).
+
+    Attributes:
+        elements: the sampled orbital elements, each ``[N]``: ``sma_km``, ``ecc``,
+            ``inc_rad``, ``raan_rad``, ``argp_rad``, ``arg_lat_rad`` (empty from a catalogue).
+        true_states: ``[N, 6]`` true ECI states (km, km/s).
+        estimates: ``[N, 6]`` the filter's initial estimates.
+        covariances: ``[N, 6, 6]`` their covariances, ``diag(P0) * covariance_scale[n]``.
+        covariance_scale: ``[N]`` the per-target scale of ``P0``.
+        catalogue: the targets' element sets, from a TLE catalogue (else empty).
+    """
 
     # each [N]: sma_km, ecc, inc_rad, raan_rad, argp_rad, arg_lat_rad (empty from a catalogue)
     elements: dict[str, np.ndarray]
@@ -48,7 +58,24 @@ class InitialConditions:
 
 
 def draw_spec(spec: ElementSpec, n: int, rng: np.random.Generator) -> np.ndarray:
-    """Values ``[n]`` of one spec; only a :class:`Uniform` consumes random numbers."""
+    """The per-target values of one element spec; only a :class:`Uniform` consumes random
+    numbers (``rng.uniform(lo, hi, n)``).
+
+    Args:
+        spec: a fixed number, a :class:`Uniform` or a tuple with one value per target.
+        n: the number of targets.
+        rng: the generator a :class:`Uniform` draws from.
+
+    Returns:
+        ``[n]`` values (a tuple's own values, as given).
+
+    Example:
+        >>> import numpy as np
+        >>> draw_spec(Uniform(1.0, 2.0), 3, np.random.default_rng(0)).round(6).tolist()
+        [1.636962, 1.269787, 1.040974]
+        >>> draw_spec(5.0, 2, np.random.default_rng(0)).tolist()
+        [5.0, 5.0]
+    """
     if isinstance(spec, Uniform):
         return rng.uniform(spec.lo, spec.hi, n)
     if isinstance(spec, tuple):
@@ -57,7 +84,37 @@ def draw_spec(spec: ElementSpec, n: int, rng: np.random.Generator) -> np.ndarray
 
 
 def sample_initial_conditions(scenario: Scenario, rng: np.random.Generator) -> InitialConditions:
-    """Draw the targets' initial conditions (see the module docstring for the draw order)."""
+    """Draw the targets' initial conditions of an episode from ``rng`` alone.
+
+    The draw order is fixed (it defines reproducibility): the orbital elements in the order
+    ``sma_km, ecc, inc_deg, raan_deg, argp_deg, arg_lat_deg`` (only uniforms draw), or from a
+    TLE catalogue the subset of targets (only when ``targets.count`` is smaller than the
+    file) with the truth from SGP4 at the epoch; then the initial covariance scale (if
+    uniform); then the initial estimate errors ``sqrt(diag P0_n) * N(0, 1)`` (unless
+    ``initial_estimate_error: none``, when the estimates are the truth).
+
+    Args:
+        scenario: the validated scenario.
+        rng: the only source of randomness (the global ``np.random`` state is not touched).
+
+    Returns:
+        The :class:`InitialConditions` of the ``targets.count`` targets.
+
+    Raises:
+        TypeError: ``rng`` is not a ``numpy.random.Generator``.
+        ValueError: SGP4 cannot propagate an element set of the catalogue at the epoch.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.scenario import load_scenario
+        >>> scenario = load_scenario("action_masking_study", {"targets.count": 5})
+        >>> initial = sample_initial_conditions(scenario, np.random.default_rng(0))
+        >>> initial.true_states.shape, initial.covariances.shape, initial.catalogue
+        ((5, 6), (5, 6, 6), ())
+        >>> again = sample_initial_conditions(scenario, np.random.default_rng(0))
+        >>> bool((again.estimates == initial.estimates).all())
+        True
+    """
     if not isinstance(rng, np.random.Generator):
         raise TypeError(
             f"rng must be a numpy.random.Generator (np.random.default_rng(seed)), "
@@ -67,7 +124,7 @@ def sample_initial_conditions(scenario: Scenario, rng: np.random.Generator) -> I
     catalogue: tuple[TLE, ...] = ()
     if scenario.targets.tle_file is not None:
         elements: dict[str, np.ndarray] = {}
-        catalogue = _draw_catalogue(scenario, rng)
+        catalogue = _draw_catalogue(scenario.targets.tle_file, n, rng)
         states, errors = ephemeris(list(catalogue), epoch_julian_date(scenario), np.zeros(1))
         check_propagated(catalogue, errors, scenario.targets.tle_file)
         true_states = states[:, 0]
@@ -106,19 +163,55 @@ def sample_initial_conditions(scenario: Scenario, rng: np.random.Generator) -> I
 
 
 def epoch_julian_date(scenario: Scenario) -> float:
-    """Julian date of the scenario's ``epoch`` (UTC)."""
+    """Julian date of the scenario's ``epoch`` (UTC).
+
+    Args:
+        scenario: a scenario with an ``epoch``.
+
+    Returns:
+        The Julian date (days).
+
+    Raises:
+        ValueError: the scenario has no epoch.
+
+    Example:
+        >>> from ssa_marl.scenario import load_scenario
+        >>> epoch_julian_date(load_scenario("tle_catalogue_study"))  # 2006-06-26T00:00:00Z
+        2453912.5
+    """
     return julian_date(parse_epoch(scenario.epoch))
 
 
-def _draw_catalogue(scenario: Scenario, rng: np.random.Generator) -> tuple[TLE, ...]:
-    tles = read_tle_file(resolve_data_file(scenario.targets.tle_file))
-    n = scenario.targets.count
+def _draw_catalogue(tle_file: str, n: int, rng: np.random.Generator) -> tuple[TLE, ...]:
+    """``n`` element sets of ``tle_file``: all of them, or a sorted subset drawn from ``rng``."""
+    tles = read_tle_file(resolve_data_file(tle_file))
     if n == len(tles):
         return tuple(tles)
     return tuple(tles[i] for i in np.sort(rng.choice(len(tles), n, replace=False)))
 
 
 def check_propagated(catalogue: tuple[TLE, ...], errors: np.ndarray, source: str) -> None:
+    """Refuse a catalogue of which SGP4 could not propagate an element set.
+
+    Args:
+        catalogue: the element sets.
+        errors: ``[N]`` their SGP4 error codes (:func:`~ssa_marl.physics.tle.ephemeris`; 0 is
+            success).
+        source: the file, for the message.
+
+    Raises:
+        ValueError: naming every failed element set (name and catalogue number) and the file.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.physics.tle import TLE
+        >>> tle = TLE("ISS", "1 25544U ...", "2 25544 ...")
+        >>> check_propagated((tle,), np.array([0]), "iss.tle")  # propagated: nothing happens
+        >>> check_propagated((tle,), np.array([6]), "iss.tle")
+        Traceback (most recent call last):
+        ...
+        ValueError: SGP4 cannot propagate ISS (25544) of iss.tle at the scenario's epoch ...
+    """
     failed = [
         f"{t.name} ({t.catalogue_number})" for t, e in zip(catalogue, errors, strict=True) if e
     ]

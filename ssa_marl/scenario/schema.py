@@ -9,6 +9,11 @@ whose lines name the source, the dotted YAML path and what is allowed, walking t
 
 Units are in the key names (``_deg``, ``_km``, ``_s``, ``_km2``); angles stay in degrees here
 and are converted to radians by :mod:`ssa_marl.scenario.sampling`.
+
+The Earth is one of two models (``earth.model``, :mod:`ssa_marl.physics.earth`):
+``dissertation``, a sphere of radius 6378.1363 km (the default), or ``wgs84``, the WGS84
+ellipsoid with geodetic sites (which needs the top-level ``epoch``). The orbit checks here
+(perigee above the surface, altitudes above the Earth's centre) use the sphere's radius.
 """
 
 from __future__ import annotations
@@ -94,7 +99,10 @@ from ssa_marl.scenario.kinds import (  # noqa: F401 (re-exported)
 
 
 class Site(Section):
-    """An Earth-fixed sensor site on the spherical Earth (Table 3.1, Table 5.4)."""
+    """An Earth-fixed sensor site (Table 3.1 and Table 5.4, the sites of the action masking and
+    encoding studies): geodetic latitude and longitude (deg) and altitude (km) on the
+    scenario's Earth model (``earth.model``: the dissertation's sphere, on which geodetic and
+    geocentric latitude coincide, or the WGS84 ellipsoid), and what it measures."""
 
     name: Text
     lat_deg: Latitude
@@ -106,8 +114,9 @@ class Site(Section):
 class Sensors(Section):
     """Ground sensors; a target is visible above ``min_elevation_deg`` (0 = horizon).
 
-    ``measurement_requires_visibility: false`` reproduces the dissertation's Chapter 3 code, in
-    which a tasked target is measured even when it is truly below the horizon.
+    ``measurement_requires_visibility: false`` reproduces the dissertation's Chapter 3 code (the
+    action masking study), in which a tasked target is measured even when it is truly below the
+    horizon.
     """
 
     min_elevation_deg: Elevation = 0.0
@@ -162,7 +171,7 @@ class Targets(Section):
         if (self.elements is None) == (self.tle_file is None):
             _fail(("", "give either elements (sampled orbits) or tle_file (a TLE catalogue)"))
         if self.tle_file is not None:
-            return self._check_tle_file()
+            return self._check_tle_file(self.tle_file)
         problems = []
         for key in ELEMENT_KEYS:
             spec = getattr(self.elements, key)
@@ -178,11 +187,13 @@ class Targets(Section):
             _fail(*problems)
         return self
 
-    def _check_tle_file(self) -> Targets:
+    def _check_tle_file(self, tle_file: str) -> Targets:
+        """``tle_file`` (this section's) can be read and holds at least ``count`` element
+        sets."""
         from ssa_marl.physics.tle import read_tle_file
         from ssa_marl.scenario.files import resolve_data_file
 
-        path = resolve_data_file(self.tle_file)
+        path = resolve_data_file(tle_file)
         try:
             available = len(read_tle_file(path))
         except (OSError, ValueError) as exc:
@@ -228,8 +239,9 @@ class Filter(Section):
 
 class Earth(Section):
     """The Earth model (``ssa_marl.physics.earth``): ``dissertation`` (a sphere turning at
-    7.27e-5 rad/s from ``greenwich_angle_deg``, Eq. 5.3 visibility) or ``wgs84`` (geodetic
-    sites, IERS rate, sidereal angle of ``epoch``, true topocentric elevation)."""
+    7.27e-5 rad/s from ``greenwich_angle_deg``, Eq. 5.3 visibility: the line of sight from
+    the site clears the sphere) or ``wgs84`` (geodetic sites, IERS rate, sidereal angle of
+    ``epoch``, true topocentric elevation above the elevation mask)."""
 
     model: EarthName = "dissertation"
 
@@ -245,7 +257,9 @@ class Truth(Section):
 
 
 class Observation(Section):
-    """What each sensor agent observes (Tables 3.2, 5.1, 5.7); see docs/environment.md."""
+    """What each sensor agent observes: the features (Tables 3.2 and 5.1, the observations of
+    the action masking and encoding studies), their scale factors (Table 5.7, the encoding
+    study's), a transform and a clip; see docs/environment.md."""
 
     features: FeatureList = ("covariance_diagonals", "visibility_discrete")
     scale: Scale = "none"
@@ -254,18 +268,25 @@ class Observation(Section):
     clip: PositiveNumber = 1.0e30
 
     def scale_factors(self) -> dict[str, float]:
-        """Factor per selected feature (1 where the scale does not name it)."""
-        if self.scale == "dissertation":
+        """Factor per selected feature (1 where the scale does not name it).
+
+        Returns:
+            Feature name -> factor, for every feature of ``features`` in order.
+        """
+        scale = self.scale
+        if isinstance(scale, tuple):  # a mapping of feature to factor, frozen
+            table = dict(scale)
+        elif scale == "dissertation":
             table = DISSERTATION_SCALE
-        elif self.scale == "none":
+        else:  # "none"
             table = {}
-        else:
-            table = dict(self.scale)
         return {name: float(table.get(name, 1.0)) for name in self.features}
 
 
 class Masks(Section):
-    """Action-mask layers (Eq. 3.8, 5.15-5.18) and how masked actions are handled."""
+    """Action-mask layers and how masked actions are handled (Eq. 3.8 and 5.15-5.18: the
+    visibility mask, only targets estimated visible; the wasted-action mask, no null action
+    while a target is visible; the custody mask, only targets in custody; their product)."""
 
     visibility: Flag = True
     wasted_action: Flag = False
@@ -275,10 +296,11 @@ class Masks(Section):
 
 
 class Reward(Section):
-    """Reward components and how they are combined (Eq. 3.3, 5.24) and credited."""
+    """Reward components and how they are combined (Eq. 3.3, their sum; Eq. 5.24, the sum of
+    their z-scores ``(value - mean) / std``) and credited (to the team, or per sensor)."""
 
     components: tuple[RewardComponentSpec, ...] = Field(
-        (MeanTraceSigmoid(), ActiveActionSubsidy()), strict=False
+        default=(MeanTraceSigmoid(), ActiveActionSubsidy()), strict=False
     )
     combine: Combine = "sum"
     credit: Credit = "team"
@@ -316,11 +338,23 @@ class Reward(Section):
 class Scenario(Section):
     """A validated, immutable scenario. Build it with :func:`ssa_marl.scenario.load_scenario`.
 
-    Sections: ``sensors`` (:class:`Sensors`), ``targets`` (:class:`Targets`), ``filter``
-    (:class:`Filter`); lists are stored as tuples. ``source`` names where the scenario came
-    from (for messages) and is not part of equality or hashing. Derive variants with
-    :meth:`with_overrides`; :meth:`to_dict` gives a plain mapping that loads back to an equal
-    scenario. New top-level sections are added as one more :class:`Section` field each.
+    Required sections: ``sensors`` (:class:`Sensors`), ``targets`` (:class:`Targets`),
+    ``filter`` (:class:`Filter`); optional: ``earth`` (:class:`Earth`), ``truth``
+    (:class:`Truth`), ``observation`` (:class:`Observation`), ``masks`` (:class:`Masks`) and
+    ``reward`` (:class:`Reward`); lists are stored as tuples. ``source`` names where the
+    scenario came from (for messages) and is not part of equality or hashing. Derive variants
+    with :meth:`with_overrides`; :meth:`to_dict` gives a plain mapping that loads back to an
+    equal scenario. New top-level sections are added as one more :class:`Section` field each.
+
+    Example:
+        >>> from ssa_marl.scenario import load_scenario
+        >>> scenario = load_scenario("action_masking_study", {"targets.count": 5})
+        >>> scenario.num_sensors, scenario.site_names, scenario.num_targets
+        (3, ('s0', 's1', 's2'), 5)
+        >>> scenario.with_overrides({"targets.count": 3}).num_targets
+        3
+        >>> load_scenario(scenario.to_dict()) == scenario
+        True
     """
 
     name: Text
@@ -457,14 +491,17 @@ class Scenario(Section):
 
     @property
     def num_sensors(self) -> int:
+        """The number ``M`` of sensor sites (one agent each)."""
         return len(self.sensors.sites)
 
     @property
     def num_targets(self) -> int:
+        """The number ``N`` of targets (``targets.count``)."""
         return self.targets.count
 
     @property
     def site_names(self) -> tuple[str, ...]:
+        """The sites' names, in sensor order."""
         return tuple(site.name for site in self.sensors.sites)
 
     def to_dict(self) -> dict[str, Any]:
@@ -472,7 +509,17 @@ class Scenario(Section):
         return self.model_dump(mode="json")
 
     def with_overrides(self, overrides: typing.Mapping[str, Any]) -> Scenario:
-        """A new scenario with dotted-path ``overrides`` applied and re-validated."""
+        """A new scenario with dotted-path ``overrides`` applied and re-validated.
+
+        Args:
+            overrides: dotted paths (``"targets.count"``) -> values.
+
+        Returns:
+            The new scenario (this one is unchanged).
+
+        Raises:
+            ScenarioError: an invalid override.
+        """
         from ssa_marl.scenario.loader import load_scenario
 
         return load_scenario(self, overrides)

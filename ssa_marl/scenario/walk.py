@@ -1,5 +1,10 @@
 """Walking the scenario schema: the node at a YAML path, the keys allowed there, and the YAML path
-of a pydantic error location (for the loader's messages and for overrides)."""
+of a pydantic error location (for the loader's messages and for overrides).
+
+A schema node is one of: a section model class (:class:`~ssa_marl.scenario.kinds.Section`), the
+marker :class:`SpecNode` (an element spec), a :class:`~ssa_marl.scenario.kinds.TaggedUnion`
+(below which pydantic's locations put a member's tag), ``("list", item)`` (a list of sections)
+or ``None`` (a leaf, or an unknown path)."""
 
 from __future__ import annotations
 
@@ -15,7 +20,14 @@ from ssa_marl.scenario.schema import Scenario
 
 
 class SpecNode:
-    """Schema node of an element spec (a number, ``{uniform: [lo, hi]}`` or a list)."""
+    """Schema node of an element spec (a number, ``{uniform: [lo, hi]}`` or a list): a marker
+    compared by identity (``node is SpecNode``), whose only mapping key is ``uniform``.
+
+    Example:
+        >>> from ssa_marl.scenario.schema import Elements
+        >>> child_schema(Elements, "sma_km") is SpecNode, allowed_keys(SpecNode)
+        (True, ('uniform',))
+    """
 
 
 def _marker(metadata: Sequence[Any], kind: type) -> Any:
@@ -23,9 +35,24 @@ def _marker(metadata: Sequence[Any], kind: type) -> Any:
 
 
 def child_schema(node: Any, key: str | int) -> Any:
-    """Schema node below ``node`` at ``key``: a model class, ``SpecNode``, a
-    :class:`TaggedUnion` (below which a key is a member's tag), ``("list", item)`` or ``None``
-    (a leaf / unknown)."""
+    """The schema node below ``node`` at ``key``.
+
+    Args:
+        node: a schema node (a section class, :class:`SpecNode`, a :class:`TaggedUnion`,
+            ``("list", item)`` or ``None``).
+        key: a mapping key, a list index, or below a :class:`TaggedUnion` a member's tag.
+
+    Returns:
+        A model class, ``SpecNode``, a :class:`TaggedUnion` (below which a key is a member's
+        tag), ``("list", item)`` or ``None`` (a leaf / unknown).
+
+    Example:
+        >>> from ssa_marl.scenario.schema import Scenario, Sensors
+        >>> child_schema(Scenario, "sensors").__name__, child_schema(Sensors, "sites")[0]
+        ('Sensors', 'list')
+        >>> child_schema(Scenario, "name") is None  # a leaf
+        True
+    """
     if isinstance(node, TaggedUnion):
         return node.member(key) if isinstance(key, str) else None
     if isinstance(node, type) and issubclass(node, BaseModel):
@@ -41,7 +68,7 @@ def child_schema(node: Any, key: str | int) -> Any:
         if typing.get_origin(ann) is tuple:
             args = typing.get_args(ann)
             item = args[0] if args else None
-            if typing.get_origin(item) is Annotated:
+            if item is not None and typing.get_origin(item) is Annotated:
                 item = _marker(item.__metadata__, TaggedUnion)
             if isinstance(item, TaggedUnion) or (
                 isinstance(item, type) and issubclass(item, BaseModel)
@@ -57,8 +84,20 @@ def child_schema(node: Any, key: str | int) -> Any:
 
 
 def allowed_keys(node: Any) -> tuple[str, ...] | None:
-    """Keys a mapping at schema ``node`` may have, or ``None`` if not a mapping node (for a
-    tagged union: the keys of any member)."""
+    """The keys a mapping at schema ``node`` may have.
+
+    Args:
+        node: a schema node.
+
+    Returns:
+        The keys in schema order (for a tagged union: the keys of any member; for an element
+        spec: ``("uniform",)``), or ``None`` if ``node`` is not a mapping node.
+
+    Example:
+        >>> from ssa_marl.scenario.schema import Sensors
+        >>> allowed_keys(Sensors), allowed_keys(None)
+        (('min_elevation_deg', 'measurement_requires_visibility', 'sites'), None)
+    """
     if isinstance(node, type) and issubclass(node, BaseModel):
         return tuple(node.model_fields)
     if isinstance(node, TaggedUnion):
@@ -69,6 +108,20 @@ def allowed_keys(node: Any) -> tuple[str, ...] | None:
 
 
 def required_keys(node: Any) -> tuple[str, ...]:
+    """The keys a mapping at schema ``node`` must have.
+
+    Args:
+        node: a schema node.
+
+    Returns:
+        The required fields of a section; the tag key of a tagged union without a default;
+        else ``()``.
+
+    Example:
+        >>> from ssa_marl.scenario.schema import Scenario
+        >>> required_keys(Scenario)
+        ('name', 'time_step_s', 'horizon_steps', 'sensors', 'targets', 'filter')
+    """
     if isinstance(node, type) and issubclass(node, BaseModel):
         return tuple(k for k, f in node.model_fields.items() if f.is_required())
     if isinstance(node, TaggedUnion) and node.default is None:
@@ -77,7 +130,21 @@ def required_keys(node: Any) -> tuple[str, ...]:
 
 
 def schema_at(path: Sequence[str | int]) -> Any:
-    """Schema node at a path (pydantic's error locations: a member's tag follows a union)."""
+    """The schema node at a path below the scenario.
+
+    Args:
+        path: keys and list indices from the top (as pydantic's error locations: a member's
+            tag follows a tagged union).
+
+    Returns:
+        The node (see :func:`child_schema`), or ``None`` for a leaf or an unknown path.
+
+    Example:
+        >>> schema_at(("sensors", "sites", 0)).__name__
+        'Site'
+        >>> schema_at(("sensors", "sites", 0, "measurement")).key
+        'model'
+    """
     node: Any = Scenario
     for key in path:
         node = child_schema(node, key)
@@ -87,7 +154,19 @@ def schema_at(path: Sequence[str | int]) -> Any:
 
 
 def user_path(loc: Sequence[str | int]) -> tuple[str | int, ...]:
-    """A pydantic error location without the tags it puts after a tagged union: the YAML path."""
+    """The YAML path of a pydantic error location: the location without the member tags
+    pydantic puts after a tagged union.
+
+    Args:
+        loc: a pydantic error location (keys and list indices).
+
+    Returns:
+        The YAML path's components.
+
+    Example:
+        >>> user_path(("sensors", "sites", 0, "measurement", "range_az_el", "noise_std"))
+        ('sensors', 'sites', 0, 'measurement', 'noise_std')
+    """
     out: list[str | int] = []
     node: Any = Scenario
     for key in loc:
@@ -98,7 +177,20 @@ def user_path(loc: Sequence[str | int]) -> tuple[str | int, ...]:
 
 
 def leaf_field(loc: Sequence[str | int]) -> Any:
-    """The pydantic ``FieldInfo`` at an error location (``None`` if not a model field)."""
+    """The pydantic field at an error location.
+
+    Args:
+        loc: a pydantic error location (keys and list indices), not empty.
+
+    Returns:
+        The ``FieldInfo`` of the last key in its section, or ``None`` if it is not a field of
+        a section.
+
+    Example:
+        >>> field = leaf_field(("targets", "count"))
+        >>> field.annotation, field.is_required()
+        (<class 'int'>, True)
+    """
     parent = schema_at(loc[:-1])
     if isinstance(parent, type) and issubclass(parent, BaseModel) and isinstance(loc[-1], str):
         return parent.model_fields.get(loc[-1])

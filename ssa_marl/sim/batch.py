@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -49,11 +50,26 @@ TARGET_FIELDS = (
 )
 """WorldState arrays with the targets on their first axis."""
 EPISODE_FIELDS = ("failed_observations", "duplicate_taskings")
+"""WorldState counters with one entry per episode in a batch."""
 
 
 @dataclass(frozen=True)
 class WorldBatch:
-    """``episodes`` synchronous worlds of ``num_targets`` targets each (module docstring)."""
+    """``E`` synchronous episodes of one scenario, all at the same step, stacked in one
+    :class:`~ssa_marl.sim.world.WorldState` over ``E * N`` targets so that one vectorised
+    :func:`transition_batch` steps them all.
+
+    Episode ``e`` owns targets ``e * N .. (e + 1) * N - 1`` of the stacked state; every
+    per-target array keeps its single-world meaning with the episodes along its first axis
+    (truth ``[E * N, 6]``, covariances ``[E * N, 6, 6]``, visibility ``[E * N, M]``, ...), and
+    the counters ``failed_observations`` and ``duplicate_taskings`` are ``[E]``. Build one with
+    :func:`initial_batch` or :func:`stack`; :meth:`episode` gives one episode back as a single
+    world, bit for bit the world built from the same random stream.
+
+    Attributes:
+        state: the stacked state.
+        episodes: ``E``.
+    """
 
     state: WorldState  # stacked: per-target arrays [E * N, ...], counters [E]
     episodes: int  # E
@@ -65,19 +81,35 @@ class WorldBatch:
 
     @property
     def step(self) -> int:
+        """The step every episode of the batch is at (``0..horizon_steps``)."""
         return self.state.step
 
     @property
     def done(self) -> bool:
+        """Whether the episodes have reached the horizon (they all end there together)."""
         return self.state.done
 
     def targets(self, episodes: Sequence[int] | np.ndarray) -> np.ndarray:
-        """Indices into the stacked catalogue of the targets of ``episodes``, in order."""
+        """The stacked catalogue's rows of some episodes' targets.
+
+        Args:
+            episodes: episode indices in ``0..E-1``.
+
+        Returns:
+            ``[len(episodes) * N]`` int indices: the targets of each episode in turn.
+        """
         n = self.num_targets
         return (np.asarray(episodes)[:, None] * n + np.arange(n)).ravel()
 
     def take(self, episodes: Sequence[int] | np.ndarray) -> WorldBatch:
-        """The batch of the given episodes (in that order)."""
+        """A new batch of some of the episodes (copies; this batch is unchanged).
+
+        Args:
+            episodes: episode indices in ``0..E-1``, in the order the new batch keeps them.
+
+        Returns:
+            The :class:`WorldBatch` of those episodes.
+        """
         episodes = np.asarray(episodes, dtype=np.int64)
         idx = self.targets(episodes)
         s = self.state
@@ -90,17 +122,46 @@ class WorldBatch:
         return WorldBatch(state, len(episodes))
 
     def episode(self, e: int) -> WorldState:
-        """Episode ``e`` as a single world (copies): equal to the world it was built from."""
+        """One episode as a single world (copies; counters as ints).
+
+        Args:
+            e: the episode's index in ``0..E-1``.
+
+        Returns:
+            The :class:`~ssa_marl.sim.world.WorldState` of episode ``e``: equal to the single
+            world built (and stepped) with the same random stream.
+        """
         single = self.take([e]).state
         return dataclasses.replace(
             single,
-            failed_observations=int(single.failed_observations[0]),
-            duplicate_taskings=int(single.duplicate_taskings[0]),
+            failed_observations=int(np.asarray(single.failed_observations)[0]),
+            duplicate_taskings=int(np.asarray(single.duplicate_taskings)[0]),
         )
 
 
 def stack(worlds: Sequence[WorldState | WorldBatch]) -> WorldBatch:
-    """One batch of single worlds and batches at the same step (in order)."""
+    """One batch of single worlds and batches of one scenario at the same step.
+
+    Args:
+        worlds: single worlds and batches; their episodes follow each other in this order.
+
+    Returns:
+        The :class:`WorldBatch` of all their episodes.
+
+    Raises:
+        ValueError: the worlds are at different steps.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.scenario import load_scenario
+        >>> scenario = load_scenario("environment_encoding_study", {"targets.count": 4})
+        >>> batch = initial_batch(scenario, [np.random.default_rng(s) for s in (0, 1, 2)])
+        >>> merged = stack([batch.take([2, 0]), batch.episode(1)])
+        >>> merged.episodes, merged.num_targets, merged.state.truth.shape
+        (3, 4, (12, 6))
+        >>> bool((merged.state.truth[8:] == batch.state.truth[4:8]).all())  # episode 1 last
+        True
+    """
     states = [w.state if isinstance(w, WorldBatch) else w for w in worlds]
     counts = [w.episodes if isinstance(w, WorldBatch) else 1 for w in worlds]
     first = states[0]
@@ -110,7 +171,9 @@ def stack(worlds: Sequence[WorldState | WorldBatch]) -> WorldBatch:
     if cfg.truth_ephemeris is not None:
         table = np.concatenate([s.config.truth_ephemeris for s in states])
         cfg = dataclasses.replace(cfg, truth_ephemeris=table)
-    fields = {name: np.concatenate([getattr(s, name) for s in states]) for name in TARGET_FIELDS}
+    fields: dict[str, Any] = {
+        name: np.concatenate([getattr(s, name) for s in states]) for name in TARGET_FIELDS
+    }
     fields.update(
         {name: np.concatenate([np.atleast_1d(getattr(s, name)) for s in states])
          for name in EPISODE_FIELDS}
@@ -122,17 +185,59 @@ def stack(worlds: Sequence[WorldState | WorldBatch]) -> WorldBatch:
 
 
 def initial_batch(scenario: Scenario, rngs: Sequence[np.random.Generator]) -> WorldBatch:
-    """A batch of ``len(rngs)`` new episodes, episode ``e`` sampled with ``rngs[e]`` (the
-    filters, visibility and forecasts of all built at once)."""
+    """A batch of ``E = len(rngs)`` new episodes at step 0 (the filters, visibility and
+    forecasts of all of them built at once).
+
+    Args:
+        scenario: the validated :class:`~ssa_marl.scenario.Scenario`.
+        rngs: one random stream per episode; episode ``e`` is sampled with ``rngs[e]``
+            exactly as :func:`~ssa_marl.sim.world.initial_world` samples it.
+
+    Returns:
+        The :class:`WorldBatch`.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.scenario import load_scenario
+        >>> scenario = load_scenario("environment_encoding_study", {"targets.count": 4})
+        >>> batch = initial_batch(scenario, [np.random.default_rng(s) for s in (0, 1)])
+        >>> batch.episodes, batch.num_targets, batch.step, batch.state.covariances.shape
+        (2, 4, 0, (8, 6, 6))
+    """
     return WorldBatch(initial_worlds(scenario, rngs), len(rngs))
 
 
 def transition_batch(
     batch: WorldBatch, assignments: np.ndarray, rngs: Sequence[np.random.Generator]
 ) -> tuple[WorldBatch, StepEvents]:
-    """Advance every episode one step: ``assignments [E, M]`` (0 = null, n + 1 = the episode's
-    target n), ``rngs`` the episodes' streams. Events by sensor are ``[E, M]``, by target
-    ``[E * N]`` (stacked), ``degenerate_propagations`` ``[E]``."""
+    """Advance every episode of a batch by one step, as
+    :func:`~ssa_marl.sim.world.transition` advances a single world.
+
+    Args:
+        batch: the batch now; it is not modified.
+        assignments: ``[E, M]`` one action per episode and sensor: 0 the null action,
+            ``n + 1`` the episode's target ``n``.
+        rngs: the episodes' random streams, one per episode.
+
+    Returns:
+        ``(new_batch, events)``: the batch one step later and the
+        :class:`~ssa_marl.sim.world.StepEvents`, with arrays by sensor ``[E, M]``, by target
+        ``[E * N, ...]`` (stacked) and ``degenerate_propagations`` ``[E]``.
+
+    Raises:
+        ValueError: not one generator per episode, or the episodes are over.
+        ActionError: ``assignments`` is not one integer in ``0..N`` per episode and sensor.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.scenario import load_scenario
+        >>> scenario = load_scenario("environment_encoding_study", {"targets.count": 4})
+        >>> rngs = [np.random.default_rng(s) for s in (0, 1)]
+        >>> batch = initial_batch(scenario, rngs)
+        >>> batch, events = transition_batch(batch, np.array([[1], [0]]), rngs)
+        >>> batch.step, events.assignment.tolist(), batch.state.measurements.tolist()
+        (1, [[1], [0]], [1, 0, 0, 0, 0, 0, 0, 0])
+    """
     cfg = batch.state.config
     if len(rngs) != batch.episodes:
         raise ValueError(f"one random generator per episode: {batch.episodes}, got {len(rngs)}")

@@ -12,7 +12,13 @@ from functools import cached_property
 import numpy as np
 
 from ssa_marl.estimation.kernels import FilterKernels, filter_kernels
-from ssa_marl.estimation.measurement import MeasurementModel, SiteFrame, full_state, site_frames
+from ssa_marl.estimation.measurement import (
+    MeasurementModel,
+    SiteFrame,
+    full_state,
+    measurement_model,
+    site_frames,
+)
 from ssa_marl.physics.earth import EarthModel
 from ssa_marl.physics.kernels import physics_kernels
 from ssa_marl.physics.propagators import Propagator, propagator
@@ -23,7 +29,15 @@ from ssa_marl.sim.forecast import forecast_visibility, time_to_next_window_s, wi
 
 @dataclass(frozen=True)
 class WorldConfig:
-    """Static, per-episode configuration derived from a scenario."""
+    """The static configuration of a world, derived once from a scenario
+    (:meth:`from_scenario`): time step and horizon, the Earth model with the sensor sites, the
+    filter's noise matrices and sigma-point constants, the custody rule, the truth's and the
+    filter's propagators and one measurement model per site. Nothing in it changes during an
+    episode; :func:`ssa_marl.sim.world.initial_world` adds the episode's SGP4 ephemeris
+    (``truth_ephemeris``) when the truth is a TLE catalogue.
+
+    Units: km, km/s, s and rad throughout; ``Q`` and ``R`` are covariances (km^2, km^2/s^2).
+    """
 
     dt_s: float
     horizon_steps: int
@@ -48,8 +62,22 @@ class WorldConfig:
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, kernel: str | None = None) -> WorldConfig:
-        """The configuration of ``scenario``'s worlds, its models built on the kernels
-        ``kernel`` (default: the current choice, :func:`~ssa_marl.physics.kernels.set_kernel`)."""
+        """The configuration of a scenario's worlds.
+
+        Args:
+            scenario: the validated :class:`~ssa_marl.scenario.Scenario`.
+            kernel: the kernels the models are built on (``"numpy"`` or ``"numba"``); ``None``
+                for the current choice (:func:`~ssa_marl.physics.kernels.set_kernel`).
+
+        Returns:
+            The :class:`WorldConfig` (without ``truth_ephemeris``, which is per episode).
+
+        Example:
+            >>> from ssa_marl.scenario import load_scenario
+            >>> cfg = WorldConfig.from_scenario(load_scenario("action_masking_study"))
+            >>> cfg.num_sensors, cfg.site_names, cfg.dt_s, cfg.horizon_steps, cfg.Q.shape
+            (3, ('s0', 's1', 's2'), 100.0, 288, (6, 6))
+        """
         physics = physics_kernels(kernel)
         sites = scenario.sensors.sites
         epoch = scenario.epoch
@@ -101,38 +129,62 @@ class WorldConfig:
 
     @property
     def min_elevation_rad(self) -> float:
+        """The elevation above a site's horizon below which it sees nothing (rad)."""
         return self.earth.min_elevation_rad
 
     @property
     def greenwich_angle_rad(self) -> float:
-        """Earth rotation angle at t = 0."""
+        """The Earth's rotation angle at t = 0 (rad)."""
         return self.earth.angle_at_zero_rad
 
     @property
     def num_sensors(self) -> int:
+        """``M``, the number of sensor sites (one agent each)."""
         return self.site_ecef_km.shape[0]
 
     @cached_property
     def full_state_only(self) -> bool:
-        """Every site measures the full state (the dissertation's network)."""
+        """Whether every site measures the full state, ``z = x + N(0, R)`` (the
+        dissertation's network); ``False`` when a site has a radar or optical model."""
         return all(m.linear for m in self.measurement_models)
 
     def site_frames(self, time_s: float) -> list[SiteFrame]:
-        """Each site's ECI position, velocity and east-north-up axes at ``time_s``."""
+        """Each site's ECI position (km), velocity (km/s) and east-north-up axes at ``time_s``
+        (s), one :class:`~ssa_marl.estimation.measurement.SiteFrame` per site, for the
+        measurement models."""
         positions, up = self.earth.sites_eci(time_s)
         return site_frames(positions, self.earth.rotation_rate_rad_s, up)
 
     def site_eci_km(self, time_s: float) -> np.ndarray:
-        """Sensor positions ``[M, 3]`` in ECI at ``time_s``."""
+        """The sites' ECI positions ``[M, 3]`` (km) at ``time_s`` (s)."""
         return self.earth.sites_eci(time_s)[0]
 
     def visibility(self, pos_km: np.ndarray, time_s: float) -> np.ndarray:
-        """Visibility values ``[N, M]`` (> 0 visible; Eq. 5.3 on the dissertation's Earth) of
-        ECI positions ``[N, 3]``."""
+        """How visible ECI positions are from each site.
+
+        Args:
+            pos_km: ``[N, 3]`` ECI positions (km).
+            time_s: the time (s after t = 0).
+
+        Returns:
+            ``[N, M]`` visibility values (rad): > 0 where the position is visible from the site
+            (on the dissertation's Earth Eq. 5.3, the margin by which the line of sight clears
+            the Earth, with the elevation mask).
+        """
         return self.earth.visibility(pos_km, time_s)
 
     def forecast(self, estimates: np.ndarray, start_step: int) -> tuple[np.ndarray, np.ndarray]:
-        """Windows remaining ``[N, T+1]`` and time to next window ``[N, T+1]`` (s)."""
+        """The access-window forecast tables of ``estimates``, moved with the filter's dynamics.
+
+        Args:
+            estimates: ``[N, 6]`` ECI state estimates (km, km/s) at step ``start_step``.
+            start_step: the step they are at (columns before it are not forecast).
+
+        Returns:
+            ``(windows, time_to)``, both ``[N, T + 1]`` (``T = horizon_steps``): the number of
+            visible steps from each step to the horizon (Algorithm 1) and the time to the next
+            visible step (s; ``inf`` when none is left; Algorithm 2).
+        """
         visible = forecast_visibility(
             estimates,
             start_step,
@@ -148,13 +200,27 @@ def _measurement_model(site, filter_section) -> MeasurementModel:
     m = site.measurement
     if m.model == "full_state" and m.noise_std is None:
         return full_state(filter_section.measurement_noise_diag)
-    return MeasurementModel(m.model, tuple(m.noise_std), m.measures_range_rate())
+    return measurement_model(m.model, tuple(m.noise_std), m.measures_range_rate())
 
 
 def sticky_custody(scenario: Scenario) -> bool:
-    """Whether a target out of custody stays out for the episode: the scenario's
-    ``custody_sticky``, or, unset, whether its custody mask is on (under the custody mask lost
-    custody is never regained, Sec. 5.3.3)."""
+    """Whether a target out of custody stays out for the rest of the episode.
+
+    Args:
+        scenario: the validated :class:`~ssa_marl.scenario.Scenario`.
+
+    Returns:
+        The scenario's ``custody_sticky``, or, when it is unset, whether its custody mask is
+        on (``masks.custody``: a masked target is never measured again, so its custody is never
+        regained; Sec. 5.3.3, the custody mask).
+
+    Example:
+        >>> from ssa_marl.scenario import load_scenario
+        >>> sticky_custody(load_scenario("environment_encoding_study"))  # custody mask on
+        True
+        >>> sticky_custody(load_scenario("environment_encoding_study", {"custody_sticky": False}))
+        False
+    """
     if scenario.custody_sticky is not None:
         return scenario.custody_sticky
     return scenario.masks.custody

@@ -1,7 +1,9 @@
-"""Access-window forecasts (dissertation Algorithms 1 and 2), vectorised over targets.
+"""Access-window forecasts (dissertation Algorithms 1 and 2: the windows remaining and the
+time to the next window of every target), vectorised over targets.
 
-``visible[n, k]`` (Eq. 5.9's Theta) says whether target ``n``'s *estimated* position at step
-``k`` is visible to any sensor. From it:
+``visible[n, k]`` (Eq. 5.9's Theta, the forecast visibility indicator) says whether target
+``n``'s *estimated* position, moved forward with the filter's dynamics to step ``k``, is
+visible to any sensor. From it:
 
 * windows remaining ``W[n, k] = sum_{j >= k} visible[n, j]`` (Eq. 5.4, Algorithm 1: the
   reversed cumulative sum, the current step included);
@@ -30,10 +32,31 @@ def forecast_visibility(
     visibility_at: Callable[[np.ndarray, float], np.ndarray],
     dynamics: Propagator = two_body,
 ) -> np.ndarray:
-    """``visible [N, T+1]``: estimates ``[N, 6]`` at ``start_step`` moved to each later step
-    with ``dynamics`` (the filter's), visible where ``visibility_at(positions [N, 3], time_s)
-    [N, M]`` (the Earth model's) is positive for any sensor. Columns before ``start_step`` are
-    ``False`` (the past is not forecast).
+    """Forecast, step by step to the horizon, whether each estimate will be visible.
+
+    Args:
+        estimates: ``[N, 6]`` ECI state estimates (km, km/s) at step ``start_step``.
+        start_step: the step ``k0`` the estimates are at.
+        horizon_steps: ``T``, the last step of the episode.
+        dt_s: the time step (s); step ``k`` is at time ``k * dt_s``.
+        visibility_at: ``(positions [N, 3] km, time_s) -> [N, M]`` visibility values, > 0
+            where visible from a site (the Earth model's ``visibility``).
+        dynamics: the propagator that moves the estimates one step,
+            ``(states [N, 6], dt_s) -> (states, degenerate flags)`` (the filter's; default
+            two-body).
+
+    Returns:
+        ``visible [N, T + 1]`` bool: whether estimate ``n`` moved to step ``k`` is visible
+        from any site; ``False`` before ``start_step`` (the past is not forecast).
+
+    Example:
+        >>> import numpy as np
+        >>> def drift(x, dt_s):  # positions move with their velocities
+        ...     return x + np.hstack([x[:, 3:] * dt_s, 0 * x[:, 3:]]), np.zeros(len(x), bool)
+        >>> x = np.array([[0.0, 0, 0, 1.0, 0, 0]])  # x = 0 km at step 1, moving at 1 km/s
+        >>> beyond_2_km = lambda pos, time_s: pos[:, :1] - 2.0  # one "site": sees x > 2 km
+        >>> forecast_visibility(x, 1, 5, 1.0, beyond_2_km, drift).astype(int).tolist()
+        [[0, 0, 0, 0, 1, 1]]
     """
     count = estimates.shape[0]
     visible = np.zeros((count, horizon_steps + 1), dtype=bool)
@@ -46,12 +69,39 @@ def forecast_visibility(
 
 
 def windows_remaining(visible: np.ndarray) -> np.ndarray:
-    """Algorithm 1: ``[N, K]`` int, number of visible steps from each step to the horizon."""
+    """Algorithm 1, the windows remaining: how many forecast visible steps are left.
+
+    Args:
+        visible: ``[N, K]`` bool forecast visibility (:func:`forecast_visibility`).
+
+    Returns:
+        ``W [N, K]`` int64: the number of visible steps from step ``k`` (included) to the
+        horizon.
+
+    Example:
+        >>> import numpy as np
+        >>> windows_remaining(np.array([[True, False, True, True, False]])).tolist()
+        [[3, 2, 2, 1, 0]]
+    """
     return np.cumsum(visible[:, ::-1], axis=1, dtype=np.int64)[:, ::-1]
 
 
 def time_to_next_window_s(visible: np.ndarray, dt_s: float) -> np.ndarray:
-    """Algorithm 2: ``[N, K]`` s until the next visible step (0: visible now, inf: none left)."""
+    """Algorithm 2, the time to the next window: how long until a target is visible again.
+
+    Args:
+        visible: ``[N, K]`` bool forecast visibility (:func:`forecast_visibility`).
+        dt_s: the time step (s).
+
+    Returns:
+        ``U [N, K]`` float (s): the time from step ``k`` to the first visible step ``>= k``;
+        0 when visible at ``k``, ``inf`` when no visible step is left.
+
+    Example:
+        >>> import numpy as np
+        >>> time_to_next_window_s(np.array([[False, True, False, False]]), 100.0).tolist()
+        [[100.0, 0.0, inf, inf]]
+    """
     steps = visible.shape[1]
     idx = np.where(visible, np.arange(steps), steps)
     nxt = np.minimum.accumulate(idx[:, ::-1], axis=1)[:, ::-1]
@@ -62,12 +112,29 @@ def time_to_next_window_s(visible: np.ndarray, dt_s: float) -> np.ndarray:
 def pass_structure(
     windows: np.ndarray, time_to_s: np.ndarray, step: int, horizon_steps: int, dt_s: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The current pass of every target at ``step``, from the tables ``[N, T+1]``:
+    """The current pass of every target at ``step``, and the gap after it.
 
-    * ``run [N]`` int: forecast steps left in the current pass, this one included (0 when the
-      forecast does not see the target now);
-    * ``gap_s [N]``: forecast time from the end of that pass (from now, if not in view) to the
-      next window; until the end of the episode if none; 0 if the pass outlasts the episode.
+    Args:
+        windows: ``[N, T + 1]`` windows remaining (:func:`windows_remaining`).
+        time_to_s: ``[N, T + 1]`` time to the next window (s; :func:`time_to_next_window_s`).
+        step: the current step ``k``.
+        horizon_steps: ``T``, the last step of the episode.
+        dt_s: the time step (s).
+
+    Returns:
+        ``(run, gap_s)``, both ``[N]``: ``run`` (int) the forecast steps left in the current
+        pass, step ``k`` included (0 when the forecast does not see the target now);
+        ``gap_s`` the forecast time (s) from the end of that pass (from now, if not in view)
+        to the next window: until the end of the episode if none comes, 0 if the pass
+        outlasts the episode.
+
+    Example:
+        >>> import numpy as np
+        >>> visible = np.array([[True, True, False, False, True, False]])  # T = 5
+        >>> windows, time_to = windows_remaining(visible), time_to_next_window_s(visible, 10.0)
+        >>> run, gap_s = pass_structure(windows, time_to, 0, 5, 10.0)
+        >>> run.tolist(), gap_s.tolist()  # 2 steps in view, then 20 s until the next window
+        ([2], [20.0])
     """
     visible = np.diff(windows[:, ::-1], axis=1, prepend=0)[:, ::-1] > 0  # [N, T+1]
     ahead = visible[:, step:]

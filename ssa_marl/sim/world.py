@@ -8,11 +8,13 @@ the :class:`StepEvents` that rewards and metrics are computed from.
 Step order (time ``t`` to ``t + dt``):
 
 1. every sensor with ``assignment[m] = n + 1`` attempts target ``n`` at time ``t``; the attempt
-   fails (Eq. 5.30) if the target is *truly* not visible from that sensor (unless the scenario
-   sets ``sensors.measurement_requires_visibility: false``, as the dissertation's Ch. 3 code);
+   fails (Eq. 5.30, a failed observation) if the target is *truly* not visible from that sensor
+   (unless the scenario sets ``sensors.measurement_requires_visibility: false``, as the
+   dissertation's Chapter 3 code, which measures whatever is tasked);
 2. each target with at least one successful attempt is measured: by full-state sites once,
-   ``z = x_true + N(0, R)`` (several sensors on one target still give one measurement, Sec 3.2;
-   the extra sensors are counted as duplicates); by a site with another measurement model
+   ``z = x_true + N(0, R)`` (several sensors on one target still give one measurement, as in
+   Sec. 3.2's measurement model; the extra sensors are counted as duplicates); by a site with
+   another measurement model
    (radar, optical: ``sensors.sites[i].measurement``) once per successful sensor;
 3. the measured targets are updated in the UKF bank (non-linear models one sensor after another,
    in sensor order);
@@ -23,8 +25,19 @@ Step order (time ``t`` to ``t + dt``):
 (The dissertation's code advances time and truth first and measures at ``t + dt``; see
 ``docs/design.md``.)
 
-Custody (Eq. 5.1): ``tr(P_pos) < rho``. Sticky custody (the scenario's ``custody_sticky``;
-unset, as its custody mask implies, Sec. 5.3.3) keeps a lost target lost for the episode.
+Custody (Eq. 5.1): a target is in custody while the trace of its positional covariance is
+below the threshold, ``tr(P_pos) < rho`` (``custody_threshold_km2``). Sticky custody (the
+scenario's ``custody_sticky``; unset, whether its custody mask is on, as Sec. 5.3.3's custody
+mask implies) keeps a lost target lost for the episode.
+
+Example:
+    >>> import numpy as np
+    >>> from ssa_marl.scenario import load_scenario
+    >>> scenario = load_scenario("environment_encoding_study", {"targets.count": 4})
+    >>> state = initial_world(scenario, np.random.default_rng(0))
+    >>> state, events = transition(state, np.array([1]), np.random.default_rng(1))
+    >>> state.step, events.measured.tolist()
+    (1, [True, False, False, False])
 """
 
 from __future__ import annotations
@@ -43,16 +56,25 @@ from ssa_marl.physics.tle import ephemeris
 from ssa_marl.scenario import Scenario, sample_initial_conditions
 from ssa_marl.scenario.sampling import check_propagated, epoch_julian_date
 from ssa_marl.sim.config import WorldConfig, sticky_custody  # noqa: F401 (re-exported)
-from ssa_marl.types import agent_name
+from ssa_marl.types import IntArray, agent_name
 
 
 @dataclass(frozen=True)
 class WorldState:
-    """Everything needed to step the simulation (treat as immutable; :func:`transition` copies).
+    """Everything needed to step the simulation at one step: the time, the true states, the
+    bank of filters (estimates and covariances), visibility, custody, staleness, the forecast
+    tables and the counters. Treat it as immutable: :func:`transition` returns a new state and
+    never modifies its input. Build one with :func:`initial_world`.
 
-    In a batch of ``E`` episodes (:class:`ssa_marl.sim.batch.WorldBatch`) every ``[N, ...]`` array
-    below is ``[E * N, ...]`` (episode ``e``'s targets at ``e * N .. (e + 1) * N - 1``) and the
-    two counters are ``[E]`` arrays."""
+    Shapes: ``N`` targets, ``M`` sensors, ``T`` = ``horizon_steps``. Units: km, km/s, s, rad.
+    In a batch of ``E`` episodes (:class:`ssa_marl.sim.batch.WorldBatch`) every ``[N, ...]``
+    array below is ``[E * N, ...]`` (episode ``e``'s targets at ``e * N .. (e + 1) * N - 1``)
+    and the two counters are ``[E]`` arrays; a single world's counters are ints.
+
+    The visibility values are Eq. 5.3's (rad, > 0 visible from the site), custody Eq. 5.1's
+    (``tr(P_pos) < rho``), the forecast tables those of Algorithm 1 (windows remaining) and
+    Algorithm 2 (time to the next window) of :mod:`ssa_marl.sim.forecast`.
+    """
 
     config: WorldConfig
     step: int  # steps taken so far, 0..horizon_steps
@@ -68,11 +90,12 @@ class WorldState:
     windows_remaining: np.ndarray  # [N, T+1] int, Algorithm 1 lookup table
     time_to_window_s: np.ndarray  # [N, T+1] float, Algorithm 2 lookup table (inf: none left)
     measurements: np.ndarray  # [N] int, measurements made of each target so far
-    failed_observations: int  # attempts on truly non-visible targets so far
-    duplicate_taskings: int  # extra sensors on an already-tasked target so far
+    failed_observations: int | IntArray  # attempts on truly non-visible targets so far ([E])
+    duplicate_taskings: int | IntArray  # extra sensors on an already-tasked target so far ([E])
 
     @property
     def num_targets(self) -> int:
+        """``N``, the number of targets in the catalogue (``E * N`` in a batch's state)."""
         return self.truth.shape[0]
 
     @property
@@ -92,17 +115,27 @@ class WorldState:
 
     @property
     def done(self) -> bool:
+        """Whether the episode is over: ``horizon_steps`` steps have been taken (a
+        :func:`transition` then raises)."""
         return self.step >= self.config.horizon_steps
 
     def windows_now(self) -> tuple[np.ndarray, np.ndarray]:
-        """Forecast lookups at the current step: windows remaining ``[N]``, time to next ``[N]``."""
+        """The forecast tables' columns at the current step (the last one once done).
+
+        Returns:
+            ``(windows, time_to_s)``, both ``[N]``: the visible steps left to the horizon
+            (int) and the time to the next visible step (s; 0 visible now, ``inf`` none left).
+        """
         k = min(self.step, self.config.horizon_steps)
         return self.windows_remaining[:, k], self.time_to_window_s[:, k]
 
 
 @dataclass(frozen=True)
 class StepEvents:
-    """What happened in one :func:`transition` (arrays by sensor ``[M]`` or target ``[N]``)."""
+    """What happened in one :func:`transition`, for the rewards, the infos and the metrics:
+    arrays by sensor ``[M]`` or by target ``[N]``. From :func:`step_world` (a batch of ``E``
+    episodes) the sensor arrays are ``[E, M]``, the target arrays ``[E * N, ...]`` and
+    ``degenerate_propagations`` is ``[E]``."""
 
     step: int  # index of the step taken (the state's step before the transition)
     time_s: float  # time of the measurements
@@ -116,17 +149,44 @@ class StepEvents:
     prior_covariance: np.ndarray  # [N, 6, 6] P before the update (a priori of the step)
     posterior_covariance: np.ndarray  # [N, 6, 6] P after the update, before prediction
     information_gain_nats: np.ndarray  # [N] Eq. 5.23 term 0.5 ln(|P-| / |P+|); 0 if unmeasured
-    degenerate_propagations: int  # true states or sigma points moved on a straight line
+    degenerate_propagations: int | IntArray  # states/sigma points moved on a straight line ([E])
 
 
 def trace_pos(P: np.ndarray) -> np.ndarray:
-    """Trace of the positional block ``[..., 6, 6] -> [...]``."""
+    """The trace of the positional block of covariances, ``tr(P_1:3)``: the uncertainty that
+    custody, the rewards and the greedy heuristics use.
+
+    Args:
+        P: ``[..., 6, 6]`` covariances of ECI states (km^2 in the position block).
+
+    Returns:
+        ``[...]`` the sums of the first three diagonal entries (km^2).
+
+    Example:
+        >>> import numpy as np
+        >>> trace_pos(np.diag([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])[None]).tolist()
+        [6.0]
+    """
     return P[..., 0, 0] + P[..., 1, 1] + P[..., 2, 2]
 
 
 def median(values: np.ndarray) -> np.ndarray:
-    """``np.median`` over the last axis of finite values: the same values, from one sort
-    (cheaper than numpy's partition at catalogue sizes)."""
+    """``np.median`` over the last axis, for finite values: the same values, from one sort
+    (cheaper than numpy's partition at catalogue sizes).
+
+    Args:
+        values: ``[..., K]`` finite values (``K >= 1``).
+
+    Returns:
+        ``[...]`` the medians (the mean of the two middle values when ``K`` is even).
+
+    Example:
+        >>> import numpy as np
+        >>> median(np.array([[3.0, 1.0, 2.0], [4.0, 1.0, 3.0]])).tolist()
+        [2.0, 3.0]
+        >>> float(median(np.array([4.0, 1.0, 3.0, 2.0])))
+        2.5
+    """
     ordered = np.sort(values, axis=-1)
     half = ordered.shape[-1] // 2
     if ordered.shape[-1] % 2:
@@ -135,25 +195,76 @@ def median(values: np.ndarray) -> np.ndarray:
 
 
 def initial_world(scenario: Scenario, rng: np.random.Generator) -> WorldState:
-    """Sample initial conditions from ``scenario`` with ``rng`` and build the step-0 state."""
+    """A new episode's world at step 0.
+
+    Samples the targets' true states and initial estimates from the scenario, starts the
+    filters there and computes the visibility, custody and forecast tables.
+
+    Args:
+        scenario: the validated :class:`~ssa_marl.scenario.Scenario`.
+        rng: the episode's random stream: it draws the initial conditions here and, passed
+            to every :func:`transition`, the noise of the episode.
+
+    Returns:
+        The :class:`WorldState` at step 0 (counters 0).
+
+    Raises:
+        TypeError: ``rng`` is not a ``numpy.random.Generator``.
+        ValueError: SGP4 cannot propagate a target of the scenario's TLE catalogue.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.scenario import load_scenario
+        >>> scenario = load_scenario("environment_encoding_study", {"targets.count": 4})
+        >>> state = initial_world(scenario, np.random.default_rng(0))
+        >>> state.step, state.truth.shape, state.covariances.shape, state.est_visibility.shape
+        (0, (4, 6), (4, 6, 6), (4, 1))
+        >>> state.failed_observations, bool(state.custody.all())
+        (0, True)
+    """
     return dataclasses.replace(
         initial_worlds(scenario, [rng]), failed_observations=0, duplicate_taskings=0
     )
 
 
 def initial_worlds(scenario: Scenario, rngs: Sequence[np.random.Generator]) -> WorldState:
-    """The step-0 states of ``len(rngs)`` episodes, stacked as :mod:`ssa_marl.sim.batch` does
-    (episode ``e`` sampled with ``rngs[e]``); filter, visibility and forecasts computed once
-    for all. A batch's state: ``failed_observations`` and ``duplicate_taskings`` are ``[E]``
-    arrays (:func:`initial_world` makes them a single world's ints)."""
+    """The step-0 states of ``E = len(rngs)`` new episodes, stacked into one state as
+    :mod:`ssa_marl.sim.batch` does; the filters, visibility and forecasts are computed once
+    for all of them.
+
+    Args:
+        scenario: the validated :class:`~ssa_marl.scenario.Scenario`.
+        rngs: one random stream per episode; episode ``e`` is sampled with ``rngs[e]``, in
+            the order :func:`initial_world` draws.
+
+    Returns:
+        A batch's :class:`WorldState`: per-target arrays ``[E * N, ...]`` (episode ``e``'s
+        targets at ``e * N .. (e + 1) * N - 1``), ``failed_observations`` and
+        ``duplicate_taskings`` ``[E]`` arrays (:func:`initial_world` makes them a single
+        world's ints).
+
+    Raises:
+        TypeError: an item of ``rngs`` is not a ``numpy.random.Generator``.
+        ValueError: SGP4 cannot propagate a target of the scenario's TLE catalogue.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.scenario import load_scenario
+        >>> scenario = load_scenario("environment_encoding_study", {"targets.count": 4})
+        >>> state = initial_worlds(scenario, [np.random.default_rng(s) for s in (0, 1)])
+        >>> state.truth.shape, state.failed_observations.tolist()
+        ((8, 6), [0, 0])
+    """
     config = WorldConfig.from_scenario(scenario)
     ics = [sample_initial_conditions(scenario, rng) for rng in rngs]
     if scenario.truth.propagator == "sgp4":
         times = np.arange(config.horizon_steps + 1) * config.dt_s
         tables = []
+        tle_file = scenario.targets.tle_file
+        assert tle_file is not None  # the scenario schema requires it with sgp4 truth
         for ic in ics:
             table, errors = ephemeris(list(ic.catalogue), epoch_julian_date(scenario), times)
-            check_propagated(ic.catalogue, errors, scenario.targets.tle_file)
+            check_propagated(ic.catalogue, errors, tle_file)
             tables.append(table)
         config = dataclasses.replace(config, truth_ephemeris=np.concatenate(tables))
     truth = np.concatenate([ic.true_states for ic in ics])
@@ -201,6 +312,8 @@ def _visibilities(
 
 
 def _custody(config: WorldConfig, P: np.ndarray, previous: np.ndarray) -> np.ndarray:
+    """``[N]`` custody (Eq. 5.1, ``tr(P_pos) < rho``) of covariances ``P``; sticky custody
+    also needs the ``previous`` custody; all ``True`` when custody is not tracked."""
     if config.custody_threshold_km2 is None:
         return np.ones(P.shape[0], dtype=bool)
     now = trace_pos(P) < config.custody_threshold_km2
@@ -216,8 +329,8 @@ def _measure_by_site(
 ) -> None:
     """Each successful sensor, in sensor order, measures its target with its own model and the
     bank fuses the measurements one after another (sequential updates). Full-state sensors on
-    a target already measured in full this step add nothing (one measurement, Sec. 3.2). In a
-    batch, episode by episode, each with its own random stream."""
+    a target already measured in full this step add nothing (one measurement per target, as
+    Sec. 3.2's model). In a batch, episode by episode, each with its own random stream."""
     frames = cfg.site_frames(state.time_s)
     for e, rng in enumerate(rngs):
         full_done: set[int] = set()
@@ -235,9 +348,25 @@ def _measure_by_site(
 
 
 def action_problem(value: Any, num_targets: int) -> str | None:
-    """What is wrong with one sensor's action ``value``, or ``None``: an action is an integer
-    (a Python or numpy integer, or a float with an integral value; never a bool) in
-    ``0..num_targets``."""
+    """What is wrong with one sensor's action, if anything.
+
+    An action is an integer (a Python or numpy integer, or a float with an integral value;
+    never a bool) in ``0..num_targets``: 0 the null action, ``n + 1`` target ``n``.
+
+    Args:
+        value: the action as given.
+        num_targets: ``N``.
+
+    Returns:
+        ``None`` for a valid action, else the message saying what is wrong (without the
+        sensor's name, which :func:`validate_assignment` adds).
+
+    Example:
+        >>> action_problem(3, 5) is None, action_problem(2.0, 5) is None
+        (True, True)
+        >>> action_problem(True, 5)
+        'action must be an integer in 0..5 (0 = null, n + 1 = target n), got True'
+    """
     if type(value) is int:  # the common case, checked cheaply
         ok = 0 <= value <= num_targets
     else:
@@ -318,8 +447,9 @@ def validate_assignment(
 
 
 class Tasking(NamedTuple):
-    """Stage 1 of a step: what the assignment does. Arrays by episode and sensor ``[E, M]``
-    (``E = 1`` for a single world); targets are indices into the world's (stacked) catalogue."""
+    """Stage 1 of a step: what the assignment does (who attempts which target, which attempts
+    succeed, fail or duplicate another). Arrays by episode and sensor ``[E, M]`` (``E = 1`` for
+    a single world); targets are indices into the world's (stacked) catalogue."""
 
     assignment: np.ndarray  # [E, M] validated, 0 = null
     active: np.ndarray  # [E, M] sensor tasked a target
@@ -396,6 +526,7 @@ def _propagate_truth(
     if cfg.truth_ephemeris is not None:
         truth, flags = cfg.truth_ephemeris[:, state.step + 1], np.zeros(state.num_targets, bool)
     else:
+        assert cfg.truth_propagator is not None  # None only for an SGP4 (ephemeris) truth
         truth, flags = cfg.truth_propagator(state.truth, cfg.dt_s)
     if cfg.truth_noise_std is not None:  # the truth follows the model the filter assumes
         count = state.num_targets // len(rngs)
@@ -427,10 +558,12 @@ def _refresh(state: WorldState, tasking: Tasking, truth: np.ndarray, bank: UKFBa
     measurements[idx] += 1
     episodes = tasking.assignment.shape[0]
     est_visibility, true_visibility = _visibilities(cfg, bank.x, truth, time_s)
-    failed = _per_episode(tasking.failed, episodes)
-    duplicate = _per_episode(tasking.duplicate, episodes)
+    failed_e = _per_episode(tasking.failed, episodes)
+    duplicate_e = _per_episode(tasking.duplicate, episodes)
+    failed: int | IntArray = failed_e
+    duplicate: int | IntArray = duplicate_e
     if np.ndim(state.failed_observations) == 0:  # a single world keeps Python ints
-        failed, duplicate = int(failed[0]), int(duplicate[0])
+        failed, duplicate = int(failed_e[0]), int(duplicate_e[0])
     return WorldState(  # every field (dataclasses.replace costs more on this hot path)
         config=cfg,
         step=step,
@@ -454,10 +587,35 @@ def _refresh(state: WorldState, tasking: Tasking, truth: np.ndarray, bank: UKFBa
 def step_world(
     state: WorldState, assignments: np.ndarray, rngs: Sequence[np.random.Generator]
 ) -> tuple[WorldState, StepEvents]:
-    """One step of ``E = len(rngs)`` synchronous episodes stacked in ``state`` (targets of
-    episode ``e`` at ``e * N .. (e + 1) * N - 1``) for validated ``assignments [E, M]``: the
-    body of :func:`transition` and :func:`ssa_marl.sim.batch.transition_batch`. Events by sensor are
-    ``[E, M]``, by target ``[E * N]``, ``degenerate_propagations`` ``[E]``."""
+    """One step of ``E = len(rngs)`` synchronous episodes stacked in one state: the body of
+    :func:`transition` and :func:`ssa_marl.sim.batch.transition_batch`, which validate the
+    actions first.
+
+    Args:
+        state: the stacked state (targets of episode ``e`` at ``e * N .. (e + 1) * N - 1``;
+            a single world for ``E = 1``); it is not modified.
+        assignments: ``[E, M]`` int64 actions already validated (:func:`validate_assignment`):
+            0 the null action, ``n + 1`` the episode's target ``n``.
+        rngs: one random stream per episode (measurement noise, then truth process noise).
+
+    Returns:
+        ``(new_state, events)``: the state one step later and the :class:`StepEvents`, with
+        arrays by sensor ``[E, M]``, by target ``[E * N, ...]`` and
+        ``degenerate_propagations`` ``[E]``.
+
+    Raises:
+        ValueError: the episodes are over (``state.done``).
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.scenario import load_scenario
+        >>> scenario = load_scenario("environment_encoding_study", {"targets.count": 4})
+        >>> rngs = [np.random.default_rng(s) for s in (0, 1)]
+        >>> state = initial_worlds(scenario, rngs)
+        >>> new, events = step_world(state, np.array([[1], [0]]), rngs)
+        >>> new.step, events.assignment.shape, events.measured.astype(int).tolist()
+        (1, (2, 1), [1, 0, 0, 0, 0, 0, 0, 0])
+    """
     cfg = state.config
     if state.done:
         raise ValueError(f"episode is over: step {state.step} of {cfg.horizon_steps}")
@@ -496,11 +654,39 @@ def step_world(
 def transition(
     state: WorldState, assignment: np.ndarray, rng: np.random.Generator
 ) -> tuple[WorldState, StepEvents]:
-    """Advance ``state`` by one step for ``assignment [M]`` (0 = null, n + 1 = target n).
+    """Advance a world by one time step for a joint assignment of sensors to targets.
 
-    ``rng`` draws the measurement noise (then the truth's process noise, if any). Returns the
-    new state (the input is not modified) and the step's events. The stages (module
-    docstring): tasking, measurement and update, propagation of truth and estimates, refresh.
+    The stages: each tasked sensor attempts its target (failing if the target is truly not
+    visible from it), the measured targets are updated in the filter bank, the truth and the
+    estimates are propagated to ``t + dt``, and visibility, custody and the (closed-loop)
+    forecasts are refreshed there (the module's step order gives the details).
+
+    Args:
+        state: the world now; it is not modified.
+        assignment: ``[M]`` one action per sensor: 0 the null action, ``n + 1`` target ``n``
+            (integers, or floats with integral values).
+        rng: the episode's random stream: it draws the measurement noise (then the truth's
+            process noise, if any).
+
+    Returns:
+        ``(new_state, events)``: the :class:`WorldState` one step later and the step's
+        :class:`StepEvents` (arrays by sensor ``[M]``, by target ``[N]``).
+
+    Raises:
+        ActionError: ``assignment`` is not one integer in ``0..N`` per sensor.
+        ValueError: the episode is over (``state.done``).
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.scenario import load_scenario
+        >>> scenario = load_scenario("environment_encoding_study", {"targets.count": 4})
+        >>> state = initial_world(scenario, np.random.default_rng(0))
+        >>> new, events = transition(state, np.array([1]), np.random.default_rng(1))
+        >>> new.step, new.time_s, events.assignment.tolist(), new.measurements.tolist()
+        (1, 100.0, [1], [1, 0, 0, 0])
+        >>> gain = events.information_gain_nats  # only the measured target gained
+        >>> bool(gain[0] > 0), gain[1:].tolist(), state.step  # the input is unchanged
+        (True, [0.0, 0.0, 0.0], 0)
     """
     cfg = state.config
     a = validate_assignment(assignment, cfg.num_sensors, state.num_targets)
@@ -511,5 +697,5 @@ def transition(
         active=events.active[0],
         failed=events.failed[0],
         duplicate=events.duplicate[0],
-        degenerate_propagations=int(events.degenerate_propagations[0]),
+        degenerate_propagations=int(np.asarray(events.degenerate_propagations)[0]),
     )

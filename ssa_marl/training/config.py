@@ -4,7 +4,8 @@
 Hyper-parameters are Stable-Baselines3's own PPO keyword names, plus
 
 * ``net_arch``: hidden layer sizes of the policy and value networks, e.g. ``[64, 64]`` (with
-  the recurrent algorithm: the fully connected layers before the LSTM, Fig. 5.2);
+  the recurrent algorithm: the fully connected layers before the LSTM, as in the dissertation's
+  Ch. 5 network of Fig. 5.2, fully connected layers -> LSTM -> masked logits);
 * ``lstm_hidden_size``: the LSTM's width (recurrent algorithm only; default 64);
 * ``activation``: ``tanh`` | ``relu``;
 * ``rollout_steps``: environment steps per policy update, summed over the ``num_envs`` copies
@@ -12,6 +13,11 @@ Hyper-parameters are Stable-Baselines3's own PPO keyword names, plus
   is ``ceil(rollout_steps / num_envs)`` unless ``n_steps`` is given.
 
 The values come from :data:`DEFAULT_HYPER`, then the preset, then ``--hyper key=value``.
+
+>>> config = TrainConfig("action_masking_study_corrected", "decentralised", num_envs=4,
+...                      preset="dissertation_ch3", hyper={"n_epochs": 10})
+>>> config.resolved_hyper["net_arch"], config.resolved_hyper["n_epochs"], config.n_steps()
+([450], 10, 1000)
 """
 
 from __future__ import annotations
@@ -34,7 +40,7 @@ NETWORKS = ("mlp", "target_scoring")
 encoder). ``activation`` applies to both."""
 
 
-def _positive(kind: type) -> Callable[[Any], bool]:
+def _positive(kind: type[int] | type[float]) -> Callable[[Any], bool]:
     return lambda v: isinstance(v, kind) and not isinstance(v, bool) and v > 0
 
 
@@ -108,12 +114,42 @@ PRESETS: dict[str, dict[str, Any]] = {
     "dissertation_ch5": {**_RLLIB_PPO, "net_arch": [250, 100], "activation": "tanh",
                          "learning_rate": 1.0e-5},
 }  # fmt: skip
+"""``--preset`` names and their hyper-parameters: the dissertation's PPO settings, RLlib's
+defaults where it gives none. ``dissertation_ch3``: Ch. 3's network and PPO settings (Tables
+3.4-3.5: FC [450] tanh, learning rate 1e-5, batch 4000, minibatch 128, clip 0.3, gamma 0.9);
+``dissertation_ch5``: one point of Ch. 5's hyper-parameter grid (Tables 5.9-5.10: learning rate
+1e-5, tanh, FC [250, 100], the rest as Ch. 3)."""
 PRESET_TIMESTEPS = {"dissertation_ch3": 200 * 4000, "dissertation_ch5": 20 * 4000}
 """The dissertation's budgets (training iterations x batch), in environment steps."""
 
 
 def check_hyper(values: Mapping[str, Any], source: str = "--hyper") -> dict[str, Any]:
-    """Validated copy of ``values``; :class:`TrainingError` naming the key and what is allowed."""
+    """Check hyper-parameters against :data:`HYPER_KEYS` (names and allowed values).
+
+    Args:
+        values: hyper-parameter names and values, e.g. ``{"learning_rate": 1e-4}``.
+        source: how the error message names where the values came from (``"--hyper"``).
+
+    Returns:
+        A validated copy of ``values``; integers given for float keys (``learning_rate``,
+        ``clip_range``, ``max_grad_norm``, ``ent_coef``, ``vf_coef``) become floats.
+
+    Raises:
+        TrainingError: an unknown key (with the closest known name, if any) or a value that is
+            not allowed; the message names the key and what is allowed.
+
+    Example:
+        >>> check_hyper({"learning_rate": 1, "net_arch": [64]})
+        {'learning_rate': 1.0, 'net_arch': [64]}
+        >>> check_hyper({"gamma": 2})
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.TrainingError: --hyper: gamma: got 2; allowed: a number in [0, 1]
+        >>> check_hyper({"learnign_rate": 1e-4})
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.TrainingError: ... 'learnign_rate' (did you mean 'learning_rate'?); ...
+    """
     out = {}
     for key, value in values.items():
         if key not in HYPER_KEYS:
@@ -136,13 +172,38 @@ _FLOAT_KEYS = ("learning_rate", "clip_range", "max_grad_norm", "ent_coef", "vf_c
 
 
 RECURRENT = ("maskable_recurrent_ppo",)
-"""Algorithms with an LSTM (``lstm_hidden_size``, default 64, Table 5.9's larger size)."""
+"""Algorithms with an LSTM (``lstm_hidden_size``, default 64: the larger LSTM width of the
+dissertation's Ch. 5 hyper-parameter grid, Table 5.9)."""
 
 
 def resolve_hyper(
     preset: str | None, hyper: Mapping[str, Any], algo: str = "maskable_ppo"
 ) -> dict[str, Any]:
-    """Defaults, then the preset, then ``hyper`` (validated)."""
+    """The hyper-parameters of a run: :data:`DEFAULT_HYPER`, then ``lstm_hidden_size`` 64 for a
+    recurrent algorithm, then the preset's values, then ``hyper``'s (checked by
+    :func:`check_hyper`).
+
+    Args:
+        preset: a name of :data:`PRESETS` (``"dissertation_ch3"``, ``"dissertation_ch5"``) or
+            ``None``.
+        hyper: the ``--hyper`` values, which override everything else.
+        algo: the algorithm (a name of :data:`~ssa_marl.training.policy.ALGORITHMS`);
+            ``lstm_hidden_size`` applies to the recurrent ones (:data:`RECURRENT`) only.
+
+    Returns:
+        Every hyper-parameter of the run, by name.
+
+    Raises:
+        TrainingError: an unknown preset, a bad ``hyper`` value, or ``lstm_hidden_size`` for an
+            algorithm without an LSTM.
+
+    Example:
+        >>> hyper = resolve_hyper("dissertation_ch3", {"n_epochs": 10})
+        >>> hyper["net_arch"], hyper["n_epochs"], hyper["gamma"]
+        ([450], 10, 0.9)
+        >>> resolve_hyper(None, {}, algo="maskable_recurrent_ppo")["lstm_hidden_size"]
+        64
+    """
     if preset is not None and preset not in PRESETS:
         raise TrainingError(f"unknown preset {preset!r}; allowed: {', '.join(PRESETS)}")
     given = check_hyper(hyper)
@@ -152,16 +213,59 @@ def resolve_hyper(
             f"--algo is {algo}"
         )
     recurrent = {"lstm_hidden_size": 64} if algo in RECURRENT else {}
-    return {**DEFAULT_HYPER, **recurrent, **PRESETS.get(preset, {}), **given}
+    chosen = PRESETS[preset] if preset is not None else {}
+    return {**DEFAULT_HYPER, **recurrent, **chosen, **given}
 
 
 @dataclass
 class TrainConfig:
-    """Every argument of one training run (``ssa-marl train``)."""
+    """Every argument of one training run (``ssa-marl train``), checked when it is made.
+
+    Attributes:
+        scenario: a bundled scenario name or a YAML path, as given.
+        scheme: ``"centralised"`` (one joint action) or ``"decentralised"`` (one policy shared
+            by the sensor agents).
+        algo: ``"ppo"``, ``"maskable_ppo"`` or ``"maskable_recurrent_ppo"``
+            (:data:`~ssa_marl.training.policy.ALGORITHMS`).
+        timesteps: the budget in environment steps (world transitions), in both schemes.
+        seed: the seed of the model and of the copies (copy ``i`` gets ``seed + i``).
+        num_envs: copies of the world stepped together.
+        overrides: dotted scenario keys and values (``--set``), e.g. ``{"targets.count": 10}``.
+        hyper: the ``--hyper`` values, before the defaults and the preset apply.
+        preset: a name of :data:`PRESETS` or ``None``.
+        agent_id: decentralised: each observation is followed by the one-hot sensor id.
+        subprocess: step the copies in worker processes.
+        batched: step the copies in one batched world (:mod:`ssa_marl.training.batched`).
+        checkpoint_every: environment steps between checkpoints; ``None``: ten per run.
+        threads: torch threads.
+        net: the policy network, ``"mlp"`` or ``"target_scoring"`` (:data:`NETWORKS`).
+        critic: what the value function sees: ``"local"`` (the actor's input) or ``"state"``
+            (decentralised: the global state as well).
+        pretrain: a teacher policy spec to clone before PPO (:mod:`ssa_marl.training.imitation`),
+            or ``None``.
+        pretrain_steps: environment steps of the teacher's demonstrations.
+        pretrain_epochs: passes over the demonstrations.
+        resolved_hyper: every hyper-parameter of the run (:func:`resolve_hyper`), set when the
+            configuration is made.
+
+    Raises:
+        TrainingError: a bad or inconsistent argument (``__post_init__``), e.g.
+            ``agent_id`` in the centralised scheme.
+
+    Example:
+        >>> config = TrainConfig("action_masking_study_corrected", "decentralised", num_envs=4,
+        ...                      hyper={"rollout_steps": 512})
+        >>> config.n_steps(), config.every(), config.resolved_hyper["batch_size"]
+        (128, 10000, 256)
+        >>> TrainConfig("action_masking_study_corrected", "centralised", agent_id=True)
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.TrainingError: --agent-id applies to the decentralised scheme only
+    """
 
     scenario: str  # bundled name or YAML path, as given
     scheme: str  # centralised | decentralised
-    algo: str = "maskable_ppo"  # ppo | maskable_ppo
+    algo: str = "maskable_ppo"  # ppo | maskable_ppo | maskable_recurrent_ppo
     timesteps: int = 100_000  # environment steps (world transitions), in both schemes
     seed: int = 0
     num_envs: int = 1
@@ -222,17 +326,32 @@ class TrainConfig:
         self.resolved_hyper = resolve_hyper(self.preset, self.hyper, self.algo)
 
     def n_steps(self) -> int:
-        """SB3's steps per entry and update."""
+        """SB3's ``n_steps``: the steps each VecEnv entry takes per policy update.
+
+        Returns:
+            The ``n_steps`` hyper-parameter if given, else ``ceil(rollout_steps / num_envs)``.
+        """
         h = self.resolved_hyper
         return int(h.get("n_steps") or math.ceil(h["rollout_steps"] / self.num_envs))
 
     def every(self) -> int:
-        """Environment steps between checkpoints."""
+        """The checkpoint interval.
+
+        Returns:
+            Environment steps between checkpoints: ``checkpoint_every``, or a tenth of the
+            budget (at least 1).
+        """
         return self.checkpoint_every or max(1, self.timesteps // 10)
 
     def identity(self) -> dict[str, Any]:
         """The settings (besides the resolved scenario) that a resumed run must share with the
-        original: not the budget, the checkpoint interval, threads or processes."""
+        original: not the budget, the checkpoint interval, threads or processes.
+
+        Returns:
+            The :data:`IDENTITY_KEYS` values but the scenario, ``hyper`` resolved; ``pretrain``
+            as ``{"teacher", "steps", "epochs"}``, left out when there is no teacher (so runs
+            from before ``--pretrain`` stay resumable).
+        """
         data = {key: getattr(self, key) for key in IDENTITY_KEYS if key != "scenario"}
         if self.pretrain is None:
             del data["pretrain"]  # runs from before --pretrain existed stay resumable
@@ -250,7 +369,13 @@ RENAMED_KEYS = {"n_envs": "num_envs"}
 
 
 def upgrade_keys(mapping: Mapping[str, Any]) -> dict[str, Any]:
-    """``mapping`` with the keys of before 0.5 renamed (:data:`RENAMED_KEYS`).
+    """Rename the keys of ``train.yaml`` and sweep files written before 0.5 to today's names.
+
+    Args:
+        mapping: a ``train.yaml`` record, a sweep's ``train`` section or its swept values.
+
+    Returns:
+        A copy of ``mapping`` with the keys of :data:`RENAMED_KEYS` renamed, in the same order.
 
     Example:
         >>> upgrade_keys({"n_envs": 2, "seed": 0})

@@ -6,6 +6,13 @@ vectors (:class:`~ssa_marl.training.vec_env.CopyEnv`'s, agent id and state inclu
 with the teacher's actions and the discounted returns that followed. :func:`clone` then fits the
 policy to those actions (masked cross-entropy) and its value function to those returns, so PPO
 starts from the teacher's behaviour instead of a uniform policy.
+
+>>> from ssa_marl.scenario import load_scenario
+>>> scenario = load_scenario("action_masking_study_corrected",
+...                          overrides={"targets.count": 4, "horizon_steps": 5})
+>>> demos = demonstrations(scenario, "greedy", scheme="centralised", steps=5, gamma=0.9, seed=0)
+>>> demos.observations.shape, demos.masks.shape, demos.actions.shape, demos.returns.shape
+((5, 36), (5, 15), (5, 3), (5,))
 """
 
 from __future__ import annotations
@@ -26,7 +33,17 @@ from ssa_marl.training.vec_env import CopyEnv
 
 @dataclass(frozen=True)
 class Demonstrations:
-    """Samples of the learner's format (one per VecEnv entry and step)."""
+    """A teacher's demonstrations in the learner's format: one sample per VecEnv entry and
+    environment step (per sensor agent and step in the decentralised scheme).
+
+    Attributes:
+        observations: ``[S, D]`` float32: what the learner sees (its observation vectors).
+        masks: ``[S, K]`` bool: the action masks, ``K = N + 1`` (decentralised) or
+            ``M (N + 1)`` (centralised, flat).
+        actions: the teacher's actions, ``[S]`` (decentralised) or ``[S, M]`` (centralised).
+        returns: ``[S]``: the discounted return from each sample on, within its episode (the
+            agent's own rewards decentralised, the sum over the agents centralised).
+    """
 
     observations: np.ndarray  # [S, D] float32
     masks: np.ndarray  # [S, K] bool (K = N + 1, or M (N + 1) centralised)
@@ -46,9 +63,40 @@ def demonstrations(
     with_state: bool = False,
     progress: bool = False,
 ) -> Demonstrations:
-    """Play ``teacher`` for ``steps`` environment steps (whole episodes, seeds ``seed``, ``seed
-    + 1``, ...) and record the learner's observations, masks, the teacher's actions, returns
-    (``progress``: a bar over the environment steps)."""
+    """Play ``teacher`` for at least ``steps`` environment steps of whole episodes (seeds
+    ``seed``, ``seed + 1``, ...) in the centralised tasker, and record what the learner would
+    see (:class:`~ssa_marl.training.vec_env.CopyEnv`'s observations), the masks, the teacher's
+    joint actions and the discounted returns that followed.
+
+    Args:
+        scenario: the :class:`~ssa_marl.scenario.Scenario` to play.
+        teacher: a policy spec (:func:`~ssa_marl.policies.make_policy`), e.g. ``"greedy"``.
+        scheme: the learner's scheme: ``"decentralised"`` (one sample per agent and step) or
+            ``"centralised"`` (one per step).
+        steps: environment steps to play at least (the last episode is played to its end).
+        gamma: the discount factor of the returns.
+        seed: the first episode's seed; the teacher is reset with
+            ``SeedSequence([seed, episode])``.
+        agent_id: decentralised: the learner's vectors end with the one-hot sensor id.
+        with_state: decentralised: the learner's vectors end with the global state (a state
+            critic).
+        progress: show a progress bar over the environment steps.
+
+    Returns:
+        The :class:`Demonstrations`.
+
+    Raises:
+        PolicyError: ``teacher`` is not a policy spec.
+
+    Example:
+        >>> from ssa_marl.scenario import load_scenario
+        >>> scenario = load_scenario("action_masking_study_corrected",
+        ...                          overrides={"targets.count": 4, "horizon_steps": 5})
+        >>> demos = demonstrations(scenario, "greedy", scheme="decentralised", steps=5,
+        ...                        gamma=0.9, seed=0)
+        >>> demos.observations.shape, demos.masks.shape, demos.actions.shape  # 5 steps x 3 agents
+        ((15, 28), (15, 5), (15,))
+    """
     penv = parallel_env(scenario)  # with the catalogue view the heuristics read
     tasker = CentralisedTasker(penv)
     view = CopyEnv(tasker, "agents" if scheme == "decentralised" else "state", agent_id, with_state)
@@ -102,10 +150,39 @@ def _discounted(rewards: np.ndarray, gamma: float) -> np.ndarray:
 
 
 def clone(model, demos: Demonstrations, *, epochs: int, batch_size: int, seed: int) -> dict:
-    """Fit ``model``'s policy to the teacher's actions and its value to the returns. Returns
-    the fraction of samples whose most probable action is the teacher's (``agreement``; over
-    the decisions with more than one allowed action: ``nontrivial_agreement``) and the value
-    error."""
+    """Behaviour cloning: fit ``model``'s policy to the teacher's actions (masked
+    cross-entropy) and its value function to the returns (squared error, weight 0.5), with the
+    model's optimizer and gradient clipping, in shuffled minibatches.
+
+    Args:
+        model: a ``MaskablePPO`` model whose observation and action spaces are those of
+            ``demos`` (its policy takes ``action_masks``).
+        demos: the teacher's :class:`Demonstrations`.
+        epochs: passes over the samples.
+        batch_size: samples per gradient step.
+        seed: the seed of the shuffling.
+
+    Returns:
+        ``{"samples", "agreement", "nontrivial_agreement", "value_rmse"}``: the number of
+        samples, the fraction whose most probable allowed action (of every head) is the
+        teacher's, the same fraction over the decisions with more than one allowed action (1.0
+        if there are none), and the value function's RMS error against the returns.
+
+    Example:
+        >>> from sb3_contrib import MaskablePPO
+        >>> from ssa_marl.scenario import load_scenario
+        >>> from ssa_marl.training import make_vec_env
+        >>> scenario = load_scenario("action_masking_study_corrected",
+        ...                          overrides={"targets.count": 4, "horizon_steps": 5})
+        >>> demos = demonstrations(scenario, "greedy", scheme="decentralised", steps=5,
+        ...                        gamma=0.9, seed=0)
+        >>> vec = make_vec_env(scenario, scheme="decentralised")
+        >>> model = MaskablePPO("MlpPolicy", vec, n_steps=8, batch_size=8, seed=0,
+        ...                     policy_kwargs={"net_arch": [8]})
+        >>> result = clone(model, demos, epochs=1, batch_size=8, seed=0)
+        >>> sorted(result), result["samples"]
+        (['agreement', 'nontrivial_agreement', 'samples', 'value_rmse'], 15)
+    """
     policy = model.policy
     policy.set_training_mode(True)
     generator = torch.Generator().manual_seed(seed)

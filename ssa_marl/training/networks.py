@@ -16,13 +16,29 @@ The scores are equivariant to permuting the targets and the weights do not depen
 model trained at ``N = 20`` scores a catalogue of 100 (``sb3:`` loading relaxes the size check
 for this network). For sb3-contrib's ``MaskablePPO`` (``TargetScoringPolicy``) and SB3's ``PPO``
 (``TargetScoringPPOPolicy``).
+
+:class:`StateCriticPolicy` (``StateCriticPPOPolicy`` for ``PPO``) is the flat MLP of
+``--critic state``: the actor reads the agent's observation, the critic the global state after
+it (MAPPO-style centralised training, decentralised execution).
+
+>>> import numpy as np
+>>> from sb3_contrib import MaskablePPO
+>>> from ssa_marl.scenario import load_scenario
+>>> from ssa_marl.training import make_vec_env
+>>> scenario = load_scenario("action_masking_study_corrected",
+...                          overrides={"targets.count": 4, "horizon_steps": 5})
+>>> layout = layout_spec(scenario.observation, scenario.num_sensors, "agent", agent_id=False)
+>>> model = MaskablePPO(TargetScoringPolicy, make_vec_env(scenario, scheme="decentralised"),
+...                     n_steps=8, batch_size=8, policy_kwargs={"layout": layout, "net_arch": [8]})
+>>> tuple(model.policy.action_logits(np.zeros((2, 70), np.float32)).shape)  # N = 10 as well
+(2, 11)
 """
 
 from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -33,6 +49,24 @@ from torch import nn
 from ssa_marl.envs.observations import ObservationBuilder, ObservationLayout
 from ssa_marl.scenario import Observation
 
+if TYPE_CHECKING:
+    from stable_baselines3.common.policies import BasePolicy
+    from stable_baselines3.common.type_aliases import Schedule
+
+    class _ActorCriticBase(BasePolicy):
+        """What the mixins below use of the SB3 or sb3-contrib actor-critic policy they are
+        mixed into (both declare these)."""
+
+        net_arch: list[int] | dict[str, list[int]]
+        activation_fn: type[nn.Module]
+        features_dim: int
+        action_net: nn.Module
+
+        def _build(self, lr_schedule: Schedule) -> None: ...
+
+else:  # at run time the mixins precede the policy class in the MRO
+    _ActorCriticBase = object
+
 SENSOR_EMBEDDING = 8
 """Width of the learned sensor embedding of the centralised view."""
 
@@ -40,8 +74,32 @@ SENSOR_EMBEDDING = 8
 def layout_spec(
     observation: Observation, num_sensors: int, view: str, agent_id: bool, critic: str = "local"
 ) -> dict:
-    """What a network needs to find the layout of any catalogue size (stored with the model).
-    ``critic="state"``: each vector is the agent's, then the global state (for the critic)."""
+    """What a network needs to find the observation layout at any catalogue size (stored with
+    the model, as the ``layout`` keyword of :class:`TargetScoringPolicy`).
+
+    Args:
+        observation: the scenario's observation settings (``scenario.observation``).
+        num_sensors: ``M``, the sensors of the scenario.
+        view: ``"agent"`` (one agent's vector: the decentralised scheme) or ``"state"`` (the
+            global state: the centralised scheme, one view per sensor).
+        agent_id: the agent's vector ends with the one-hot sensor id.
+        critic: ``"local"``, or ``"state"`` (agent view only: each vector is the agent's, then
+            the global state, for the critic).
+
+    Returns:
+        A JSON-friendly mapping: ``observation`` (the settings), ``num_sensors``, ``view``,
+        ``agent_id`` and ``critic``.
+
+    Raises:
+        ValueError: a bad ``view`` or ``critic``, or ``critic="state"`` with the state view.
+
+    Example:
+        >>> from ssa_marl.scenario import load_scenario
+        >>> scenario = load_scenario("action_masking_study_corrected")
+        >>> spec = layout_spec(scenario.observation, scenario.num_sensors, "agent", False)
+        >>> spec["view"], spec["num_sensors"], spec["critic"]
+        ('agent', 3, 'local')
+    """
     if view not in ("agent", "state"):
         raise ValueError(f"view must be 'agent' or 'state', got {view!r}")
     if critic not in ("local", "state") or (critic == "state" and view != "agent"):
@@ -123,9 +181,33 @@ def _mlp(sizes: Sequence[int], activation: type[nn.Module], last_activation: boo
 
 
 class TargetScoringExtractor(nn.Module):
-    """SB3's ``mlp_extractor`` slot: ``forward_actor`` returns the logits themselves
-    ``[B, C * (N + 1)]`` (the policy's ``action_net`` is the identity), ``forward_critic`` a
-    pooled latent ``[B, H]``."""
+    """The target-scoring network in SB3's ``mlp_extractor`` slot: ``forward_actor`` returns
+    the logits themselves ``[B, C * (N + 1)]`` (``C`` views: 1 for an agent's vector, ``M`` for
+    the state; the policy's ``action_net`` is the identity), ``forward_critic`` a pooled latent
+    ``[B, H]`` for the value head. The catalogue size ``N`` is read from each batch's vector
+    length.
+
+    Args:
+        spec: the :func:`layout_spec` of the observations.
+        actor: hidden sizes of the per-target encoder of the actor (``[]``: ``[64]``); the last
+            is the width ``h`` of the target encodings.
+        critic: hidden sizes of the critic's per-target encoder (``[]``: ``[64]``); the last is
+            the latent width ``H``.
+        activation: the activation class, e.g. ``torch.nn.Tanh``.
+
+    Example:
+        >>> import torch
+        >>> from ssa_marl.scenario import load_scenario
+        >>> scenario = load_scenario("action_masking_study_corrected",
+        ...                          overrides={"targets.count": 4})
+        >>> spec = layout_spec(scenario.observation, scenario.num_sensors, "agent", False)
+        >>> net = TargetScoringExtractor(spec, [16], [16], torch.nn.Tanh)
+        >>> obs = torch.zeros(2, 28)  # two agent vectors at N = 4
+        >>> tuple(net.forward_actor(obs).shape), tuple(net.forward_critic(obs).shape)
+        ((2, 5), (2, 16))
+        >>> tuple(net.forward_actor(torch.zeros(2, 70)).shape)  # N = 10, the same weights
+        (2, 11)
+    """
 
     def __init__(
         self, spec: dict, actor: Sequence[int], critic: Sequence[int], activation: type[nn.Module]
@@ -155,10 +237,13 @@ class TargetScoringExtractor(nn.Module):
         self.latent_dim_vf = hv
 
     def reset_heads(self) -> None:
-        """Small final layers: a near-uniform initial policy over the allowed actions."""
+        """Initialise the final layers of the score and null heads small (orthogonal, gain
+        0.01, zero bias): a near-uniform initial policy over the allowed actions."""
         for head in (self.score, self.null):
-            nn.init.orthogonal_(head[-1].weight, gain=0.01)
-            nn.init.zeros_(head[-1].bias)
+            final = head[-1]
+            assert isinstance(final, nn.Linear)  # _mlp ends a head with its linear layer
+            nn.init.orthogonal_(final.weight, gain=0.01)
+            nn.init.zeros_(final.bias)
 
     @staticmethod
     def _inputs(obs, target_index, context_index, embedding) -> tuple[torch.Tensor, torch.Tensor]:
@@ -176,8 +261,16 @@ class TargetScoringExtractor(nn.Module):
         return torch.cat([h.mean(dim=dims), h.amax(dim=dims)], dim=-1)
 
     def forward_actor(self, obs: torch.Tensor, actor_only: bool = False) -> torch.Tensor:
-        """Logits ``[B, C * (N + 1)]``; ``actor_only``: ``obs`` is the actor's part alone (a
-        state critic's state not appended)."""
+        """The action logits of a batch, view after view (null action first).
+
+        Args:
+            obs: observation vectors ``[B, D]`` of any catalogue size.
+            actor_only: ``obs`` is the actor's part alone (a state critic's state not
+                appended).
+
+        Returns:
+            The logits ``[B, C * (N + 1)]``.
+        """
         _, _, target_index, context_index, _, _ = self.layouts(obs.shape[-1], actor_only)
         targets, context = self._inputs(obs, target_index, context_index, self.embedding)
         h = self.actor_encoder(targets)  # [B, C, N, H]
@@ -189,12 +282,17 @@ class TargetScoringExtractor(nn.Module):
         return logits.flatten(1)
 
     def forward_critic(self, obs: torch.Tensor) -> torch.Tensor:
+        """The critic's latent ``[B, H]`` of observation vectors ``[B, D]`` (the state
+        appended with a state critic): the critic head of the pooled target encodings and the
+        views' mean context."""
         _, _, _, _, target_index, context_index = self.layouts(obs.shape[-1])
         targets, context = self._inputs(obs, target_index, context_index, self.critic_embedding)
         g = self.critic_encoder(targets)  # [B, C, N, H]
         return self.critic_head(torch.cat([self._pool(g, (1, 2)), context.mean(dim=1)], dim=-1))
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(logits [B, C * (N + 1)], critic latent [B, H])`` of observation vectors
+        ``[B, D]``."""
         return self.forward_actor(obs), self.forward_critic(obs)
 
 
@@ -203,8 +301,10 @@ def _as_batch(obs: np.ndarray | torch.Tensor) -> torch.Tensor:
     return x.reshape(-1, x.shape[-1]).float()
 
 
-class _TargetScoring:
-    """Turns an SB3 actor-critic policy into a target-scoring one (module docstring)."""
+class _TargetScoring(_ActorCriticBase):
+    """Turns an SB3 actor-critic policy into a target-scoring one: its ``mlp_extractor`` is a
+    :class:`TargetScoringExtractor` of the ``layout`` keyword, whose actor output is the logits
+    (``action_net`` the identity)."""
 
     def __init__(self, *args: Any, layout: dict, **kwargs: Any) -> None:
         self.layout = layout
@@ -219,7 +319,7 @@ class _TargetScoring:
         super()._build(lr_schedule)
         self.action_net = nn.Identity()  # the extractor's actor output is the logits
         self.mlp_extractor.reset_heads()
-        self.optimizer = self.optimizer_class(
+        self.optimizer = self.optimizer_class(  # type: ignore[call-arg]  # SB3: type[Optimizer]
             self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs
         )
 
@@ -233,12 +333,59 @@ class _TargetScoring:
         return self.mlp_extractor.forward_actor(x, actor_only=True)
 
 
-class TargetScoringPolicy(_TargetScoring, MaskableActorCriticPolicy):
-    """The target-scoring policy for sb3-contrib's ``MaskablePPO``."""
+# The ignores below: the mixins put their own networks in the slot SB3 types as MlpExtractor.
+class TargetScoringPolicy(_TargetScoring, MaskableActorCriticPolicy):  # type: ignore[misc]
+    """The target-scoring policy for sb3-contrib's ``MaskablePPO``: every target scored by
+    one shared network (:class:`TargetScoringExtractor`), the masks applied to the scores; it
+    runs at any catalogue size (:meth:`action_logits`).
+
+    Args:
+        layout: the :func:`layout_spec` of the observations (saved with the model).
+        *args: ``MaskableActorCriticPolicy``'s positional arguments (observation space,
+            action space, learning-rate schedule), which ``MaskablePPO`` passes.
+        **kwargs: its keywords (``policy_kwargs``): ``net_arch`` gives the hidden sizes of the
+            per-target encoders (a list, or ``{"pi": [...], "vf": [...]}``), ``activation_fn``
+            their activation.
+
+    Example:
+        >>> import numpy as np
+        >>> from sb3_contrib import MaskablePPO
+        >>> from ssa_marl.scenario import load_scenario
+        >>> from ssa_marl.training import make_vec_env
+        >>> scenario = load_scenario("action_masking_study_corrected",
+        ...                          overrides={"targets.count": 4, "horizon_steps": 5})
+        >>> vec = make_vec_env(scenario, scheme="centralised")
+        >>> layout = layout_spec(scenario.observation, scenario.num_sensors, "state", False)
+        >>> model = MaskablePPO(TargetScoringPolicy, vec, n_steps=8, batch_size=8,
+        ...                     policy_kwargs={"layout": layout, "net_arch": [8]})
+        >>> tuple(model.policy.action_logits(vec.reset()).shape)  # 3 sensors x (4 targets + 1)
+        (1, 15)
+    """
 
 
-class TargetScoringPPOPolicy(_TargetScoring, ActorCriticPolicy):
-    """The target-scoring policy for SB3's ``PPO``."""
+class TargetScoringPPOPolicy(_TargetScoring, ActorCriticPolicy):  # type: ignore[misc]
+    """The target-scoring policy for SB3's ``PPO`` (no masks in training): every target scored
+    by one shared network (:class:`TargetScoringExtractor`), at any catalogue size.
+
+    Args:
+        layout: the :func:`layout_spec` of the observations (saved with the model).
+        *args: ``ActorCriticPolicy``'s positional arguments, which ``PPO`` passes.
+        **kwargs: its keywords (``policy_kwargs``): ``net_arch`` gives the hidden sizes of the
+            per-target encoders, ``activation_fn`` their activation.
+
+    Example:
+        >>> import numpy as np
+        >>> from stable_baselines3 import PPO
+        >>> from ssa_marl.scenario import load_scenario
+        >>> from ssa_marl.training import make_vec_env
+        >>> scenario = load_scenario("action_masking_study_corrected",
+        ...                          overrides={"targets.count": 4, "horizon_steps": 5})
+        >>> layout = layout_spec(scenario.observation, scenario.num_sensors, "agent", False)
+        >>> model = PPO(TargetScoringPPOPolicy, make_vec_env(scenario, scheme="decentralised"),
+        ...             n_steps=8, batch_size=8, policy_kwargs={"layout": layout, "net_arch": [8]})
+        >>> tuple(model.policy.action_logits(np.zeros((2, 28), np.float32)).shape)
+        (2, 5)
+    """
 
 
 # -- a flat MLP actor with a state critic (MAPPO-style) ------------------------------------------
@@ -246,7 +393,22 @@ class TargetScoringPPOPolicy(_TargetScoring, ActorCriticPolicy):
 
 class StateCriticExtractor(nn.Module):
     """SB3's ``mlp_extractor`` slot for vectors ``[agent observation, global state]``: the actor
-    MLP reads the first ``actor_size`` values, the critic MLP the state after them."""
+    MLP reads the first ``actor_size`` values, the critic MLP the state after them.
+
+    Args:
+        actor_size: ``D``, the length of the agent's observation (the actor's input).
+        critic_size: ``S``, the length of the global state after it (the critic's input).
+        actor: hidden sizes of the actor MLP (at least one layer).
+        critic: hidden sizes of the critic MLP (at least one layer).
+        activation: the activation class, e.g. ``torch.nn.Tanh``.
+
+    Example:
+        >>> import torch
+        >>> net = StateCriticExtractor(28, 36, [8], [16], torch.nn.Tanh)
+        >>> actor, critic = net(torch.zeros(2, 28 + 36))
+        >>> tuple(actor.shape), tuple(critic.shape)
+        ((2, 8), (2, 16))
+    """
 
     def __init__(
         self,
@@ -263,17 +425,22 @@ class StateCriticExtractor(nn.Module):
         self.latent_dim_pi, self.latent_dim_vf = actor[-1], critic[-1]
 
     def forward_actor(self, obs: torch.Tensor, actor_only: bool = False) -> torch.Tensor:
+        """The actor's latent ``[B, actor[-1]]`` of vectors ``[B, D + S]`` (``actor_only``:
+        of the agent's observations ``[B, D]`` alone)."""
         return self.policy_net(obs if actor_only else obs[:, : self.actor_size])
 
     def forward_critic(self, obs: torch.Tensor) -> torch.Tensor:
+        """The critic's latent ``[B, critic[-1]]`` of the state part of vectors ``[B, D + S]``."""
         return self.value_net(obs[:, self.actor_size :])
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(actor latent, critic latent)`` of vectors ``[B, D + S]``."""
         return self.forward_actor(obs), self.forward_critic(obs)
 
 
-class _StateCritic:
-    """An SB3 actor-critic policy whose critic sees the global state (``--critic state``)."""
+class _StateCritic(_ActorCriticBase):
+    """An SB3 actor-critic policy whose critic sees the global state (``--critic state``):
+    its ``mlp_extractor`` is a :class:`StateCriticExtractor` split at ``actor_size``."""
 
     def __init__(self, *args: Any, actor_size: int, **kwargs: Any) -> None:
         self.actor_size = actor_size
@@ -295,9 +462,52 @@ class _StateCritic:
         return self.action_net(self.mlp_extractor.forward_actor(_as_batch(obs), actor_only=True))
 
 
-class StateCriticPolicy(_StateCritic, MaskableActorCriticPolicy):
-    """MLP actor on the agent's observation, MLP critic on the global state (``MaskablePPO``)."""
+class StateCriticPolicy(_StateCritic, MaskableActorCriticPolicy):  # type: ignore[misc]
+    """An MLP actor on the agent's observation and an MLP critic on the global state after it,
+    for sb3-contrib's ``MaskablePPO`` (``--critic state``). The actor never reads the state, so
+    the policy acts on the agent's observation alone (:meth:`action_logits`).
+
+    Args:
+        actor_size: ``D``, the length of the agent's observation at the start of each vector.
+        *args: ``MaskableActorCriticPolicy``'s positional arguments, which ``MaskablePPO``
+            passes.
+        **kwargs: its keywords (``policy_kwargs``): ``net_arch`` gives the hidden sizes of
+            both MLPs (a list, or ``{"pi": [...], "vf": [...]}``), ``activation_fn`` their
+            activation.
+
+    Example:
+        >>> import numpy as np
+        >>> from sb3_contrib import MaskablePPO
+        >>> from ssa_marl.training import make_vec_env
+        >>> vec = make_vec_env("action_masking_study_corrected", scheme="decentralised",
+        ...                    critic="state", overrides={"targets.count": 4, "horizon_steps": 5})
+        >>> vec.observation_space.shape  # the agent's 28 values, then the state's 36
+        (64,)
+        >>> model = MaskablePPO(StateCriticPolicy, vec, n_steps=8, batch_size=8,
+        ...                     policy_kwargs={"actor_size": 28, "net_arch": [8]})
+        >>> tuple(model.policy.action_logits(np.zeros((2, 28), np.float32)).shape)
+        (2, 5)
+    """
 
 
-class StateCriticPPOPolicy(_StateCritic, ActorCriticPolicy):
-    """The same for SB3's ``PPO``."""
+class StateCriticPPOPolicy(_StateCritic, ActorCriticPolicy):  # type: ignore[misc]
+    """An MLP actor on the agent's observation and an MLP critic on the global state after it,
+    for SB3's ``PPO`` (``--critic state`` without masks in training).
+
+    Args:
+        actor_size: ``D``, the length of the agent's observation at the start of each vector.
+        *args: ``ActorCriticPolicy``'s positional arguments, which ``PPO`` passes.
+        **kwargs: its keywords (``policy_kwargs``): ``net_arch`` and ``activation_fn`` of both
+            MLPs.
+
+    Example:
+        >>> import numpy as np
+        >>> from stable_baselines3 import PPO
+        >>> from ssa_marl.training import make_vec_env
+        >>> vec = make_vec_env("action_masking_study_corrected", scheme="decentralised",
+        ...                    critic="state", overrides={"targets.count": 4, "horizon_steps": 5})
+        >>> model = PPO(StateCriticPPOPolicy, vec, n_steps=8, batch_size=8,
+        ...             policy_kwargs={"actor_size": 28, "net_arch": [8]})
+        >>> tuple(model.policy.action_logits(np.zeros((2, 28), np.float32)).shape)
+        (2, 5)
+    """

@@ -23,6 +23,11 @@ with ``masks.enforce: false``, executed and penalised). A recurrent model
 (``maskable_recurrent_ppo``) keeps its LSTM state across the steps of an episode (one state per
 instance: per sensor in the decentralised scheme) and starts afresh at ``reset``. torch runs on
 the CPU with ``threads`` threads (default 1).
+
+>>> from ssa_marl.policies import make_policy
+>>> policy = make_policy("sb3:zoo/encoding10_ts")  # a bundled model (decentralised)
+>>> policy.run.scheme, policy.centralised_only, policy.size_free
+('decentralised', False, True)
 """
 
 from __future__ import annotations
@@ -30,18 +35,24 @@ from __future__ import annotations
 import importlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
 
 from ssa_marl.policies.base import Policy, PolicyError, masked_choice
 
+if TYPE_CHECKING:  # Stable-Baselines3 is imported when a model is loaded, not with this module
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+
 ZOO = Path(__file__).resolve().parent / "zoo"
 """The bundled trained models (``sb3:zoo/NAME``), package data."""
 MODEL_FILE = "model.zip"
+"""The final model of a training directory."""
 CONFIG_FILE = "train.yaml"
+"""The record of a training run: configuration, status, environment steps done, versions."""
 CHECKPOINT_DIR = "checkpoints"
+"""The folder of a training directory's checkpoints, ``step_<env steps>.zip``."""
 
 ALGORITHMS = {
     "ppo": "stable_baselines3:PPO",
@@ -51,8 +62,27 @@ ALGORITHMS = {
 """``ssa-marl train --algo`` names and the classes that implement (and load) them."""
 
 
-def algorithm_class(name: str) -> type:
-    """The SB3 class of an algorithm name of :data:`ALGORITHMS`."""
+def algorithm_class(name: str) -> type[OnPolicyAlgorithm]:
+    """The Stable-Baselines3 class that trains and loads an algorithm (imported on demand).
+
+    Args:
+        name: an ``ssa-marl train --algo`` name of :data:`ALGORITHMS`.
+
+    Returns:
+        The algorithm class: SB3's ``PPO``, sb3-contrib's ``MaskablePPO`` or
+        :class:`~ssa_marl.training.recurrent.MaskableRecurrentPPO`.
+
+    Raises:
+        PolicyError: an unknown name.
+
+    Example:
+        >>> algorithm_class("maskable_ppo").__name__
+        'MaskablePPO'
+        >>> algorithm_class("dqn")
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.PolicyError: unknown algorithm 'dqn'; allowed: ppo, maskable_ppo, ...
+    """
     if name not in ALGORITHMS:
         raise PolicyError(f"unknown algorithm {name!r}; allowed: {', '.join(ALGORITHMS)}")
     module, _, attr = ALGORITHMS[name].partition(":")
@@ -61,15 +91,38 @@ def algorithm_class(name: str) -> type:
 
 @dataclass(frozen=True)
 class TrainedRun:
-    """A model file and the ``train.yaml`` of the run that produced it."""
+    """A model file and the ``train.yaml`` of the run that produced it.
+
+    Attributes:
+        model_path: the model ``.zip`` (``model.zip`` or a checkpoint).
+        config: the run's ``train.yaml`` as read (scenario, scheme, algorithm, network,
+            hyper-parameters, ...).
+
+    Example:
+        >>> run = TrainedRun.from_path("zoo/encoding10_ts")
+        >>> run.model_path.name, run.scheme, run.agent_id, run.config["algo"]
+        ('model.zip', 'decentralised', False, 'maskable_ppo')
+    """
 
     model_path: Path
     config: dict[str, Any]
 
     @classmethod
     def from_path(cls, path: str | Path) -> TrainedRun:
-        """``path``: a training directory (its ``model.zip``) or a ``.zip`` inside one (the
-        directory itself or its ``checkpoints/``)."""
+        """Find the model and the ``train.yaml`` of a training run.
+
+        Args:
+            path: a training directory (its ``model.zip``), a ``.zip`` inside one (the
+                directory itself or its ``checkpoints/``), or ``zoo/NAME`` (a bundled model,
+                found from any working directory).
+
+        Returns:
+            The run, ``train.yaml`` read.
+
+        Raises:
+            PolicyError: ``path`` is missing, a directory without ``model.zip`` (an unfinished
+                run), or has no ``train.yaml`` beside it.
+        """
         path = Path(path)
         if not path.exists() and path.parts[:1] == ("zoo",) and (ZOO.parent / path).exists():
             path = ZOO.parent / path  # sb3:zoo/NAME: a bundled model, from anywhere
@@ -97,10 +150,12 @@ class TrainedRun:
 
     @property
     def scheme(self) -> str:
+        """The scheme the model was trained in: ``"centralised"`` or ``"decentralised"``."""
         return self.config["scheme"]
 
     @property
     def agent_id(self) -> bool:
+        """Whether the model's inputs end with the one-hot sensor id (``--agent-id``)."""
         return bool(self.config.get("agent_id", False))
 
 
@@ -108,7 +163,22 @@ _MODELS: dict[tuple[str, float], Any] = {}
 
 
 def load_model(run: TrainedRun, threads: int = 1):
-    """The SB3 model of ``run`` on the CPU, loaded once per process (cached by path and mtime)."""
+    """Load the SB3 model of ``run`` on the CPU, once per process: later calls with the same
+    file (path and modification time) return the same object.
+
+    Args:
+        run: the training run (:meth:`TrainedRun.from_path`).
+        threads: torch threads to use from now on (``torch.set_num_threads``).
+
+    Returns:
+        The model, an instance of ``algorithm_class(run.config["algo"])``.
+
+    Example:
+        >>> run = TrainedRun.from_path("zoo/encoding10_ts")
+        >>> model = load_model(run)
+        >>> type(model).__name__, model is load_model(run)
+        ('MaskablePPO', True)
+    """
     import torch
 
     torch.set_num_threads(threads)
@@ -119,8 +189,29 @@ def load_model(run: TrainedRun, threads: int = 1):
 
 
 def recurrent_logits(policy, observations: np.ndarray, state):
-    """``(logits [B, K], new state)`` of a recurrent SB3 policy; ``state`` ``None`` starts an
-    episode (zero LSTM state)."""
+    """One step of a recurrent SB3 policy: its action logits, and its LSTM state after the step.
+
+    Args:
+        policy: a recurrent actor-critic policy (``model.policy`` of
+            :class:`~ssa_marl.training.recurrent.MaskableRecurrentPPO`).
+        observations: a batch of observations ``[B, D]``, one per instance.
+        state: the actor LSTM's ``(hidden, cell)`` states ``[layers, B, H]`` of the previous
+            step, or ``None`` at the start of an episode (zero states).
+
+    Returns:
+        ``(logits, state)``: the logits ``[B, K]`` (``K`` the sum of the action sizes, no mask
+        applied) and the new ``(hidden, cell)`` torch tensors, to pass to the next step.
+
+    Example:
+        >>> from ssa_marl.training import MaskableRecurrentPPO, make_vec_env
+        >>> vec = make_vec_env("action_masking_study_corrected", scheme="centralised",
+        ...                    overrides={"targets.count": 4, "horizon_steps": 5})
+        >>> model = MaskableRecurrentPPO("MlpLstmPolicy", vec, n_steps=8, batch_size=8,
+        ...                              policy_kwargs={"lstm_hidden_size": 8})
+        >>> logits, state = recurrent_logits(model.policy, vec.reset(), None)
+        >>> logits.shape, tuple(state[0].shape)  # 3 sensors x (4 targets + null)
+        ((1, 15), (1, 1, 8))
+    """
     import torch
 
     obs, _ = policy.obs_to_tensor(observations)
@@ -138,7 +229,23 @@ def recurrent_logits(policy, observations: np.ndarray, state):
 
 
 def policy_logits(policy, observations: np.ndarray) -> np.ndarray:
-    """Raw action logits ``[B, sum of action sizes]`` of an SB3 actor-critic policy."""
+    """The raw action logits (no mask applied) of an SB3 actor-critic policy, without
+    gradients. Our networks (:mod:`ssa_marl.training.networks`) read the actor's inputs alone,
+    at any catalogue size; other policies check the observations against their space.
+
+    Args:
+        policy: an SB3 or sb3-contrib actor-critic policy (``model.policy``).
+        observations: the actor's observations ``[B, D]``.
+
+    Returns:
+        The logits ``[B, K]``, ``K`` the sum of the action sizes.
+
+    Example:
+        >>> import numpy as np
+        >>> model = load_model(TrainedRun.from_path("zoo/encoding10_ts"))  # target scoring
+        >>> policy_logits(model.policy, np.zeros((2, 41), np.float32)).shape  # N = 4 targets
+        (2, 5)
+    """
     import torch
 
     if hasattr(policy, "action_logits"):  # ours, at any catalogue size: no space check
@@ -154,7 +261,36 @@ def policy_logits(policy, observations: np.ndarray) -> np.ndarray:
 
 
 class SB3Policy(Policy):
-    """A model trained by ``ssa-marl train`` (module docstring)."""
+    """A model trained by ``ssa-marl train`` as a tasking policy (the spec ``sb3:PATH``): it
+    checks a scenario against the training run's observation settings and spaces, and picks
+    the most probable allowed action (or samples the masked softmax).
+
+    Args:
+        path: a training directory, a model ``.zip`` in one, or ``zoo/NAME`` (a bundled
+            model); see :meth:`TrainedRun.from_path`.
+        deterministic: take the most probable allowed action; ``False`` samples the masked
+            softmax with the policy's seeded generator.
+        masked: apply the action masks; ``False`` lets a model trained without masks request
+            masked actions (the dissertation's penalty policies).
+        threads: torch threads (CPU).
+
+    Raises:
+        PolicyError: ``path`` is no training run, or ``deterministic`` or ``masked`` is not a
+            boolean.
+
+    Example:
+        >>> import ssa_marl
+        >>> policy = SB3Policy("zoo/encoding10_ts")
+        >>> scenario = ssa_marl.load_scenario("environment_encoding_study_corrected",
+        ...                                   overrides={"targets.count": 4})
+        >>> policy.check(scenario, "decentralised")  # target scoring: any catalogue size
+        >>> env = ssa_marl.parallel_env(scenario)
+        >>> observations, infos = env.reset(seed=0)
+        >>> obs = observations["sensor_0"]
+        >>> action = policy.act(obs["observation"], obs["action_mask"] > 0, infos["sensor_0"])
+        >>> bool(obs["action_mask"][action])
+        True
+    """
 
     name = "sb3"
 
@@ -174,11 +310,14 @@ class SB3Policy(Policy):
         self._state = None  # LSTM state, kept across the steps of an episode
 
     def reset(self, seed=None) -> None:
+        """Start an episode: reseed the sampling generator with ``seed`` and forget the LSTM
+        state (recurrent models)."""
         super().reset(seed)
         self._state = None
 
     @property
-    def centralised_only(self) -> bool:
+    def centralised_only(self) -> bool:  # type: ignore[override]  # Policy's is a class attribute
+        """Whether the model was trained centralised (it then decides every sensor at once)."""
         return self.run.scheme == "centralised"
 
     @property
@@ -189,7 +328,16 @@ class SB3Policy(Policy):
     # -- compatibility ------------------------------------------------------------------------
 
     def expected_spaces(self, scenario) -> tuple[tuple[int, ...], list[int]]:
-        """(observation shape, action sizes) the model needs on ``scenario``."""
+        """The observation shape and action sizes the model would take on ``scenario``.
+
+        Args:
+            scenario: a :class:`~ssa_marl.scenario.Scenario`.
+
+        Returns:
+            ``(observation shape, action sizes)``: the state ``(G,)`` and ``[N + 1] * M``
+            centralised; the agent's vector ``(D,)`` (with the sensor id and the state as
+            trained) and ``[N + 1]`` decentralised.
+        """
         from ssa_marl.envs.observations import ObservationBuilder
 
         n, m = scenario.num_targets, scenario.num_sensors
@@ -202,11 +350,26 @@ class SB3Policy(Policy):
         return (size,), [n + 1]
 
     def model_spaces(self) -> tuple[tuple[int, ...], list[int]]:
+        """The observation shape and action sizes the model was trained with.
+
+        Returns:
+            ``(observation shape, action sizes)`` of the model's spaces.
+        """
         space = self.model.action_space
         sizes = [int(space.n)] if hasattr(space, "n") else [int(k) for k in space.nvec]
         return tuple(self.model.observation_space.shape), sizes
 
     def check(self, scenario, scheme: str) -> None:
+        """Refuse a scenario the model cannot run: other observation settings, other spaces,
+        or (target-scoring network) another number of sensors where its inputs depend on it.
+
+        Args:
+            scenario: the :class:`~ssa_marl.scenario.Scenario` to run.
+            scheme: the scheme to run it in (a centralised model refuses to :meth:`act`).
+
+        Raises:
+            PolicyError: the scenario does not match the training run; names both.
+        """
         trained = self.run.config.get("scenario", {})
         trained_obs = trained.get("observation")
         given_obs = scenario.to_dict()["observation"]
@@ -265,9 +428,13 @@ class SB3Policy(Policy):
 
     @property
     def num_sensors(self) -> int:
+        """``M`` of the scenario the model was trained on."""
         return len(self.run.config["scenario"]["sensors"]["sites"])
 
     def act(self, observation, mask, info) -> int:
+        """One sensor's action from its observation vector ``[D]`` and mask ``[N + 1]``
+        (``info["sensor"]`` says which sensor, for the one-hot id); raises
+        :class:`~ssa_marl.errors.PolicyError` for a model trained centralised."""
         if self.centralised_only:
             raise PolicyError(f"sb3:{self.path} was trained centralised: it has no act()")
         sensor = np.array([int(info.get("sensor", 0))])
@@ -276,6 +443,9 @@ class SB3Policy(Policy):
         )
 
     def act_joint(self, observations, masks: np.ndarray, info) -> np.ndarray:
+        """Every sensor's action ``[M]`` from the masks ``[M, N + 1]``: a centralised model
+        reads the state ``observations``, a decentralised one each sensor's vector of
+        ``info["agent_observations"]`` (in one batch)."""
         masks = np.asarray(masks, dtype=bool)
         if not self.centralised_only:
             agents = np.asarray(info["agent_observations"])

@@ -1,7 +1,8 @@
 """Masked recurrent PPO: sb3-contrib's ``RecurrentPPO`` with invalid-action masks.
 
-The dissertation's Ch. 5 network is FC -> LSTM -> mask (Fig. 5.2); sb3-contrib has recurrent PPO
-and masked PPO but not both (its issue #101). :class:`MaskableRecurrentPPO` adds to
+The dissertation's Ch. 5 network is FC -> LSTM -> mask (Fig. 5.2: fully connected layers, then
+an LSTM, then the logits with the invalid actions masked); sb3-contrib has recurrent PPO and
+masked PPO but not both (its issue #101). :class:`MaskableRecurrentPPO` adds to
 ``RecurrentPPO``:
 
 * masks read from the env each step (``env_method("action_masks")``, as ``MaskablePPO``) and
@@ -16,6 +17,15 @@ Its interface follows sb3-contrib: the policy ``"MlpLstmPolicy"``
 ``RecurrentActorCriticPolicy``), ``learn(..., use_masking=True)`` and
 ``predict(observation, state=None, episode_start=None, deterministic=False, action_masks=None)``,
 which returns ``(actions, state)`` as both ``RecurrentPPO`` and ``MaskablePPO`` do.
+
+>>> import numpy as np
+>>> from ssa_marl.training import make_vec_env
+>>> vec = make_vec_env("action_masking_study_corrected", scheme="centralised", num_envs=2,
+...                    overrides={"targets.count": 4, "horizon_steps": 5})
+>>> model = MaskableRecurrentPPO("MlpLstmPolicy", vec, n_steps=8, batch_size=8, n_epochs=1,
+...                              seed=0, policy_kwargs={"lstm_hidden_size": 8})
+>>> model.learn(16).num_timesteps
+16
 """
 
 from __future__ import annotations
@@ -34,6 +44,7 @@ from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_suppo
 from sb3_contrib.common.recurrent.buffers import RecurrentRolloutBuffer
 from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
 from sb3_contrib.common.recurrent.type_aliases import RNNStates
+from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.utils import explained_variance, obs_as_tensor
@@ -42,9 +53,22 @@ from torch import nn
 
 
 class FCFeatures(BaseFeaturesExtractor):
-    """Fully connected layers before the LSTM, as the dissertation's Fig. 5.2 (FC -> LSTM ->
+    """Fully connected layers before the LSTM, as in the dissertation's Fig. 5.2 (FC -> LSTM ->
     mask): ``policy_kwargs={"features_extractor_class": FCFeatures, "features_extractor_kwargs":
-    {"layers": [250, 100]}, "net_arch": []}``."""
+    {"layers": [250, 100]}, "net_arch": []}``. Each layer is a linear map and the activation.
+
+    Args:
+        observation_space: the observation ``Box`` (flattened).
+        layers: the layer widths, at least one; the last is the features' width.
+        activation: the activation class (default ``torch.nn.Tanh``).
+
+    Example:
+        >>> import torch
+        >>> from gymnasium import spaces
+        >>> features = FCFeatures(spaces.Box(-1, 1, (36,)), [16, 8])
+        >>> features.features_dim, tuple(features(torch.zeros(2, 36)).shape)
+        (8, (2, 8))
+    """
 
     def __init__(self, observation_space: spaces.Box, layers: list[int], activation=nn.Tanh):
         super().__init__(observation_space, features_dim=layers[-1])
@@ -55,11 +79,28 @@ class FCFeatures(BaseFeaturesExtractor):
         self.net = nn.Sequential(*modules)
 
     def forward(self, observations: th.Tensor) -> th.Tensor:
+        """The features ``[B, layers[-1]]`` of observations ``[B, ...]``."""
         return self.net(observations)
 
 
 def mask_dims(action_space: spaces.Space) -> int:
-    """Length of the flat mask of a ``Discrete`` or ``MultiDiscrete`` action space."""
+    """The length of the flat action mask of an action space: one entry per action of each
+    head.
+
+    Args:
+        action_space: a ``Discrete`` or ``MultiDiscrete`` space.
+
+    Returns:
+        ``n`` for ``Discrete(n)``, the sum of ``nvec`` for ``MultiDiscrete(nvec)``.
+
+    Raises:
+        ValueError: another kind of space.
+
+    Example:
+        >>> from gymnasium import spaces
+        >>> mask_dims(spaces.MultiDiscrete([5, 5, 5])), mask_dims(spaces.Discrete(11))
+        (15, 11)
+    """
     if isinstance(action_space, spaces.Discrete):
         return int(action_space.n)
     if isinstance(action_space, spaces.MultiDiscrete):
@@ -67,7 +108,18 @@ def mask_dims(action_space: spaces.Space) -> int:
     raise ValueError(f"masks need a Discrete or MultiDiscrete action space, got {action_space}")
 
 
+def _pair(states: tuple[th.Tensor, ...]) -> tuple[th.Tensor, th.Tensor]:
+    """An LSTM's ``(hidden, cell)`` states as the pair sb3-contrib's methods take (its
+    ``RNNStates`` types them as tuples of any length)."""
+    hidden, cell = states
+    return hidden, cell
+
+
 class MaskableRecurrentRolloutBufferSamples(NamedTuple):
+    """A minibatch of padded sequences: ``RecurrentRolloutBufferSamples`` and the action masks.
+    ``mask`` is 1 on real steps and 0 on padding; ``action_masks`` is ``[padded batch, sum of
+    action sizes]`` bool (padding: every action allowed)."""
+
     observations: th.Tensor
     actions: th.Tensor
     old_values: th.Tensor
@@ -81,26 +133,57 @@ class MaskableRecurrentRolloutBufferSamples(NamedTuple):
 
 
 class MaskableRecurrentRolloutBuffer(RecurrentRolloutBuffer):
-    """``RecurrentRolloutBuffer`` that also stores each step's action masks."""
+    """sb3-contrib's ``RecurrentRolloutBuffer`` that also stores each step's action masks
+    (``action_masks`` ``[buffer_size, n_envs, mask size]``, all ones until added), flattened
+    and padded with the sequences like every other field.
+
+    Built with ``RecurrentRolloutBuffer``'s arguments: ``buffer_size`` (steps per env in a
+    rollout, ``n_steps``), ``observation_space``, ``action_space`` (``Discrete`` or
+    ``MultiDiscrete``; it sets the mask size, :func:`mask_dims`), ``hidden_state_shape`` (the
+    LSTM states' ``(n_steps, layers, n_envs, hidden size)``), ``device``, ``gae_lambda``,
+    ``gamma`` and ``n_envs`` (the VecEnv's entries).
+
+    Example:
+        >>> from gymnasium import spaces
+        >>> buffer = MaskableRecurrentRolloutBuffer(4, spaces.Box(-1, 1, (36,)),
+        ...                                         spaces.MultiDiscrete([5, 5, 5]), (4, 1, 2, 8),
+        ...                                         n_envs=2)
+        >>> buffer.action_masks.shape
+        (4, 2, 15)
+    """
 
     def reset(self) -> None:
+        """Empty the buffer; every stored mask allows every action again."""
         super().reset()
         dims = mask_dims(self.action_space)
         self.action_masks = np.ones((self.buffer_size, self.n_envs, dims), dtype=np.float32)
 
     def add(self, *args, action_masks: np.ndarray | None = None, **kwargs) -> None:
+        """Add one step, as ``RecurrentRolloutBuffer.add`` (``lstm_states=`` among the
+        keywords), with the step's masks ``[n_envs, mask size]`` (``None``: all allowed)."""
         if action_masks is not None:
             self.action_masks[self.pos] = action_masks.reshape(self.n_envs, -1)
         super().add(*args, **kwargs)
 
-    def get(
+    def get(  # type: ignore[override]  # the samples carry the action masks as well
         self, batch_size: int | None = None
     ) -> Generator[MaskableRecurrentRolloutBufferSamples]:
+        """Minibatches of padded sequences, as ``RecurrentRolloutBuffer.get``, with the masks.
+
+        Args:
+            batch_size: steps per minibatch (``None``: the whole rollout at once).
+
+        Yields:
+            :class:`MaskableRecurrentRolloutBufferSamples`.
+        """
         if not self.generator_ready:  # same flattening as the other fields (sequence order)
             self.action_masks = self.swap_and_flatten(self.action_masks)
-        yield from super().get(batch_size)
+        yield from super().get(batch_size)  # type: ignore[misc]  # what _get_samples returns
 
-    def _get_samples(self, batch_inds: np.ndarray, env_change: np.ndarray, env=None):
+    # sb3-contrib's recurrent buffers add env_change to the base class's signature
+    def _get_samples(  # type: ignore[override]
+        self, batch_inds: np.ndarray, env_change: np.ndarray, env=None
+    ):
         samples = super()._get_samples(batch_inds, env_change, env)
         masks = self.pad(self.action_masks[batch_inds], padding_value=1.0)  # padding: all allowed
         return MaskableRecurrentRolloutBufferSamples(
@@ -109,7 +192,29 @@ class MaskableRecurrentRolloutBuffer(RecurrentRolloutBuffer):
 
 
 class MaskableRecurrentActorCriticPolicy(RecurrentActorCriticPolicy):
-    """``RecurrentActorCriticPolicy`` whose action distribution takes masks."""
+    """sb3-contrib's ``RecurrentActorCriticPolicy`` whose action distribution takes masks: its
+    ``forward``, ``evaluate_actions``, ``get_distribution`` and ``predict`` accept
+    ``action_masks`` (flat ``[B, sum of action sizes]``, true where allowed) and apply them to
+    the logits. It is the ``"MlpLstmPolicy"`` of :class:`MaskableRecurrentPPO`.
+
+    Built with ``RecurrentActorCriticPolicy``'s arguments (observation space, action space,
+    learning-rate schedule, which the algorithm passes) and keywords (``policy_kwargs``), e.g.
+    ``lstm_hidden_size``, ``n_lstm_layers``, ``enable_critic_lstm``, ``net_arch``,
+    ``activation_fn``, ``features_extractor_class``.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.training import make_vec_env
+        >>> vec = make_vec_env("action_masking_study_corrected", scheme="decentralised",
+        ...                    overrides={"targets.count": 4, "horizon_steps": 5})
+        >>> model = MaskableRecurrentPPO("MlpLstmPolicy", vec, n_steps=8, batch_size=8,
+        ...                              policy_kwargs={"lstm_hidden_size": 8})
+        >>> masks = np.zeros((3, 5), bool)
+        >>> masks[:, 0] = True  # only the null action allowed
+        >>> actions, state = model.policy.predict(vec.reset(), action_masks=masks)
+        >>> actions.tolist(), state[0].shape
+        ([0, 0, 0], (1, 3, 8))
+    """
 
     def _build(self, lr_schedule) -> None:
         super()._build(lr_schedule)  # its action_net is a linear layer for either distribution
@@ -118,20 +223,28 @@ class MaskableRecurrentActorCriticPolicy(RecurrentActorCriticPolicy):
     def _get_action_dist_from_latent(self, latent_pi):
         return self.action_dist.proba_distribution(action_logits=self.action_net(latent_pi))
 
+    def _lstm(
+        self, features: th.Tensor, states: tuple[th.Tensor, ...], starts: th.Tensor, lstm: nn.LSTM
+    ) -> tuple[th.Tensor, tuple[th.Tensor, th.Tensor]]:
+        """``_process_sequence``: the LSTM's output and its ``(hidden, cell)`` states after."""
+        latent, after = self._process_sequence(features, _pair(states), starts, lstm)
+        return latent, after  # type: ignore[return-value]  # sb3-contrib: the states as a tensor
+
     def _latents(self, obs, lstm_states: RNNStates, episode_starts):
         features = self.extract_features(obs)
         pi_features, vf_features = features if isinstance(features, tuple) else (features,) * 2
-        latent_pi, states_pi = self._process_sequence(
+        latent_pi, states_pi = self._lstm(
             pi_features, lstm_states.pi, episode_starts, self.lstm_actor
         )
         if self.lstm_critic is not None:
-            latent_vf, states_vf = self._process_sequence(
+            latent_vf, states_vf = self._lstm(
                 vf_features, lstm_states.vf, episode_starts, self.lstm_critic
             )
         elif self.shared_lstm:
             latent_vf = latent_pi.detach()
             states_vf = (states_pi[0].detach(), states_pi[1].detach())
         else:
+            assert self.critic is not None  # no LSTM for the critic: sb3-contrib's linear layer
             latent_vf, states_vf = self.critic(vf_features), states_pi
         return (
             self.mlp_extractor.forward_actor(latent_pi),
@@ -146,6 +259,12 @@ class MaskableRecurrentActorCriticPolicy(RecurrentActorCriticPolicy):
         return distribution
 
     def forward(self, obs, lstm_states, episode_starts, deterministic=False, action_masks=None):
+        """Sample (or take the most probable) actions of the masked distribution.
+
+        Returns:
+            ``(actions, values, log probabilities, new RNNStates)``, as
+            ``RecurrentActorCriticPolicy.forward``.
+        """
         latent_pi, latent_vf, states = self._latents(obs, lstm_states, episode_starts)
         distribution = self._distribution(latent_pi, action_masks)
         actions = distribution.get_actions(deterministic=deterministic)
@@ -154,11 +273,22 @@ class MaskableRecurrentActorCriticPolicy(RecurrentActorCriticPolicy):
         return actions, self.value_net(latent_vf), log_prob, states
 
     def evaluate_actions(self, obs, actions, lstm_states, episode_starts, action_masks=None):
+        """The values, the log probabilities of ``actions`` and the entropy under the masked
+        distribution (the loss of :meth:`MaskableRecurrentPPO.train`).
+
+        Returns:
+            ``(values, log probabilities, entropy)``.
+        """
         latent_pi, latent_vf, _ = self._latents(obs, lstm_states, episode_starts)
         distribution = self._distribution(latent_pi, action_masks)
         return self.value_net(latent_vf), distribution.log_prob(actions), distribution.entropy()
 
     def get_distribution(self, obs, lstm_states, episode_starts, action_masks=None):
+        """The action distribution with ``action_masks`` applied, and the actor LSTM's states.
+
+        Returns:
+            ``(distribution, (hidden, cell))``.
+        """
         distribution, states = super().get_distribution(obs, lstm_states, episode_starts)
         if action_masks is not None:
             distribution.apply_masking(action_masks)
@@ -173,7 +303,22 @@ class MaskableRecurrentActorCriticPolicy(RecurrentActorCriticPolicy):
 
     def predict(self, observation, state=None, episode_start=None, deterministic=False,
                 action_masks=None):  # fmt: skip
-        """As ``RecurrentActorCriticPolicy.predict``, with the masks of ``MaskablePPO``."""
+        """Actions for observations, as ``RecurrentActorCriticPolicy.predict``, with the masks
+        of ``MaskablePPO``.
+
+        Args:
+            observation: a batch ``[B, ...]`` (or one observation).
+            state: the LSTM ``(hidden, cell)`` arrays ``[layers, B, H]`` of the previous step;
+                ``None``: zero states.
+            episode_start: ``[B]`` bool, true where an episode starts (the state is reset);
+                ``None``: none does.
+            deterministic: take the most probable allowed actions instead of sampling.
+            action_masks: flat masks ``[B, sum of action sizes]``, true where allowed;
+                ``None``: no mask.
+
+        Returns:
+            ``(actions, state)``: the actions ``[B, ...]`` (numpy) and the new LSTM states.
+        """
         self.set_training_mode(False)
         obs, vectorized = self.obs_to_tensor(observation)
         n_envs = obs.shape[0]
@@ -193,11 +338,42 @@ class MaskableRecurrentActorCriticPolicy(RecurrentActorCriticPolicy):
 
 
 class MaskableRecurrentPPO(RecurrentPPO):
-    """Recurrent PPO with invalid-action masks (module docstring)."""
+    """Recurrent PPO with invalid-action masks: sb3-contrib's ``RecurrentPPO`` whose rollouts
+    sample from the masked policy (the masks read from the env each step), whose rollout
+    buffer keeps the masks, and whose loss applies them again; LSTM states reset at episode
+    starts.
+
+    Built with ``RecurrentPPO``'s arguments: the policy (``"MlpLstmPolicy"``, i.e.
+    :class:`MaskableRecurrentActorCriticPolicy`, or that class), the env (a VecEnv answering
+    ``env_method("action_masks")``) and its keywords (``learning_rate``, ``n_steps``,
+    ``batch_size``, ``n_epochs``, ``gamma``, ``gae_lambda``, ``clip_range``, ``ent_coef``,
+    ``vf_coef``, ``max_grad_norm``, ``target_kl``, ``policy_kwargs``, ``seed``, ``device``, ...).
+
+    Raises:
+        ValueError: the policy is not a :class:`MaskableRecurrentActorCriticPolicy`.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.training import make_vec_env
+        >>> vec = make_vec_env("action_masking_study_corrected", scheme="centralised", num_envs=2,
+        ...                    overrides={"targets.count": 4, "horizon_steps": 5})
+        >>> model = MaskableRecurrentPPO("MlpLstmPolicy", vec, n_steps=8, batch_size=8,
+        ...                              policy_kwargs={"lstm_hidden_size": 8})
+        >>> observations = vec.reset()
+        >>> masks = np.stack(vec.env_method("action_masks"))  # [2 copies, 3 sensors x 5]
+        >>> actions, state = model.predict(observations, episode_start=np.ones(2, bool),
+        ...                                action_masks=masks)
+        >>> allowed = np.take_along_axis(masks.reshape(2, 3, 5), actions[..., None], axis=2)
+        >>> actions.shape, bool(allowed.all())
+        ((2, 3), True)
+    """
 
     policy_aliases: ClassVar[dict[str, type]] = {
         "MlpLstmPolicy": MaskableRecurrentActorCriticPolicy
     }
+    policy: MaskableRecurrentActorCriticPolicy  # checked by _setup_model
+    rollout_buffer: MaskableRecurrentRolloutBuffer  # built by _setup_model
+    _last_lstm_states: RNNStates  # type: ignore[assignment]  # sb3-contrib's: None until set up
 
     def _setup_model(self) -> None:
         super()._setup_model()
@@ -218,6 +394,21 @@ class MaskableRecurrentPPO(RecurrentPPO):
     def learn(self, total_timesteps: int, callback=None, log_interval: int = 1,
               tb_log_name: str = "MaskableRecurrentPPO", reset_num_timesteps: bool = True,
               progress_bar: bool = False, use_masking: bool = True):  # fmt: skip
+        """Train for ``total_timesteps`` VecEnv entry steps, as ``RecurrentPPO.learn``.
+
+        Args:
+            total_timesteps: entry steps to train (SB3 stops after the rollout that reaches it).
+            callback: SB3 callback(s).
+            log_interval: updates between log writes.
+            tb_log_name: the TensorBoard run name.
+            reset_num_timesteps: start the step counter at 0 (``False``: continue it).
+            progress_bar: show SB3's progress bar.
+            use_masking: sample from and train the masked distribution (the env must answer
+                ``env_method("action_masks")``).
+
+        Returns:
+            The model itself.
+        """
         self.use_masking = use_masking
         return super().learn(
             total_timesteps, callback, log_interval, tb_log_name, reset_num_timesteps, progress_bar
@@ -225,19 +416,39 @@ class MaskableRecurrentPPO(RecurrentPPO):
 
     def predict(self, observation, state=None, episode_start=None, deterministic=False,
                 action_masks=None):  # fmt: skip
+        """The policy's :meth:`MaskableRecurrentActorCriticPolicy.predict`: ``(actions,
+        state)`` for observations, LSTM states, episode starts and flat masks."""
         return self.policy.predict(observation, state, episode_start, deterministic, action_masks)
 
     def collect_rollouts(
         self,
         env: VecEnv,
         callback: BaseCallback,
-        rollout_buffer: MaskableRecurrentRolloutBuffer,
+        rollout_buffer: RolloutBuffer,
         n_rollout_steps: int,
     ) -> bool:
-        """One rollout of ``n_rollout_steps`` per env, sampling from the masked policy."""
+        """Fill ``rollout_buffer`` with one rollout of ``n_rollout_steps`` per env entry,
+        sampling from the masked policy and storing the masks; truncated episodes are
+        bootstrapped with the value of their terminal observation.
+
+        Args:
+            env: the VecEnv.
+            callback: the SB3 callback (its ``on_step`` can stop the rollout).
+            rollout_buffer: the model's :class:`MaskableRecurrentRolloutBuffer`.
+            n_rollout_steps: steps per env entry.
+
+        Returns:
+            ``False`` if the callback stopped training, else ``True``.
+
+        Raises:
+            ValueError: masking is on and ``env`` gives no action masks.
+            TypeError: ``rollout_buffer`` is not a :class:`MaskableRecurrentRolloutBuffer`.
+        """
         use_masking = self.use_masking
         if use_masking and not is_masking_supported(env):
             raise ValueError("the environment gives no action_masks(); use use_masking=False")
+        if not isinstance(rollout_buffer, MaskableRecurrentRolloutBuffer):
+            raise TypeError("MaskableRecurrentPPO collects into a MaskableRecurrentRolloutBuffer")
         self.policy.set_training_mode(False)
         rollout_buffer.reset()
         callback.on_rollout_start()
@@ -246,6 +457,7 @@ class MaskableRecurrentPPO(RecurrentPPO):
         for _ in range(n_rollout_steps):
             if use_masking:
                 masks = get_action_masks(env)
+            assert self._last_obs is not None  # set by learn()'s setup, then by every step
             with th.no_grad():
                 obs = obs_as_tensor(self._last_obs, self.device)
                 starts = th.tensor(self._last_episode_starts, dtype=th.float32, device=self.device)
@@ -254,6 +466,7 @@ class MaskableRecurrentPPO(RecurrentPPO):
                 )
             actions = actions.cpu().numpy()
             new_obs, rewards, dones, infos = env.step(actions)
+            assert isinstance(new_obs, np.ndarray)  # Box observations: the buffer stores no dicts
             self.num_timesteps += env.num_envs
             callback.update_locals(locals())
             if not callback.on_step():
@@ -264,10 +477,14 @@ class MaskableRecurrentPPO(RecurrentPPO):
             for idx, done in enumerate(dones):  # bootstrap truncated episodes (SB3 #633)
                 terminal = infos[idx].get("terminal_observation")
                 if done and terminal is not None and infos[idx].get("TimeLimit.truncated", False):
-                    state = tuple(s[:, idx : idx + 1, :].contiguous() for s in lstm_states.vf)
+                    hidden, cell = lstm_states.vf
+                    state = (hidden[:, idx : idx + 1, :].contiguous(),
+                             cell[:, idx : idx + 1, :].contiguous())  # fmt: skip
+                    terminal_obs, _ = self.policy.obs_to_tensor(terminal)
+                    assert isinstance(terminal_obs, th.Tensor)  # a Box observation
                     with th.no_grad():
                         value = self.policy.predict_values(
-                            self.policy.obs_to_tensor(terminal)[0],
+                            terminal_obs,
                             state,
                             th.zeros(1, dtype=th.float32, device=self.device),
                         )[0]
@@ -287,17 +504,22 @@ class MaskableRecurrentPPO(RecurrentPPO):
         with th.no_grad():
             starts = th.tensor(dones, dtype=th.float32, device=self.device)
             values = self.policy.predict_values(
-                obs_as_tensor(new_obs, self.device), lstm_states.vf, starts
+                th.as_tensor(new_obs, device=self.device), _pair(lstm_states.vf), starts
             )
         rollout_buffer.compute_returns_and_advantage(last_values=values, dones=dones)
         callback.on_rollout_end()
         return True
 
     def train(self) -> None:
-        """PPO's clipped objective over padded sequences, with the stored masks applied."""
+        """One update: PPO's clipped objective over the rollout's padded sequences (padding
+        left out of every mean), with the stored masks applied; ``n_epochs`` passes in
+        minibatches of ``batch_size`` (stopped early when the KL passes ``1.5 * target_kl``),
+        then the losses logged under ``train/``."""
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
-        clip_range = self.clip_range(self._current_progress_remaining)
+        schedule = self.clip_range
+        assert callable(schedule)  # made a schedule by _setup_model
+        clip_range = schedule(self._current_progress_remaining)
         log: dict[str, list[float]] = {k: [] for k in ("pg", "value", "entropy", "clip", "kl")}
         for _ in range(self.n_epochs):
             stop = False

@@ -1,5 +1,6 @@
 """Training sweeps (``ssa-marl sweep``): a grid, and optionally random draws, of ``ssa-marl train``
-runs; the best trial per group validated in a paired ``compare`` (dissertation Sec. 5.7-5.8).
+runs; the best trial per group validated in a paired ``compare`` (as the dissertation's
+hyper-parameter search and validation of the trained policies, Sec. 5.7-5.8).
 
 A sweep file (``ssa_marl/scenario/sweeps/*.yaml`` are bundled; ``docs/scaling.md`` has the format)::
 
@@ -34,7 +35,12 @@ Ray instance or the cluster at ``--address``. Re-running skips finished trials a
 interrupted ones from their checkpoints; validations resume like ``compare``. Outputs:
 ``DIR/sweep.yaml`` (the sweep as read), ``DIR/trials.csv`` (one row per trial: settings,
 status, steps, return, return change, training custody), ``DIR/validation/<group>/`` (compare
-runs) and ``DIR/report.md`` (cf. Tables 6.3-6.6).
+runs) and ``DIR/report.md`` (the trials, the return by swept value and the validations, as
+the dissertation's result tables, cf. Tables 6.3-6.6).
+
+>>> spec = read_sweep("tiny")  # 2 learning rates x 2 catalogue sizes
+>>> len(trials(spec)), trials(spec)[0].params
+(4, {'hyper.learning_rate': 0.0001, 'set.targets.count': 5})
 """
 
 from __future__ import annotations
@@ -59,22 +65,43 @@ from ssa_marl.scenario.files import bundled_sweeps_folder
 from ssa_marl.training.config import RENAMED_KEYS, TrainConfig, upgrade_keys
 
 SECTIONS = ("name", "train", "grid", "random", "select", "validation")
+"""The sections of a sweep file."""
 METRICS = {"return": "rollout/ep_rew_mean", "custody": "rollout/ep_final_custody_fraction"}
+"""``select.metric`` names and the ``progress.csv`` columns they read (the last row's)."""
 TRAIN_FIELDS = tuple(f.name for f in dataclasses.fields(TrainConfig))
+"""The keys of a sweep's ``train`` section: the fields of
+:class:`~ssa_marl.training.config.TrainConfig`."""
 DISTRIBUTIONS = ("uniform", "loguniform", "choice")
+"""The distributions of the ``random`` section."""
 SWEEP_FILE, TRIALS_FILE, REPORT_FILE = "sweep.yaml", "trials.csv", "report.md"
 VALIDATION_DEFAULTS = {"episodes": 100, "seed": 1000, "baselines": ["greedy", "random"],
                        "overrides": {}, "only": {}}  # fmt: skip
+"""The ``validation`` section's keys and defaults."""
 
 
 @dataclass(frozen=True)
 class Trial:
+    """One training run of a sweep.
+
+    Attributes:
+        id: ``<index>_<hash>``: the trial's index and a CRC-32 of its settings (its folder
+            ``DIR/trials/<id>/``).
+        params: the swept keys and their values (grid, then random).
+        fields: the :class:`~ssa_marl.training.config.TrainConfig` keyword arguments.
+    """
+
     id: str
     params: dict[str, Any]  # the swept keys and their values (grid, then random)
     fields: dict[str, Any]  # TrainConfig keyword arguments
 
     def group(self, keys: Sequence[str]) -> str:
-        """A label of the trial's values of ``keys`` (``""`` when not grouped)."""
+        """A label of the trial's values of ``keys``: ``key=value`` joined by commas (``""``
+        when not grouped); trials with the same label are one group of ``select``.
+
+        Example:
+            >>> Trial("0000_0", {"seed": 1, "hyper.net_arch": [8, 8]}, {}).group(["seed"])
+            'seed=1'
+        """
         return ",".join(f"{k}={_text(self.params.get(k))}" for k in keys)
 
 
@@ -86,12 +113,36 @@ def _text(value: Any) -> str:
 
 
 def bundled_sweeps() -> dict[str, Path]:
+    """The sweep files bundled with the package.
+
+    Returns:
+        ``{name: path}`` of every ``ssa_marl/scenario/sweeps/*.yaml``, by name.
+
+    Example:
+        >>> sorted(bundled_sweeps())
+        ['dissertation_ch6', 'tiny']
+    """
     folder = bundled_sweeps_folder()
     return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
 
 
 def read_sweep(path_or_name: str | Path) -> dict[str, Any]:
-    """The sweep file (or a bundled sweep's name) as a checked mapping with defaults filled."""
+    """Read and check a sweep file.
+
+    Args:
+        path_or_name: a bundled sweep's name (:func:`bundled_sweeps`) or a YAML path.
+
+    Returns:
+        The sweep as :func:`check_sweep` returns it (defaults filled).
+
+    Raises:
+        SweepError: no such file, invalid YAML, or a bad sweep.
+
+    Example:
+        >>> spec = read_sweep("tiny")
+        >>> spec["name"], spec["select"]["group_by"], spec["validation"]["episodes"]
+        ('tiny', ['set.targets.count'], 10)
+    """
     bundled = bundled_sweeps()
     path = bundled.get(str(path_or_name), Path(path_or_name))
     if not path.is_file():
@@ -106,7 +157,31 @@ def read_sweep(path_or_name: str | Path) -> dict[str, Any]:
 
 
 def check_sweep(spec: Any, source: str = "sweep") -> dict[str, Any]:
-    """``spec`` with its defaults, or :class:`SweepError` naming the key and what is allowed."""
+    """Check a sweep mapping and fill its defaults (the name from ``source``, empty ``grid``,
+    ``random`` and ``select``, :data:`VALIDATION_DEFAULTS`).
+
+    Args:
+        spec: the sweep as read (a mapping with a ``train`` section).
+        source: the sweep's file (its stem is the default name), or how messages name it.
+
+    Returns:
+        The checked sweep: every section present, ``select`` with ``group_by`` (default
+        ``[]``) and ``metric`` (default ``"return"``).
+
+    Raises:
+        SweepError: an unknown section or key, or a value that is not allowed; names the key
+            and what is allowed.
+
+    Example:
+        >>> spec = check_sweep({"train": {"scenario": "action_masking_study_corrected",
+        ...                               "scheme": "centralised"}, "grid": {"seed": [0, 1]}})
+        >>> spec["name"], spec["select"], spec["validation"]["baselines"]
+        ('sweep', {'group_by': [], 'metric': 'return'}, ['greedy', 'random'])
+        >>> check_sweep({"train": {}, "grid": {"seeds": [0, 1]}})
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.SweepError: sweep: grid.seeds: allowed keys: a TrainConfig field, ...
+    """
     if not isinstance(spec, dict) or not isinstance(spec.get("train"), dict):
         raise SweepError(f"{source}: expected a mapping with a train section")
     unknown = set(spec) - set(SECTIONS)
@@ -167,7 +242,7 @@ def _check_distribution(key: str, dist: Any, source: str) -> None:
     ok = isinstance(dist, dict) and len(dist) == 1 and next(iter(dist)) in DISTRIBUTIONS
     if ok:
         kind, args = next(iter(dist.items()))
-        ok = isinstance(args, list) and (len(args) == 2 or (kind == "choice" and args))
+        ok = isinstance(args, list) and (len(args) == 2 or (kind == "choice" and bool(args)))
         if ok and kind == "loguniform":
             ok = all(isinstance(a, (int, float)) and a > 0 for a in args)
     if not ok:
@@ -187,12 +262,29 @@ def _draw(dist: dict[str, list], rng: np.random.Generator) -> Any:
 
 
 def trials(spec: Mapping[str, Any]) -> list[Trial]:
-    """Every trial of a checked sweep, in a fixed order (the grid in file order, each point's
-    random draws from ``random.seed``)."""
+    """Every trial of a checked sweep, in a fixed order: the grid's points in file order (the
+    last key varying fastest), each with ``random.samples`` draws of the ``random`` keys from
+    one generator seeded with ``random.seed``.
+
+    Args:
+        spec: a sweep checked by :func:`check_sweep`.
+
+    Returns:
+        The :class:`Trial` s; the same for the same sweep.
+
+    Example:
+        >>> spec = check_sweep({"train": {"scenario": "action_masking_study_corrected",
+        ...                               "scheme": "centralised"},
+        ...                     "grid": {"seed": [0, 1], "set.targets.count": [4, 8]}})
+        >>> [trial.params for trial in trials(spec)][:2]
+        [{'seed': 0, 'set.targets.count': 4}, {'seed': 0, 'set.targets.count': 8}]
+        >>> trials(spec)[1].fields["overrides"]
+        {'targets.count': 8}
+    """
     grid = spec["grid"]
     samples, seed, random = _random_section(spec)
     rng = np.random.default_rng(seed)
-    out = []
+    out: list[Trial] = []
     for point in itertools.product(*grid.values()) if grid else [()]:
         for _ in range(max(samples, 1) if random else 1):
             params = dict(zip(grid, point, strict=True))
@@ -232,7 +324,31 @@ def _fields(base: Mapping[str, Any], params: Mapping[str, Any]) -> dict[str, Any
 
 
 def run_trial(fields: dict[str, Any], out: str) -> dict[str, Any]:
-    """Train one trial into ``out`` (resuming it if it was interrupted); its summary row."""
+    """Train one trial into ``out`` with one torch thread (resuming it if it was interrupted;
+    a finished trial is left alone).
+
+    Args:
+        fields: the :class:`~ssa_marl.training.config.TrainConfig` keyword arguments.
+        out: the trial's run directory.
+
+    Returns:
+        ``{"env_steps", "wall_time_s"}`` of the run (the seconds of this call).
+
+    Raises:
+        TrainingError: bad settings, or ``out`` holds another run.
+
+    Example:
+        >>> import shutil, tempfile
+        >>> fields = {"scenario": "action_masking_study_corrected", "scheme": "centralised",
+        ...           "timesteps": 32, "checkpoint_every": 32,
+        ...           "overrides": {"targets.count": 4, "horizon_steps": 5},
+        ...           "hyper": {"rollout_steps": 32, "batch_size": 32, "n_epochs": 1,
+        ...                     "net_arch": [8]}}
+        >>> out = tempfile.mkdtemp()
+        >>> run_trial(fields, out)["env_steps"]
+        32
+        >>> shutil.rmtree(out)
+    """
     import torch
 
     from ssa_marl.training.train import train
@@ -281,13 +397,33 @@ def _run_tune(
             ),
         )
         results = tuner.fit()
-        errors = [r.error for r in results if r.error is not None]
+        errors = results.errors
         if errors:
             raise SweepError(f"{len(errors)} trial(s) failed on Ray; first: {errors[0]}")
 
 
 def training_stats(out: Path) -> dict[str, float | None]:
-    """The last and first mean episode return and the last training custody of a trial."""
+    """A trial's training statistics from its ``progress.csv`` (the rows with a return).
+
+    Args:
+        out: the trial's run directory.
+
+    Returns:
+        ``{"return", "return_change", "custody"}``: the last mean episode return, its change
+        since the first row and the last final custody fraction; ``None`` for what is missing.
+
+    Example:
+        >>> import tempfile
+        >>> from ssa_marl.training.train import write_rows_csv
+        >>> out = Path(tempfile.mkdtemp())
+        >>> training_stats(out)
+        {'return': None, 'return_change': None, 'custody': None}
+        >>> _ = write_rows_csv([{"rollout/ep_rew_mean": 1.0},
+        ...                     {"rollout/ep_rew_mean": 3.5,
+        ...                      "rollout/ep_final_custody_fraction": 0.8}], out / "progress.csv")
+        >>> training_stats(out)
+        {'return': 3.5, 'return_change': 2.5, 'custody': 0.8}
+    """
     from ssa_marl.training.train import PROGRESS_FILE
 
     path = out / PROGRESS_FILE
@@ -320,8 +456,47 @@ def sweep(
     progress: bool = True,
     command: Sequence[str] = (),
 ) -> dict[str, Any]:
-    """Run (or resume) a sweep into ``out`` (module docstring). Returns ``{"trials": n,
-    "trained": n, "skipped_finished": n, "best": {group: trial id}, "report": path}``."""
+    """Run (or resume) a sweep into ``out``: train every trial not finished yet (in
+    ``out/trials/<id>/``), write ``out/trials.csv``, pick the best finished trial of each
+    ``select.group_by`` group by ``select.metric``, validate it against the baselines in a
+    paired ``compare`` (``out/validation/<group>/``) and write ``out/report.md``.
+
+    Args:
+        path_or_spec: a sweep file, a bundled sweep's name, or a sweep mapping.
+        out: the sweep directory (made if missing; it must hold no other sweep).
+        backend: ``"local"`` (processes) or ``"ray"`` (Ray Tune).
+        workers: trials (and validation episodes) at a time.
+        address: the Ray cluster (``ray`` backend only); ``None``: a local Ray instance.
+        validate: run the validations.
+        progress: show progress bars.
+        command: the command line to record in the report.
+
+    Returns:
+        ``{"trials": n, "trained": n, "skipped_finished": n, "best": {group: trial id},
+        "report": path of report.md}``.
+
+    Raises:
+        SweepError: a bad sweep, another sweep in ``out``, a backend that cannot run, or
+            trials that failed on Ray.
+        TrainingError: a trial's settings are bad (before any training).
+
+    Example:
+        >>> import shutil, tempfile
+        >>> spec = {"name": "demo",
+        ...         "train": {"scenario": "action_masking_study_corrected",
+        ...                   "scheme": "centralised", "timesteps": 32, "checkpoint_every": 32,
+        ...                   "overrides": {"targets.count": 4, "horizon_steps": 5},
+        ...                   "hyper": {"rollout_steps": 32, "batch_size": 32, "n_epochs": 1,
+        ...                             "net_arch": [8]}},
+        ...         "grid": {"seed": [0]}}
+        >>> out = tempfile.mkdtemp()
+        >>> result = sweep(spec, out, validate=False, progress=False)
+        >>> result["trials"], result["trained"], result["report"].name
+        (1, 1, 'report.md')
+        >>> sweep(spec, out, validate=False, progress=False)["skipped_finished"]  # re-run
+        1
+        >>> shutil.rmtree(out)
+    """
     from ssa_marl.experiments.backends import BackendError, check_backend, run_jobs
     from ssa_marl.experiments.compare import progress_bar
 
@@ -403,7 +578,28 @@ def _trial_rows(every: list[Trial], folder: Path) -> list[dict[str, Any]]:
 def best_trials(
     every: list[Trial], rows: list[dict[str, Any]], select: Mapping[str, Any]
 ) -> dict[str, Trial]:
-    """The finished trial with the highest ``select.metric`` in each ``select.group_by`` group."""
+    """The finished trial with the highest ``select.metric`` in each ``select.group_by`` group
+    (the first of equals, in trial order).
+
+    Args:
+        every: the sweep's trials.
+        rows: the trials' rows (``id``, ``status``, the metric's value), as in ``trials.csv``.
+        select: the sweep's ``select`` section (``group_by``, ``metric``).
+
+    Returns:
+        ``{group label: trial}`` (:meth:`Trial.group`); groups without a finished trial with a
+        value are left out.
+
+    Example:
+        >>> every = [Trial("0000_a", {"seed": 0}, {}), Trial("0001_b", {"seed": 1}, {})]
+        >>> rows = [{"id": "0000_a", "status": "finished", "return": 1.0},
+        ...         {"id": "0001_b", "status": "finished", "return": 2.0}]
+        >>> best = best_trials(every, rows, {"group_by": [], "metric": "return"})
+        >>> {group: trial.id for group, trial in best.items()}
+        {'': '0001_b'}
+        >>> sorted(best_trials(every, rows, {"group_by": ["seed"], "metric": "return"}))
+        ['seed=0', 'seed=1']
+    """
     score = {r["id"]: r[select["metric"]] for r in rows if r["status"] == "finished"}
     best: dict[str, Trial] = {}
     for trial in every:
@@ -448,8 +644,32 @@ def write_sweep_report(
     validations: Mapping[str, Path],
     command: Sequence[str],
 ) -> Path:
-    """``DIR/report.md``: the trials (cf. Table 6.4), the return by swept value (cf. Table 6.3)
-    and each group's validation against the baselines (cf. Tables 6.5-6.6)."""
+    """Write ``out/report.md``: the trials (cf. the dissertation's trial table, Table 6.4), the
+    mean return by swept value (cf. Table 6.3) and each group's validation against the
+    baselines: median and quartiles of the return, final custody, final mean trace and time to
+    custody 0.7 (cf. Tables 6.5-6.6).
+
+    Args:
+        out: the sweep directory.
+        spec: the checked sweep.
+        rows: the trials' rows, as in ``trials.csv``.
+        best: the best trial of each group (:func:`best_trials`).
+        validations: each validated group's ``compare`` run directory.
+        command: the command line to record (``()``: none).
+
+    Returns:
+        The report's path.
+
+    Example:
+        >>> import tempfile
+        >>> spec = check_sweep({"name": "demo", "train": {"scenario": "x", "scheme": "centralised"},
+        ...                     "grid": {"seed": [0]}})
+        >>> rows = [{"id": "0000_a", "seed": "0", "status": "finished", "env_steps": 32,
+        ...          "return": 1.0, "return_change": 0.0, "custody": None}]
+        >>> path = write_sweep_report(Path(tempfile.mkdtemp()), spec, rows, {}, {}, ())
+        >>> path.read_text().splitlines()[0]
+        '# Sweep `demo`'
+    """
     from ssa_marl.experiments.report import load_episodes
     from ssa_marl.experiments.report.statistics import format_number
 

@@ -44,8 +44,11 @@ from ssa_marl.training.policy import CHECKPOINT_DIR, CONFIG_FILE, MODEL_FILE, al
 from ssa_marl.training.vec_env import EPISODE_KEYS, make_vec_env
 
 PROGRESS_FILE = "progress.csv"
+"""One row per policy update (``time/env_steps`` the x axis), in the run directory."""
 CURVE_FILE = "learning_curve.png"
+"""The learning curve of the run (with matplotlib)."""
 TENSORBOARD_DIR = "tensorboard"
+"""The TensorBoard logs of the run."""
 VERSIONED = (
     "ssa-marl",
     "numpy",
@@ -56,11 +59,22 @@ VERSIONED = (
     "gymnasium",
     "pettingzoo",
 )
+"""The packages whose versions ``train.yaml`` records (with Python's)."""
 _CHECKPOINT = re.compile(r"step_(\d+)\.zip")
 
 
 class TrainingInterrupted(KeyboardInterrupt):
-    """Ctrl-C during training; the model was saved as a checkpoint first."""
+    """Ctrl-C during training; the model was saved as a checkpoint first and the run marked
+    ``interrupted`` (``resume=True`` continues it).
+
+    Args:
+        checkpoint: the checkpoint saved at the interruption.
+        env_steps: environment steps done when it was saved.
+
+    Attributes:
+        checkpoint: as given.
+        env_steps: as given.
+    """
 
     def __init__(self, checkpoint: Path, env_steps: int):
         super().__init__(f"interrupted at {env_steps} environment steps; saved {checkpoint}")
@@ -70,6 +84,17 @@ class TrainingInterrupted(KeyboardInterrupt):
 
 @dataclass(frozen=True)
 class TrainResult:
+    """What one call of :func:`train` did.
+
+    Attributes:
+        out: the run directory.
+        model: the final model, ``out/model.zip``.
+        env_steps: environment steps done in total (over every call of the run).
+        wall_time_s: seconds this call trained.
+        resumed_from: the checkpoint this call continued, or ``None``.
+        already_finished: nothing was done: the same run had finished.
+    """
+
     out: Path
     model: Path
     env_steps: int  # done in total
@@ -82,6 +107,15 @@ class TrainResult:
 
 
 def versions() -> dict[str, str]:
+    """The versions of Python and of the :data:`VERSIONED` packages, for ``train.yaml``.
+
+    Returns:
+        ``{"python": ..., package: version or "not installed", ...}``.
+
+    Example:
+        >>> list(versions())[:3]
+        ['python', 'ssa-marl', 'numpy']
+    """
     found = {"python": platform.python_version()}
     for name in VERSIONED:
         try:
@@ -92,7 +126,24 @@ def versions() -> dict[str, str]:
 
 
 def checkpoints(out: Path) -> list[tuple[int, Path]]:
-    """``(env steps, path)`` of every checkpoint, oldest first."""
+    """The checkpoints of a run directory, ``checkpoints/step_<env steps>.zip``.
+
+    Args:
+        out: the run directory.
+
+    Returns:
+        ``(environment steps, path)`` of every checkpoint, oldest first (``[]`` if none).
+
+    Example:
+        >>> import tempfile
+        >>> out = Path(tempfile.mkdtemp())
+        >>> checkpoints(out)
+        []
+        >>> (out / "checkpoints").mkdir()
+        >>> (out / "checkpoints" / "step_000000032.zip").touch()
+        >>> [(steps, path.name) for steps, path in checkpoints(out)]
+        [(32, 'step_000000032.zip')]
+    """
     found = []
     for path in (out / CHECKPOINT_DIR).glob("step_*.zip"):
         match = _CHECKPOINT.fullmatch(path.name)
@@ -120,7 +171,35 @@ def _differences(old: dict, new: dict, prefix: str = "") -> list[str]:
 
 
 def prepare_run_dir(out: Path, identity: dict, resume: bool) -> tuple[Path | None, dict | None]:
-    """Check ``out`` against ``identity``; ``(checkpoint to resume from, old train.yaml)``."""
+    """Check that ``out`` can take a run of ``identity``: a new or empty directory, or the same
+    run (its ``train.yaml`` records the same identity), to resume or already finished.
+
+    Args:
+        out: the run directory.
+        identity: the run's identity: ``{"scenario": resolved mapping,
+            **TrainConfig.identity()}``.
+        resume: continue an unfinished run from its latest checkpoint.
+
+    Returns:
+        ``(checkpoint to resume from, old train.yaml)``: ``(None, None)`` for a new run,
+        ``(None, old)`` for a finished one without ``resume``, and with ``resume`` the
+        latest checkpoint (``None`` if there is none yet) and the old record.
+
+    Raises:
+        TrainingError: ``out`` holds other files, a run of another configuration (naming what
+            differs), or an unfinished run without ``resume``.
+
+    Example:
+        >>> import tempfile
+        >>> out = Path(tempfile.mkdtemp())
+        >>> prepare_run_dir(out, {"seed": 0}, resume=False)
+        (None, None)
+        >>> (out / "notes.txt").touch()
+        >>> prepare_run_dir(out, {"seed": 0}, resume=False)
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.TrainingError: ... is not a training directory; choose another --out
+    """
     config_path = out / CONFIG_FILE
     if not config_path.exists():
         if out.exists() and any(out.iterdir()):
@@ -154,8 +233,22 @@ def prepare_run_dir(out: Path, identity: dict, resume: bool) -> tuple[Path | Non
 
 
 def write_rows_csv(rows: list[dict[str, Any]], path: Path) -> Path:
-    """``rows`` as a CSV at ``path``, atomically; the header is every key, in order of first
-    appearance (a row without a key leaves its cell empty)."""
+    """Write ``rows`` as a CSV file at ``path``, atomically (a temporary file, then renamed).
+
+    Args:
+        rows: the rows, as mappings from column name to value; the header is every key, in
+            order of first appearance, and a row without a key leaves its cell empty.
+        path: the file to write (replaced).
+
+    Returns:
+        ``path``.
+
+    Example:
+        >>> import tempfile
+        >>> path = Path(tempfile.mkdtemp()) / "rows.csv"
+        >>> write_rows_csv([{"a": 1}, {"a": 2, "b": 3}], path).read_text().splitlines()
+        ['a,b', '1,', '2,3']
+    """
     keys = list(dict.fromkeys(k for row in rows for k in row))
     tmp = path.with_suffix(".csv.tmp")
     with open(tmp, "w", newline="") as handle:
@@ -167,8 +260,24 @@ def write_rows_csv(rows: list[dict[str, Any]], path: Path) -> Path:
 
 
 class ProgressCSV(KVWriter):
-    """``progress.csv`` rewritten atomically at every update (keys may appear later; a resumed
-    run keeps the rows up to its checkpoint)."""
+    """An SB3 logger output: ``progress.csv`` rewritten atomically at every update, one row per
+    update (keys may appear later: the header grows; text and tensors are left out).
+
+    Args:
+        path: the CSV file.
+        keep_until: resuming: keep the file's rows up to this many environment steps
+            (``time/env_steps``; the rows after the checkpoint are dropped); ``None``: start
+            empty.
+
+    Example:
+        >>> import tempfile
+        >>> writer = ProgressCSV(Path(tempfile.mkdtemp()) / "progress.csv")
+        >>> writer.write({"time/env_steps": 32, "rollout/ep_rew_mean": 1.5, "note": "x"}, {})
+        >>> writer.path.read_text().splitlines()
+        ['time/env_steps,rollout/ep_rew_mean', '32,1.5']
+        >>> ProgressCSV(writer.path, keep_until=16).rows  # resumed at 16 steps
+        []
+    """
 
     def __init__(self, path: Path, keep_until: int | None = None) -> None:
         self.path = path
@@ -180,12 +289,13 @@ class ProgressCSV(KVWriter):
                         self.rows.append(row)
 
     def write(self, key_values: dict[str, Any], key_excluded, step: int = 0) -> None:
+        """Append one update's values (not text or tensors) and rewrite the file."""
         row = {k: v for k, v in key_values.items() if not isinstance(v, (str, torch.Tensor))}
         self.rows.append(row)
         write_rows_csv(self.rows, self.path)
 
     def close(self) -> None:
-        pass
+        """Nothing to close: every write leaves the file complete."""
 
 
 class _RunCallback(BaseCallback):
@@ -229,6 +339,7 @@ class _RunCallback(BaseCallback):
 
     def _on_rollout_end(self) -> None:
         self.logger.record("time/env_steps", self.env_steps)
+        assert self.model.ep_info_buffer is not None  # made by learn()'s setup
         episodes = list(self.model.ep_info_buffer)
         for key in EPISODE_KEYS:  # means over SB3's buffer of the last 100 episodes
             values = [e[key] for e in episodes if key in e]
@@ -253,9 +364,40 @@ def _no_distribution_validation():
 
 
 def pretrain(config: TrainConfig, model, scenario: Scenario, progress: bool = False) -> dict:
-    """Clone ``config.pretrain``'s decisions into ``model`` (behaviour cloning) before PPO."""
+    """Clone the teacher ``config.pretrain``'s decisions into ``model`` before PPO (behaviour
+    cloning, :mod:`ssa_marl.training.imitation`): ``config.pretrain_steps`` environment steps of
+    demonstrations on episodes of their own (seeds from ``config.seed + 1000000``), fitted for
+    ``config.pretrain_epochs`` passes in minibatches of the run's ``batch_size``.
+
+    Args:
+        config: the run's configuration, with a teacher (``pretrain``).
+        model: the new ``MaskablePPO`` model (:func:`build_model`).
+        scenario: the resolved scenario of the run.
+        progress: show a progress bar over the demonstrations.
+
+    Returns:
+        The result of :func:`~ssa_marl.training.imitation.clone` (samples, agreement with the
+        teacher, value error), recorded in ``train.yaml`` as ``pretrain_result``.
+
+    Raises:
+        TrainingError: the configuration has no teacher.
+
+    Example:
+        >>> from ssa_marl.training.vec_env import make_vec_env
+        >>> config = TrainConfig("action_masking_study_corrected", "decentralised",
+        ...                      overrides={"targets.count": 4, "horizon_steps": 5},
+        ...                      hyper={"batch_size": 8, "net_arch": [8]}, pretrain="greedy",
+        ...                      pretrain_steps=5, pretrain_epochs=1)
+        >>> scenario = load_scenario(config.scenario, config.overrides)
+        >>> model = build_model(config, make_vec_env(scenario, scheme="decentralised"), 0,
+        ...                     scenario)
+        >>> pretrain(config, model, scenario)["samples"]  # 5 steps x 3 agents
+        15
+    """
     from ssa_marl.training.imitation import clone, demonstrations
 
+    if config.pretrain is None:
+        raise TrainingError("pretrain: the configuration names no teacher (--pretrain)")
     demos = demonstrations(
         scenario,
         config.pretrain,
@@ -272,7 +414,32 @@ def pretrain(config: TrainConfig, model, scenario: Scenario, progress: bool = Fa
 
 
 def build_model(config: TrainConfig, vec, seed: int, scenario: Scenario):
-    """A new model of ``config`` on ``vec`` with the resolved hyper-parameters."""
+    """A new model of ``config`` on ``vec`` with the resolved hyper-parameters: the policy
+    ``MlpPolicy`` (an MLP of ``net_arch``), the FC -> LSTM network ``MlpLstmPolicy`` of the
+    recurrent algorithm, :class:`~ssa_marl.training.networks.TargetScoringPolicy`
+    (``net="target_scoring"``) or :class:`~ssa_marl.training.networks.StateCriticPolicy`
+    (``critic="state"``), on the CPU.
+
+    Args:
+        config: the run's configuration.
+        vec: the VecEnv of the run (:func:`~ssa_marl.training.vec_env.make_vec_env`).
+        seed: the model's seed.
+        scenario: the resolved scenario (for the observation layout).
+
+    Returns:
+        The model, an instance of ``algorithm_class(config.algo)``, not trained.
+
+    Example:
+        >>> from ssa_marl.training.vec_env import make_vec_env
+        >>> config = TrainConfig("action_masking_study_corrected", "decentralised",
+        ...                      overrides={"targets.count": 4, "horizon_steps": 5},
+        ...                      net="target_scoring", hyper={"net_arch": [8]})
+        >>> scenario = load_scenario(config.scenario, config.overrides)
+        >>> model = build_model(config, make_vec_env(scenario, scheme="decentralised"), 0,
+        ...                     scenario)
+        >>> type(model).__name__, type(model.policy).__name__, model.n_steps
+        ('MaskablePPO', 'TargetScoringPolicy', 1024)
+    """
     hyper = dict(config.resolved_hyper)
     activation = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[hyper.pop("activation")]
     policy_kwargs = {"net_arch": hyper.pop("net_arch"), "activation_fn": activation}
@@ -320,8 +487,44 @@ def train(
     progress: bool = True,
     command: list[str] | tuple[str, ...] = (),
 ) -> TrainResult:
-    """Train ``config`` into ``out`` (module docstring); :class:`TrainingError` on bad input,
-    :class:`TrainingInterrupted` after saving a checkpoint on Ctrl-C."""
+    """Train ``config`` into the run directory ``out``: ``train.yaml`` (configuration, command,
+    versions, status, environment steps), ``model.zip``, ``checkpoints/step_<env steps>.zip``
+    (every ``config.every()`` environment steps, at the end and on Ctrl-C),
+    ``progress.csv``, ``tensorboard/`` and ``learning_curve.png``. The budget counts
+    environment steps in both schemes; SB3 stops after the rollout that reaches it.
+
+    Args:
+        config: the run's configuration.
+        out: the run directory (made if missing).
+        resume: continue the same run from its latest checkpoint up to ``config.timesteps``
+            (a larger budget extends a finished run).
+        progress: show a progress bar.
+        command: the command line to record in ``train.yaml``.
+
+    Returns:
+        The :class:`TrainResult`; ``already_finished`` when ``out`` holds the same finished run
+        and ``resume`` is off (nothing is trained).
+
+    Raises:
+        TrainingError: ``out`` holds other files, another run, or an unfinished run without
+            ``resume``.
+        ScenarioError: the scenario or an override is invalid.
+        TrainingInterrupted: Ctrl-C, after saving a checkpoint.
+
+    Example:
+        >>> import shutil, tempfile
+        >>> config = TrainConfig("action_masking_study_corrected", "centralised", timesteps=32,
+        ...                      overrides={"targets.count": 4, "horizon_steps": 5},
+        ...                      checkpoint_every=32, hyper={"rollout_steps": 32,
+        ...                      "batch_size": 32, "n_epochs": 1, "net_arch": [8]})
+        >>> out = tempfile.mkdtemp()
+        >>> result = train(config, out, progress=False)
+        >>> result.env_steps, result.model.name, [steps for steps, _ in checkpoints(result.out)]
+        (32, 'model.zip', [32])
+        >>> train(config, out, progress=False).already_finished  # the same finished run
+        True
+        >>> shutil.rmtree(out)
+    """
     out = Path(out)
     torch.set_num_threads(config.threads)
     scenario = load_scenario(config.scenario, config.overrides or None)
@@ -413,7 +616,28 @@ def train(
 
 
 def write_learning_curve(out: Path) -> Path | None:
-    """``learning_curve.png`` from ``progress.csv`` (skipped without matplotlib or rows)."""
+    """Plot ``out/learning_curve.png`` from ``out/progress.csv``: the network return, the final
+    mean covariance trace (log scale) and the final custody fraction against environment steps,
+    the panels that have values.
+
+    Args:
+        out: the run directory.
+
+    Returns:
+        The figure's path, or ``None`` (nothing written) without matplotlib, without
+        ``progress.csv`` or without values to plot.
+
+    Example:
+        >>> import tempfile
+        >>> out = Path(tempfile.mkdtemp())
+        >>> write_learning_curve(out) is None  # no progress.csv yet
+        True
+        >>> _ = write_rows_csv([{"time/env_steps": 32, "rollout/ep_rew_mean": 1.0}],
+        ...                    out / PROGRESS_FILE)
+        >>> path = write_learning_curve(out)
+        >>> path is None or path.name == "learning_curve.png"  # None without matplotlib
+        True
+    """
     try:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure

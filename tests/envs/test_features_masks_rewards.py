@@ -82,6 +82,12 @@ def test_feature_registry_matches_the_schema():
     assert set(DISSERTATION_SCALE) <= set(FEATURES)
 
 
+def test_reward_registry_matches_the_schema():
+    from ssa_marl.envs.rewards import COMPONENTS
+
+    assert tuple(COMPONENTS) == REWARD_COMPONENTS
+
+
 def test_feature_values_in_the_observation():
     """Every slice of the custom scenario's observation is the documented quantity."""
     env = ssa_marl.parallel_env(CUSTOM)

@@ -8,7 +8,7 @@ import pytest
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
 from ssa_marl.estimation import UKFBank
-from ssa_marl.estimation.measurement import MeasurementModel, site_frames, wrap_angle
+from ssa_marl.estimation.measurement import measurement_model, site_frames, wrap_angle
 from ssa_marl.physics import EARTH_RADIUS_KM, elements_to_state, geodetic_to_ecef
 from ssa_marl.physics.constants import EARTH_ROTATION_RATE_RAD_S
 from ssa_marl.physics.frames import ecef_to_eci
@@ -16,8 +16,8 @@ from ssa_marl.physics.kepler import propagate
 from ssa_marl.scenario import load_scenario
 from ssa_marl.sim.world import initial_world, transition
 
-RADAR = MeasurementModel("range_az_el", (0.02, 2e-4, 2e-4, 1e-5), range_rate=True)
-OPTICAL = MeasurementModel("ra_dec", (1e-5, 1e-5))
+RADAR = measurement_model("range_az_el", (0.02, 2e-4, 2e-4, 1e-5), range_rate=True)
+OPTICAL = measurement_model("ra_dec", (1e-5, 1e-5))
 
 
 def frame_at(lat: float, lon: float, t: float = 0.0):
@@ -180,7 +180,7 @@ def test_the_schema_offers_exactly_the_implemented_models():
 
     assert tuple(MEASURED_COMPONENTS) == MODELS
     for name, size in MEASURED_COMPONENTS.items():
-        assert MeasurementModel(name, (1.0,) * size).dim == size
+        assert measurement_model(name, (1.0,) * size).dim == size
 
 
 def test_full_state_only_networks_keep_the_closed_form_path():

@@ -1,5 +1,7 @@
-"""Figures of a comparison run: box plots in the style of the dissertation's Fig. 4.5 and 6.11,
-time series in the style of Fig. 6.7/6.10. matplotlib (the ``plot`` extra) is imported inside
+"""Figures of a comparison run: box plots per policy x scheme (in the style of the
+dissertation's Fig. 4.5, its box plots of the final mean trace, and Fig. 6.11, of the custody
+times) and time series over the episode (in the style of Fig. 6.7 and 6.10, the trace and the
+custody fraction against time). matplotlib (the ``plot`` extra) is imported inside
 :func:`make_figures`, which drives the Agg canvas directly, leaving pyplot's backend alone.
 """
 
@@ -192,7 +194,9 @@ def _box_figure(
 
 
 def _time_axis_label(config: dict[str, Any]) -> str:
-    scenario = config.get("scenario") if isinstance(config.get("scenario"), dict) else {}
+    scenario = config.get("scenario")
+    if not isinstance(scenario, dict):
+        scenario = {}
     dt = _number(scenario.get("time_step_s"))
     return f"time step k (dt = {format_number(dt)} s)" if dt is not None else "time step k"
 
@@ -304,19 +308,52 @@ def make_figures(
     episodes: Sequence[dict[str, Any]],
     config: dict[str, Any] | None = None,
 ) -> list[Path]:
-    """Write the report's PNG figures to ``DIR/figures/`` and return their paths.
+    """Write the report's PNG figures to ``DIR/figures/``.
 
-    * ``final_mean_trace_box.png``: P̄(T) per policy x scheme, log axis (Fig. 4.5 style);
-    * ``action_fractions_box.png``: F_na, F_wo and F_fo;
+    * ``final_mean_trace_box.png``: the final mean trace P̄(T) per policy x scheme, log axis
+      (in the style of Fig. 4.5);
+    * ``action_fractions_box.png``: the null-action, wasted-opportunity and
+      failed-observation fractions F_na, F_wo and F_fo;
     * ``trace_timeseries.png``: mean and median over targets of tr(P_pos) vs step, median
       over episodes with the IQR shaded, log axis;
-    * ``custody_timeseries.png``: C̄(t) (Eq. 5.27) with the IQR band, and
-      ``custody_time_box.png``: t_0.9 and t_0.7 (Fig. 6.11 style; each box notes how many
+    * ``custody_timeseries.png``: C̄(t), the custody fraction's mean over episodes
+      (Eq. 5.27), with the IQR band, and ``custody_time_box.png``: the steps t_0.9 and t_0.7
+      until custody falls to 0.9 and 0.7 (in the style of Fig. 6.11; each box notes how many
       episodes never fell to the threshold) - both only when the scenario tracks custody.
 
-    ``config`` defaults to ``DIR/config.yaml``. Degenerate data (no values, one episode, all
-    equal, zeros on a log axis, which are drawn at a small positive value named in the axis
-    label) gives sparse figures, not errors. Requires matplotlib (the ``plot`` extra).
+    Degenerate data (no values, one episode, all equal, zeros on a log axis, which are drawn
+    at a small positive value named in the axis label) gives sparse figures, not errors.
+
+    Args:
+        out_dir: the run directory ``DIR`` (its time series are read from
+            ``DIR/timeseries/``).
+        episodes: the episode records (``episodes.jsonl``); only their episodes' time series
+            are drawn.
+        config: the run configuration (``config.yaml``: its scenario tells whether custody is
+            tracked and the time step); ``None`` reads ``DIR/config.yaml``.
+
+    Returns:
+        The paths of the figures written, in the order above.
+
+    Raises:
+        ImportError: matplotlib is not installed (the ``plot`` extra).
+
+    Example:
+        >>> import tempfile
+        >>> from ssa_marl.experiments import run_episode
+        >>> from ssa_marl.experiments.rundir import EpisodeWriter, read_episodes
+        >>> from ssa_marl.scenario import load_scenario
+        >>> scenario = load_scenario("environment_encoding_study_corrected",
+        ...                          {"targets.count": 4, "horizon_steps": 5})
+        >>> out = tempfile.mkdtemp()
+        >>> with EpisodeWriter(out) as writer:
+        ...     for k in range(2):
+        ...         metrics, series = run_episode(scenario, "greedy", "decentralised", k)
+        ...         writer.write("greedy", "decentralised", k, k, metrics, series)
+        >>> episodes, _ = read_episodes(out)
+        >>> [p.name for p in make_figures(out, episodes, {"scenario": scenario.to_dict()})]
+        ['final_mean_trace_box.png', 'action_fractions_box.png', 'trace_timeseries.png',
+         'custody_timeseries.png', 'custody_time_box.png']
     """
     try:
         import matplotlib  # noqa: F401

@@ -65,7 +65,9 @@ def _code(text: str) -> str:
 def _run_section(
     config: dict[str, Any], by_group: dict[Group, list[dict[str, Any]]], skipped: int
 ) -> list[str]:
-    scenario = config.get("scenario") if isinstance(config.get("scenario"), dict) else {}
+    scenario = config.get("scenario")
+    if not isinstance(scenario, dict):
+        scenario = {}
     command = config.get("command")
     if isinstance(command, (list, tuple)):
         command = shlex.join(str(c) for c in command)
@@ -363,11 +365,45 @@ _FIGURE_CAPTIONS = {
 
 
 def write_report(out_dir: str | Path) -> Path:
-    """Write ``summary.csv``, ``figures/*.png`` and ``report.md`` for a comparison run.
+    """Write the report of a comparison run: ``DIR/summary.csv``, ``DIR/figures/*.png`` and
+    ``DIR/report.md``.
 
-    Reads ``DIR/config.yaml`` and ``DIR/episodes.jsonl`` (see the module docstring) and
-    returns the path of ``DIR/report.md``. Without matplotlib the figures are skipped with a
-    warning and the report says so.
+    It reads ``DIR/config.yaml`` (the command, scenario, policies, schemes, episodes and
+    seed) and ``DIR/episodes.jsonl`` (one record per finished episode; lines that are not a
+    record are skipped and counted in the report). ``report.md`` holds the run description
+    with the episodes completed per policy x scheme, the results table (median and
+    quartiles of the key metrics), the figures and a reading generated from the data: the
+    ranking by median final mean trace P̄(T), centralised against decentralised, custody,
+    a warning when the catalogue diverged, and paired episode-by-episode wins. Without
+    matplotlib the figures are skipped with a warning and the report says so.
+
+    Args:
+        out_dir: the run directory ``DIR`` of ``ssa-marl compare``.
+
+    Returns:
+        The path of ``DIR/report.md``.
+
+    Raises:
+        FileNotFoundError: ``DIR/episodes.jsonl`` does not exist.
+
+    Example:
+        >>> import tempfile
+        >>> from ssa_marl.experiments import run_episode
+        >>> from ssa_marl.experiments.rundir import EpisodeWriter, write_config
+        >>> from ssa_marl.scenario import load_scenario
+        >>> scenario = load_scenario("environment_encoding_study_corrected",
+        ...                          {"targets.count": 4, "horizon_steps": 5})
+        >>> out = tempfile.mkdtemp()
+        >>> _ = write_config(out, {"scenario": scenario.to_dict(), "seed": 0, "episodes": 1,
+        ...                        "policies": ["greedy"], "schemes": ["centralised"]})
+        >>> with EpisodeWriter(out) as writer:
+        ...     metrics, series = run_episode(scenario, "greedy", "centralised", 0)
+        ...     writer.write("greedy", "centralised", 0, 0, metrics, series)
+        >>> report = write_report(out)
+        >>> report.read_text().splitlines()[0]
+        '# Comparison report: environment_encoding_study_corrected'
+        >>> sorted(p.name for p in Path(out).iterdir())
+        ['config.yaml', 'episodes.jsonl', 'figures', 'report.md', 'summary.csv', 'timeseries']
     """
     out_dir = Path(out_dir)
     config = read_config(out_dir)

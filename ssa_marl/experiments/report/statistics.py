@@ -22,7 +22,16 @@ from ssa_marl.types import SCHEMES
 
 @dataclass(frozen=True)
 class MetricInfo:
-    """How a metric is named in tables and figures, and where the dissertation defines it."""
+    """How a metric is named in tables and figures, and where the dissertation defines it.
+
+    Attributes:
+        symbol: the short Markdown/CSV name, e.g. ``"F_na"``.
+        description: one line, lower case, e.g. ``"null-action fraction"``.
+        unit: e.g. ``"km²"``, ``"steps"``; ``""`` for a fraction or count.
+        equation: the dissertation's defining equation, e.g. ``"Eq. 3.14"`` (the null-action
+            fraction); ``""`` for the metrics this project adds.
+        tex: the matplotlib mathtext symbol for axis labels; ``""``: :attr:`symbol`.
+    """
 
     symbol: str  # short Markdown/CSV name, e.g. "F_na"
     description: str  # one line, lower case
@@ -32,7 +41,8 @@ class MetricInfo:
 
     @property
     def label(self) -> str:
-        """``"symbol, unit (equation)"``, e.g. ``"P̄(T) mean, km² (Eq. 3.4)"``."""
+        """``"symbol, unit (equation)"``, e.g. ``"P̄(T) mean, km² (Eq. 3.4)"`` for the final
+        mean over targets of the positional covariance trace."""
         return self._label(self.symbol)
 
     @property
@@ -120,7 +130,8 @@ METRICS: dict[str, MetricInfo] = {
     "steps": MetricInfo("steps", "steps run in the episode"),
     "wall_time_s": MetricInfo("wall time", "wall-clock time of the episode", "s"),
 }
-"""Display names and defining equations (dissertation numbering) of the episode metrics."""
+"""Display names and defining equations (dissertation numbering) of the episode metrics, by
+metric name (those of ``episodes.jsonl``, plus ``wall_time_s``), in table order."""
 
 KEY_METRICS: tuple[str, ...] = (
     "mean_trace_pos_final_km2",
@@ -142,6 +153,8 @@ KEY_METRICS: tuple[str, ...] = (
 """Columns of the results table in ``report.md``."""
 
 CUSTODY_METRICS = frozenset({"custody_fraction_final", "t_custody_0_9", "t_custody_0_7"})
+"""The metrics that exist only when the scenario tracks custody (left out of the report's
+table otherwise)."""
 SUMMARY_COLUMNS: tuple[str, ...] = (
     "policy",
     "scheme",
@@ -157,6 +170,7 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
 """Header of ``summary.csv``, in order."""
 
 PRIMARY = "mean_trace_pos_final_km2"
+"""The metric the report ranks the policies by: the final mean trace P̄(T) (lower is better)."""
 _ID_KEYS = frozenset({"policy", "scheme", "episode", "seed"})
 Group = tuple[str, str]  # (policy, scheme)
 
@@ -229,15 +243,31 @@ def _stats(values: Sequence[float]) -> dict[str, Any]:
 
 
 def summarise(episodes: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One row per (policy, scheme, metric) with the distribution of the metric over episodes.
+    """The distribution over episodes of every metric of every policy and scheme: the rows of
+    ``summary.csv``.
 
-    Rows have the keys of :data:`SUMMARY_COLUMNS`. ``n`` counts the episodes with a non-null,
-    finite value; ``median``, ``q25`` and ``q75`` are ``numpy.percentile`` (default linear
-    interpolation) of those values, ``iqr = q75 - q25``, ``mean`` their mean and ``std``
-    their population standard deviation (``ddof=0``); all are ``None`` when ``n == 0``.
-    Metrics are those of :data:`METRICS` present in any record, in table order, then any
-    other key holding a number (``policy``, ``scheme``, ``episode`` and ``seed`` excepted).
-    Policies come in first-appearance order, each with decentralised before centralised.
+    Args:
+        episodes: the episode records (``episodes.jsonl``), each with ``policy`` and
+            ``scheme`` and metric values (numbers, or ``None`` when undefined).
+
+    Returns:
+        One row per (policy, scheme, metric), with the keys of :data:`SUMMARY_COLUMNS`. ``n``
+        counts the episodes with a non-null, finite value; ``median``, ``q25`` and ``q75`` are
+        ``numpy.percentile`` (default linear interpolation) of those values,
+        ``iqr = q75 - q25``, ``mean`` their mean and ``std`` their population standard
+        deviation (``ddof=0``); all are ``None`` when ``n == 0``. Metrics are those of
+        :data:`METRICS` present in any record, in table order, then any other key holding a
+        number (``policy``, ``scheme``, ``episode`` and ``seed`` excepted). Policies come in
+        first-appearance order, each with decentralised before centralised.
+
+    Example:
+        >>> rows = summarise([
+        ...     {"policy": "greedy", "scheme": "decentralised", "episode": 0, "return": 1.0},
+        ...     {"policy": "greedy", "scheme": "decentralised", "episode": 1, "return": 3.0},
+        ...     {"policy": "greedy", "scheme": "decentralised", "episode": 2, "return": None},
+        ... ])
+        >>> [(r["metric"], r["n"], r["median"], r["q25"], r["q75"], r["std"]) for r in rows]
+        [('return', 2, 2.0, 1.5, 2.5, 1.0)]
     """
     metrics = _metric_keys(episodes)
     rows = []
@@ -249,9 +279,23 @@ def summarise(episodes: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def write_summary_csv(rows: Iterable[dict[str, Any]], path: str | Path) -> Path:
-    """Write :func:`summarise` rows to a CSV with the :data:`SUMMARY_COLUMNS` header.
+    """Write :func:`summarise` rows to a CSV file with the :data:`SUMMARY_COLUMNS` header.
 
-    ``None`` becomes an empty cell; floats keep full precision.
+    Args:
+        rows: the rows, mappings with the keys of :data:`SUMMARY_COLUMNS` (missing keys and
+            ``None`` become empty cells; floats keep full precision).
+        path: the CSV file (its folder is created if missing; the file is overwritten).
+
+    Returns:
+        ``path``, as a :class:`~pathlib.Path`.
+
+    Example:
+        >>> import tempfile
+        >>> rows = summarise([{"policy": "greedy", "scheme": "centralised", "steps": 5}])
+        >>> path = write_summary_csv(rows, Path(tempfile.mkdtemp()) / "summary.csv")
+        >>> path.read_text().splitlines()
+        ['policy,scheme,metric,n,median,q25,q75,iqr,mean,std',
+         'greedy,centralised,steps,1,5.0,5.0,5.0,0.0,5.0,0.0']
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -264,7 +308,21 @@ def write_summary_csv(rows: Iterable[dict[str, Any]], path: str | Path) -> Path:
 
 
 def format_number(x: float | None) -> str:
-    """Three significant figures (``.3g``); ``"n/a"`` for ``None`` or non-finite values."""
+    """A number as the report's tables and sentences show it.
+
+    Args:
+        x: the number, or ``None``.
+
+    Returns:
+        ``x`` to three significant figures (``.3g``), ``"0"`` for zero; ``"n/a"`` for
+        ``None`` or a non-finite value.
+
+    Example:
+        >>> format_number(3314.2), format_number(0.25), format_number(0.0)
+        ('3.31e+03', '0.25', '0')
+        >>> format_number(None), format_number(float("nan"))
+        ('n/a', 'n/a')
+    """
     if x is None or not math.isfinite(x):
         return "n/a"
     return "0" if x == 0 else f"{x:.3g}"
