@@ -22,9 +22,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ssa_marl.errors import UsageError
+from ssa_marl.errors import SSAMarlError, UsageError
 from ssa_marl.physics.kernels import KERNELS, set_kernel
-from ssa_marl.scenario import ScenarioError, load_scenario, parse_override
+from ssa_marl.scenario import load_scenario, parse_override
 from ssa_marl.types import SCHEMES, check_scheme
 
 
@@ -173,8 +173,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
         episodes are kept); 130 when interrupted.
 
     Raises:
-        UsageError: a bad policy list, scheme, count or backend, a policy that cannot run, or
-            an output directory of another run.
+        UsageError: an empty policy list or a bad scheme.
+        ExperimentError: a bad count or backend, a policy that cannot run, or an output
+            directory of another run.
         ScenarioError: the scenario or a ``--set`` override is invalid.
 
     Example:
@@ -187,7 +188,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         report: .../report.md
         0
     """
-    from ssa_marl.experiments import EpisodeError, ExperimentError, compare
+    from ssa_marl.experiments import EpisodeError, compare
 
     scenario = _scenario_from_args(args)
     try:
@@ -212,8 +213,6 @@ def cmd_compare(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 1
-    except (ExperimentError, ValueError) as exc:
-        raise UsageError(str(exc)) from exc
     except KeyboardInterrupt:
         print(
             f"interrupted: finished episodes are in {args.out}/episodes.jsonl; "
@@ -242,7 +241,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         0, the exit status.
 
     Raises:
-        UsageError: a bad policy or scheme, or a policy that cannot run the scenario.
+        PolicyError: a bad policy spec, or a policy that cannot run the scenario.
+        ActionError: the policy chose an action that is not one.
         ScenarioError: the scenario or a ``--set`` override is invalid.
 
     Example:
@@ -254,7 +254,7 @@ def cmd_run(args: argparse.Namespace) -> int:
           steps                            5
         0
     """
-    from ssa_marl.experiments import ExperimentError, run_episode
+    from ssa_marl.experiments import run_episode
 
     scenario = _scenario_from_args(args)
     frames: list[np.ndarray] = []
@@ -272,17 +272,14 @@ def cmd_run(args: argparse.Namespace) -> int:
         if args.render:
             frames.append(env.render())
 
-    try:
-        metrics, _ = run_episode(
-            scenario,
-            args.policy,
-            args.scheme,
-            args.seed,
-            on_step=trace,
-            render_mode="rgb_array" if args.render else None,
-        )
-    except (ExperimentError, ValueError) as exc:
-        raise UsageError(str(exc)) from exc
+    metrics, _ = run_episode(
+        scenario,
+        args.policy,
+        args.scheme,
+        args.seed,
+        on_step=trace,
+        render_mode="rgb_array" if args.render else None,
+    )
     print(f"{args.policy} ({args.scheme}) on {scenario.name}, seed {args.seed}:")
     for key, value in metrics.items():
         print(f"  {key:32s} {value if value is None or isinstance(value, int) else f'{value:.6g}'}")
@@ -392,8 +389,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         The exit status: 0; 130 when interrupted (resume with ``--resume``).
 
     Raises:
-        UsageError: the ``train`` extra is not installed, a bad ``--hyper`` or training
-            argument, or an output directory of another run.
+        UsageError: the ``train`` extra is not installed, or a bad ``--hyper``.
+        TrainingError: a bad training argument, or an output directory of another run.
         ScenarioError: a ``--set`` override is invalid.
 
     Example:
@@ -405,7 +402,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         (True, 'maskable_ppo', None, 1)
     """
     try:
-        from ssa_marl.training.config import PRESET_TIMESTEPS, TrainConfig, TrainingError
+        from ssa_marl.training.config import PRESET_TIMESTEPS, TrainConfig
         from ssa_marl.training.train import TrainingInterrupted, train
     except ImportError as exc:
         raise UsageError(
@@ -443,8 +440,6 @@ def cmd_train(args: argparse.Namespace) -> int:
             progress=not args.quiet,
             command=["ssa-marl", *sys.argv[1:]],
         )
-    except TrainingError as exc:
-        raise UsageError(str(exc)) from exc
     except TrainingInterrupted as exc:
         print(f"{exc}\nresume with the same command and --resume", file=sys.stderr)
         return 130
@@ -473,8 +468,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         The exit status: 0; 130 when interrupted.
 
     Raises:
-        UsageError: the ``train`` extra is not installed, a bad sweep file, or an output
-            directory of another sweep.
+        UsageError: the ``train`` extra is not installed.
+        SweepError: a bad sweep file, or an output directory of another sweep.
 
     Example:
         A sweep trains many models, so this example only parses a command line:
@@ -484,7 +479,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         (True, 'local', 1, False)
     """
     try:
-        from ssa_marl.training.sweep import SweepError, sweep
+        from ssa_marl.training.sweep import sweep
     except ImportError as exc:
         raise UsageError(
             f"sweeps need the train extra ({exc}); pip install -e '.[train]'"
@@ -500,8 +495,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             progress=not args.quiet,
             command=["ssa-marl", *sys.argv[1:]],
         )
-    except SweepError as exc:
-        raise UsageError(str(exc)) from exc
     except KeyboardInterrupt:
         print(f"interrupted: re-run the same command to resume {args.out}", file=sys.stderr)
         return 130
@@ -803,7 +796,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             except ImportError as exc:
                 raise UsageError(str(exc)) from None
         return args.func(args)
-    except (ScenarioError, UsageError) as exc:
+    except SSAMarlError as exc:  # bad input of any kind: one line, exit status 2
         print(f"ssa-marl {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. piped into `head`

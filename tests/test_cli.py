@@ -80,6 +80,33 @@ def test_bad_input_exits_2_with_one_message(args, phrase):
     assert result.stdout == ""
 
 
+@pytest.mark.parametrize(
+    ("args", "kind", "phrase"),
+    [
+        (["run", "action_masking_study", "--policy", "nosuch"], "PolicyError",
+         "unknown policy 'nosuch'"),
+        (["run", "action_masking_study", "--policy", "greedy?x=1"], "PolicyError",
+         "unknown argument 'x'"),
+        (["compare", "action_masking_study", "--policies", "greedy", "--episodes", "1",
+          "--address", "auto", "--out", "{tmp}/run"], "BackendError", "--address applies"),
+        (["sweep", "nosuch", "--out", "{tmp}/sweep"], "SweepError", "no such file"),
+        (["train", "action_masking_study", "--scheme", "both", "--out", "{tmp}/train"],
+         "TrainingError", "--scheme must be one of decentralised, centralised"),
+    ],
+)  # fmt: skip
+def test_every_kind_of_bad_input_is_one_line_with_exit_2(args, kind, phrase, tmp_path, capsys):
+    """Each kind of :class:`~ssa_marl.errors.SSAMarlError` reaches the user as one line."""
+    if args[0] in ("train", "sweep"):
+        pytest.importorskip("stable_baselines3")
+    import ssa_marl.errors
+
+    assert issubclass(getattr(ssa_marl.errors, kind), ssa_marl.errors.SSAMarlError)
+    assert main([a.replace("{tmp}", str(tmp_path)) for a in args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"ssa-marl {args[0]}: error: ") and phrase in err
+    assert "Traceback" not in err
+
+
 def test_bad_argument_type_is_a_usage_error():
     result = run_cli("simulate", "action_masking_study", "--every", "-1")
     assert result.returncode == 2
