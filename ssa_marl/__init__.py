@@ -30,6 +30,7 @@ centralised tasker. Everything else is reached through its folder (``ssa_marl.si
 from __future__ import annotations
 
 import importlib
+import warnings
 from typing import Any
 
 from ssa_marl import _compat
@@ -84,6 +85,12 @@ def __getattr__(name: str) -> Any:
     if name in _LAZY:
         return getattr(importlib.import_module(_LAZY[name]), name)
     if name == "centralised_tasker":  # 0.4's front door; ssa_marl.envs has it
+        warnings.warn(
+            "ssa_marl.centralised_tasker is deprecated since ssa_marl 0.5 and goes in 0.6: "
+            "use ssa_marl.envs.centralised_tasker",
+            DeprecationWarning,
+            stacklevel=2,
+        )
         return importlib.import_module("ssa_marl.envs.tasker").centralised_tasker
     raise AttributeError(f"module 'ssa_marl' has no attribute {name!r}")
 

@@ -138,3 +138,11 @@ def test_a_0_4_training_run_resumes(v04_model):
     )
     result = train(resumed, v04_model, resume=True, progress=False)
     assert result.resumed_from is not None and result.env_steps == 96
+
+
+def test_the_0_4_front_door_name_of_the_tasker_factory_warns():
+    import ssa_marl
+    from ssa_marl.envs import centralised_tasker
+
+    with pytest.warns(DeprecationWarning, match="ssa_marl.envs.centralised_tasker"):
+        assert ssa_marl.centralised_tasker is centralised_tasker

@@ -180,11 +180,11 @@ def test_tasker_equals_parallel_env(name):
 @pytest.mark.parametrize("name", UNMODIFIED, ids=UNMODIFIED_IDS)
 def test_tasker_passes_gymnasium_and_sb3_checkers(name):
     sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
-    gym_check_env(ssa_marl.centralised_tasker(name), skip_render_check=True)
+    gym_check_env(centralised_tasker(name), skip_render_check=True)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # SB3 advises normalising unbounded observations
-        sb3_checker.check_env(ssa_marl.centralised_tasker(name))
-        sb3_checker.check_env(ssa_marl.centralised_tasker(name, dict_observation=True))
+        sb3_checker.check_env(centralised_tasker(name))
+        sb3_checker.check_env(centralised_tasker(name, dict_observation=True))
 
 
 def test_spaces_are_cached_and_shaped_as_documented():

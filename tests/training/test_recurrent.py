@@ -14,7 +14,7 @@ import torch
 from sb3_contrib import MaskablePPO
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-import ssa_marl
+from ssa_marl.envs import centralised_tasker
 from ssa_marl.policies import make_policy
 from ssa_marl.training.config import TrainConfig
 from ssa_marl.training.recurrent import MaskableRecurrentPPO
@@ -150,7 +150,7 @@ def test_recurrent_training_on_ssa_and_its_sb3_policy_keeps_the_lstm_state(schem
     model = MaskableRecurrentPPO.load(out / "model.zip", device="cpu")
     policy = make_policy(f"sb3:{out}")
     policy.reset(0)
-    tasker = ssa_marl.centralised_tasker("action_masking_study_corrected", overrides=SMALL)
+    tasker = centralised_tasker("action_masking_study_corrected", overrides=SMALL)
     obs, info = tasker.reset(seed=3)
     state, start, done = None, np.ones(3 if scheme == "decentralised" else 1, bool), False
     while not done:

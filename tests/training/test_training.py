@@ -16,6 +16,7 @@ from stable_baselines3 import PPO
 
 import ssa_marl
 from ssa_marl.cli import main
+from ssa_marl.envs import centralised_tasker
 from ssa_marl.experiments import run_episode
 from ssa_marl.policies import make_policy
 from ssa_marl.scenario import load_scenario
@@ -328,7 +329,7 @@ def test_a_reloaded_model_acts_as_the_trained_one(trained, key):
     model = MaskablePPO.load(trained[key] / "model.zip", device="cpu")
     policy = make_policy(f"sb3:{trained[key]}")
     policy.reset(0)
-    tasker = ssa_marl.centralised_tasker(MASKING, overrides=SMALL)
+    tasker = centralised_tasker(MASKING, overrides=SMALL)
     obs, info = tasker.reset(seed=4)
     done, steps = False, 0
     while not done:
