@@ -39,7 +39,7 @@ def max_trace_visible_assignment(state) -> np.ndarray:
     sensors may pick the same target).
 
     Args:
-        state: a :class:`~ssa_marl.sim.world.WorldState` (any object with
+        state: a :class:`~ssa_marl.sim.state.WorldState` (any object with
             ``est_visibility [N, M]``, positive where target ``n`` is estimated visible to
             sensor ``m``, and ``trace_pos_km2 [N]``).
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from ssa_marl.errors import ActionError
 from ssa_marl.scenario import Masks
-from ssa_marl.sim.world import WorldState
+from ssa_marl.sim.state import WorldState
 from ssa_marl.types import agent_name
 
 

@@ -35,7 +35,7 @@ import numpy as np
 
 from ssa_marl.scenario import Observation
 from ssa_marl.sim.forecast import pass_structure
-from ssa_marl.sim.world import WorldState
+from ssa_marl.sim.state import WorldState
 
 FeatureFn = Callable[[WorldState, np.ndarray], np.ndarray]
 """``(state, mask [N + 1, M] or [E, N + 1, M]) -> values`` of one feature (unscaled)."""

@@ -102,14 +102,9 @@ from ssa_marl.envs.rewards import StepOutcome, step_rewards
 from ssa_marl.envs.view import CatalogueView
 from ssa_marl.errors import ActionError
 from ssa_marl.scenario import Scenario, load_scenario
-from ssa_marl.sim.world import (
-    StepEvents,
-    WorldState,
-    initial_world,
-    median,
-    transition,
-    validate_assignment,
-)
+from ssa_marl.sim.actions import validate_assignment
+from ssa_marl.sim.state import StepEvents, WorldState, median
+from ssa_marl.sim.world import initial_world, transition
 from ssa_marl.types import agent_names
 
 DEFAULT_SCENARIO = "action_masking_study_corrected"
@@ -179,9 +174,9 @@ class SSAParallelEnv(ParallelEnv):
 
     Attributes:
         scenario: the validated :class:`~ssa_marl.scenario.Scenario`.
-        world: the :class:`~ssa_marl.sim.world.WorldState` now (``None`` before ``reset``).
+        world: the :class:`~ssa_marl.sim.state.WorldState` now (``None`` before ``reset``).
         mask: ``[N + 1, M]`` the allowed actions now (row 0 the null action).
-        last_events: the :class:`~ssa_marl.sim.world.StepEvents` of the last step.
+        last_events: the :class:`~ssa_marl.sim.state.StepEvents` of the last step.
         last_invalid: ``[M]`` the masked requests of the last step.
         invalid_actions: masked requests since the last reset.
 

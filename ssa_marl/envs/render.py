@@ -13,7 +13,7 @@ import numpy as np
 
 from ssa_marl.physics.frames import eci_to_lon_lat_deg
 from ssa_marl.scenario import Scenario
-from ssa_marl.sim.world import StepEvents, WorldState
+from ssa_marl.sim.state import StepEvents, WorldState
 
 if TYPE_CHECKING:
     from matplotlib.colorbar import Colorbar

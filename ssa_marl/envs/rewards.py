@@ -47,7 +47,7 @@ from scipy.special import expit
 
 from ssa_marl.scenario import Reward
 from ssa_marl.scenario.schema import PER_SENSOR_COMPONENTS, RewardComponent
-from ssa_marl.sim.world import StepEvents, WorldState, median
+from ssa_marl.sim.state import StepEvents, WorldState, median
 
 
 @dataclass(frozen=True)
@@ -92,7 +92,7 @@ def credited_information_gain(events: StepEvents) -> np.ndarray:
     to the lowest-numbered sensor that measured it; the other sensors on it get 0.
 
     Args:
-        events: the step's :class:`~ssa_marl.sim.world.StepEvents` (a batch's: sensor arrays
+        events: the step's :class:`~ssa_marl.sim.state.StepEvents` (a batch's: sensor arrays
             ``[E, M]``).
 
     Returns:

@@ -39,8 +39,9 @@ from ssa_marl.envs.observations import ObservationBuilder
 from ssa_marl.envs.parallel import DEFAULT_SCENARIO, merged_overrides
 from ssa_marl.envs.rewards import StepOutcome, batch_rewards
 from ssa_marl.scenario import Scenario, load_scenario
+from ssa_marl.sim.actions import validate_assignment
 from ssa_marl.sim.batch import WorldBatch, initial_batch, stack, transition_batch
-from ssa_marl.sim.world import StepEvents, WorldState, median, validate_assignment
+from ssa_marl.sim.state import StepEvents, WorldState, median
 
 
 @dataclass
@@ -237,7 +238,7 @@ class BatchedTaskers:
         return infos
 
     def events(self, i: int) -> StepEvents:
-        """One copy's :class:`~ssa_marl.sim.world.StepEvents` of the last step, as a single
+        """One copy's :class:`~ssa_marl.sim.state.StepEvents` of the last step, as a single
         world's (:func:`episode_events`).
 
         Args:
@@ -344,7 +345,7 @@ def episode_events(events: StepEvents, e: int, num_targets: int) -> StepEvents:
     """One episode's part of a batch's events, shaped as a single world's.
 
     Args:
-        events: the batch's :class:`~ssa_marl.sim.world.StepEvents` (sensor arrays
+        events: the batch's :class:`~ssa_marl.sim.state.StepEvents` (sensor arrays
             ``[E, M]``, target arrays ``[E * N, ...]``).
         e: the episode's index in the batch.
         num_targets: ``N``, targets per episode.

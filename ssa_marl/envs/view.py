@@ -10,7 +10,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ssa_marl.sim.world import WorldState
+from ssa_marl.sim.state import WorldState
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,7 +36,7 @@ class CatalogueView:
         """The view of a world's estimated catalogue now.
 
         Args:
-            world: the :class:`~ssa_marl.sim.world.WorldState` (a single world).
+            world: the :class:`~ssa_marl.sim.state.WorldState` (a single world).
 
         Returns:
             A :class:`CatalogueView` whose arrays are read-only views of the world's (no

@@ -17,7 +17,8 @@ import math
 import numpy as np
 from numba import njit
 
-from ssa_marl.estimation.ukf import eigen_square_root, linear_posterior
+from ssa_marl.estimation.roots import eigen_square_root
+from ssa_marl.estimation.ukf import linear_posterior
 
 
 @njit(cache=True, error_model="numpy")

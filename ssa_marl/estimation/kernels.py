@@ -40,13 +40,13 @@ class FilterKernels:
 
 
 def _numpy() -> FilterKernels:
-    from ssa_marl.estimation import ukf
+    from ssa_marl.estimation import roots, ukf
 
     return FilterKernels(
         "numpy",
         ukf.sigma_points_numpy,
         ukf.unscented_moments_numpy,
-        ukf.square_roots_numpy,
+        roots.square_roots_numpy,
         ukf.linear_posterior,
         ukf.information_gain_numpy,
     )

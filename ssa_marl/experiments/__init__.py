@@ -3,8 +3,10 @@ comparisons (``ssa-marl compare``) on local processes or Ray, their metrics, the
 and the report, and the reward calibration (Sec. 5.5.5: the z-score coefficients of the reward
 components, measured over greedy and random episodes).
 
-* :mod:`~ssa_marl.experiments.compare`: :func:`run_episode`, :func:`run_episodes`,
-  :func:`compare`, :func:`calibrate_reward`, :func:`calibrated_scenario`;
+* :mod:`~ssa_marl.experiments.episodes`: :func:`run_episode`, :func:`run_episodes`;
+* :mod:`~ssa_marl.experiments.compare`: :func:`compare` (``ssa-marl compare``);
+* :mod:`~ssa_marl.experiments.calibration`: :func:`calibrate_reward`,
+  :func:`calibrated_scenario` (``ssa-marl calibrate-reward``);
 * :mod:`~ssa_marl.experiments.metrics`: the episode metrics;
 * :mod:`~ssa_marl.experiments.rundir`: the files of a run directory;
 * :mod:`~ssa_marl.experiments.backends`: where the episodes run (``local`` or ``ray``);
@@ -19,15 +21,10 @@ components, measured over greedy and random episodes).
 (5, 0.0)
 """
 
-from ssa_marl.experiments.compare import (
-    EpisodeError,
-    ExperimentError,
-    calibrate_reward,
-    calibrated_scenario,
-    compare,
-    run_episode,
-    run_episodes,
-)
+from ssa_marl.errors import EpisodeError, ExperimentError
+from ssa_marl.experiments.calibration import calibrate_reward, calibrated_scenario
+from ssa_marl.experiments.compare import compare
+from ssa_marl.experiments.episodes import run_episode, run_episodes
 
 __all__ = [
     "EpisodeError",

@@ -1,35 +1,28 @@
-"""Monte Carlo comparisons of tasking policies in the decentralised and centralised schemes.
+"""Monte Carlo comparisons of tasking policies in the decentralised and centralised schemes
+(``ssa-marl compare``).
 
-* :func:`run_episode` plays one episode of one policy in one scheme and returns its metrics and
-  time series. Decentralised: one policy instance per sensor, each seeing its own observation and
-  mask (the parallel env). Centralised: one instance choosing the joint action (the tasker).
-* :func:`compare` runs ``policies x schemes x episodes`` in worker processes or on Ray. Episode
-  ``k`` of every policy uses the environment seed ``seed + k``, so all policies face the same
-  initial catalogues (a paired comparison). Each finished episode is appended at once to
-  ``DIR/episodes.jsonl`` (its time series first, atomically, to ``DIR/timeseries/``); re-running
-  the same command skips finished episodes and redoes a corrupt trailing line.
+:func:`compare` runs ``policies x schemes x episodes`` in worker processes or on Ray. Episode
+``k`` of every policy uses the environment seed ``seed + k``, so all policies face the same
+initial catalogues (a paired comparison). Each finished episode is appended at once to
+``DIR/episodes.jsonl`` (its time series first, atomically, to ``DIR/timeseries/``); re-running
+the same command skips finished episodes and redoes a corrupt trailing line.
 """
 
 from __future__ import annotations
 
 import time
-import zlib
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from ssa_marl.envs.parallel import SSAParallelEnv
-from ssa_marl.envs.tasker import CentralisedTasker
 from ssa_marl.errors import EpisodeError, ExperimentError
 from ssa_marl.experiments import rundir
 from ssa_marl.experiments.backends import BackendError, check_backend, run_jobs
-from ssa_marl.experiments.metrics import EpisodeRecorder
+from ssa_marl.experiments.episodes import run_episode, run_episodes
 from ssa_marl.policies import PolicyError, check_policy, make_policy
 from ssa_marl.scenario import Scenario, load_scenario
-from ssa_marl.types import agent_names, check_scheme
+from ssa_marl.types import check_scheme
 
 
 @dataclass(frozen=True)
@@ -53,229 +46,6 @@ class Job:
     def key(self) -> tuple[str, str, int]:
         """``(policy, scheme, episode)``: the job's identity in ``episodes.jsonl``."""
         return (self.policy, self.scheme, self.episode)
-
-
-def policy_seed(seed: int, policy: str, scheme: str) -> np.random.SeedSequence:
-    """The seed of a policy's own randomness in one episode (its random choices and ties).
-
-    It mixes the environment seed with a checksum (CRC-32) of ``"policy/scheme"``, so it is
-    fixed for a job, independent of the environment's stream and different per policy.
-
-    Args:
-        seed: the episode's environment seed.
-        policy: the policy spec.
-        scheme: ``"decentralised"`` or ``"centralised"``.
-
-    Returns:
-        A ``numpy.random.SeedSequence`` of entropy ``[seed, crc32("policy/scheme")]``.
-
-    Example:
-        >>> sequence = policy_seed(3, "random", "decentralised")
-        >>> sequence.entropy == [3, zlib.crc32(b"random/decentralised")]
-        True
-        >>> sequence.entropy == policy_seed(3, "random", "centralised").entropy
-        False
-    """
-    return np.random.SeedSequence([seed, zlib.crc32(f"{policy}/{scheme}".encode())])
-
-
-def seeded_policies(
-    policy: str, scenario: Scenario, scheme: str, seed: int, num_sensors: int, check: bool = True
-):
-    """The policy instances of one episode, each reset with its own stream of
-    :func:`policy_seed`.
-
-    Args:
-        policy: the policy spec (``"greedy"``, ``"module:Class?key=value"``, ``"sb3:DIR"``).
-        scenario: the scenario the episode runs (what ``check`` tests the policy against).
-        scheme: ``"decentralised"`` or ``"centralised"``.
-        seed: the episode's environment seed (see :func:`policy_seed`).
-        num_sensors: M, the number of sensors (instances in the decentralised scheme).
-        check: first check that the policy can run ``scenario`` in ``scheme``
-            (:func:`~ssa_marl.policies.check_policy`).
-
-    Returns:
-        Decentralised: a list of ``num_sensors`` instances, sensor ``m``'s at ``m``, reset with
-        the children of the job's seed sequence. Centralised: one instance.
-
-    Raises:
-        PolicyError: a spec that cannot be built, or (with ``check``) a policy that cannot run
-            ``scenario`` in ``scheme``.
-
-    Example:
-        >>> scenario = load_scenario("environment_encoding_study_corrected",
-        ...                          {"targets.count": 4, "horizon_steps": 5})
-        >>> len(seeded_policies("random", scenario, "decentralised", 0, 3))
-        3
-        >>> type(seeded_policies("greedy", scenario, "centralised", 0, 1)).__name__
-        'GreedyPolicy'
-    """
-    sequence = policy_seed(seed, policy, scheme)
-    if scheme == "decentralised":
-        instances = [make_policy(policy) for _ in range(num_sensors)]
-        if check:
-            check_policy(instances[0], policy, scenario, scheme)
-        for instance, child in zip(instances, sequence.spawn(num_sensors), strict=True):
-            instance.reset(child)
-        return instances
-    instance = make_policy(policy)
-    if check:
-        check_policy(instance, policy, scenario, scheme)
-    instance.reset(sequence)
-    return instance
-
-
-def run_episode(
-    scenario: Scenario,
-    policy: str,
-    scheme: str,
-    seed: int,
-    on_step: Callable[[SSAParallelEnv, np.ndarray], None] | None = None,
-    render_mode: str | None = None,
-) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """Play one episode of the policy spec ``policy`` and measure it.
-
-    Decentralised: one policy instance per sensor, each acting on its own observation, mask
-    and info of the parallel env. Centralised: one instance choosing the joint action of the
-    :class:`~ssa_marl.envs.tasker.CentralisedTasker`. The policies' randomness is seeded by
-    :func:`policy_seed`, the environment's by ``seed``.
-
-    Args:
-        scenario: the validated scenario.
-        policy: the policy spec (``"greedy"``, ``"module:Class?key=value"``, ``"sb3:DIR"``).
-        scheme: ``"decentralised"`` or ``"centralised"``.
-        seed: the environment seed (the initial catalogue and every random draw of the world).
-        on_step: called as ``on_step(env, actions)`` after every step, with the parallel env
-            and the joint action the policies chose ``[M]`` (for traces and rendering).
-        render_mode: the env's render mode (``None``, ``"human"``, ``"rgb_array"``).
-
-    Returns:
-        ``(metrics, series)``: the episode metrics, keyed by the names of
-        :data:`~ssa_marl.experiments.metrics.METRICS` (``None`` where undefined), and the
-        per-step time series of :meth:`~ssa_marl.experiments.metrics.EpisodeRecorder.timeseries`
-        (``[T + 1]`` arrays, ``reward`` ``[T]``).
-
-    Raises:
-        ExperimentError: ``scheme`` is not a scheme.
-        PolicyError: the spec cannot be built, or the policy cannot run ``scenario`` in
-            ``scheme`` (e.g. a centralised-only policy asked to decentralise).
-        ActionError: the policy chose an action the environment cannot take.
-
-    Example:
-        >>> scenario = load_scenario("environment_encoding_study_corrected",
-        ...                          {"targets.count": 4, "horizon_steps": 5})
-        >>> metrics, series = run_episode(scenario, "greedy", "decentralised", seed=0)
-        >>> metrics["steps"], series["mean_trace_pos_km2"].shape, series["reward"].shape
-        (5, (6,), (5,))
-        >>> sorted(series)
-        ['custody_fraction', 'mean_trace_pos_km2', 'median_trace_pos_km2', 'reward', 'step']
-    """
-    check_scheme(scheme, ExperimentError)
-    penv = SSAParallelEnv(scenario, render_mode=render_mode)
-    recorder = EpisodeRecorder(scenario.custody_threshold_km2 is not None)
-    instances = seeded_policies(policy, scenario, scheme, seed, penv.num_sensors)
-    if scheme == "decentralised":
-        observations, infos = penv.reset(seed=seed)
-    else:
-        instance = instances
-        tasker = CentralisedTasker(penv)
-        observation, tinfo = tasker.reset(seed=seed)
-    assert penv.world is not None  # built by reset()
-    recorder.start(penv.world)
-    while penv.agents:
-        mask = penv.mask  # rebuilt (a new array) by every step
-        assert mask is not None  # built by reset() and by every step
-        if scheme == "decentralised":
-            actions = {}
-            for m, agent in enumerate(penv.possible_agents):
-                obs = observations[agent]
-                mask_m = obs["action_mask"] > 0
-                actions[agent] = int(instances[m].act(obs["observation"], mask_m, infos[agent]))
-            observations, _, _, _, infos = penv.step(actions)
-            invalid = np.array([infos[a]["invalid_action"] for a in penv.possible_agents])
-            joint = np.array([actions[a] for a in penv.possible_agents])
-        else:
-            masks = mask.T  # [M, N+1]
-            joint = np.asarray(instance.act_joint(observation, masks, tinfo))
-            observation, _, _, _, tinfo = tasker.step(joint)
-            invalid = np.array([tinfo["agents"][a]["invalid_action"] for a in penv.possible_agents])
-        assert penv.last_events is not None and penv.world is not None  # set by the step
-        recorder.record(mask, penv.last_events, invalid, penv.world, penv.last_team_reward)
-        if on_step is not None:
-            on_step(penv, joint)
-    penv.close()
-    return recorder.metrics(), recorder.timeseries()
-
-
-def run_episodes(
-    scenario: Scenario, policy: str, scheme: str, seeds: Sequence[int]
-) -> list[tuple[dict[str, Any], dict[str, np.ndarray]]]:
-    """:func:`run_episode` of every seed at once, the worlds stepped as one batch
-    (:class:`~ssa_marl.envs.vector.BatchedTaskers`): the same policy calls with the same
-    observations, masks and infos, so the same results, episode by episode (tested), in
-    fewer numpy calls.
-
-    Args:
-        scenario: the validated scenario.
-        policy: the policy spec.
-        scheme: ``"decentralised"`` or ``"centralised"``.
-        seeds: the environment seeds, one episode each ``[E]``.
-
-    Returns:
-        One ``(metrics, series)`` pair per seed, in ``seeds`` order, as :func:`run_episode`
-        returns them.
-
-    Raises:
-        ExperimentError: ``scheme`` is not a scheme.
-        PolicyError: the spec cannot be built, or the policy cannot run ``scenario`` in
-            ``scheme`` (checked once, for the first episode).
-        ActionError: a policy chose an action the environment cannot take.
-
-    Example:
-        >>> scenario = load_scenario("environment_encoding_study_corrected",
-        ...                          {"targets.count": 4, "horizon_steps": 5})
-        >>> batch = run_episodes(scenario, "greedy", "decentralised", [0, 1])
-        >>> [metrics["steps"] for metrics, _ in batch]
-        [5, 5]
-        >>> one = [run_episode(scenario, "greedy", "decentralised", s)[0] for s in (0, 1)]
-        >>> [m["measurements"] for m, _ in batch] == [m["measurements"] for m in one]
-        True
-    """
-    from ssa_marl.envs.vector import BatchedTaskers
-
-    check_scheme(scheme, ExperimentError)
-    engine = BatchedTaskers(scenario, len(seeds), autoreset=False)
-    engine.reset(list(seeds))
-    m_count = engine.num_sensors
-    instances = [seeded_policies(policy, scenario, scheme, seed, m_count, check=k == 0)
-                 for k, seed in enumerate(seeds)]  # fmt: skip
-    recorders = [EpisodeRecorder(scenario.custody_threshold_km2 is not None) for _ in seeds]
-    for i, recorder in enumerate(recorders):
-        recorder.start(engine.world(i))
-    result = None
-    agents = agent_names(m_count)
-    while engine.running.any():
-        live: list[int] = np.flatnonzero(engine.running).tolist()  # copies still running
-        masks = engine.masks.copy()  # [E, N + 1, M] the masks acted under
-        actions = np.zeros((len(seeds), m_count), dtype=np.int64)
-        for i in live:
-            infos = engine.agent_infos(i, result)
-            if scheme == "decentralised":
-                for m, agent in enumerate(agents):
-                    obs = engine.agent_observations[i, m]
-                    actions[i, m] = int(instances[i][m].act(obs, masks[i, :, m], infos[agent]))
-            else:
-                tinfo = engine.tasker_info(i, infos)
-                actions[i] = np.asarray(instances[i].act_joint(engine.states[i], masks[i].T,
-                                                               tinfo))  # fmt: skip
-        result = engine.step(actions)
-        for i in live:
-            recorders[i].record(masks[i], engine.events(i), result.invalid[i], engine.world(i),
-                                float(result.team_rewards[i]))  # fmt: skip
-    return [(r.metrics(), r.timeseries()) for r in recorders]
-
-
-# -- the comparison -------------------------------------------------------------------------
 
 
 def plan(
@@ -540,90 +310,3 @@ def progress_bar(
     from tqdm import tqdm
 
     return tqdm(total=total, initial=initial, unit=unit, desc=desc, dynamic_ncols=True)
-
-
-# -- reward calibration (Sec. 5.5.5: the z-score coefficients of the reward components) -------
-
-
-def calibrate_reward(
-    scenario: Scenario,
-    policies: Sequence[str] = ("greedy", "random"),
-    episodes: int = 1,
-    seed: int = 0,
-) -> dict[str, dict[str, float]]:
-    """The z-score coefficients of the reward components: the mean and standard deviation of
-    each component's raw network value over the steps of ``episodes`` episodes of each
-    policy (decentralised), pooled.
-
-    This is the dissertation's calibration (Sec. 5.5.5, from a greedy and a random episode)
-    that gave the coefficients of its Table 5.6 (those of the encoding study); the combined
-    reward is then the sum of ``(r_i - mean_i) / std_i`` (Eq. 5.24).
-
-    Args:
-        scenario: the validated scenario whose reward components are measured.
-        policies: the policy specs to play.
-        episodes: episodes per policy; episode ``k`` uses the environment seed ``seed + k``.
-        seed: the base environment seed.
-
-    Returns:
-        ``{component: {"mean": m, "std": s, "samples": count}}``, one entry per reward
-        component of ``scenario``, in its order; ``std`` is the population one (``ddof=0``).
-
-    Raises:
-        PolicyError: a policy spec that cannot be built or cannot decentralise.
-
-    Example:
-        >>> scenario = load_scenario("environment_encoding_study_corrected",
-        ...                          {"targets.count": 4, "horizon_steps": 5})
-        >>> coefficients = calibrate_reward(scenario, ["greedy", "random"], episodes=1)
-        >>> list(coefficients)
-        ['median_trace_sigmoid', 'custody_fraction', 'information_gain']
-        >>> coefficients["custody_fraction"]["samples"]
-        10
-    """
-    samples: dict[str, list[float]] = {c.name: [] for c in scenario.reward.components}
-
-    def collect(env: SSAParallelEnv, _actions) -> None:
-        for name, value in env.last_reward_components.items():
-            samples[name].append(value)
-
-    for policy in policies:
-        for k in range(episodes):
-            run_episode(scenario, policy, "decentralised", seed + k, on_step=collect)
-    return {
-        name: {"mean": float(np.mean(v)), "std": float(np.std(v)), "samples": len(v)}
-        for name, v in samples.items()
-    }
-
-
-def calibrated_scenario(scenario: Scenario, coefficients: dict[str, dict[str, float]]) -> dict:
-    """A copy of ``scenario`` (as a mapping) whose reward z-scores its components with the
-    given coefficients (``combine: zscore``); a standard deviation of 0 becomes 1.
-
-    Args:
-        scenario: the validated scenario.
-        coefficients: ``{component: {"mean": m, "std": s, ...}}`` for every reward component
-            (what :func:`calibrate_reward` returns).
-
-    Returns:
-        The scenario mapping (:meth:`~ssa_marl.scenario.Scenario.to_dict`) with the ``mean``
-        and ``std`` of each reward component set and ``reward.combine`` ``"zscore"``; it loads
-        with :func:`~ssa_marl.scenario.load_scenario` and writes as YAML.
-
-    Example:
-        >>> scenario = load_scenario("environment_encoding_study_corrected",
-        ...                          {"targets.count": 4, "horizon_steps": 5})
-        >>> coefficients = {c.name: {"mean": 0.5, "std": 0.0} for c in scenario.reward.components}
-        >>> data = calibrated_scenario(scenario, coefficients)
-        >>> data["reward"]["combine"], data["reward"]["components"][0]["std"]
-        ('zscore', 1.0)
-        >>> load_scenario(data).reward.components[1].mean
-        0.5
-    """
-    data = scenario.to_dict()
-    for comp in data["reward"]["components"]:
-        c = coefficients[comp["name"]]
-        comp["mean"] = c["mean"]
-        comp["std"] = c["std"] if c["std"] > 0 else 1.0
-    data["reward"]["combine"] = "zscore"
-    return data

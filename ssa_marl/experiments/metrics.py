@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ssa_marl.sim.world import StepEvents, WorldState, median
+from ssa_marl.sim.state import StepEvents, WorldState, median
 
 METRICS = (
     "mean_trace_pos_final_km2",
@@ -139,7 +139,7 @@ class EpisodeRecorder:
         Args:
             mask: ``[N + 1, M]`` the actions the sensors were allowed (row 0 the null action),
                 as they acted.
-            events: the step's :class:`~ssa_marl.sim.world.StepEvents`.
+            events: the step's :class:`~ssa_marl.sim.state.StepEvents`.
             invalid: ``[M]`` whether each sensor requested a masked action.
             world: the world after the step.
             reward: the network (team) reward of the step.

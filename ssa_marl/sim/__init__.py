@@ -13,7 +13,8 @@ access-window forecasts. The only place simulation state changes; no RL library 
 
 from ssa_marl.sim.batch import WorldBatch, initial_batch, stack, transition_batch
 from ssa_marl.sim.config import WorldConfig
-from ssa_marl.sim.world import StepEvents, WorldState, initial_world, initial_worlds, transition
+from ssa_marl.sim.state import StepEvents, WorldState
+from ssa_marl.sim.world import initial_world, initial_worlds, transition
 
 __all__ = [
     "StepEvents",

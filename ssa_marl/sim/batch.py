@@ -1,7 +1,7 @@
 """Batched worlds: ``E`` synchronous episodes of one scenario stepped by one vectorised transition.
 
 A :class:`WorldBatch` stacks the ``E`` worlds' catalogues into one
-:class:`~ssa_marl.sim.world.WorldState` over ``E * N`` targets (episode ``e`` owns targets
+:class:`~ssa_marl.sim.state.WorldState` over ``E * N`` targets (episode ``e`` owns targets
 ``e * N .. (e + 1) * N - 1``; every per-target array keeps its single-world meaning and gains
 the episodes along its first axis: truth ``[E * N, 6]``, covariances ``[E * N, 6, 6]``,
 visibility ``[E * N, M]``, forecast tables ``[E * N, T + 1]``, ...; the counters
@@ -28,13 +28,9 @@ import numpy as np
 
 from ssa_marl.estimation.ukf import UKFBank
 from ssa_marl.scenario import Scenario
-from ssa_marl.sim.world import (
-    StepEvents,
-    WorldState,
-    initial_worlds,
-    step_world,
-    validate_assignment,
-)
+from ssa_marl.sim.actions import validate_assignment
+from ssa_marl.sim.state import StepEvents, WorldState
+from ssa_marl.sim.world import initial_worlds, step_world
 
 TARGET_FIELDS = (
     "truth",
@@ -56,7 +52,7 @@ EPISODE_FIELDS = ("failed_observations", "duplicate_taskings")
 @dataclass(frozen=True)
 class WorldBatch:
     """``E`` synchronous episodes of one scenario, all at the same step, stacked in one
-    :class:`~ssa_marl.sim.world.WorldState` over ``E * N`` targets so that one vectorised
+    :class:`~ssa_marl.sim.state.WorldState` over ``E * N`` targets so that one vectorised
     :func:`transition_batch` steps them all.
 
     Episode ``e`` owns targets ``e * N .. (e + 1) * N - 1`` of the stacked state; every
@@ -128,7 +124,7 @@ class WorldBatch:
             e: the episode's index in ``0..E-1``.
 
         Returns:
-            The :class:`~ssa_marl.sim.world.WorldState` of episode ``e``: equal to the single
+            The :class:`~ssa_marl.sim.state.WorldState` of episode ``e``: equal to the single
             world built (and stepped) with the same random stream.
         """
         single = self.take([e]).state
@@ -221,7 +217,7 @@ def transition_batch(
 
     Returns:
         ``(new_batch, events)``: the batch one step later and the
-        :class:`~ssa_marl.sim.world.StepEvents`, with arrays by sensor ``[E, M]``, by target
+        :class:`~ssa_marl.sim.state.StepEvents`, with arrays by sensor ``[E, M]``, by target
         ``[E * N, ...]`` (stacked) and ``degenerate_propagations`` ``[E]``.
 
     Raises:
