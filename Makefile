@@ -9,10 +9,15 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --upgrade pip
 
+# BenchMARL needs torchrl < 0.12 (the benchmarl extra); the torchrl extra works with the newest
+# too, which goes beside it for tests/torchrl/test_latest.py (first on its path there).
+TORCHRL_LATEST := torchrl==0.15.0 tensordict==0.15.7 hoptorch==0.1.4
+
 # torch is installed first and pinned so pip takes the CPU wheel instead of a CUDA build.
 $(VENV)/.installed-dev: $(BIN)/python pyproject.toml
 	$(BIN)/pip install torch==2.13.0
-	$(BIN)/pip install -e '.[train,plot,dev,ray,fast,docs]'
+	$(BIN)/pip install -e '.[train,plot,dev,ray,fast,docs,benchmarl]'
+	$(BIN)/pip install --no-deps --target $(VENV)/torchrl-latest $(TORCHRL_LATEST)
 	touch $@
 
 $(VENV)/.installed-demo: $(BIN)/python pyproject.toml

@@ -48,7 +48,7 @@ def step_anees(scenario_name: str, overrides: dict, episodes: int) -> tuple[np.n
     scenario = load_scenario(scenario_name, overrides)
     rows, undefined = [], []
     for seed in range(episodes):
-        env = ssa_marl.parallel_env(scenario)
+        env = ssa_marl.parallel_env(scenario, catalogue_view=True)
         observations, infos = env.reset(seed=seed)
         policies = {agent: make_policy("greedy") for agent in env.agents}
         row = []

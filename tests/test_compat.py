@@ -146,3 +146,21 @@ def test_the_0_4_front_door_name_of_the_tasker_factory_warns():
 
     with pytest.warns(DeprecationWarning, match="ssa_marl.envs.centralised_tasker"):
         assert ssa_marl.centralised_tasker is centralised_tasker
+
+
+def test_keyword_overrides_warn_and_other_keywords_are_refused():
+    import gymnasium
+
+    import ssa_marl
+    import ssa_marl.envs
+
+    with pytest.warns(DeprecationWarning, match=r"overrides=\{'horizon_steps': 4\}"):
+        env = ssa_marl.parallel_env(horizon_steps=4)
+    assert env.scenario.horizon_steps == 4
+    # Not a scenario key: the TypeError of any unexpected keyword (TorchRL's GymEnv probes
+    # gymnasium.make with frameskip= and drops it on exactly this error).
+    for make in (ssa_marl.parallel_env, ssa_marl.env, ssa_marl.envs.centralised_tasker):
+        with pytest.raises(TypeError, match="unexpected keyword argument 'frameskip'"):
+            make(frameskip=1)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'frameskip'"):
+        gymnasium.make("ssa_marl/CentralisedTasker-v0", frameskip=1)

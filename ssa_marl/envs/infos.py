@@ -1,25 +1,38 @@
-"""The environments' infos: what every agent's info holds, built in one place for the parallel
-env, the centralised tasker and every batched copy.
+"""The environments' infos: a schema of numbers and arrays only, with the same keys after a
+reset and after every step, built in one place for the parallel env, the centralised tasker
+and every batched copy.
 
-After a reset and after every step each agent's info has ``action_mask``, ``site``,
-``sensor``, ``step``, ``time_s``, the catalogue statistics :data:`EPISODE_KEYS` and (unless
-``catalogue_view=False``) ``view``, the :class:`~ssa_marl.envs.view.CatalogueView`; a step adds
-:class:`StepInfo`'s fields and ``TimeLimit.truncated``. The tasker's info
-(:func:`tasker_info`) holds the flat mask, every agent's info, the ``[M, D]`` agent
-observations and the values of :data:`SHARED_INFO_KEYS`.
+Clients that turn every info value into a tensor (TorchRL, BenchMARL) or store the infos
+(RLlib) read them as they are. What is not a number is asked for where it lives: the site
+names (``env.site_names``), the raw value of each reward component
+(``env.last_reward_components``) and the estimated catalogue the heuristics read
+(``env.catalogue_view()``, or ``"view"`` in every info with ``catalogue_view=True``).
+
+Each agent's info (:data:`AGENT_INFO_KEYS`): ``sensor`` (its index ``m``), ``step``, ``time_s``,
+the catalogue statistics :data:`EPISODE_KEYS`; what the last step did (:class:`StepInfo`:
+``action`` executed, ``invalid_action``, ``failed_observation``, ``duplicate_tasking``,
+``team_reward``; after a reset the neutral values 0, ``False`` and 0.0) and
+``TimeLimit.truncated``. The action mask is in the observation
+(``observations[agent]["action_mask"]``), not repeated here: a client that finds it in both
+(TorchRL's ``PettingZooWrapper``) fails.
+
+The tasker's info (:data:`TASKER_INFO_KEYS`, :func:`tasker_info`): the flat ``action_mask``
+``[M * (N + 1)]``, ``agent_observations`` ``[M, D]``, the shared values, and the per-sensor
+fields as ``[M]`` arrays.
 
 Example:
     >>> import ssa_marl
     >>> env = ssa_marl.parallel_env(overrides={"targets.count": 5})
     >>> observations, infos = env.reset(seed=0)
-    >>> sorted(infos["sensor_1"])
-    ['action_mask', 'custody_fraction', 'mean_trace_pos_km2', 'median_trace_pos_km2', 'sensor',
-     'site', 'step', 'time_s', 'view']
+    >>> tuple(infos["sensor_1"]) == AGENT_INFO_KEYS
+    True
+    >>> _, _, _, _, infos = env.step({agent: 0 for agent in env.agents})
+    >>> tuple(infos["sensor_1"]) == AGENT_INFO_KEYS, infos["sensor_1"]["step"]
+    (True, 1)
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -28,64 +41,83 @@ from ssa_marl.types import agent_name
 
 EPISODE_KEYS = ("mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction")
 """The catalogue statistics in every info (and recorded with every finished episode)."""
-SHARED_INFO_KEYS = ("view", *EPISODE_KEYS)
-"""What the tasker's info repeats from the agents' infos."""
+STEP_KEYS = ("action", "invalid_action", "failed_observation", "duplicate_tasking")
+"""The per-sensor fields of what a step did."""
+AGENT_INFO_KEYS = ("sensor", "step", "time_s", *EPISODE_KEYS, *STEP_KEYS,
+                   "team_reward", "TimeLimit.truncated")  # fmt: skip
+"""Every agent's info, in this order, after a reset and after every step (``"view"`` follows
+with ``catalogue_view=True``)."""
+TASKER_INFO_KEYS = ("action_mask", "agent_observations", "step", "time_s", *EPISODE_KEYS,
+                    *STEP_KEYS, "team_reward", "TimeLimit.truncated")  # fmt: skip
+"""The centralised tasker's info, in this order (``"view"`` follows with
+``catalogue_view=True``)."""
 
 
 class StepInfo(NamedTuple):
-    """What a step adds to every agent's info: per-sensor ``[M]`` arrays (each agent's info
-    gets its own entry, as a Python scalar) and values shared by every agent."""
+    """What a step did, for every agent's info: per-sensor ``[M]`` arrays (each agent's info
+    gets its own entry, as a Python scalar) and the network reward."""
 
     action: np.ndarray  # [M] executed actions
     invalid_action: np.ndarray  # [M] bool, the requested action was masked
     failed_observation: np.ndarray  # [M] bool, the tasked target was truly not visible
     duplicate_tasking: np.ndarray  # [M] bool, a lower-numbered sensor tasked the same target
-    reward_components: dict[str, float]  # raw network value of each reward component
     team_reward: float  # the network reward
+
+    @classmethod
+    def neutral(cls, num_sensors: int) -> StepInfo:
+        """The values after a reset, when no step has been taken: null actions, no flags, no
+        reward.
+
+        Args:
+            num_sensors: ``M``.
+
+        Returns:
+            The :class:`StepInfo` of "nothing happened".
+
+        Example:
+            >>> StepInfo.neutral(2).action.tolist(), StepInfo.neutral(2).team_reward
+            ([0, 0], 0.0)
+        """
+        no = np.zeros(num_sensors, dtype=bool)
+        return cls(np.zeros(num_sensors, dtype=np.int64), no, no, no, 0.0)
 
 
 def sensor_infos(
-    site_names: Sequence[str], masks: np.ndarray, shared: dict[str, Any], step: StepInfo | None
+    shared: dict[str, Any], step: StepInfo, truncated: bool
 ) -> dict[str, dict[str, Any]]:
     """The agents' infos of the parallel env, and of every copy of a batch.
 
     Args:
-        site_names: ``[M]`` the sensors' site names, in sensor order.
-        masks: ``[M, N + 1]`` int8 action masks, one row per sensor.
-        shared: the values every agent sees (step, time, catalogue statistics, view).
-        step: what the last step did, or ``None`` after a reset.
+        shared: the values every agent sees (step, time, catalogue statistics; ``view`` with
+            ``catalogue_view=True``), in the order of :data:`AGENT_INFO_KEYS`.
+        step: what the last step did (:meth:`StepInfo.neutral` after a reset).
+        truncated: ``TimeLimit.truncated``: the episode ended at its horizon, not by
+            termination.
 
     Returns:
-        ``{"sensor_m": info}``: each info holds ``action_mask`` (its row of ``masks``),
-        ``site``, ``sensor`` (``m``), the ``shared`` values and, after a step, the fields of
-        :class:`StepInfo` (its own entry of the per-sensor arrays).
+        ``{"sensor_m": info}``, the keys of each info in the order of :data:`AGENT_INFO_KEYS`
+        (then ``view``, if ``shared`` has it).
 
     Example:
         >>> import numpy as np
-        >>> masks = np.ones((2, 3), np.int8)
-        >>> infos = sensor_infos(["s0", "s1"], masks, {"step": 0}, None)
-        >>> list(infos), infos["sensor_1"]["site"], infos["sensor_1"]["sensor"]
-        (['sensor_0', 'sensor_1'], 's1', 1)
+        >>> shared = {"step": 1, "time_s": 100.0}
         >>> flags = np.array([True, False])
-        >>> step = StepInfo(np.array([2, 0]), ~flags, flags, ~flags, {"custody_fraction": 1.0}, 1.0)
-        >>> info = sensor_infos(["s0", "s1"], masks, {"step": 1}, step)["sensor_0"]
-        >>> info["action"], info["failed_observation"], info["team_reward"]
-        (2, True, 1.0)
+        >>> step = StepInfo(np.array([2, 0]), ~flags, flags, ~flags, 1.0)
+        >>> info = sensor_infos(shared, step, False)["sensor_0"]
+        >>> info["sensor"], info["action"], info["failed_observation"], info["team_reward"]
+        (0, 2, True, 1.0)
     """
-    if step is not None:  # Python scalars, converted once
-        actions, invalid, failed, duplicate = (np.asarray(v).tolist() for v in step[:4])
+    actions, invalid, failed, duplicate = (np.asarray(v).tolist() for v in step[:4])  # once
+    view = shared.get("view")
+    numbers = {k: v for k, v in shared.items() if k != "view"}
     infos = {}
-    for m, site in enumerate(site_names):
-        info = {"action_mask": masks[m], "site": site, "sensor": m, **shared}
-        if step is not None:
-            info.update(
-                action=actions[m],
-                invalid_action=invalid[m],
-                failed_observation=failed[m],
-                duplicate_tasking=duplicate[m],
-                reward_components=step.reward_components,
-                team_reward=step.team_reward,
-            )
+    for m in range(len(actions)):
+        info = {"sensor": m, **numbers, "action": actions[m],
+                "invalid_action": invalid[m], "failed_observation": failed[m],
+                "duplicate_tasking": duplicate[m], "team_reward": step.team_reward,
+                "TimeLimit.truncated": truncated}  # fmt: skip
+        if view is not None:
+            info["view"] = view
         infos[agent_name(m)] = info
     return infos
 
@@ -102,20 +134,24 @@ def tasker_info(
         agent_observations: ``[M, D]`` every agent's observation vector.
 
     Returns:
-        ``{"action_mask", "agents", "agent_observations", ...}`` and the values of
-        :data:`SHARED_INFO_KEYS` found in the first agent's info.
+        The keys of :data:`TASKER_INFO_KEYS`: the per-sensor fields as ``[M]`` arrays, the
+        shared values from the first agent's info (and its ``view``, if it has one).
 
     Example:
         >>> import numpy as np
-        >>> infos = sensor_infos(["s0"], np.ones((1, 3), np.int8), {"custody_fraction": 1.0}, None)
-        >>> info = tasker_info(np.ones(3, bool), infos, np.zeros((1, 4), np.float32))
-        >>> sorted(info), info["custody_fraction"]
-        (['action_mask', 'agent_observations', 'agents', 'custody_fraction'], 1.0)
+        >>> infos = sensor_infos({"custody_fraction": 1.0}, StepInfo.neutral(2), False)
+        >>> info = tasker_info(np.ones(6, bool), infos, np.zeros((2, 4), np.float32))
+        >>> info["invalid_action"].tolist(), info["custody_fraction"]
+        ([False, False], 1.0)
     """
-    first = agent_infos[agent_name(0)]
-    return {
-        "action_mask": flat_mask,
-        "agents": agent_infos,
-        "agent_observations": agent_observations,
-        **{key: first[key] for key in SHARED_INFO_KEYS if key in first},
-    }
+    agents = list(agent_infos.values())
+    first = agents[0]
+    out: dict[str, Any] = {"action_mask": flat_mask, "agent_observations": agent_observations}
+    for key in TASKER_INFO_KEYS[2:]:
+        if key in STEP_KEYS:
+            out[key] = np.array([info[key] for info in agents])
+        elif key in first:
+            out[key] = first[key]
+    if "view" in first:
+        out["view"] = first["view"]
+    return out

@@ -28,7 +28,7 @@ Arguments
     (:data:`DEFAULT_SCENARIO`) is the corrected action masking study, whose filter stays
     consistent and whose observations stay of order one. ``overrides``: the scenario's
     dotted keys and their values (``{"targets.count": 40}``). ``render_mode``: ``"human"``
-    or ``"rgb_array"``. ``catalogue_view=False`` leaves ``"view"`` out of the infos.
+    or ``"rgb_array"``. ``catalogue_view=True`` adds ``"view"`` to the infos.
 
 Observations
     The same space for every agent; ``D`` is set by the scenario's ``observation`` section
@@ -55,11 +55,15 @@ Rewards
     per sensor (``docs/environment.md``).
 
 Infos
-    After a reset and after every step: ``action_mask``, ``site``, ``sensor``, ``step``,
-    ``time_s``, ``mean_trace_pos_km2``, ``median_trace_pos_km2``, ``custody_fraction`` and
-    ``view`` (:mod:`ssa_marl.envs.infos`); after a step also ``action`` (executed),
-    ``invalid_action``, ``failed_observation``, ``duplicate_tasking``, ``reward_components``,
-    ``team_reward`` and ``TimeLimit.truncated``.
+    Numbers and arrays only, the same keys after a reset and after every step
+    (:data:`~ssa_marl.envs.infos.AGENT_INFO_KEYS`): ``sensor``, ``step``, ``time_s``,
+    ``mean_trace_pos_km2``, ``median_trace_pos_km2``, ``custody_fraction``, ``action``
+    (executed), ``invalid_action``, ``failed_observation``, ``duplicate_tasking``,
+    ``team_reward`` and ``TimeLimit.truncated`` (after a reset: 0, ``False``, 0.0), so that
+    clients which turn every info value into a tensor (TorchRL, BenchMARL) take them as they
+    are. What is not a number is asked for: ``env.site_names``, ``env.last_reward_components``
+    (the raw value of each reward component) and ``env.catalogue_view()`` (the estimated
+    catalogue the heuristics read; in every info as ``"view"`` with ``catalogue_view=True``).
 
 Episode end
     Truncation at ``horizon_steps``; with ``terminate_when_all_lost: true``, termination once
@@ -69,7 +73,9 @@ Version history
     * ``ssa_marl_v0`` (0.1): first release. 0.2: ``on_invalid_action`` defaults to ``null``
       (was ``raise``) and the default scenario is the corrected masking study (was the
       dissertation's, whose filter diverges). 0.5: overrides are passed as ``overrides=``
-      (keywords are deprecated); a bad action raises ``ActionError`` (a ``ValueError``).
+      (keywords are deprecated); a bad action raises ``ActionError`` (a ``ValueError``); the
+      infos hold numbers only, with the same keys after a reset and a step (``site`` and
+      ``reward_components`` moved to the env; ``view`` only with ``catalogue_view=True``).
 
 Example:
     >>> import ssa_marl
@@ -126,6 +132,11 @@ def merged_overrides(
     Returns:
         The merged overrides, or ``None`` when there are none.
 
+    Raises:
+        TypeError: a keyword is not a scenario key (``frameskip``, say), as for any function
+            given an unexpected keyword: wrappers that probe a constructor's keywords
+            (TorchRL's ``GymEnv``) rely on it.
+
     Warns:
         DeprecationWarning: once per call, when ``keywords`` is not empty.
 
@@ -142,6 +153,9 @@ def merged_overrides(
         >>> caught[0].category.__name__
         'DeprecationWarning'
     """
+    for key in keywords:
+        if str(key).split(".")[0] not in Scenario.model_fields:
+            raise TypeError(f"{where}() got an unexpected keyword argument {key!r}")
     if keywords:
         warnings.warn(
             f"{where}(**overrides) is deprecated since ssa_marl 0.5: pass "
@@ -165,8 +179,8 @@ class SSAParallelEnv(ParallelEnv):
             :class:`~ssa_marl.scenario.Scenario`.
         render_mode: ``None``, ``"human"`` or ``"rgb_array"``.
         overrides: dotted scenario keys and values, e.g. ``{"targets.count": 40}``.
-        catalogue_view: put the :class:`~ssa_marl.envs.view.CatalogueView` in the infos
-            (``"view"``).
+        catalogue_view: also put the :class:`~ssa_marl.envs.view.CatalogueView` in every info
+            (``"view"``; not a number: off by default, :meth:`catalogue_view` gives it).
 
     Raises:
         ScenarioError: the scenario or an override is invalid (one line per problem).
@@ -179,6 +193,9 @@ class SSAParallelEnv(ParallelEnv):
         last_events: the :class:`~ssa_marl.sim.state.StepEvents` of the last step.
         last_invalid: ``[M]`` the masked requests of the last step.
         invalid_actions: masked requests since the last reset.
+        site_names: ``[M]`` the sensors' site names, in agent order.
+        last_reward_components: the raw network value of each reward component in the last
+            step (by component name).
 
     Example:
         >>> env = SSAParallelEnv("environment_encoding_study", overrides={"targets.count": 5})
@@ -199,7 +216,7 @@ class SSAParallelEnv(ParallelEnv):
         render_mode: str | None = None,
         overrides: Mapping[str, Any] | None = None,
         *,
-        catalogue_view: bool = True,
+        catalogue_view: bool = False,
         **more_overrides: Any,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -210,14 +227,15 @@ class SSAParallelEnv(ParallelEnv):
         merged = merged_overrides(overrides, more_overrides, type(self).__name__)
         self.scenario: Scenario = load_scenario(scenario, merged)
         self.render_mode = render_mode
-        self.catalogue_view = catalogue_view
+        self._view_in_infos = catalogue_view
+        self._view: CatalogueView | None = None  # of the current step, made when asked for
         sc = self.scenario
         self.num_targets = sc.num_targets
         self.num_sensors = sc.num_sensors
         self.possible_agents = agent_names(self.num_sensors)
         self.agents: list[str] = []
         self._index = {a: m for m, a in enumerate(self.possible_agents)}
-        self._site_names = sc.site_names
+        self.site_names: tuple[str, ...] = tuple(sc.site_names)
         self._builder = ObservationBuilder(sc.observation, self.num_targets, self.num_sensors)
         clip = np.float32(sc.observation.clip)
         self._obs_box = gymnasium.spaces.Box(-clip, clip, (self._builder.agent_size,), np.float32)
@@ -295,7 +313,7 @@ class SSAParallelEnv(ParallelEnv):
         self.last_events = None
         self.last_team_reward = 0.0
         self.invalid_actions = 0
-        observations, infos = self._observe(executed=None, invalid=None, components=None)
+        observations, infos = self._observe(StepInfo.neutral(self.num_sensors), False)
         return observations, infos
 
     def step(self, actions: Mapping[str, Any]):
@@ -312,8 +330,8 @@ class SSAParallelEnv(ParallelEnv):
             ``(observations, rewards, terminations, truncations, infos)``, dicts keyed by
             agent: the observations as :meth:`reset`'s, float rewards, bool terminations and
             truncations (all agents end together, and ``agents`` is then empty), and the
-            infos with the step's fields (``action``, ``invalid_action``, ``reward_components``,
-            ``TimeLimit.truncated``, ...).
+            infos with the step's fields (``action``, ``invalid_action``, ``team_reward``,
+            ``TimeLimit.truncated``, ...; the schema in :mod:`ssa_marl.envs.infos`).
 
         Raises:
             ActionError: ``actions`` is not a dict, names an unknown agent or misses a live
@@ -380,13 +398,12 @@ class SSAParallelEnv(ParallelEnv):
         self.last_reward_components = components
         truncated = self.world.done
         terminated = bool(self.scenario.terminate_when_all_lost and not self.world.custody.any())
-        observations, infos = self._observe(executed, invalid, components)
+        step = StepInfo(executed, invalid, events.failed, events.duplicate, team)
+        observations, infos = self._observe(step, truncated and not terminated)
         rewards = dict(zip(self.possible_agents, agent_rewards.tolist(), strict=True))
         self.last_rewards = rewards
         terminations = dict.fromkeys(self.possible_agents, terminated)
         truncations = dict.fromkeys(self.possible_agents, truncated and not terminated)
-        for info in infos.values():
-            info["TimeLimit.truncated"] = truncated and not terminated
         if terminated or truncated:
             self.agents = []
         if self.render_mode == "human":
@@ -407,31 +424,53 @@ class SSAParallelEnv(ParallelEnv):
             raise ActionError(f"missing action(s) for {missing}; every live agent must act")
         return [actions[agent] for agent in self.possible_agents]
 
-    def _observe(self, executed, invalid, components):
+    def _observe(self, step: StepInfo, truncated: bool):
         world = self.world
+        assert world is not None  # reset() and step() set it first
         self.mask = action_mask(world, self.scenario.masks)
         obs, self._global_state = self._builder.build(world, self.mask)
         self._agent_observations = obs
         mask_int = self.mask.T.astype(np.int8)  # [M, N+1]
         observations = {}
-        ev = self.last_events
         trace = world.trace_pos_km2
-        shared = {
+        shared: dict[str, Any] = {
             "step": world.step,
             "time_s": world.time_s,
             "mean_trace_pos_km2": float(trace.sum()) / trace.size,  # = trace.mean()
             "median_trace_pos_km2": float(median(trace)),
             "custody_fraction": int(world.custody.sum()) / trace.size,
         }
-        if self.catalogue_view:
-            shared["view"] = CatalogueView.from_world(world)
+        self._view = None
+        if self._view_in_infos:
+            shared["view"] = self.catalogue_view()
         for m, agent in enumerate(self.possible_agents):
             observations[agent] = {"observation": obs[m], "action_mask": mask_int[m]}
-        step = None
-        if ev is not None:
-            step = StepInfo(executed, invalid, ev.failed, ev.duplicate, components,
-                            self.last_team_reward)  # fmt: skip
-        return observations, sensor_infos(self._site_names, mask_int, shared, step)
+        return observations, sensor_infos(shared, step, truncated)
+
+    def catalogue_view(self) -> CatalogueView:
+        """The estimated catalogue now, as a decision maker may see it (never the truth): what
+        the heuristics read (``info["view"]`` for them; in every info with
+        ``catalogue_view=True``).
+
+        Returns:
+            A :class:`~ssa_marl.envs.view.CatalogueView` of the current step (one object per
+            step; read-only arrays).
+
+        Raises:
+            RuntimeError: before ``reset()``.
+
+        Example:
+            >>> env = parallel_env(overrides={"targets.count": 5})
+            >>> _ = env.reset(seed=0)
+            >>> view = env.catalogue_view()
+            >>> view.step, view.trace_pos_km2.shape, view is env.catalogue_view()
+            (0, (5,), True)
+        """
+        if self.world is None:
+            raise RuntimeError("call reset() first")
+        if self._view is None:
+            self._view = CatalogueView.from_world(self.world)
+        return self._view
 
     def state(self) -> np.ndarray:
         """The global observation for centralised training (PettingZoo's ``state()``).
@@ -524,7 +563,7 @@ def parallel_env(
     render_mode: str | None = None,
     overrides: Mapping[str, Any] | None = None,
     *,
-    catalogue_view: bool = True,
+    catalogue_view: bool = False,
     **more_overrides: Any,
 ) -> SSAParallelEnv:
     """The PettingZoo parallel env of ``scenario``: one agent per sensor over one shared world
@@ -535,7 +574,8 @@ def parallel_env(
             :class:`~ssa_marl.scenario.Scenario` (default: the corrected action masking study).
         render_mode: ``None``, ``"human"`` or ``"rgb_array"``.
         overrides: dotted scenario keys and values, e.g. ``{"targets.count": 40}``.
-        catalogue_view: put the :class:`~ssa_marl.envs.view.CatalogueView` in the infos.
+        catalogue_view: also put the :class:`~ssa_marl.envs.view.CatalogueView` in every
+            info (``"view"``; not a number: off by default, :meth:`catalogue_view` gives it).
 
     Returns:
         An :class:`SSAParallelEnv`.
@@ -559,7 +599,7 @@ def env(
     render_mode: str | None = None,
     overrides: Mapping[str, Any] | None = None,
     *,
-    catalogue_view: bool = True,
+    catalogue_view: bool = False,
     **more_overrides: Any,
 ):
     """The AEC version of :func:`parallel_env` (PettingZoo's ``parallel_to_aec``): the agents
@@ -570,7 +610,8 @@ def env(
             :class:`~ssa_marl.scenario.Scenario` (default: the corrected action masking study).
         render_mode: ``None``, ``"human"`` or ``"rgb_array"``.
         overrides: dotted scenario keys and values, e.g. ``{"targets.count": 40}``.
-        catalogue_view: put the :class:`~ssa_marl.envs.view.CatalogueView` in the infos.
+        catalogue_view: also put the :class:`~ssa_marl.envs.view.CatalogueView` in every
+            info (``"view"``; not a number: off by default, :meth:`catalogue_view` gives it).
 
     Returns:
         A PettingZoo ``AECEnv`` over a new :class:`SSAParallelEnv`.

@@ -7,10 +7,13 @@ observation is the parallel env's global state (one flat ``Box``; with
 ``dict_observation=True`` a ``Dict`` with the flat mask as well), its reward the network
 (team) reward, and :meth:`~CentralisedTasker.action_masks` gives the flat ``[M * (N + 1)]``
 boolean mask in the layout sb3-contrib's ``MaskablePPO`` expects (sensor 0's ``N + 1`` entries
-first). Its info holds ``action_mask`` (flat), ``agents`` (every agent's
-info), ``agent_observations`` (the ``[M, D]`` per-agent vectors, so that a policy trained per
-sensor can drive the joint action), and ``view``, ``mean_trace_pos_km2``,
-``median_trace_pos_km2`` and ``custody_fraction`` as in the parallel env's infos.
+first). Its info (numbers and arrays only, the same keys after a reset and a step:
+:data:`~ssa_marl.envs.infos.TASKER_INFO_KEYS`) holds ``action_mask`` (flat),
+``agent_observations`` (the ``[M, D]`` per-agent vectors, so that a policy trained per sensor
+can drive the joint action), the parallel env's shared values (``step``, ``time_s``, the
+catalogue statistics, ``team_reward``, ``TimeLimit.truncated``) and its per-sensor fields as
+``[M]`` arrays (``action``, ``invalid_action``, ``failed_observation``,
+``duplicate_tasking``); ``view`` too with ``catalogue_view=True``.
 
 ``centralised_tasker(scenario, overrides=None, ...)`` builds one from a scenario; it is also
 ``gymnasium.make("ssa_marl/CentralisedTasker-v0", scenario=..., overrides={...})``.
@@ -59,8 +62,8 @@ class CentralisedTasker(gymnasium.Env):
         >>> tasker.action_space, observation.shape, tasker.action_masks().shape
         (MultiDiscrete([6 6 6]), (45,), (18,))
         >>> observation, reward, terminated, truncated, info = tasker.step([0, 0, 0])
-        >>> type(reward).__name__, terminated, truncated, info["agents"]["sensor_2"]["step"]
-        ('float', False, False, 1)
+        >>> type(reward).__name__, terminated, truncated, info["step"], info["action"].tolist()
+        ('float', False, False, 1, [0, 0, 0])
     """
 
     # gymnasium annotates Env.metadata as an instance attribute; it is a class attribute.
@@ -104,6 +107,15 @@ class CentralisedTasker(gymnasium.Env):
     def _info(self, infos: dict[str, dict]) -> dict[str, Any]:
         return tasker_info(self.action_masks(), infos, self.parallel_env.agent_observations())
 
+    def catalogue_view(self):
+        """The estimated catalogue now (the parallel env's
+        :meth:`~ssa_marl.envs.parallel.SSAParallelEnv.catalogue_view`).
+
+        Returns:
+            A :class:`~ssa_marl.envs.view.CatalogueView`.
+        """
+        return self.parallel_env.catalogue_view()
+
     def action_masks(self) -> np.ndarray:
         """The allowed actions now, flat (the layout of sb3-contrib's ``MaskablePPO``).
 
@@ -127,8 +139,8 @@ class CentralisedTasker(gymnasium.Env):
 
         Returns:
             ``(observation, info)``: the global state ``[S]`` float32 (or the ``Dict`` with
-            ``dict_observation``) and the tasker's info (``action_mask`` flat, ``agents``,
-            ``agent_observations`` ``[M, D]``, ``view`` and the catalogue statistics).
+            ``dict_observation``) and the tasker's info
+            (:data:`~ssa_marl.envs.infos.TASKER_INFO_KEYS`).
         """
         super().reset(seed=seed)
         if seed is None and self.parallel_env.np_random is None:
@@ -178,7 +190,7 @@ def centralised_tasker(
     render_mode: str | None = None,
     *,
     dict_observation: bool = False,
-    catalogue_view: bool = True,
+    catalogue_view: bool = False,
     **more_overrides: Any,
 ) -> CentralisedTasker:
     """A :class:`CentralisedTasker` over a new parallel env of ``scenario``: the entry point of
@@ -190,7 +202,9 @@ def centralised_tasker(
         overrides: dotted scenario keys and values, e.g. ``{"targets.count": 40}``.
         render_mode: ``None``, ``"human"`` or ``"rgb_array"``.
         dict_observation: observe ``Dict(observation, action_mask)`` instead of the flat state.
-        catalogue_view: put the :class:`~ssa_marl.envs.view.CatalogueView` in the infos.
+        catalogue_view: also put the :class:`~ssa_marl.envs.view.CatalogueView` in every
+            info (``"view"``; not a number: off by default,
+            :meth:`CentralisedTasker.catalogue_view` gives it).
 
     Returns:
         A :class:`CentralisedTasker`.

@@ -135,35 +135,67 @@ class BatchedTaskers:
 
     # -- episodes ------------------------------------------------------------------------
 
-    def reset(self, seeds: Sequence[int | None] | None = None) -> None:
-        """Start a new episode in every copy (and run every copy again).
+    def reset(
+        self,
+        seeds: Sequence[int | None] | None = None,
+        copies: Sequence[int] | np.ndarray | None = None,
+    ) -> None:
+        """Start a new episode in every copy, or in some (and run them again).
 
         Args:
-            seeds: one seed per copy, or ``None`` for all: copy ``i`` gets a new generator
-                seeded with ``seeds[i]`` (as ``tasker.reset(seed=...)``); a ``None`` seed
-                continues the copy's generator (seeded by the OS on the first reset).
+            seeds: one seed per copy reset, or ``None`` for all: copy ``i`` gets a new
+                generator seeded with its seed (as ``tasker.reset(seed=...)``); a ``None``
+                seed continues the copy's generator (seeded by the OS on the first reset).
+            copies: the copies to reset (distinct indices in ``0..E-1``), or ``None`` for all;
+                the others go on with their episodes.
 
         Raises:
-            ValueError: not one seed per copy.
+            ValueError: not one seed per copy reset, or a copy index out of range or repeated.
         """
-        seeds = [None] * self.num_envs if seeds is None else list(seeds)
-        if len(seeds) != self.num_envs:
-            raise ValueError(f"one seed per copy: {self.num_envs}, got {len(seeds)}")
-        for i, seed in enumerate(seeds):
+        if copies is None:
+            chosen = np.arange(self.num_envs)
+        else:
+            chosen = np.asarray(copies, np.int64).reshape(-1)
+            if (
+                len(np.unique(chosen)) != len(chosen)
+                or not ((chosen >= 0) & (chosen < self.num_envs)).all()
+            ):
+                raise ValueError(
+                    f"copies must be distinct indices in 0..{self.num_envs - 1}, got {copies!r}"
+                )
+        seeds = [None] * len(chosen) if seeds is None else list(seeds)
+        if len(seeds) != len(chosen):
+            raise ValueError(f"one seed per copy reset: {len(chosen)}, got {len(seeds)}")
+        for i, seed in zip(chosen, seeds, strict=True):
             if seed is not None or self.rngs[i] is None:
                 self.rngs[i] = seeding.np_random(seed)[0]
-        self.batches = []
-        self._final = {}
-        self.running[:] = True
-        self._start(np.arange(self.num_envs))
+        kept = []
+        for batch, members in self.batches:  # the chosen copies leave their batches
+            stay = ~np.isin(members, chosen)
+            if stay.all():
+                kept.append((batch, members))
+            elif stay.any():
+                kept.append((batch.take(np.flatnonzero(stay)), members[stay]))
+        self.batches = kept
+        for i in chosen:
+            self._final.pop(int(i), None)
+        self.running[chosen] = True
+        if len(chosen):
+            self._start(chosen)
 
     def _start(self, copies: np.ndarray) -> None:
         """New episodes for ``copies`` (one batch at step 0, merged with any batch there)."""
         self._worlds = {}
-        batch = initial_batch(self.scenario, [self.rngs[i] for i in copies])
+        batch = initial_batch(self.scenario, self._generators(copies))
         self._observe(batch, copies)
         self.batches.append((batch, copies))
         self._merge()
+
+    def _generators(self, copies: np.ndarray) -> list[np.random.Generator]:
+        rngs = [rng for i in copies if (rng := self.rngs[i]) is not None]
+        if len(rngs) != len(copies):
+            raise RuntimeError("BatchedTaskers: call reset() before step()")
+        return rngs
 
     def _merge(self) -> None:
         by_step: dict[int, list[tuple[WorldBatch, np.ndarray]]] = {}
@@ -206,36 +238,46 @@ class BatchedTaskers:
             self._worlds[i] = batch.episode(int(np.flatnonzero(copies == i)[0]))
         return self._worlds[i]
 
-    def agent_infos(self, i: int, result: StepResult | None = None) -> dict[str, dict]:
-        """One copy's infos, agent by agent, equal to the parallel env's.
+    def agent_infos(
+        self, i: int, result: StepResult | None = None, catalogue_view: bool = True
+    ) -> dict[str, dict]:
+        """One copy's infos, agent by agent, equal to those of the parallel env created with the
+        same ``catalogue_view``.
 
         Args:
             i: the copy's index.
             result: the :class:`StepResult` of the last step, or ``None`` for the infos after
                 a reset.
+            catalogue_view: add the copy's :class:`~ssa_marl.envs.view.CatalogueView`
+                (``"view"``, what the heuristics read).
 
         Returns:
             ``{"sensor_m": info}`` as :func:`~ssa_marl.envs.infos.sensor_infos` builds them.
         """
         from ssa_marl.envs.view import CatalogueView
 
-        sc, world = self.scenario, self.world(i)
+        world = self.world(i)
         stats = self.statistics[i] if result is None else result.statistics[i]
-        shared = {"step": world.step, "time_s": world.time_s,
-                  **{key: float(stats[k]) for k, key in enumerate(EPISODE_KEYS)},
-                  "view": CatalogueView.from_world(world)}  # fmt: skip
-        masks = self.masks[i].T.astype(np.int8)  # [M, N + 1]
+        shared: dict[str, Any] = {"step": world.step, "time_s": world.time_s}
+        shared.update({key: float(stats[k]) for k, key in enumerate(EPISODE_KEYS)})
+        if catalogue_view:
+            shared["view"] = CatalogueView.from_world(world)
         if result is None:
-            return sensor_infos(sc.site_names, masks, shared, None)
+            return sensor_infos(shared, StepInfo.neutral(self.num_sensors), False)
         events = self.events(i)
-        names = [c.name for c in sc.reward.components]
-        components = dict(zip(names, self.last_components[i].tolist(), strict=True))
         step = StepInfo(events.assignment, result.invalid[i], events.failed, events.duplicate,
-                        components, float(result.team_rewards[i]))  # fmt: skip
-        infos = sensor_infos(sc.site_names, masks, shared, step)
-        for info in infos.values():
-            info["TimeLimit.truncated"] = bool(result.truncated[i])
-        return infos
+                        float(result.team_rewards[i]))  # fmt: skip
+        return sensor_infos(shared, step, bool(result.truncated[i]))
+
+    def reward_components(self, i: int) -> dict[str, float]:
+        """One copy's raw network value of each reward component in the last step, by name (as
+        the parallel env's ``last_reward_components``).
+
+        Args:
+            i: the copy's index.
+        """
+        names = [c.name for c in self.scenario.reward.components]
+        return dict(zip(names, self.last_components[i].tolist(), strict=True))
 
     def events(self, i: int) -> StepEvents:
         """One copy's :class:`~ssa_marl.sim.state.StepEvents` of the last step, as a single
@@ -303,7 +345,7 @@ class BatchedTaskers:
         names = [c.name for c in self.scenario.reward.components]
         self.last_components = np.zeros((e, len(names)))
         for batch, copies in self.batches:
-            rngs = [self.rngs[i] for i in copies]
+            rngs = self._generators(copies)
             new, events = transition_batch(batch, executed[copies], rngs)
             self.last_events.append((events, copies))
             outcome = StepOutcome(new.state, events, executed[copies], invalid[copies])

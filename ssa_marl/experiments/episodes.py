@@ -141,7 +141,7 @@ def run_episode(
         ['custody_fraction', 'mean_trace_pos_km2', 'median_trace_pos_km2', 'reward', 'step']
     """
     check_scheme(scheme, ExperimentError)
-    penv = SSAParallelEnv(scenario, render_mode=render_mode)
+    penv = SSAParallelEnv(scenario, render_mode=render_mode, catalogue_view=True)  # heuristics
     recorder = EpisodeRecorder(scenario.custody_threshold_km2 is not None)
     instances = seeded_policies(policy, scenario, scheme, seed, penv.num_sensors)
     if scheme == "decentralised":
@@ -168,7 +168,7 @@ def run_episode(
             masks = mask.T  # [M, N+1]
             joint = np.asarray(instance.act_joint(observation, masks, tinfo))
             observation, _, _, _, tinfo = tasker.step(joint)
-            invalid = np.array([tinfo["agents"][a]["invalid_action"] for a in penv.possible_agents])
+            invalid = tinfo["invalid_action"]
         assert penv.last_events is not None and penv.world is not None  # set by the step
         recorder.record(mask, penv.last_events, invalid, penv.world, penv.last_team_reward)
         if on_step is not None:

@@ -7,7 +7,8 @@ All read only estimated quantities: the action mask and
 
 Example:
     >>> import ssa_marl
-    >>> env = ssa_marl.parallel_env("environment_encoding_study", overrides={"targets.count": 4})
+    >>> env = ssa_marl.parallel_env("environment_encoding_study", overrides={"targets.count": 4},
+    ...                             catalogue_view=True)
     >>> observations, infos = env.reset(seed=0)
     >>> policy = GreedyPolicy()
     >>> policy.reset(seed=0)
@@ -23,12 +24,42 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from ssa_marl.errors import PolicyError
 from ssa_marl.policies.base import CatalogueView, Policy, argmax_random_tie
 from ssa_marl.sim.forecast import pass_structure
 
 NULL_ACTION_SUBSIDY = np.nextafter(0.0, 1.0)
 """epsilon_na of Eq. 3.12 (the greedy value of the null action): the smallest positive float,
 so the null action wins only when nothing else can."""
+
+
+def catalogue_view(info: dict[str, Any], policy: str) -> CatalogueView:
+    """The estimated catalogue a heuristic decides on: ``info["view"]``.
+
+    Args:
+        info: the info the policy was given.
+        policy: the policy's name, for the message.
+
+    Returns:
+        The :class:`~ssa_marl.envs.view.CatalogueView`.
+
+    Raises:
+        PolicyError: the info has no view (an env created without ``catalogue_view=True``),
+            with the fix.
+
+    Example:
+        >>> catalogue_view({}, "greedy")
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.PolicyError: greedy reads the estimated catalogue, info["view"]: ...
+    """
+    view = info.get("view")
+    if view is None:
+        raise PolicyError(
+            f'{policy} reads the estimated catalogue, info["view"]: create the env with '
+            'catalogue_view=True, or pass {**info, "view": env.catalogue_view()}'
+        )
+    return view
 
 
 class NullPolicy(Policy):
@@ -110,7 +141,7 @@ class GreedyPolicy(Policy):
     def act(self, observation, mask, info) -> int:
         """The allowed action of ``mask [N + 1]`` with the largest :func:`greedy_values`, from
         ``info["view"].trace_pos_km2``; ``observation`` is not read."""
-        view: CatalogueView = info["view"]
+        view = catalogue_view(info, self.name)
         return argmax_random_tie(greedy_values(view.trace_pos_km2, mask), self.rng)
 
 
@@ -144,7 +175,7 @@ class CoordinatedGreedyPolicy(Policy):
         Returns:
             ``[M]`` int64 actions (0 where a sensor has no target left).
         """
-        view: CatalogueView = info["view"]
+        view = catalogue_view(info, self.name)
         num_sensors = masks.shape[0]
         allowed = masks[:, 1:]  # [M, N]
         trace = view.trace_pos_km2
@@ -176,7 +207,7 @@ class ForecastGreedyPolicy(Policy):
     Example:
         >>> import ssa_marl
         >>> env = ssa_marl.parallel_env("environment_encoding_study",
-        ...                             overrides={"targets.count": 4})
+        ...                             overrides={"targets.count": 4}, catalogue_view=True)
         >>> observations, infos = env.reset(seed=0)
         >>> policy = ForecastGreedyPolicy()
         >>> policy.reset(seed=0)
@@ -193,7 +224,7 @@ class ForecastGreedyPolicy(Policy):
         """The allowed target of ``mask [N + 1]`` with the largest :meth:`scores` of
         ``info["view"]`` (ties at random); the null action only when no target is allowed;
         ``observation`` is not read."""
-        view: CatalogueView = info["view"]
+        view = catalogue_view(info, self.name)
         score = self.scores(view)
         values = np.where(mask[1:], score, -np.inf)
         return argmax_random_tie(

@@ -125,7 +125,7 @@ class RLlibParallelEnv(MultiAgentEnv):
 
     def __init__(self, config: Mapping[str, Any] | None = None) -> None:
         super().__init__()
-        self.env = SSAParallelEnv(_scenario(config), catalogue_view=False)
+        self.env = SSAParallelEnv(_scenario(config))
         self.possible_agents = list(self.env.possible_agents)
         self.agents = list(self.possible_agents)
         names = self.env.possible_agents  # the same names, as str
@@ -201,15 +201,15 @@ class RLlibTaskerEnv(gymnasium.Env):
     """
 
     def __init__(self, config: Mapping[str, Any] | None = None) -> None:
-        penv = SSAParallelEnv(_scenario(config), catalogue_view=False)
+        penv = SSAParallelEnv(_scenario(config))
         self.tasker = CentralisedTasker(penv)
         self.action_space = self.tasker.action_space
         n, m = penv.num_targets, penv.num_sensors
         self.observation_space = _masked_space(self.tasker.observation_space, m * (n + 1))
 
     def _convert(self, observation: np.ndarray, info: dict) -> tuple[dict, dict]:
-        invalid = [bool(i.get("invalid_action", False)) for i in info["agents"].values()]
-        return _masked(observation, self.tasker.action_masks()), {"invalid_actions": sum(invalid)}
+        invalid = int(np.sum(info["invalid_action"]))  # [M] flags of the last step
+        return _masked(observation, self.tasker.action_masks()), {"invalid_actions": invalid}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode.

@@ -97,7 +97,7 @@ def demonstrations(
         >>> demos.observations.shape, demos.masks.shape, demos.actions.shape  # 5 steps x 3 agents
         ((15, 28), (15, 5), (15,))
     """
-    penv = parallel_env(scenario)  # with the catalogue view the heuristics read
+    penv = parallel_env(scenario, catalogue_view=True)  # the view the heuristics read
     tasker = CentralisedTasker(penv)
     view = CopyEnv(tasker, "agents" if scheme == "decentralised" else "state", agent_id, with_state)
     policy = make_policy(teacher)

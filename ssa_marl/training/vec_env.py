@@ -318,7 +318,7 @@ class SharedPolicyVecEnv(VecEnv):
 
 def _copy_factory(scenario: dict, observation: str, agent_id: bool, with_state: bool):
     def make() -> Monitor:
-        penv = parallel_env(scenario, catalogue_view=False)
+        penv = parallel_env(scenario)
         copy = CopyEnv(CentralisedTasker(penv), observation, agent_id, with_state)
         return Monitor(copy, info_keywords=EPISODE_KEYS)
 

@@ -16,6 +16,7 @@ from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
 import ssa_marl
 from ssa_marl import CentralisedTasker, ScenarioError
 from ssa_marl.envs import centralised_tasker
+from ssa_marl.envs.infos import AGENT_INFO_KEYS, STEP_KEYS, TASKER_INFO_KEYS
 from ssa_marl.scenario import bundled_scenarios
 
 CUSTOM = str(Path(__file__).parents[1] / "data" / "small_custom.yaml")
@@ -53,6 +54,39 @@ def test_pettingzoo_parallel_api(name):
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # the API test reports problems as warnings
         parallel_api_test(ssa_marl.parallel_env(name), num_cycles=40)
+
+
+def assert_numbers_only(info, keys):
+    """The infos schema: the documented keys in order, every value a number or a numeric array
+    (what TorchRL turns into a tensor)."""
+    assert tuple(info) == keys
+    for key, value in info.items():
+        assert isinstance(value, (bool, int, float, np.ndarray)), (key, type(value))
+        assert np.asarray(value).dtype.kind in "biuf", (key, np.asarray(value).dtype)
+
+
+@pytest.mark.parametrize("name", UNMODIFIED, ids=UNMODIFIED_IDS)
+def test_infos_are_numbers_with_the_same_keys_after_reset_and_step(name):
+    env = ssa_marl.parallel_env(name)
+    tasker = CentralisedTasker(ssa_marl.parallel_env(name))
+    _, infos = env.reset(seed=0)
+    _, tinfo = tasker.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for step in range(3):
+        for m, agent in enumerate(env.possible_agents):
+            assert_numbers_only(infos[agent], AGENT_INFO_KEYS)
+            assert infos[agent]["sensor"] == m and infos[agent]["step"] == step
+        assert_numbers_only(tinfo, TASKER_INFO_KEYS)
+        actions = {a: int(rng.integers(env.action_space(a).n)) for a in env.agents}  # unmasked
+        _, _, _, _, infos = env.step(actions)
+        _, _, _, _, tinfo = tasker.step(np.array(list(actions.values())))
+    # The catalogue view is asked for (or opted into): never in the default infos.
+    view = env.catalogue_view()
+    np.testing.assert_array_equal(view.trace_pos_km2, env.world.trace_pos_km2)
+    env = ssa_marl.parallel_env(name, catalogue_view=True)
+    _, infos = env.reset(seed=0)
+    assert tuple(infos["sensor_0"]) == (*AGENT_INFO_KEYS, "view")
+    assert infos["sensor_0"]["view"] is env.catalogue_view()
 
 
 @pytest.mark.parametrize("name", UNMODIFIED, ids=UNMODIFIED_IDS)
@@ -172,7 +206,13 @@ def test_tasker_equals_parallel_env(name):
         assert treward == pytest.approx(
             sum(rewards.values()) if penv.scenario.reward.credit == "local" else rewards["sensor_0"]
         )
-        assert_same(tinfo["agents"], infos)
+        for key, value in tinfo.items():  # the agents' fields stacked, the shared ones once
+            if key in ("action_mask", "agent_observations"):
+                continue
+            per_agent = [infos[a][key] for a in penv.possible_agents]
+            expected = per_agent if key in STEP_KEYS else per_agent[0]
+            np.testing.assert_array_equal(value, expected, err_msg=key)
+        assert set(tinfo) == set(TASKER_INFO_KEYS)
         assert (tterm, ttrunc) == (any(terms.values()), any(truncs.values()))
     assert ttrunc
 
@@ -200,8 +240,7 @@ def test_spaces_are_cached_and_shaped_as_documented():
     assert masking.state_space.shape == (20 * (6 + 3),)  # Table 3.2
     assert masking.observation_space("sensor_2")["observation"].shape == (20 * 6 + 20,)
     assert masking.metadata["name"] == "ssa_marl_v0" and masking.metadata["is_parallelizable"]
-    _, infos = masking.reset(seed=0)
-    assert [infos[a]["site"] for a in masking.possible_agents] == ["s0", "s1", "s2"]
+    assert masking.site_names == ("s0", "s1", "s2")
 
 
 def test_observations_stay_finite_when_the_filter_diverges():
@@ -261,8 +300,8 @@ def test_masked_action_raise_null_and_penalty_schemes():
     assert infos["sensor_0"]["invalid_action"] and infos["sensor_0"]["action"] == 0
     assert env.last_events.assignment.tolist() == [0, 0, 0]
     # The masking study's reward penalises the masked request, though it was not executed.
-    assert infos["sensor_0"]["reward_components"]["invalid_action_penalty"] == pytest.approx(-0.1)
-    assert infos["sensor_0"]["reward_components"]["active_action_subsidy"] == 0
+    assert env.last_reward_components["invalid_action_penalty"] == pytest.approx(-0.1)
+    assert env.last_reward_components["active_action_subsidy"] == 0
 
     env = make("action_masking_study", **{"masks.enforce": False})
     env.reset(seed=1)
@@ -270,7 +309,7 @@ def test_masked_action_raise_null_and_penalty_schemes():
     _, _, _, _, infos = env.step({"sensor_0": bad, "sensor_1": 0, "sensor_2": 0})
     assert infos["sensor_0"]["invalid_action"] and infos["sensor_0"]["action"] == bad
     assert env.last_events.assignment.tolist() == [bad, 0, 0]
-    components = infos["sensor_0"]["reward_components"]
+    components = env.last_reward_components
     assert components["invalid_action_penalty"] == pytest.approx(-0.1)
     assert components["active_action_subsidy"] == pytest.approx(0.1)
     assert env.invalid_actions == 1

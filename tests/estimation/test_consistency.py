@@ -20,7 +20,7 @@ def greedy_anees(overrides: dict, episodes: int = 3, steps: int = 80) -> float:
     )
     values = []
     for seed in range(episodes):
-        env = ssa_marl.parallel_env(scenario)
+        env = ssa_marl.parallel_env(scenario, catalogue_view=True)
         observations, infos = env.reset(seed=seed)
         policies = {agent: make_policy("greedy") for agent in env.agents}
         while env.agents:

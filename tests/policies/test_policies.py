@@ -170,8 +170,18 @@ def test_greedy_beats_random_beats_null(name, overrides):
 
 
 def test_heuristics_decide_from_a_raw_parallel_env_step():
-    """What the env gives is enough: infos carry the catalogue view and the sensor index."""
-    env = ssa_marl.parallel_env("action_masking_study_corrected", overrides={"targets.count": 30})
+    """What the env gives is enough: with ``catalogue_view=True`` the infos carry the catalogue
+    view and the sensor index; without, a heuristic says what it needs."""
+    plain = ssa_marl.parallel_env("action_masking_study_corrected", overrides={"targets.count": 5})
+    observations, infos = plain.reset(seed=2)
+    obs = observations["sensor_0"]
+    with pytest.raises(PolicyError, match=r'info\["view"\]: create the env with catalogue_view'):
+        GreedyPolicy().act(obs["observation"], obs["action_mask"] > 0, infos["sensor_0"])
+    view_info = {**infos["sensor_0"], "view": plain.catalogue_view()}
+    assert obs["action_mask"][GreedyPolicy().act(obs["observation"], obs["action_mask"] > 0,
+                                                 view_info)]  # fmt: skip
+    env = ssa_marl.parallel_env("action_masking_study_corrected", overrides={"targets.count": 30},
+                                catalogue_view=True)  # fmt: skip
     observations, infos = env.reset(seed=2)
     for name in ("greedy", "forecast_greedy", "random", "null"):
         policy = make_policy(name)
