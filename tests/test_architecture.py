@@ -20,7 +20,7 @@ LAYERS = (  # lowest first; a module may import the layers before its own
     ("envs",),
     ("policies",),
     ("experiments",),
-    ("training", "rllib"),  # the clients (optional extras): neither imports the other
+    ("training", "rllib", "torchrl"),  # the clients (optional extras): none imports another
     ("cli", "__init__"),
     ("__main__",),
 )
@@ -76,7 +76,8 @@ def test_every_folder_is_a_layer():
 def test_the_numerical_layers_import_no_rl_library(layer):
     code = (
         f"import sys, {layer}; "
-        "bad = sorted(m for m in ('gymnasium', 'pettingzoo', 'torch', 'stable_baselines3', 'ray')"
+        "libraries = ('gymnasium', 'pettingzoo', 'torch', 'torchrl', 'stable_baselines3', 'ray'); "
+        "bad = sorted(m for m in libraries"
         " if m in sys.modules); print(bad)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
