@@ -75,4 +75,5 @@ nav:
       - experiments: api/experiments.md
       - training: api/training.md
       - rllib: api/rllib.md
+      - torchrl: api/torchrl.md
       - errors and types: api/errors.md

@@ -1,10 +1,13 @@
-"""Put a trained model into the zoo: ``zoo/NAME/{model.zip, train.yaml, learning_curve.png,
-README.md}``, the README holding the training command and the measured comparison.
+"""Put a trained model into the zoo: ``zoo/NAME/{policy.safetensors, train.yaml,
+learning_curve.png, README.md}``, the README holding the training command and the measured
+comparison. The zoo ships weights only (safetensors: nothing to unpickle), with the
+``train.yaml`` that rebuilds the network.
 
     .venv/bin/python scripts/zoo.py NAME --run runs/recipes/x/model --compare runs/recipes/x/compare
 
 ``--compare`` is a ``ssa-marl compare`` directory holding ``sb3:RUN`` (or ``sb3:CHECKPOINT``
-with ``--model CHECKPOINT``, which is then kept as the zoo's ``model.zip``) among its policies;
+with ``--model CHECKPOINT``, whose ``.safetensors`` is then kept as the zoo's weights) among its
+policies;
 its paired results against every other policy go into the README. Use the model afterwards as
 ``--policies sb3:zoo/NAME``.
 """
@@ -24,7 +27,7 @@ from ssa_marl.experiments.rundir import read_config, read_episodes
 from ssa_marl.training.config import upgrade_keys
 
 REPO = Path(__file__).resolve().parents[1]
-FILES = ("model.zip", "train.yaml", "learning_curve.png")
+FILES = ("policy.safetensors", "train.yaml", "learning_curve.png")
 
 
 def paired_table(compare_dir: Path, model: Path, metric: str, lower_is_better: bool) -> str:
@@ -74,7 +77,7 @@ def main() -> None:
     parser.add_argument("--higher-is-better", action="store_true")
     parser.add_argument("--note", default="", help="a sentence for the README")
     parser.add_argument(
-        "--model", type=Path, help="a checkpoint of the run to keep instead of its model.zip"
+        "--model", type=Path, help="a checkpoint of the run to keep instead of its final weights"
     )
     args = parser.parse_args()
     target = REPO / "zoo" / args.name
@@ -84,7 +87,7 @@ def main() -> None:
             shutil.copy(args.run / name, target / name)
     model = args.run if args.model is None else args.model
     if args.model is not None:
-        shutil.copy(args.model, target / "model.zip")
+        shutil.copy(args.model.with_suffix(".safetensors"), target / "policy.safetensors")
     record = yaml.safe_load((args.run / "train.yaml").read_text())
     config = read_config(args.compare)
     table = paired_table(args.compare, model.resolve(), args.metric, not args.higher_is_better)

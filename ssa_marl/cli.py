@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,6 +27,9 @@ from ssa_marl.errors import SSAMarlError, UsageError
 from ssa_marl.physics.kernels import KERNELS, set_kernel
 from ssa_marl.scenario import load_scenario, parse_override
 from ssa_marl.types import SCHEMES, check_scheme
+
+if TYPE_CHECKING:
+    from ssa_marl.experiments.training_runs import TrainResult
 
 
 def _scenario_from_args(args: argparse.Namespace):
@@ -131,11 +135,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _policy_list(text: str) -> list[str]:
+def _policy_list(text: str, trust: bool = False) -> list[str]:
+    from ssa_marl.policies.registry import trusted
+
     names = [p.strip() for p in text.split(",") if p.strip()]
     if not names:
         raise UsageError("--policies needs at least one policy name")
-    return names
+    return [trusted(name) for name in names] if trust else names
 
 
 def _schemes(text: str) -> list[str]:
@@ -194,7 +200,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     try:
         result = compare(
             scenario,
-            _policy_list(args.policies),
+            _policy_list(args.policies, args.trust_models),
             _schemes(args.scheme),
             args.episodes,
             args.seed,
@@ -255,6 +261,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         0
     """
     from ssa_marl.experiments import run_episode
+    from ssa_marl.policies.registry import trusted
 
     scenario = _scenario_from_args(args)
     frames: list[np.ndarray] = []
@@ -274,7 +281,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     metrics, _ = run_episode(
         scenario,
-        args.policy,
+        trusted(args.policy) if args.trust_models else args.policy,
         args.scheme,
         args.seed,
         on_step=trace,
@@ -376,11 +383,19 @@ def _key_values(items: list[str] | None, flag: str) -> dict:
     return out
 
 
+FRAMEWORKS = ("sb3", "benchmarl")
+"""``ssa-marl train --framework`` values."""
+_SB3_ONLY = ("preset", "agent_id", "pretrain", "subprocess", "batched", "net", "critic")
+"""``train`` options of the Stable-Baselines3 route only."""
+
+
 def cmd_train(args: argparse.Namespace) -> int:
-    """``ssa-marl train``: train PPO, MaskablePPO or recurrent MaskablePPO with
-    Stable-Baselines3 (the ``train`` extra; :func:`ssa_marl.training.train.train`) on the
-    scenario in ``--scheme`` into ``--out DIR``, for ``--timesteps`` environment steps (the
-    preset's budget, else 100000); ``--resume`` continues the last checkpoint.
+    """``ssa-marl train``: train with Stable-Baselines3 (``--framework sb3``, the default: PPO,
+    MaskablePPO or recurrent MaskablePPO, the ``train`` extra;
+    :func:`ssa_marl.training.train.train`) in ``--scheme``, or with BenchMARL (``--framework
+    benchmarl``: MAPPO, IPPO, MASAC, ISAC, QMIX, VDN or IQL, the ``benchmarl`` extra;
+    :func:`ssa_marl.torchrl.train.train`) into ``--out DIR``, for ``--timesteps`` environment
+    steps (the preset's budget, else 100000); ``--resume`` continues the last checkpoint.
 
     Args:
         args: the parsed arguments of the ``train`` subcommand (see :func:`build_parser`).
@@ -389,7 +404,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         The exit status: 0; 130 when interrupted (resume with ``--resume``).
 
     Raises:
-        UsageError: the ``train`` extra is not installed, or a bad ``--hyper``.
+        UsageError: the extra is not installed, a bad ``--hyper``, a missing ``--scheme``
+            (sb3), or an option of the other framework.
         TrainingError: a bad training argument, or an output directory of another run.
         ScenarioError: a ``--set`` override is invalid.
 
@@ -398,9 +414,16 @@ def cmd_train(args: argparse.Namespace) -> int:
 
         >>> args = build_parser().parse_args(
         ...     ["train", "action_masking_study", "--scheme", "centralised", "--out", "run"])
-        >>> args.func is cmd_train, args.algo, args.timesteps, args.num_envs
-        (True, 'maskable_ppo', None, 1)
+        >>> args.func is cmd_train, args.framework, args.algo, args.net, args.num_envs
+        (True, 'sb3', None, None, None)
     """
+    if args.framework not in FRAMEWORKS:
+        raise UsageError(f"--framework must be one of {', '.join(FRAMEWORKS)}, "
+                         f"got {args.framework!r}")  # fmt: skip
+    if args.framework == "benchmarl":
+        return _train_benchmarl(args)
+    if args.scheme is None:
+        raise UsageError("--scheme is required with --framework sb3: decentralised | centralised")
     try:
         from ssa_marl.training.config import PRESET_TIMESTEPS, TrainConfig
         from ssa_marl.training.train import TrainingInterrupted, train
@@ -415,10 +438,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         config = TrainConfig(
             scenario=args.scenario,
             scheme=args.scheme,
-            algo=args.algo,
+            algo=args.algo or "maskable_ppo",
             timesteps=timesteps,
             seed=args.seed,
-            num_envs=args.num_envs,
+            num_envs=args.num_envs or 1,
             overrides=overrides,
             hyper=_key_values(args.hyper, "--hyper"),
             preset=args.preset,
@@ -428,7 +451,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             checkpoint_every=args.checkpoint_every,
             threads=args.threads,
             net=args.net,
-            critic=args.critic,
+            critic=args.critic or "local",
             pretrain=args.pretrain,
             pretrain_steps=args.pretrain_steps,
             pretrain_epochs=args.pretrain_epochs,
@@ -443,15 +466,62 @@ def cmd_train(args: argparse.Namespace) -> int:
     except TrainingInterrupted as exc:
         print(f"{exc}\nresume with the same command and --resume", file=sys.stderr)
         return 130
+    return _trained(result, args.out, "sb3")
+
+
+def _trained(result: TrainResult, out: str, prefix: str) -> int:
     if result.already_finished:
-        print(f"{args.out} already holds this finished run ({result.env_steps} steps)")
+        print(f"{out} already holds this finished run ({result.env_steps} steps)")
     else:
         print(
             f"trained {result.env_steps} environment steps in {result.wall_time_s:.0f} s"
             + (f" (resumed from {result.resumed_from})" if result.resumed_from else "")
         )
-    print(f"model: {result.model}  (use it as --policies sb3:{args.out})")
+    print(f"model: {result.model}  (use it as --policies {prefix}:{out})")
     return 0
+
+
+def _train_benchmarl(args: argparse.Namespace) -> int:
+    """``ssa-marl train --framework benchmarl`` (see :func:`cmd_train`)."""
+    given = [name for name in _SB3_ONLY if getattr(args, name) not in (None, False)]
+    if given:
+        flags = ", ".join("--" + name.replace("_", "-") for name in given)
+        raise UsageError(f"{flags}: options of --framework sb3 (BenchMARL's algorithms have "
+                         "their own networks and critics; set them with --hyper)")  # fmt: skip
+    if args.scheme not in (None, "decentralised"):
+        raise UsageError(
+            "--framework benchmarl trains the decentralised scheme (one actor per sensor; "
+            "MAPPO, MASAC and QMIX learn with the global state): drop --scheme or use --framework "
+            "sb3 for the centralised tasker"
+        )
+    try:
+        from ssa_marl.torchrl.train import BenchmarlConfig, train
+    except ImportError as exc:
+        raise UsageError(
+            f"--framework benchmarl needs the benchmarl extra ({exc}); pip install "
+            "torch==2.13.0, then pip install -e '.[benchmarl]'"
+        ) from None
+    from ssa_marl.experiments.training_runs import TrainingInterrupted
+
+    overrides = dict(parse_override(text) for text in args.set or [])
+    try:
+        config = BenchmarlConfig(
+            scenario=args.scenario,
+            algo=args.algo or "mappo",
+            timesteps=args.timesteps or 100_000,
+            seed=args.seed,
+            num_envs=args.num_envs or 16,
+            overrides=overrides,
+            hyper=_key_values(args.hyper, "--hyper"),
+            checkpoint_every=args.checkpoint_every,
+            threads=args.threads,
+        )
+        result = train(config, args.out, resume=args.resume,
+                       command=["ssa-marl", *sys.argv[1:]])  # fmt: skip
+    except TrainingInterrupted as exc:
+        print(f"{exc}\nresume with the same command and --resume", file=sys.stderr)
+        return 130
+    return _trained(result, args.out, "benchmarl")
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -599,8 +669,10 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument(
         "--policies",
         default="random,greedy,coordinated_greedy,forecast_greedy",
-        help="comma-separated policy specs: names, sb3:DIR, rllib:DIR or module:Class",
+        help="comma-separated policy specs: names, sb3:DIR, benchmarl:DIR, rllib:DIR or "
+        "module:Class",
     )
+    _trust_argument(cmp_)
     cmp_.add_argument("--scheme", default="both", help="decentralised | centralised | both")
     cmp_.add_argument(
         "--episodes", type=_positive_int, default=100, help="episodes per policy and scheme"
@@ -627,7 +699,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run one episode of --policy and print a per-step trace and its metrics.",
     )
     _common(run)
-    run.add_argument("--policy", default="greedy", help="policy name or module:Class")
+    run.add_argument("--policy", default="greedy", help="a policy spec (as compare's)")
+    _trust_argument(run)
     run.add_argument("--scheme", default="decentralised", choices=list(SCHEMES),
                      help="decentralised | centralised")  # fmt: skip
     run.add_argument(
@@ -659,18 +732,28 @@ def build_parser() -> argparse.ArgumentParser:
     tr = sub.add_parser(
         "train",
         formatter_class=_Help,
-        help="train a policy with Stable-Baselines3 (the train extra)",
-        description="Train PPO or MaskablePPO on SCENARIO in the centralised scheme (one joint "
-        "action) or the decentralised one (a policy shared by every sensor agent), writing "
-        "DIR/model.zip, train.yaml, progress.csv, tensorboard/, learning_curve.png and "
-        "checkpoints/. Budgets count environment steps. See docs/training.md.",
+        help="train a policy with Stable-Baselines3 or BenchMARL",
+        description="Train on SCENARIO with Stable-Baselines3 (PPO or MaskablePPO, in the "
+        "centralised scheme, one joint action, or the decentralised one, a policy shared by "
+        "every sensor agent; DIR/model.zip) or with BenchMARL (--framework benchmarl: MAPPO, "
+        "IPPO, MASAC, ISAC, QMIX, VDN, IQL on the batched TorchRL env; DIR/policy.safetensors), "
+        "writing train.yaml, progress.csv, tensorboard/, learning_curve.png and checkpoints/. "
+        "Budgets count environment steps. See docs/training.md.",
     )
     _common(tr)
-    tr.add_argument("--scheme", required=True, help="decentralised | centralised")
+    tr.add_argument(
+        "--framework",
+        default="sb3",
+        help="sb3 (the train extra) | benchmarl (the benchmarl extra)",
+    )
+    tr.add_argument(
+        "--scheme",
+        help="decentralised | centralised (required with sb3; benchmarl: decentralised)",
+    )
     tr.add_argument(
         "--algo",
-        default="maskable_ppo",
-        help="ppo | maskable_ppo | maskable_recurrent_ppo",
+        help="sb3: ppo | maskable_ppo | maskable_recurrent_ppo (default: maskable_ppo); "
+        "benchmarl: mappo | ippo | masac | isac | qmix | vdn | iql (default: mappo)",
     )
     tr.add_argument(
         "--timesteps",
@@ -684,21 +767,25 @@ def build_parser() -> argparse.ArgumentParser:
         dest="num_envs",
         metavar="N",
         type=_positive_int,
-        default=1,
-        help="copies of the world",
+        help="copies of the world (default: 1 with sb3, 16 with benchmarl)",
     )
-    tr.add_argument("--net", default="mlp", help="policy network: mlp | target_scoring")
+    tr.add_argument(
+        "--net",
+        help="sb3 policy network: mlp | target_scoring (default: target_scoring, which learns "
+        "from scratch; mlp, the dissertation's, with --preset or maskable_recurrent_ppo)",
+    )
     tr.add_argument(
         "--critic",
-        default="local",
-        help="what the value function sees: local | state (decentralised: env.state())",
+        help="sb3: what the value function sees: local | state (decentralised: env.state()) "
+        "(default: local)",
     )
     tr.add_argument("--out", required=True, metavar="DIR", help="output directory")
     tr.add_argument(
         "--hyper",
         action="append",
         metavar="KEY=VALUE",
-        help="a hyper-parameter, e.g. --hyper learning_rate=1e-4 --hyper net_arch=[128,128]",
+        help="a hyper-parameter, e.g. --hyper learning_rate=1e-4 --hyper net_arch=[128,128] "
+        "(benchmarl: lr=3e-4, algorithm.entropy_coef=0.01, model.num_cells=[64,64])",
     )
     tr.add_argument(
         "--preset", help="dissertation_ch3 (Tables 3.4-3.5) | dissertation_ch5 (5.9-5.10)"
@@ -747,6 +834,15 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--quiet", action="store_true", help="no progress bars")
     sw.set_defaults(func=cmd_sweep)
     return parser
+
+
+def _trust_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--trust-models",
+        action="store_true",
+        help="load pickled model files (an SB3 .zip without weights beside it, an RLlib "
+        "checkpoint): they can run code, so only files you trust (docs/policies.md)",
+    )
 
 
 def _common(p: argparse.ArgumentParser) -> None:

@@ -108,7 +108,17 @@ def _smoke(words: list[str]) -> list[str]:
         if flag in args:
             args[args.index(flag) + 1] = value
     extra = [] if command == "sweep" else list(SMOKE)
-    if command == "train":
+    if command == "train" and "benchmarl" in args:  # --framework benchmarl
+        small = (
+            "on_policy_collected_frames_per_batch=32",
+            "on_policy_minibatch_size=16",
+            "on_policy_n_minibatch_iters=1",
+            "off_policy_collected_frames_per_batch=32",
+            "off_policy_n_optimizer_steps=1",
+            "off_policy_train_batch_size=16",
+        )
+        extra += ["--num-envs", "2", *[word for kv in small for word in ("--hyper", kv)]]
+    elif command == "train":
         extra += ["--hyper", "rollout_steps=32", "--hyper", "batch_size=32", "--hyper",
                   "n_epochs=1"]  # fmt: skip
     if command in ("compare", "train", "sweep"):

@@ -66,8 +66,9 @@ def test_the_wheel_and_the_sdist_are_built_with_the_package_data(dist):
     for needed in ("ssa_marl/py.typed", "ssa_marl/scenario/scenarios/action_masking_study.yaml",
                    "ssa_marl/scenario/scenarios/data/sgp4_verification_2006.tle",
                    "ssa_marl/scenario/sweeps/tiny.yaml",
-                   "ssa_marl/training/zoo/encoding10_ts/model.zip",
+                   "ssa_marl/training/zoo/encoding10_ts/policy.safetensors",
                    "ssa_marl/training/zoo/encoding10_ts/train.yaml",
+                   "ssa_marl/torchrl/conf/task/ssa_marl/action_masking_study_corrected.yaml",
                    "policies/__init__.py"):  # fmt: skip
         assert needed in names, needed
     assert not any(n.startswith(("tests/", "docs/", "benchmarks/")) for n in names)

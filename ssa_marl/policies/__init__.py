@@ -13,6 +13,9 @@ A policy *spec* is one of
   object with ``reset(seed)`` and ``act(observation, mask, info)`` and/or ``act_joint``);
 * ``sb3:PATH`` for a Stable-Baselines3 model trained by ``ssa-marl train`` (``PATH`` is the
   training directory or a ``.zip`` in it; :class:`ssa_marl.training.policy.SB3Policy`);
+* ``benchmarl:PATH`` for a BenchMARL run of ``ssa-marl train --framework benchmarl`` (the run
+  directory or a checkpoint ``.pt`` in it; :class:`ssa_marl.torchrl.policy.BenchmarlPolicy`; the
+  ``benchmarl`` extra);
 * ``rllib:PATH`` for an RLlib checkpoint of :func:`ssa_marl.rllib.save_checkpoint`
   (:class:`ssa_marl.rllib.policy.RLlibPolicy`; the ``ray`` extra);
 

@@ -1,5 +1,5 @@
 """The policy registry: names and specs (``greedy``, ``module:Class``, ``sb3:PATH``,
-``rllib:PATH``, each with ``?key=value`` arguments) to policy instances."""
+``benchmarl:PATH``, ``rllib:PATH``, each with ``?key=value`` arguments) to policy instances."""
 
 from __future__ import annotations
 
@@ -27,8 +27,19 @@ SB3_PREFIX = "sb3:"
 """The prefix of a Stable-Baselines3 model's spec (``sb3:PATH``)."""
 RLLIB_PREFIX = "rllib:"
 """The prefix of an RLlib checkpoint's spec (``rllib:PATH``)."""
+BENCHMARL_PREFIX = "benchmarl:"
+"""The prefix of a BenchMARL run's spec (``benchmarl:PATH``)."""
+PICKLED_PREFIXES = (SB3_PREFIX, RLLIB_PREFIX)
+"""Specs whose files may be pickles (an SB3 ``.zip`` without weights beside it, an RLlib
+checkpoint): they load only with ``trust=true``."""
+PICKLE_NOTE = (
+    "a pickle: loading it runs whatever code the file carries. Load it only if you trust "
+    "where it came from, with ?trust=true in its spec or --trust-models"
+)
+"""Why a pickled model file needs the explicit opt-in."""
 MODEL_PREFIXES = {  # prefix: (the class that loads such a model, the extra it needs)
     SB3_PREFIX: ("ssa_marl.training.policy:SB3Policy", "train"),
+    BENCHMARL_PREFIX: ("ssa_marl.torchrl.policy:BenchmarlPolicy", "benchmarl"),
     RLLIB_PREFIX: ("ssa_marl.rllib.policy:RLlibPolicy", "ray"),
 }
 """Trained models by prefix. Their loaders live in the client's folder (the extra that can read
@@ -67,6 +78,28 @@ def parse_spec(spec: str) -> tuple[str, dict[str, Any]]:
     return base, kwargs
 
 
+def trusted(spec: str) -> str:
+    """A spec with ``trust=true`` added when it names a model file that may be a pickle
+    (``sb3:``, ``rllib:``), for ``--trust-models``; other specs unchanged.
+
+    Args:
+        spec: a policy spec.
+
+    Returns:
+        The spec, trusted.
+
+    Example:
+        >>> trusted("sb3:elsewhere/model.zip"), trusted("rllib:ckpt?deterministic=false")
+        ('sb3:elsewhere/model.zip?trust=true', 'rllib:ckpt?deterministic=false&trust=true')
+        >>> trusted("greedy"), trusted("sb3:zoo/x?trust=false")
+        ('greedy', 'sb3:zoo/x?trust=false')
+    """
+    base, kwargs = parse_spec(spec)
+    if not base.startswith(PICKLED_PREFIXES) or "trust" in kwargs:
+        return spec
+    return f"{spec}{'&' if '?' in spec else '?'}trust=true"
+
+
 def _load_class(target: str, spec: str) -> type:
     module_name, _, attr = target.partition(":")
     try:
@@ -79,8 +112,8 @@ def resolve_policy(spec: str) -> type:
     """The policy class of a spec.
 
     Args:
-        spec: a registry name, ``sb3:PATH``, ``rllib:PATH`` or ``module:Class`` (arguments
-            after ``?`` are ignored here).
+        spec: a registry name, ``sb3:PATH``, ``benchmarl:PATH``, ``rllib:PATH`` or
+            ``module:Class`` (arguments after ``?`` are ignored here).
 
     Returns:
         The class (not an instance).
@@ -107,8 +140,8 @@ def resolve_policy(spec: str) -> type:
                 ) from None
     if ":" not in base:
         raise PolicyError(
-            f"unknown policy {base!r}; allowed: {', '.join(POLICIES)}, module:Class, sb3:PATH "
-            "or rllib:PATH"
+            f"unknown policy {base!r}; allowed: {', '.join(POLICIES)}, module:Class, sb3:PATH, "
+            "benchmarl:PATH or rllib:PATH"
         )
     cls = _load_class(base, spec)
     if not (hasattr(cls, "act") or hasattr(cls, "act_joint")) or not hasattr(cls, "reset"):

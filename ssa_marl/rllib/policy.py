@@ -20,6 +20,7 @@ import yaml
 from numpy.typing import ArrayLike
 
 from ssa_marl.policies.base import Policy, PolicyError, masked_choice
+from ssa_marl.policies.registry import PICKLE_NOTE
 from ssa_marl.types import agent_name
 
 MODULE_DIR = Path("learner_group") / "learner" / "rl_module"
@@ -49,10 +50,13 @@ class RLlibPolicy(Policy):
         deterministic: take the most probable allowed action; ``False`` samples the masked
             softmax with the policy's seeded generator.
         threads: torch threads (CPU).
+        trust: required: an RLlib checkpoint is a pickle (RLlib's ``RLModule.from_checkpoint``
+            unpickles its classes), so it loads only when you trust where it came from.
 
     Raises:
-        PolicyError: ``deterministic`` is not a boolean, Ray is not installed, or ``path`` is
-            no checkpoint of :func:`~ssa_marl.rllib.save_checkpoint`.
+        PolicyError: ``deterministic`` or ``trust`` is not a boolean, ``trust`` is not given,
+            Ray is not installed, or ``path`` is no checkpoint of
+            :func:`~ssa_marl.rllib.save_checkpoint`.
 
     Example:
         >>> import tempfile
@@ -67,7 +71,7 @@ class RLlibPolicy(Policy):
         ...         config.get_multi_rl_module_spec(env=env).build().save_to_path(
         ...             Path(path) / MODULE_DIR)
         >>> path = save_checkpoint(Untrained(), Path(tempfile.mkdtemp()) / "ppo")
-        >>> policy = RLlibPolicy(str(path))
+        >>> policy = RLlibPolicy(str(path), trust=True)  # our own checkpoint
         >>> policy.centralised_only, policy.meta["policies"]
         (False, 'shared')
         >>> scenario = ssa_marl.load_scenario("action_masking_study_corrected",
@@ -82,10 +86,14 @@ class RLlibPolicy(Policy):
 
     name = "rllib"
 
-    def __init__(self, path: str, deterministic: bool = True, threads: int = 1) -> None:
+    def __init__(
+        self, path: str, deterministic: bool = True, threads: int = 1, trust: bool = False
+    ) -> None:
         super().__init__()
-        if not isinstance(deterministic, bool):
-            raise PolicyError(f"rllib:{path}: deterministic must be true or false")
+        if not isinstance(deterministic, bool) or not isinstance(trust, bool):
+            raise PolicyError(f"rllib:{path}: deterministic and trust must be true or false")
+        if not trust:
+            raise PolicyError(f"rllib:{path}: an RLlib checkpoint is {PICKLE_NOTE}")
         try:
             from ssa_marl.rllib import META_FILE
         except ImportError:

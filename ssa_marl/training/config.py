@@ -91,6 +91,9 @@ DEFAULT_HYPER: dict[str, Any] = {
     "activation": "tanh",
 }
 """Our defaults (docs/training.md: the recipes that learn)."""
+TARGET_SCORING_HYPER: dict[str, Any] = {"net_arch": [64, 64]}
+"""Where the target-scoring network's defaults differ (its per-target encoder; the reference
+recipes of docs/training.md)."""
 
 _RLLIB_PPO = {
     # Tables 3.5 / 5.10 (RLlib PPO: train batch 4000, SGD minibatch 128, clip 0.3, gamma 0.9)
@@ -177,11 +180,11 @@ dissertation's Ch. 5 hyper-parameter grid, Table 5.9)."""
 
 
 def resolve_hyper(
-    preset: str | None, hyper: Mapping[str, Any], algo: str = "maskable_ppo"
+    preset: str | None, hyper: Mapping[str, Any], algo: str = "maskable_ppo", net: str = "mlp"
 ) -> dict[str, Any]:
-    """The hyper-parameters of a run: :data:`DEFAULT_HYPER`, then ``lstm_hidden_size`` 64 for a
-    recurrent algorithm, then the preset's values, then ``hyper``'s (checked by
-    :func:`check_hyper`).
+    """The hyper-parameters of a run: :data:`DEFAULT_HYPER`, then :data:`TARGET_SCORING_HYPER`
+    for the target-scoring network, ``lstm_hidden_size`` 64 for a recurrent algorithm, then the
+    preset's values, then ``hyper``'s (checked by :func:`check_hyper`).
 
     Args:
         preset: a name of :data:`PRESETS` (``"dissertation_ch3"``, ``"dissertation_ch5"``) or
@@ -189,6 +192,7 @@ def resolve_hyper(
         hyper: the ``--hyper`` values, which override everything else.
         algo: the algorithm (a name of :data:`~ssa_marl.training.policy.ALGORITHMS`);
             ``lstm_hidden_size`` applies to the recurrent ones (:data:`RECURRENT`) only.
+        net: the policy network (:data:`NETWORKS`).
 
     Returns:
         Every hyper-parameter of the run, by name.
@@ -203,6 +207,8 @@ def resolve_hyper(
         ([450], 10, 0.9)
         >>> resolve_hyper(None, {}, algo="maskable_recurrent_ppo")["lstm_hidden_size"]
         64
+        >>> resolve_hyper(None, {}, net="target_scoring")["net_arch"]
+        [64, 64]
     """
     if preset is not None and preset not in PRESETS:
         raise TrainingError(f"unknown preset {preset!r}; allowed: {', '.join(PRESETS)}")
@@ -213,8 +219,28 @@ def resolve_hyper(
             f"--algo is {algo}"
         )
     recurrent = {"lstm_hidden_size": 64} if algo in RECURRENT else {}
+    network = TARGET_SCORING_HYPER if net == "target_scoring" else {}
     chosen = PRESETS[preset] if preset is not None else {}
-    return {**DEFAULT_HYPER, **recurrent, **chosen, **given}
+    return {**DEFAULT_HYPER, **network, **recurrent, **chosen, **given}
+
+
+def default_net(algo: str, preset: str | None) -> str:
+    """The policy network of a run that names none.
+
+    Args:
+        algo: the algorithm.
+        preset: the preset, or ``None``.
+
+    Returns:
+        ``"target_scoring"`` (the network that beats random from scratch: docs/training.md),
+        or ``"mlp"`` with a dissertation preset or the recurrent algorithm (the dissertation's
+        networks, Fig. 5.2).
+
+    Example:
+        >>> default_net("maskable_ppo", None), default_net("maskable_ppo", "dissertation_ch3")
+        ('target_scoring', 'mlp')
+    """
+    return "mlp" if preset is not None or algo in RECURRENT else "target_scoring"
 
 
 @dataclass
@@ -238,7 +264,10 @@ class TrainConfig:
         batched: step the copies in one batched world (:mod:`ssa_marl.training.batched`).
         checkpoint_every: environment steps between checkpoints; ``None``: ten per run.
         threads: torch threads.
-        net: the policy network, ``"mlp"`` or ``"target_scoring"`` (:data:`NETWORKS`).
+        net: the policy network, ``"mlp"`` or ``"target_scoring"`` (:data:`NETWORKS`); ``None``
+            (the default) chooses :func:`default_net`: the target-scoring network, which
+            learns from scratch (docs/training.md), unless a dissertation preset or the
+            recurrent algorithm asks for the dissertation's MLP.
         critic: what the value function sees: ``"local"`` (the actor's input) or ``"state"``
             (decentralised: the global state as well).
         pretrain: a teacher policy spec to clone before PPO (:mod:`ssa_marl.training.imitation`),
@@ -277,13 +306,15 @@ class TrainConfig:
     batched: bool = False  # step the copies in one batched world (ssa_marl.training.batched)
     checkpoint_every: int | None = None  # environment steps; None: 10 checkpoints per run
     threads: int = 1  # torch threads
-    net: str = "mlp"  # the policy network (NETWORKS)
+    net: str | None = None  # the policy network (NETWORKS); None: default_net()
     critic: str = "local"  # what the value function sees: local | state (decentralised)
     pretrain: str | None = None  # a teacher policy spec to clone before PPO (imitation.py)
     pretrain_steps: int = 20_000  # environment steps of the teacher's demonstrations
     pretrain_epochs: int = 10
 
     def __post_init__(self) -> None:
+        if self.net is None:
+            self.net = default_net(self.algo, self.preset)
         if self.net not in NETWORKS:
             raise TrainingError(f"--net must be one of {', '.join(NETWORKS)}, got {self.net!r}")
         check_scheme(self.scheme, TrainingError, "--scheme")
@@ -323,7 +354,7 @@ class TrainConfig:
                 raise TrainingError(f"--pretrain: {exc}") from None
             if self.pretrain_steps < 1 or self.pretrain_epochs < 1:
                 raise TrainingError("--pretrain-steps and --pretrain-epochs must be >= 1")
-        self.resolved_hyper = resolve_hyper(self.preset, self.hyper, self.algo)
+        self.resolved_hyper = resolve_hyper(self.preset, self.hyper, self.algo, self.net)
 
     def n_steps(self) -> int:
         """SB3's ``n_steps``: the steps each VecEnv entry takes per policy update.

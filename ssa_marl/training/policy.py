@@ -40,7 +40,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
+from ssa_marl.experiments.training_runs import CHECKPOINT_DIR, CONFIG_FILE
 from ssa_marl.policies.base import Policy, PolicyError, masked_choice
+from ssa_marl.policies.registry import PICKLE_NOTE
 
 if TYPE_CHECKING:  # Stable-Baselines3 is imported when a model is loaded, not with this module
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
@@ -48,11 +50,12 @@ if TYPE_CHECKING:  # Stable-Baselines3 is imported when a model is loaded, not w
 ZOO = Path(__file__).resolve().parent / "zoo"
 """The bundled trained models (``sb3:zoo/NAME``), package data."""
 MODEL_FILE = "model.zip"
-"""The final model of a training directory."""
-CONFIG_FILE = "train.yaml"
-"""The record of a training run: configuration, status, environment steps done, versions."""
-CHECKPOINT_DIR = "checkpoints"
-"""The folder of a training directory's checkpoints, ``step_<env steps>.zip``."""
+"""The final model of a training directory, as Stable-Baselines3 saves it (a pickle: for
+resuming and for SB3 itself; ``sb3:`` loads it only when trusted)."""
+WEIGHTS_FILE = "policy.safetensors"
+"""The final policy's weights (safetensors: loading them runs no code), beside ``train.yaml``,
+which rebuilds the network; what ``sb3:DIR`` loads. Each checkpoint ``step_<N>.zip`` has its
+``step_<N>.safetensors``."""
 
 ALGORITHMS = {
     "ppo": "stable_baselines3:PPO",
@@ -108,35 +111,47 @@ class TrainedRun:
     config: dict[str, Any]
 
     @classmethod
-    def from_path(cls, path: str | Path) -> TrainedRun:
-        """Find the model and the ``train.yaml`` of a training run.
+    def from_path(cls, path: str | Path, trust: bool = False) -> TrainedRun:
+        """Find the model and the ``train.yaml`` of a training run: its weights
+        (``policy.safetensors``, or a checkpoint's ``step_<N>.safetensors``), or with ``trust``
+        a pickled SB3 ``.zip`` that has none.
 
         Args:
-            path: a training directory (its ``model.zip``), a ``.zip`` inside one (the
+            path: a training directory, a ``.safetensors`` or ``.zip`` inside one (the
                 directory itself or its ``checkpoints/``), or ``zoo/NAME`` (a bundled model,
                 found from any working directory).
+            trust: allow loading a pickled ``.zip`` (it can run code) when there are no
+                weights beside it.
 
         Returns:
-            The run, ``train.yaml`` read.
+            The run, ``train.yaml`` read (plain YAML, safely).
 
         Raises:
-            PolicyError: ``path`` is missing, a directory without ``model.zip`` (an unfinished
-                run), or has no ``train.yaml`` beside it.
+            PolicyError: ``path`` is missing, a directory without a model (an unfinished run),
+                a pickle without ``trust``, or has no ``train.yaml`` beside it.
         """
         path = Path(path)
         if not path.exists() and path.parts[:1] == ("zoo",) and (ZOO.parent / path).exists():
             path = ZOO.parent / path  # sb3:zoo/NAME: a bundled model, from anywhere
         if path.is_dir():
-            model = path / MODEL_FILE
+            model = path / WEIGHTS_FILE
+            if not model.exists():
+                model = path / MODEL_FILE
             if not model.exists():
                 raise PolicyError(
-                    f"sb3:{path}: no {MODEL_FILE} (an unfinished run? give a checkpoint, e.g. "
-                    f"sb3:{path / CHECKPOINT_DIR}/<file>.zip, or resume the training)"
+                    f"sb3:{path}: no {WEIGHTS_FILE} (an unfinished run? give a checkpoint, e.g. "
+                    f"sb3:{path / CHECKPOINT_DIR}/<file>.safetensors, or resume the training)"
                 )
-        elif path.suffix == ".zip" and path.exists():
-            model = path
+        elif path.suffix in (".zip", ".safetensors") and path.exists():
+            weights = path.with_suffix(".safetensors")
+            model = weights if weights.exists() else path
         else:
-            raise PolicyError(f"sb3:{path}: not found (expected a training directory or a .zip)")
+            raise PolicyError(
+                f"sb3:{path}: not found (expected a training directory, a .safetensors or a .zip)"
+            )
+        if model.suffix == ".zip" and not trust:
+            raise PolicyError(f"sb3:{path}: {model.name} has no weights file beside it; it is "
+                              + PICKLE_NOTE)  # fmt: skip
         folder = model.parent
         if folder.name == CHECKPOINT_DIR and not (folder / CONFIG_FILE).exists():
             folder = folder.parent
@@ -164,7 +179,9 @@ _MODELS: dict[tuple[str, float], Any] = {}
 
 def load_model(run: TrainedRun, threads: int = 1):
     """Load the SB3 model of ``run`` on the CPU, once per process: later calls with the same
-    file (path and modification time) return the same object.
+    file (path and modification time) return the same object. Weights (``.safetensors``) go
+    into the network ``train.yaml`` describes, rebuilt (:func:`rebuild_model`); a ``.zip``
+    (only with ``trust``, :meth:`TrainedRun.from_path`) is SB3's own ``load``.
 
     Args:
         run: the training run (:meth:`TrainedRun.from_path`).
@@ -184,8 +201,86 @@ def load_model(run: TrainedRun, threads: int = 1):
     torch.set_num_threads(threads)
     key = (str(run.model_path.resolve()), run.model_path.stat().st_mtime)
     if key not in _MODELS:
-        _MODELS[key] = algorithm_class(run.config["algo"]).load(run.model_path, device="cpu")
+        if run.model_path.suffix == ".safetensors":
+            _MODELS[key] = rebuild_model(run.config, run.model_path)
+        else:
+            _MODELS[key] = algorithm_class(run.config["algo"]).load(run.model_path, device="cpu")
     return _MODELS[key]
+
+
+def rebuild_model(config: dict[str, Any], weights: Path):
+    """A run's model rebuilt from its ``train.yaml`` (scenario, scheme, algorithm, network,
+    hyper-parameters) with the weights of a ``.safetensors`` file: nothing is unpickled.
+
+    Args:
+        config: the run's ``train.yaml``.
+        weights: a file of :func:`save_weights`.
+
+    Returns:
+        The model (its policy has the weights; no optimiser state: for acting).
+
+    Raises:
+        PolicyError: the weights do not fit the network ``train.yaml`` describes.
+
+    Example:
+        >>> run = TrainedRun.from_path("zoo/encoding10_ts")
+        >>> model = rebuild_model(run.config, run.model_path)
+        >>> type(model.policy).__name__
+        'TargetScoringPolicy'
+    """
+    from safetensors.torch import load_file
+
+    from ssa_marl.scenario import load_scenario
+    from ssa_marl.training.config import TrainConfig
+    from ssa_marl.training.train import build_model
+    from ssa_marl.training.vec_env import make_vec_env
+
+    scenario = load_scenario(config["scenario"])
+    run = TrainConfig(scenario=scenario.name, scheme=config["scheme"], algo=config["algo"],
+                      net=config.get("net", "mlp"), critic=config.get("critic", "local"),
+                      agent_id=bool(config.get("agent_id", False)),
+                      hyper=dict(config["hyper"]))  # fmt: skip
+    vec = make_vec_env(scenario, scheme=run.scheme, num_envs=1, agent_id=run.agent_id,
+                       critic=run.critic)  # fmt: skip
+    try:
+        model = build_model(run, vec, 0, scenario)
+        try:
+            model.policy.load_state_dict(load_file(str(weights)))
+        except RuntimeError as exc:
+            raise PolicyError(f"sb3:{weights}: the weights do not fit the network of "
+                              f"{CONFIG_FILE}: {str(exc)[:300]}") from None  # fmt: skip
+    finally:
+        vec.close()
+    return model
+
+
+def save_weights(model, path: Path) -> Path:
+    """Write an SB3 model's policy weights as safetensors (atomically).
+
+    Args:
+        model: an SB3 model.
+        path: the ``.safetensors`` file (replaced).
+
+    Returns:
+        ``path``.
+
+    Example:
+        >>> import tempfile
+        >>> model = load_model(TrainedRun.from_path("zoo/encoding10_ts"))
+        >>> path = save_weights(model, Path(tempfile.mkdtemp()) / "policy.safetensors")
+        >>> rebuild_model(TrainedRun.from_path("zoo/encoding10_ts").config, path).policy is None
+        False
+    """
+    from safetensors.torch import save_file
+
+    weights = {
+        k: v.detach().cpu().clone().contiguous() for k, v in model.policy.state_dict().items()
+    }  # fmt: skip  (clones: no sharing)
+    tmp = path.with_suffix(".tmp")
+    save_file(weights, str(tmp))
+    tmp.chmod(0o644)  # safetensors writes 0600; a model file is shared
+    tmp.replace(path)
+    return path
 
 
 def recurrent_logits(policy, observations: np.ndarray, state):
@@ -266,17 +361,19 @@ class SB3Policy(Policy):
     the most probable allowed action (or samples the masked softmax).
 
     Args:
-        path: a training directory, a model ``.zip`` in one, or ``zoo/NAME`` (a bundled
-            model); see :meth:`TrainedRun.from_path`.
+        path: a training directory, a weights or model file in one, or ``zoo/NAME`` (a
+            bundled model); see :meth:`TrainedRun.from_path`.
         deterministic: take the most probable allowed action; ``False`` samples the masked
             softmax with the policy's seeded generator.
         masked: apply the action masks; ``False`` lets a model trained without masks request
             masked actions (the dissertation's penalty policies).
         threads: torch threads (CPU).
+        trust: allow a pickled SB3 ``.zip`` without weights beside it (a file from elsewhere;
+            loading it can run code).
 
     Raises:
-        PolicyError: ``path`` is no training run, or ``deterministic`` or ``masked`` is not a
-            boolean.
+        PolicyError: ``path`` is no training run, a pickle without ``trust``, or
+            ``deterministic``, ``masked`` or ``trust`` is not a boolean.
 
     Example:
         >>> import ssa_marl
@@ -295,16 +392,22 @@ class SB3Policy(Policy):
     name = "sb3"
 
     def __init__(
-        self, path: str, deterministic: bool = True, masked: bool = True, threads: int = 1
+        self,
+        path: str,
+        deterministic: bool = True,
+        masked: bool = True,
+        threads: int = 1,
+        trust: bool = False,
     ) -> None:
         super().__init__()
-        for name, value in (("deterministic", deterministic), ("masked", masked)):
+        for name, value in (("deterministic", deterministic), ("masked", masked),
+                            ("trust", trust)):  # fmt: skip
             if not isinstance(value, bool):
                 raise PolicyError(f"sb3:{path}: {name} must be true or false, got {value!r}")
         self.path = path
         self.deterministic = deterministic
         self.masked = masked
-        self.run = TrainedRun.from_path(path)
+        self.run = TrainedRun.from_path(path, trust)
         self.model = load_model(self.run, threads)
         self.recurrent = hasattr(self.model.policy, "lstm_actor")
         self._state = None  # LSTM state, kept across the steps of an episode

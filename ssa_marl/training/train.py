@@ -5,9 +5,11 @@
 * ``train.yaml``: the configuration (resolved scenario, scheme, algorithm, hyper-parameters,
   seeds), the command, package versions, ``status`` (``running`` | ``interrupted`` |
   ``finished``) and ``env_steps`` done;
-* ``model.zip``: the final model (``sb3:DIR`` in ``compare``);
-* ``checkpoints/step_<env steps>.zip`` every ``checkpoint_every`` environment steps, and one
-  when training is interrupted (Ctrl-C);
+* ``policy.safetensors``: the final policy's weights (``sb3:DIR`` in ``compare``: rebuilt from
+  ``train.yaml``, nothing unpickled) and ``model.zip``, the model as SB3 saves it (a pickle;
+  SB3's own ``load``);
+* ``checkpoints/step_<env steps>.zip`` (for ``resume``) and ``.safetensors`` (for ``sb3:``)
+  every ``checkpoint_every`` environment steps, and one when training is interrupted (Ctrl-C);
 * ``progress.csv`` (one row per policy update; ``time/env_steps`` is the x axis) and
   ``tensorboard/`` (the same values for TensorBoard);
 * ``learning_curve.png`` (network return and final mean trace against environment steps).
@@ -20,35 +22,56 @@ own counter counts one per VecEnv entry, i.e. ``M`` per environment step when de
 from __future__ import annotations
 
 import contextlib
-import csv
 import math
-import os
-import platform
-import re
 import time
-from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
-import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import KVWriter, Logger, TensorBoardOutputFormat
 
 from ssa_marl.envs.observations import ObservationBuilder
+from ssa_marl.experiments.training_runs import (
+    CHECKPOINT_DIR,
+    CONFIG_FILE,
+    CURVE_FILE,
+    PROGRESS_FILE,
+    TENSORBOARD_DIR,
+    TrainingInterrupted,
+    TrainResult,
+    checkpoints,
+    prepare_run_dir,
+    read_progress,
+    versions,
+    write_learning_curve,
+    write_rows_csv,
+    write_yaml,
+)
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.training.config import IDENTITY_KEYS, TrainConfig, TrainingError, upgrade_keys
-from ssa_marl.training.policy import CHECKPOINT_DIR, CONFIG_FILE, MODEL_FILE, algorithm_class
+from ssa_marl.training.policy import MODEL_FILE, WEIGHTS_FILE, algorithm_class, save_weights
 from ssa_marl.training.vec_env import EPISODE_KEYS, make_vec_env
 
-PROGRESS_FILE = "progress.csv"
-"""One row per policy update (``time/env_steps`` the x axis), in the run directory."""
-CURVE_FILE = "learning_curve.png"
-"""The learning curve of the run (with matplotlib)."""
-TENSORBOARD_DIR = "tensorboard"
-"""The TensorBoard logs of the run."""
+__all__ = [  # the run directory's names are re-exported from experiments.training_runs
+    "CHECKPOINT_DIR",
+    "CONFIG_FILE",
+    "CURVE_FILE",
+    "PROGRESS_FILE",
+    "TENSORBOARD_DIR",
+    "VERSIONED",
+    "ProgressCSV",
+    "TrainResult",
+    "TrainingInterrupted",
+    "build_model",
+    "checkpoints",
+    "pretrain",
+    "train",
+    "write_learning_curve",
+    "write_rows_csv",
+]
+
 VERSIONED = (
     "ssa-marl",
     "numpy",
@@ -60,203 +83,9 @@ VERSIONED = (
     "pettingzoo",
 )
 """The packages whose versions ``train.yaml`` records (with Python's)."""
-_CHECKPOINT = re.compile(r"step_(\d+)\.zip")
-
-
-class TrainingInterrupted(KeyboardInterrupt):
-    """Ctrl-C during training; the model was saved as a checkpoint first and the run marked
-    ``interrupted`` (``resume=True`` continues it).
-
-    Args:
-        checkpoint: the checkpoint saved at the interruption.
-        env_steps: environment steps done when it was saved.
-
-    Attributes:
-        checkpoint: as given.
-        env_steps: as given.
-    """
-
-    def __init__(self, checkpoint: Path, env_steps: int):
-        super().__init__(f"interrupted at {env_steps} environment steps; saved {checkpoint}")
-        self.checkpoint = checkpoint
-        self.env_steps = env_steps
-
-
-@dataclass(frozen=True)
-class TrainResult:
-    """What one call of :func:`train` did.
-
-    Attributes:
-        out: the run directory.
-        model: the final model, ``out/model.zip``.
-        env_steps: environment steps done in total (over every call of the run).
-        wall_time_s: seconds this call trained.
-        resumed_from: the checkpoint this call continued, or ``None``.
-        already_finished: nothing was done: the same run had finished.
-    """
-
-    out: Path
-    model: Path
-    env_steps: int  # done in total
-    wall_time_s: float  # of this call
-    resumed_from: Path | None  # the checkpoint this call continued
-    already_finished: bool = False  # nothing to do: the same run had finished
-
-
-# -- the run directory ------------------------------------------------------------------------
-
-
-def versions() -> dict[str, str]:
-    """The versions of Python and of the :data:`VERSIONED` packages, for ``train.yaml``.
-
-    Returns:
-        ``{"python": ..., package: version or "not installed", ...}``.
-
-    Example:
-        >>> list(versions())[:3]
-        ['python', 'ssa-marl', 'numpy']
-    """
-    found = {"python": platform.python_version()}
-    for name in VERSIONED:
-        try:
-            found[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            found[name] = "not installed"
-    return found
-
-
-def checkpoints(out: Path) -> list[tuple[int, Path]]:
-    """The checkpoints of a run directory, ``checkpoints/step_<env steps>.zip``.
-
-    Args:
-        out: the run directory.
-
-    Returns:
-        ``(environment steps, path)`` of every checkpoint, oldest first (``[]`` if none).
-
-    Example:
-        >>> import tempfile
-        >>> out = Path(tempfile.mkdtemp())
-        >>> checkpoints(out)
-        []
-        >>> (out / "checkpoints").mkdir()
-        >>> (out / "checkpoints" / "step_000000032.zip").touch()
-        >>> [(steps, path.name) for steps, path in checkpoints(out)]
-        [(32, 'step_000000032.zip')]
-    """
-    found = []
-    for path in (out / CHECKPOINT_DIR).glob("step_*.zip"):
-        match = _CHECKPOINT.fullmatch(path.name)
-        if match:
-            found.append((int(match.group(1)), path))
-    return sorted(found)
-
-
-def _write_yaml(path: Path, data: dict) -> None:
-    tmp = path.with_suffix(".yaml.tmp")
-    tmp.write_text(yaml.safe_dump(data, sort_keys=False))
-    os.replace(tmp, path)
-
-
-def _differences(old: dict, new: dict, prefix: str = "") -> list[str]:
-    keys = sorted(set(old) | set(new), key=str)
-    out = []
-    for key in keys:
-        a, b = old.get(key), new.get(key)
-        if isinstance(a, dict) and isinstance(b, dict):
-            out += _differences(a, b, f"{prefix}{key}.")
-        elif a != b:
-            out.append(f"{prefix}{key} ({a!r} there, {b!r} now)")
-    return out
-
-
-def prepare_run_dir(out: Path, identity: dict, resume: bool) -> tuple[Path | None, dict | None]:
-    """Check that ``out`` can take a run of ``identity``: a new or empty directory, or the same
-    run (its ``train.yaml`` records the same identity), to resume or already finished.
-
-    Args:
-        out: the run directory.
-        identity: the run's identity: ``{"scenario": resolved mapping,
-            **TrainConfig.identity()}``.
-        resume: continue an unfinished run from its latest checkpoint.
-
-    Returns:
-        ``(checkpoint to resume from, old train.yaml)``: ``(None, None)`` for a new run,
-        ``(None, old)`` for a finished one without ``resume``, and with ``resume`` the
-        latest checkpoint (``None`` if there is none yet) and the old record.
-
-    Raises:
-        TrainingError: ``out`` holds other files, a run of another configuration (naming what
-            differs), or an unfinished run without ``resume``.
-
-    Example:
-        >>> import tempfile
-        >>> out = Path(tempfile.mkdtemp())
-        >>> prepare_run_dir(out, {"seed": 0}, resume=False)
-        (None, None)
-        >>> (out / "notes.txt").touch()
-        >>> prepare_run_dir(out, {"seed": 0}, resume=False)
-        Traceback (most recent call last):
-        ...
-        ssa_marl.errors.TrainingError: ... is not a training directory; choose another --out
-    """
-    config_path = out / CONFIG_FILE
-    if not config_path.exists():
-        if out.exists() and any(out.iterdir()):
-            raise TrainingError(
-                f"{out} exists and is not a training directory; choose another --out"
-            )
-        return None, None
-    old = upgrade_keys(yaml.safe_load(config_path.read_text()) or {})
-    recorded = {k: old[k] for k in IDENTITY_KEYS if k in old}
-    different = _differences(recorded, identity)
-    if different:
-        raise TrainingError(
-            f"{out} holds a training run of another configuration: "
-            + "; ".join(different[:5])
-            + (" ..." if len(different) > 5 else "")
-            + "; choose another --out"
-        )
-    if not resume:
-        if old.get("status") == "finished":
-            return None, old
-        raise TrainingError(
-            f"{out} holds an unfinished training run (status {old.get('status')!r}, "
-            f"{old.get('env_steps', 0)} environment steps); use --resume to continue it or "
-            "choose another --out"
-        )
-    found = checkpoints(out)
-    return (found[-1][1] if found else None), old
 
 
 # -- logging ------------------------------------------------------------------------------------
-
-
-def write_rows_csv(rows: list[dict[str, Any]], path: Path) -> Path:
-    """Write ``rows`` as a CSV file at ``path``, atomically (a temporary file, then renamed).
-
-    Args:
-        rows: the rows, as mappings from column name to value; the header is every key, in
-            order of first appearance, and a row without a key leaves its cell empty.
-        path: the file to write (replaced).
-
-    Returns:
-        ``path``.
-
-    Example:
-        >>> import tempfile
-        >>> path = Path(tempfile.mkdtemp()) / "rows.csv"
-        >>> write_rows_csv([{"a": 1}, {"a": 2, "b": 3}], path).read_text().splitlines()
-        ['a,b', '1,', '2,3']
-    """
-    keys = list(dict.fromkeys(k for row in rows for k in row))
-    tmp = path.with_suffix(".csv.tmp")
-    with open(tmp, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=keys)
-        writer.writeheader()
-        writer.writerows(rows)
-    os.replace(tmp, path)
-    return path
 
 
 class ProgressCSV(KVWriter):
@@ -281,12 +110,7 @@ class ProgressCSV(KVWriter):
 
     def __init__(self, path: Path, keep_until: int | None = None) -> None:
         self.path = path
-        self.rows: list[dict[str, Any]] = []
-        if keep_until is not None and path.exists():
-            with open(path, newline="") as handle:
-                for row in csv.DictReader(handle):
-                    if float(row.get("time/env_steps") or 0) <= keep_until:
-                        self.rows.append(row)
+        self.rows = read_progress(path, keep_until)
 
     def write(self, key_values: dict[str, Any], key_excluded, step: int = 0) -> None:
         """Append one update's values (not text or tensors) and rewrite the file."""
@@ -325,7 +149,8 @@ class _RunCallback(BaseCallback):
     def save_checkpoint(self) -> Path:
         path = self.out / CHECKPOINT_DIR / f"step_{self.env_steps:09d}.zip"
         path.parent.mkdir(exist_ok=True)
-        self.model.save(path)
+        self.model.save(path)  # for --resume; the weights for sb3: (no pickle)
+        save_weights(self.model, path.with_suffix(".safetensors"))
         self.on_save(self.env_steps)
         return path
 
@@ -529,7 +354,8 @@ def train(
     torch.set_num_threads(config.threads)
     scenario = load_scenario(config.scenario, config.overrides or None)
     identity = {"scenario": scenario.to_dict(), **config.identity()}
-    checkpoint, old = prepare_run_dir(out, identity, resume)
+    checkpoint, old = prepare_run_dir(out, identity, resume, keys=IDENTITY_KEYS,
+                                      upgrade=upgrade_keys)  # fmt: skip
     if old is not None and old.get("status") == "finished" and not resume:
         return TrainResult(out, out / MODEL_FILE, int(old["env_steps"]), 0.0, None, True)
     out.mkdir(parents=True, exist_ok=True)
@@ -539,14 +365,14 @@ def train(
         "scenario_source": config.scenario,
         "overrides": dict(config.overrides),
         "command": list(command),
-        "versions": versions(),
+        "versions": versions(VERSIONED),
         "status": "running",
         "env_steps": 0,
     }
 
     def save_record(env_steps: int, status: str = "running") -> None:
         record.update(env_steps=int(env_steps), status=status)
-        _write_yaml(out / CONFIG_FILE, record)
+        write_yaml(out / CONFIG_FILE, record)
 
     entries = scenario.num_sensors if config.scheme == "decentralised" else 1
     vec = make_vec_env(
@@ -568,6 +394,7 @@ def train(
             record["pretrain_result"] = pretrain(config, model, scenario, progress)
             (out / CHECKPOINT_DIR).mkdir(exist_ok=True)
             model.save(out / CHECKPOINT_DIR / f"step_{0:09d}.zip")
+            save_weights(model, out / CHECKPOINT_DIR / f"step_{0:09d}.safetensors")
     start_steps = model.num_timesteps // entries
     save_record(start_steps)
     model.set_logger(
@@ -610,67 +437,7 @@ def train(
     if not found or found[-1][0] < env_steps:  # --resume of a finished run starts here
         callback.save_checkpoint()
     model.save(out / MODEL_FILE)
+    save_weights(model, out / WEIGHTS_FILE)
     save_record(env_steps, "finished")
     write_learning_curve(out)
     return TrainResult(out, out / MODEL_FILE, env_steps, time.perf_counter() - t0, checkpoint)
-
-
-def write_learning_curve(out: Path) -> Path | None:
-    """Plot ``out/learning_curve.png`` from ``out/progress.csv``: the network return, the final
-    mean covariance trace (log scale) and the final custody fraction against environment steps,
-    the panels that have values.
-
-    Args:
-        out: the run directory.
-
-    Returns:
-        The figure's path, or ``None`` (nothing written) without matplotlib, without
-        ``progress.csv`` or without values to plot.
-
-    Example:
-        >>> import tempfile
-        >>> out = Path(tempfile.mkdtemp())
-        >>> write_learning_curve(out) is None  # no progress.csv yet
-        True
-        >>> _ = write_rows_csv([{"time/env_steps": 32, "rollout/ep_rew_mean": 1.0}],
-        ...                    out / PROGRESS_FILE)
-        >>> path = write_learning_curve(out)
-        >>> path is None or path.name == "learning_curve.png"  # None without matplotlib
-        True
-    """
-    try:
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-    except ImportError:  # the plot extra is optional
-        return None
-    path = out / PROGRESS_FILE
-    if not path.exists():
-        return None
-    with open(path, newline="") as handle:
-        rows = list(csv.DictReader(handle))
-    panels = [
-        ("rollout/ep_rew_mean", "episode return (network)", False),
-        ("rollout/ep_final_mean_trace_pos_km2", "final mean tr(P_1:3) (km²)", True),
-        ("rollout/ep_final_custody_fraction", "final custody fraction", False),
-    ]
-
-    def series(key: str) -> tuple[list[float], list[float]]:
-        pts = [(float(r["time/env_steps"]), float(r[key])) for r in rows if r.get(key)]
-        return [p[0] for p in pts], [p[1] for p in pts]
-
-    panels = [p for p in panels if series(p[0])[0]]
-    if not panels:
-        return None
-    figure = Figure(figsize=(5.0 * len(panels), 3.6), constrained_layout=True)
-    FigureCanvasAgg(figure)
-    for k, (key, label, log) in enumerate(panels):
-        ax = figure.add_subplot(1, len(panels), k + 1)
-        ax.plot(*series(key), color="tab:blue")
-        ax.set_xlabel("environment steps")
-        ax.set_ylabel(label)
-        if log:
-            ax.set_yscale("log")
-        ax.grid(alpha=0.3)
-    target = out / CURVE_FILE
-    figure.savefig(target, dpi=110)
-    return target

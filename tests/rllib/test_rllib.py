@@ -93,7 +93,9 @@ def test_the_counter_sees_the_invalid_actions_of_an_unmasked_module():
 
 @pytest.mark.parametrize(("scheme", "policies"), VARIANTS)
 def test_a_checkpoint_runs_in_compare(checkpoints, scheme, policies, tmp_path):
-    spec = f"rllib:{checkpoints[scheme, policies]}"
+    spec = f"rllib:{checkpoints[scheme, policies]}?trust=true"  # a pickle: our own
+    with pytest.raises(PolicyError, match="runs whatever code the file carries"):
+        make_policy(f"rllib:{checkpoints[scheme, policies]}")
     schemes = ["decentralised", "centralised"] if scheme == "decentralised" else ["centralised"]
     scenario = load_scenario(SCENARIO, TINY)
     compare(scenario, [spec, "greedy"], schemes, 2, 0, tmp_path, progress=False)

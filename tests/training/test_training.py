@@ -170,6 +170,7 @@ def small_config(**kwargs):
         "overrides": dict(SMALL),
         "hyper": dict(TINY_HYPER),
         "checkpoint_every": 64,
+        "net": "mlp",  # the fixed-size network: what a scenario of another size must be refused by
     }
     return TrainConfig(**{**base, **kwargs})
 

@@ -1,10 +1,14 @@
 """The model zoo (the `train` extra): every model loads and runs an episode of its scenario,
-each corrected scenario has one, the zoo stays small, and target-scoring models run at any N."""
+each corrected scenario has one, the zoo stays small and holds no pickle, its weights make the
+decisions the pickled models made, and target-scoring models run at any N."""
 
 from __future__ import annotations
 
+import json
+import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -14,7 +18,10 @@ from ssa_marl.policies import make_policy
 from ssa_marl.scenario import bundled_scenarios, load_scenario
 
 ZOO = Path(__file__).resolve().parents[2] / "zoo"
-MODELS = sorted(p for p in ZOO.iterdir() if (p / "model.zip").exists()) if ZOO.is_dir() else []
+MODELS = sorted(p for p in ZOO.iterdir() if (p / "train.yaml").exists()) if ZOO.is_dir() else []
+DECISIONS = Path(__file__).resolve().parents[1] / "data" / "zoo_decisions.json"
+"""Every action of two episodes per scheme of each zoo model, recorded from its pickled
+``model.zip`` (SB3's ``load``) before the zoo was converted to weights."""
 
 
 def record(model: Path) -> dict:
@@ -29,6 +36,29 @@ def test_every_corrected_scenario_has_a_zoo_model_and_the_zoo_is_small():
     assert size < 10 * 2**20
     for model in MODELS:
         assert (model / "README.md").read_text().count("ssa-marl train") >= 1
+        assert (model / "policy.safetensors").exists()
+    for file in ZOO.rglob("*"):  # weights and YAML only: nothing that unpickles
+        assert file.suffix not in (".zip", ".pkl", ".pt", ".pth"), file
+        if file.is_file():
+            assert not zipfile.is_zipfile(file), file
+
+
+@pytest.mark.parametrize("name", sorted(json.loads(DECISIONS.read_text())))
+def test_the_weights_make_the_decisions_of_the_pickled_model(name):
+    recorded = json.loads(DECISIONS.read_text())[name]
+    scenario = load_scenario(recorded["scenario"], recorded["overrides"])
+    assert len(recorded["episodes"]) == 4  # two seeds in each scheme
+    for key, episode in recorded["episodes"].items():
+        scheme, seed = key.split("/")
+        actions: list[list[int]] = []
+
+        def keep(env, action, actions=actions):
+            actions.append(action.tolist())
+
+        metrics, _ = run_episode(scenario, f"sb3:zoo/{name}", scheme, seed=int(seed), on_step=keep)
+        assert actions == episode["actions"], key
+        assert np.isclose(metrics["mean_trace_pos_final_km2"],
+                          episode["mean_trace_pos_final_km2"], rtol=1e-6)  # fmt: skip
 
 
 @pytest.mark.parametrize("model", MODELS, ids=[m.name for m in MODELS])
@@ -54,5 +84,24 @@ def test_a_misspelt_argument_names_the_arguments_the_model_takes():
         make_policy("sb3:zoo/masking100_bc?determinstic=false")
     message = str(info.value)
     assert "unknown argument 'determinstic' (did you mean 'deterministic'?)" in message
-    assert message.endswith("allowed: deterministic, masked, threads")
+    assert message.endswith("allowed: deterministic, masked, threads, trust")
     assert "path" not in message.replace("sb3:zoo", "")  # never the internal name
+
+
+def test_a_pickle_loads_only_when_trusted(tmp_path):
+    from stable_baselines3.common.save_util import save_to_zip_file
+
+    from ssa_marl.training.policy import TrainedRun, load_model
+
+    run = TrainedRun.from_path("zoo/encoding10_ts")
+    assert run.model_path.name == "policy.safetensors"
+    pickled = tmp_path / "model.zip"  # a model file from elsewhere: SB3's zip, no weights
+    model = load_model(run)
+    save_to_zip_file(pickled, data={"policy_class": type(model.policy)},
+                     params={"policy": model.policy.state_dict()})  # fmt: skip
+    (tmp_path / "train.yaml").write_text((ZOO / "encoding10_ts" / "train.yaml").read_text())
+    with pytest.raises(PolicyError, match="runs whatever code the file carries"):
+        make_policy(f"sb3:{tmp_path}")
+    with pytest.raises(PolicyError, match="trust=true"):
+        make_policy(f"sb3:{pickled}")
+    assert TrainedRun.from_path(tmp_path, trust=True).model_path == pickled

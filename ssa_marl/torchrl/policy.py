@@ -1,0 +1,275 @@
+"""Policies trained by ``ssa-marl train --framework benchmarl`` as tasking policies
+(``benchmarl:PATH``, the ``benchmarl`` extra).
+
+``benchmarl:DIR`` rebuilds the run's BenchMARL policy from ``DIR/train.yaml`` (the resolved
+scenario, algorithm and configurations: plain YAML) and loads ``DIR/policy.safetensors`` (weights
+only: nothing in either file can run code). ``benchmarl:DIR/checkpoints/step_<N>.pt`` loads a
+checkpoint instead, with ``torch.load(weights_only=True)`` (tensors and plain containers only).
+
+The policy decides every sensor of a step in one forward pass (:meth:`BenchmarlPolicy.act_joint`,
+the centralised scheme), or one sensor (:meth:`BenchmarlPolicy.act`, the decentralised one): the
+sensors' actors are decentralised in every BenchMARL algorithm, so it runs in both schemes.
+``deterministic=true`` (the default) takes the most probable (or, for QMIX, VDN and IQL, the
+highest-valued) allowed action; ``deterministic=false`` samples the policy's masked distribution
+with the policy's seeded generator (MAPPO, IPPO, MASAC, ISAC). The network is a fixed-size MLP:
+a scenario with other observation settings, or another number of targets or sensors, is refused
+with the reason and the fix.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+
+from ssa_marl.errors import PolicyError
+from ssa_marl.experiments.training_runs import CHECKPOINT_DIR, CONFIG_FILE
+from ssa_marl.policies.base import Policy, masked_choice
+from ssa_marl.policies.registry import BENCHMARL_PREFIX
+from ssa_marl.torchrl.env import GROUP
+from ssa_marl.torchrl.train import CHECKPOINT_SUFFIX, FRAMEWORK, WEIGHTS_FILE, build_experiment
+
+PREFIX = BENCHMARL_PREFIX
+VALUE_BASED = ("qmix", "vdn", "iql")
+"""Algorithms that learn action values, not a distribution to sample."""
+
+
+@dataclass(frozen=True)
+class BenchmarlRun:
+    """A BenchMARL run directory's weights (or a checkpoint) and its ``train.yaml``.
+
+    Attributes:
+        weights_path: ``policy.safetensors`` or a checkpoint ``.pt``.
+        config: the run's ``train.yaml`` as read.
+    """
+
+    weights_path: Path
+    config: dict[str, Any]
+
+    @classmethod
+    def from_path(cls, path: str | Path) -> BenchmarlRun:
+        """Find the weights and the ``train.yaml`` of a BenchMARL run.
+
+        Args:
+            path: a run directory (its ``policy.safetensors``) or a checkpoint ``.pt`` in its
+                ``checkpoints/``.
+
+        Returns:
+            The run, ``train.yaml`` read (safely: plain YAML).
+
+        Raises:
+            PolicyError: ``path`` is missing, a directory without weights (an unfinished run),
+                without ``train.yaml``, or a run of another framework.
+        """
+        path = Path(path)
+        if path.is_dir():
+            weights, folder = path / WEIGHTS_FILE, path
+            if not weights.exists():
+                raise PolicyError(
+                    f"{PREFIX}{path}: no {WEIGHTS_FILE} (an unfinished run? give a checkpoint, "
+                    f"e.g. {PREFIX}{path / CHECKPOINT_DIR}/<file>{CHECKPOINT_SUFFIX}, or resume "
+                    "the training)"
+                )
+        elif path.suffix == CHECKPOINT_SUFFIX and path.exists():
+            weights, folder = path, path.parent.parent
+        else:
+            raise PolicyError(
+                f"{PREFIX}{path}: not found (expected a run directory of ssa-marl train "
+                f"--framework benchmarl, or a checkpoint {CHECKPOINT_SUFFIX})"
+            )
+        config_path = folder / CONFIG_FILE
+        if not config_path.exists():
+            raise PolicyError(f"{PREFIX}{path}: no {CONFIG_FILE} in {folder}")
+        config = yaml.safe_load(config_path.read_text()) or {}
+        if config.get("framework") != FRAMEWORK:
+            raise PolicyError(
+                f"{PREFIX}{path}: a run of {config.get('framework', 'sb3')}, not of BenchMARL "
+                f"(use sb3:{folder})"
+            )
+        return cls(weights, config)
+
+
+_MODULES: dict[tuple[str, float], Any] = {}
+
+
+def _load_module(run: BenchmarlRun, threads: int = 1) -> Any:
+    """The run's BenchMARL policy (a ``TensorDictSequential``: in ``("sensor", "observation")``
+    and ``("sensor", "action_mask")``, out ``("sensor", "action")``) with its trained weights,
+    on the CPU, once per process (the same file, path and modification time, gives the same
+    module); a :class:`PolicyError` if the weights do not fit the network of ``train.yaml``."""
+    torch.set_num_threads(threads)
+    key = (str(run.weights_path.resolve()), run.weights_path.stat().st_mtime)
+    if key in _MODULES:
+        return _MODULES[key]
+    hyper = {section: dict(values) for section, values in run.config["hyper"].items()}
+    for kind in ("on_policy", "off_policy"):  # one copy: the network does not depend on it
+        hyper["experiment"][f"{kind}_n_envs_per_worker"] = 1
+        hyper["experiment"][f"{kind}_collected_frames_per_batch"] = 1
+    with tempfile.TemporaryDirectory(prefix="benchmarl-") as folder:
+        experiment = build_experiment(run.config["scenario"], run.config["algo"], hyper,
+                                      int(run.config["seed"]), folder=Path(folder))  # fmt: skip
+    module = experiment.policy
+    if run.weights_path.suffix == CHECKPOINT_SUFFIX:
+        experiment.load_state_dict(torch.load(run.weights_path, map_location="cpu",
+                                              weights_only=True))  # fmt: skip
+    else:
+        from safetensors.torch import load_file
+
+        weights = load_file(str(run.weights_path))
+        state = module.state_dict()
+        expected = {k for k, v in state.items() if isinstance(v, torch.Tensor)}
+        if set(weights) != expected:
+            raise PolicyError(
+                f"{PREFIX}{run.weights_path}: the weights do not fit the network of "
+                f"{CONFIG_FILE} (missing {sorted(expected - set(weights))[:3]}, unexpected "
+                f"{sorted(set(weights) - expected)[:3]})"
+            )
+        state.update(weights)
+        module.load_state_dict(state)
+    module.eval()
+    _MODULES[key] = module
+    return module
+
+
+class BenchmarlPolicy(Policy):
+    """A policy trained by ``ssa-marl train --framework benchmarl`` as a tasking policy (the
+    spec ``benchmarl:PATH``).
+
+    Args:
+        path: a run directory or a checkpoint ``.pt`` (:meth:`BenchmarlRun.from_path`).
+        deterministic: the most probable (highest-valued) allowed action; ``False`` samples
+            the masked distribution with the policy's generator (not for value-based
+            algorithms).
+        threads: torch threads (CPU).
+
+    Raises:
+        PolicyError: ``path`` is no BenchMARL run, ``deterministic`` is not a boolean, or
+            ``deterministic=false`` with QMIX, VDN or IQL.
+
+    Example:
+        >>> import tempfile
+        >>> import ssa_marl
+        >>> from ssa_marl.torchrl.train import BenchmarlConfig, train
+        >>> tiny = {"targets.count": 4, "horizon_steps": 5}
+        >>> out = tempfile.mkdtemp()
+        >>> _ = train(BenchmarlConfig("action_masking_study_corrected", "mappo", timesteps=20,
+        ...     num_envs=2, overrides=tiny, hyper={"on_policy_collected_frames_per_batch": 20,
+        ...     "on_policy_minibatch_size": 10, "on_policy_n_minibatch_iters": 1}), out)
+        >>> policy = BenchmarlPolicy(out)
+        >>> scenario = ssa_marl.load_scenario("action_masking_study_corrected", tiny)
+        >>> policy.check(scenario, "centralised")
+        >>> tasker = ssa_marl.CentralisedTasker(ssa_marl.parallel_env(scenario))
+        >>> observations, infos = tasker.reset(seed=0)
+        >>> actions = policy.act_joint(observations, infos["action_mask"].reshape(3, 5), infos)
+        >>> bool(infos["action_mask"].reshape(3, 5)[[0, 1, 2], actions].all())
+        True
+    """
+
+    name = "benchmarl"
+
+    def __init__(self, path: str, deterministic: bool = True, threads: int = 1) -> None:
+        super().__init__()
+        if not isinstance(deterministic, bool):
+            raise PolicyError(f"{PREFIX}{path}: deterministic must be true or false, "
+                              f"got {deterministic!r}")  # fmt: skip
+        self.path = path
+        self.run = BenchmarlRun.from_path(path)
+        self.algo = self.run.config["algo"]
+        if not deterministic and self.algo in VALUE_BASED:
+            raise PolicyError(
+                f"{PREFIX}{path}: deterministic=false samples a policy's distribution; "
+                f"{self.algo} learns action values (it acts greedily)"
+            )
+        self.deterministic = deterministic
+        self.module = _load_module(self.run, threads)
+
+    def check(self, scenario, scheme: str) -> None:
+        """Refuse a scenario the network cannot run: other observation settings, or another
+        number of targets or sensors (the MLP's input and output sizes depend on them).
+
+        Args:
+            scenario: the :class:`~ssa_marl.scenario.Scenario` to run.
+            scheme: the scheme (both run: the actors are decentralised).
+
+        Raises:
+            PolicyError: the scenario does not match the training run; names both and the fix.
+        """
+        trained = self.run.config["scenario"]
+        given = scenario.to_dict()
+        problems = []
+        if trained["observation"] != given["observation"]:
+            problems.append(f"observation settings: trained with {trained['observation']}, the "
+                            f"scenario has {given['observation']}")  # fmt: skip
+        sizes = [(len(trained["sensors"]["sites"]), trained["targets"]["count"]),
+                 (scenario.num_sensors, scenario.num_targets)]  # fmt: skip
+        if sizes[0] != sizes[1]:
+            (m, n), (m2, n2) = sizes
+            problems.append(
+                f"sizes: trained with N = {n} targets, M = {m} sensors (a fixed-size MLP), the "
+                f"scenario has N = {n2}, M = {m2}"
+                + (f" (run it with --set targets.count={n})" if m == m2 else "")
+            )
+        if problems:
+            raise PolicyError(f"{PREFIX}{self.path} cannot run this scenario: "
+                              + "; ".join(problems))  # fmt: skip
+
+    def decide(self, observations: np.ndarray, masks: np.ndarray) -> np.ndarray:
+        """Every sensor's action of one or more steps, in one forward pass.
+
+        Args:
+            observations: ``[B, M, D]`` every sensor's observation vector.
+            masks: ``[B, M, N + 1]`` bool, the allowed actions.
+
+        Returns:
+            ``[B, M]`` int64 actions, each allowed by its mask.
+        """
+        from tensordict import TensorDict
+        from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+        b, m = masks.shape[:2]
+        group = TensorDict(
+            {"observation": torch.from_numpy(np.ascontiguousarray(observations, np.float32)),
+             "action_mask": torch.from_numpy(np.ascontiguousarray(masks, bool))},
+            batch_size=(b, m),
+        )  # fmt: skip
+        td = TensorDict({GROUP: group}, batch_size=(b,))
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            out = self.module(td)
+        if self.deterministic:
+            return out.get((GROUP, "action")).numpy().astype(np.int64)
+        logits = out.get((GROUP, "logits")).numpy().reshape(b * m, -1)
+        return masked_choice(logits, masks.reshape(b * m, -1), False, self.rng).reshape(b, m)
+
+    def act(self, observation: np.ndarray, mask: np.ndarray, info: dict[str, Any]) -> int:
+        """One sensor's action (``info["sensor"]`` says which: its actor's row).
+
+        Args:
+            observation: ``[D]`` the sensor's observation vector.
+            mask: ``[N + 1]`` bool.
+            info: the agent's info (``"sensor"``).
+
+        Returns:
+            The action, an int in ``0..N``.
+        """
+        m = len(self.run.config["scenario"]["sensors"]["sites"])
+        rows = np.broadcast_to(observation, (1, m, len(observation)))
+        actions = self.decide(rows, np.broadcast_to(mask, (1, m, len(mask))))
+        return int(actions[0, int(info.get("sensor", 0))])
+
+    def act_joint(self, observations: Any, masks: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+        """Every sensor's action in one forward pass.
+
+        Args:
+            observations: the tasker's observation (unused).
+            masks: ``[M, N + 1]`` bool.
+            info: the tasker's info (``"agent_observations"`` ``[M, D]``).
+
+        Returns:
+            ``[M]`` int64 actions.
+        """
+        return self.decide(info["agent_observations"][None], masks[None])[0]
