@@ -59,6 +59,7 @@ lint: $(VENV)/.installed-dev
 bench: $(VENV)/.installed-dev
 	$(BIN)/python benchmarks/step_cost.py
 	$(BIN)/python benchmarks/env_steps.py
+	$(BIN)/python benchmarks/torchrl_env.py
 
 reproduce: $(VENV)/.installed-dev
 	$(BIN)/python scripts/reproduce.py

@@ -115,13 +115,16 @@ def test_a_0_4_model_makes_the_decisions_it_made_in_0_4(v04_model):
         def record(env, joint, actions=actions) -> None:
             actions.append(int(joint[0]))
 
-        metrics, _ = run_episode(scenario, f"sb3:{v04_model}", scheme, 5, on_step=record)
+        spec = f"sb3:{v04_model}?trust=true"  # a 0.4 run has only its pickle, model.zip
+        metrics, _ = run_episode(scenario, spec, scheme, 5, on_step=record)
         assert actions == want["actions"], scheme
         assert metrics["measurements"] == want["measurements"]
 
 
 def test_a_0_4_training_run_resumes(v04_model):
-    """Its ``train.yaml`` says ``n_envs`` (0.5 says ``num_envs``): the same run, resumed."""
+    """Its ``train.yaml`` says ``n_envs`` (0.5 says ``num_envs``) and was trained with 0.4's
+    default network, the MLP (0.5's default is target scoring: ``net="mlp"`` names it): the same
+    run, resumed."""
     from ssa_marl.training.config import TrainConfig
     from ssa_marl.training.train import train
 
@@ -135,6 +138,7 @@ def test_a_0_4_training_run_resumes(v04_model):
         overrides={"targets.count": 4, "horizon_steps": 6},
         hyper={"net_arch": [8], "rollout_steps": 32, "batch_size": 16},
         checkpoint_every=32,
+        net="mlp",
     )
     result = train(resumed, v04_model, resume=True, progress=False)
     assert result.resumed_from is not None and result.env_steps == 96

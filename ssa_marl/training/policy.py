@@ -104,7 +104,7 @@ class TrainedRun:
     Example:
         >>> run = TrainedRun.from_path("zoo/encoding10_ts")
         >>> run.model_path.name, run.scheme, run.agent_id, run.config["algo"]
-        ('model.zip', 'decentralised', False, 'maskable_ppo')
+        ('policy.safetensors', 'decentralised', False, 'maskable_ppo')
     """
 
     model_path: Path
