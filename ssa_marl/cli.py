@@ -420,68 +420,63 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.framework not in FRAMEWORKS:
         raise UsageError(f"--framework must be one of {', '.join(FRAMEWORKS)}, "
                          f"got {args.framework!r}")  # fmt: skip
-    if args.framework == "benchmarl":
-        return _train_benchmarl(args)
-    if args.scheme is None:
-        raise UsageError("--scheme is required with --framework sb3: decentralised | centralised")
+    from ssa_marl.experiments.training_runs import TrainingInterrupted
+
+    train = _train_benchmarl if args.framework == "benchmarl" else _train_sb3
     try:
-        from ssa_marl.training.config import PRESET_TIMESTEPS, TrainConfig
-        from ssa_marl.training.train import TrainingInterrupted, train
-    except ImportError as exc:
-        raise UsageError(
-            f"training needs the train extra ({exc}); pip install -e '.[train]' (install "
-            "torch==2.13.0 first for the CPU build)"
-        ) from None
-    overrides = dict(parse_override(text) for text in args.set or [])
-    timesteps = args.timesteps or PRESET_TIMESTEPS.get(args.preset, 100_000)
-    try:
-        config = TrainConfig(
-            scenario=args.scenario,
-            scheme=args.scheme,
-            algo=args.algo or "maskable_ppo",
-            timesteps=timesteps,
-            seed=args.seed,
-            num_envs=args.num_envs or 1,
-            overrides=overrides,
-            hyper=_key_values(args.hyper, "--hyper"),
-            preset=args.preset,
-            agent_id=args.agent_id,
-            subprocess=args.subprocess,
-            batched=args.batched,
-            checkpoint_every=args.checkpoint_every,
-            threads=args.threads,
-            net=args.net,
-            critic=args.critic or "local",
-            pretrain=args.pretrain,
-            pretrain_steps=args.pretrain_steps,
-            pretrain_epochs=args.pretrain_epochs,
-        )
-        result = train(
-            config,
-            args.out,
-            resume=args.resume,
-            progress=not args.quiet,
-            command=["ssa-marl", *sys.argv[1:]],
-        )
+        result = train(args)
     except TrainingInterrupted as exc:
         print(f"{exc}\nresume with the same command and --resume", file=sys.stderr)
         return 130
-    return _trained(result, args.out, "sb3")
-
-
-def _trained(result: TrainResult, out: str, prefix: str) -> int:
     if result.already_finished:
-        print(f"{out} already holds this finished run ({result.env_steps} steps)")
+        print(f"{args.out} already holds this finished run ({result.env_steps} steps)")
     else:
         print(
             f"trained {result.env_steps} environment steps in {result.wall_time_s:.0f} s"
             + (f" (resumed from {result.resumed_from})" if result.resumed_from else "")
         )
-    print(f"model: {result.model}  (use it as --policies {prefix}:{out})")
+    print(f"model: {result.model}  (use it as --policies {args.framework}:{args.out})")
     return 0
 
 
-def _train_benchmarl(args: argparse.Namespace) -> int:
+def _train_sb3(args: argparse.Namespace) -> TrainResult:
+    """``ssa-marl train --framework sb3`` (see :func:`cmd_train`)."""
+    if args.scheme is None:
+        raise UsageError("--scheme is required with --framework sb3: decentralised | centralised")
+    try:
+        from ssa_marl.training.config import PRESET_TIMESTEPS, TrainConfig
+        from ssa_marl.training.train import train
+    except ImportError as exc:
+        raise UsageError(
+            f"training needs the train extra ({exc}); pip install -e '.[train]' (install "
+            "torch==2.13.0 first for the CPU build)"
+        ) from None
+    config = TrainConfig(
+        scenario=args.scenario,
+        scheme=args.scheme,
+        algo=args.algo or "maskable_ppo",
+        timesteps=args.timesteps or PRESET_TIMESTEPS.get(args.preset, 100_000),
+        seed=args.seed,
+        num_envs=args.num_envs or 1,
+        overrides=dict(parse_override(text) for text in args.set or []),
+        hyper=_key_values(args.hyper, "--hyper"),
+        preset=args.preset,
+        agent_id=args.agent_id,
+        subprocess=args.subprocess,
+        batched=args.batched,
+        checkpoint_every=args.checkpoint_every,
+        threads=args.threads,
+        net=args.net,
+        critic=args.critic or "local",
+        pretrain=args.pretrain,
+        pretrain_steps=args.pretrain_steps,
+        pretrain_epochs=args.pretrain_epochs,
+    )
+    return train(config, args.out, resume=args.resume, progress=not args.quiet,
+                 command=["ssa-marl", *sys.argv[1:]])  # fmt: skip
+
+
+def _train_benchmarl(args: argparse.Namespace) -> TrainResult:
     """``ssa-marl train --framework benchmarl`` (see :func:`cmd_train`)."""
     given = [name for name in _SB3_ONLY if getattr(args, name) not in (None, False)]
     if given:
@@ -501,27 +496,18 @@ def _train_benchmarl(args: argparse.Namespace) -> int:
             f"--framework benchmarl needs the benchmarl extra ({exc}); pip install "
             "torch==2.13.0, then pip install -e '.[benchmarl]'"
         ) from None
-    from ssa_marl.experiments.training_runs import TrainingInterrupted
-
-    overrides = dict(parse_override(text) for text in args.set or [])
-    try:
-        config = BenchmarlConfig(
-            scenario=args.scenario,
-            algo=args.algo or "mappo",
-            timesteps=args.timesteps or 100_000,
-            seed=args.seed,
-            num_envs=args.num_envs or 16,
-            overrides=overrides,
-            hyper=_key_values(args.hyper, "--hyper"),
-            checkpoint_every=args.checkpoint_every,
-            threads=args.threads,
-        )
-        result = train(config, args.out, resume=args.resume,
-                       command=["ssa-marl", *sys.argv[1:]])  # fmt: skip
-    except TrainingInterrupted as exc:
-        print(f"{exc}\nresume with the same command and --resume", file=sys.stderr)
-        return 130
-    return _trained(result, args.out, "benchmarl")
+    config = BenchmarlConfig(
+        scenario=args.scenario,
+        algo=args.algo or "mappo",
+        timesteps=args.timesteps or 100_000,
+        seed=args.seed,
+        num_envs=args.num_envs or 16,
+        overrides=dict(parse_override(text) for text in args.set or []),
+        hyper=_key_values(args.hyper, "--hyper"),
+        checkpoint_every=args.checkpoint_every,
+        threads=args.threads,
+    )
+    return train(config, args.out, resume=args.resume, command=["ssa-marl", *sys.argv[1:]])
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
