@@ -228,3 +228,20 @@ def test_vec_env_conformance_spaces_masks_and_seeds(scheme):
     assert np.array_equal(vec.reset(), first)  # the same seeds, the same starts
     vec.seed(3)
     assert not np.array_equal(vec.reset(), first)
+
+
+def test_resetting_some_copies_leaves_the_others_and_bad_copies_are_refused():
+    name, overrides = MASKING
+    engine = BatchedTaskers(name, 3, overrides)
+    engine.reset([0, 1, 2])
+    engine.step(np.zeros((3, 3), int))
+    engine.reset([7], copies=[1])
+    assert [engine.world(i).step for i in range(3)] == [1, 0, 1]
+    fresh = BatchedTaskers(name, 1, overrides)
+    fresh.reset([7])
+    np.testing.assert_array_equal(engine.states[1], fresh.states[0])  # copy 1 seeded 7
+    for bad in ([3], [0, 0], [-1]):
+        with pytest.raises(ValueError, match=r"distinct indices in 0\.\.2"):
+            engine.reset(copies=bad)
+    with pytest.raises(ValueError, match="one seed per copy reset: 2, got 1"):
+        engine.reset([1], copies=[0, 2])
