@@ -119,6 +119,7 @@ def test_the_run_directory_resumes_and_refuses_another_run(run, tmp_path):
     assert record["hyper"]["model"]["num_cells"] == [16]
     assert record["versions"]["benchmarl"] != "not installed"
     assert [s for s, _ in checkpoints(run, ".pt")] == [40, 80]  # a tenth of 80, in batches
+    assert list((run / "tensorboard").glob("events.out.tfevents.*"))
     assert train(config(), run).already_finished
     out = tmp_path / "run"
     train(config(timesteps=40), out)
@@ -127,6 +128,8 @@ def test_the_run_directory_resumes_and_refuses_another_run(run, tmp_path):
     assert [int(r["time/env_steps"]) for r in progress(out)] == [40, 80, 120]
     with pytest.raises(TrainingError, match=r"algo \('mappo' there, 'ippo' now\)"):
         train(config("ippo", timesteps=120), out, resume=True)
+    pytest.importorskip("matplotlib")  # the plot extra
+    assert (run / "learning_curve.png").stat().st_size > 0
 
 
 def test_ctrl_c_saves_a_checkpoint_that_resumes(tmp_path, monkeypatch):
