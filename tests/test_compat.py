@@ -168,3 +168,13 @@ def test_keyword_overrides_warn_and_other_keywords_are_refused():
             make(frameskip=1)
     with pytest.raises(TypeError, match="unexpected keyword argument 'frameskip'"):
         gymnasium.make("ssa_marl/CentralisedTasker-v0", frameskip=1)
+
+
+def test_a_0_4_pickle_runs_only_with_trust_models(v04_model, capsys):
+    from ssa_marl.cli import main
+
+    argv = ["run", "environment_encoding_study_corrected", "--set", "targets.count=4",
+            "--set", "horizon_steps=5", "--every", "0", "--policy", f"sb3:{v04_model}"]  # fmt: skip
+    assert main(argv) == 2
+    assert "runs whatever code the file carries" in capsys.readouterr().err
+    assert main([*argv, "--trust-models"]) == 0
