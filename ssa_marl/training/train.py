@@ -8,7 +8,8 @@
 * ``policy.safetensors``: the final policy's weights (``sb3:DIR`` in ``compare``: rebuilt from
   ``train.yaml``, nothing unpickled) and ``model.zip``, the model as SB3 saves it (a pickle;
   SB3's own ``load``);
-* ``checkpoints/step_<env steps>.zip`` (for ``resume``) and ``.safetensors`` (for ``sb3:``)
+* ``checkpoints/step_<env steps>.zip`` (for ``resume``: only its tensors are read, with
+  ``weights_only=True``) and ``.safetensors`` (for ``sb3:``)
   every ``checkpoint_every`` environment steps, and one when training is interrupted (Ctrl-C);
 * ``progress.csv`` (one row per policy update; ``time/env_steps`` is the x axis) and
   ``tensorboard/`` (the same values for TensorBoard);
@@ -238,6 +239,42 @@ def pretrain(config: TrainConfig, model, scenario: Scenario, progress: bool = Fa
     return clone(model, demos, epochs=config.pretrain_epochs, batch_size=batch, seed=config.seed)
 
 
+def resume_from(model, checkpoint: Path, entries: int) -> None:
+    """Put a checkpoint's state into a model built from the run's configuration: the weights
+    and the optimiser's state, read with ``torch.load(weights_only=True)`` (SB3's
+    ``load_from_zip_file(load_data=False)``), and the step counters from the checkpoint's name.
+    The zip's cloudpickled ``data`` (spaces, schedules) is never unpickled: the configuration
+    in ``train.yaml`` rebuilds all of it.
+
+    Args:
+        model: the new model of the run (:func:`build_model`).
+        checkpoint: ``checkpoints/step_<env steps>.zip`` of the same run.
+        entries: VecEnv entries per environment step (``M`` decentralised, else 1).
+
+    Example:
+        >>> import tempfile
+        >>> from ssa_marl.training.vec_env import make_vec_env
+        >>> config = TrainConfig("action_masking_study_corrected", "centralised",
+        ...                      overrides={"targets.count": 4, "horizon_steps": 5},
+        ...                      hyper={"net_arch": [8]})
+        >>> scenario = load_scenario(config.scenario, config.overrides)
+        >>> model = build_model(config, make_vec_env(scenario, scheme="centralised"), 0, scenario)
+        >>> path = Path(tempfile.mkdtemp()) / "step_000000064.zip"
+        >>> model.save(path)
+        >>> again = build_model(config, make_vec_env(scenario, scheme="centralised"), 1, scenario)
+        >>> resume_from(again, path, entries=1)
+        >>> again.num_timesteps
+        64
+    """
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    _, params, _ = load_from_zip_file(checkpoint, device="cpu", load_data=False)
+    model.set_parameters(params, exact_match=True, device="cpu")
+    model.num_timesteps = int(checkpoint.stem.removeprefix("step_")) * entries
+    rollout = model.n_steps * model.n_envs
+    model._n_updates = model.num_timesteps // rollout * model.n_epochs
+
+
 def build_model(config: TrainConfig, vec, seed: int, scenario: Scenario):
     """A new model of ``config`` on ``vec`` with the resolved hyper-parameters: the policy
     ``MlpPolicy`` (an MLP of ``net_arch``), the FC -> LSTM network ``MlpLstmPolicy`` of the
@@ -385,11 +422,11 @@ def train(
         critic=config.critic,
         batched=config.batched,
     )
+    model = build_model(config, vec, config.seed, scenario)
     if checkpoint is not None:
-        model = algorithm_class(config.algo).load(checkpoint, env=vec, device="cpu")
+        resume_from(model, checkpoint, entries)
         vec.seed(config.seed + model.num_timesteps)  # fresh episodes, not the first ones again
     else:
-        model = build_model(config, vec, config.seed, scenario)
         if config.pretrain is not None:  # kept as checkpoint 0: the clone before PPO
             record["pretrain_result"] = pretrain(config, model, scenario, progress)
             (out / CHECKPOINT_DIR).mkdir(exist_ok=True)
