@@ -17,7 +17,7 @@ import csv
 import os
 import platform
 import re
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -259,6 +259,38 @@ def write_rows_csv(rows: list[dict[str, Any]], path: Path) -> Path:
         writer.writeheader()
         writer.writerows(rows)
     os.replace(tmp, path)
+    return path
+
+
+def write_weights(state_dict: Mapping[str, Any], path: Path) -> Path:
+    """Write a torch module's weights as safetensors (loading them runs no code), atomically.
+
+    Args:
+        state_dict: ``module.state_dict()``; entries that are not tensors (TensorDict's
+            metadata) are left out, and every tensor is copied (safetensors refuses shared
+            storage, e.g. a feature extractor shared by the actor and the critic).
+        path: the ``.safetensors`` file (replaced; mode 0644).
+
+    Returns:
+        ``path``.
+
+    Example:
+        >>> import tempfile, torch
+        >>> path = write_weights({"w": torch.ones(2), "meta": None},
+        ...                      Path(tempfile.mkdtemp()) / "policy.safetensors")
+        >>> from safetensors.torch import load_file
+        >>> load_file(str(path))
+        {'w': tensor([1., 1.])}
+    """
+    import torch
+    from safetensors.torch import save_file
+
+    weights = {k: v.detach().cpu().clone().contiguous() for k, v in state_dict.items()
+               if isinstance(v, torch.Tensor)}  # fmt: skip
+    tmp = path.with_suffix(".tmp")
+    save_file(weights, str(tmp))
+    tmp.chmod(0o644)  # safetensors writes 0600; a model file is shared
+    tmp.replace(path)
     return path
 
 

@@ -49,6 +49,7 @@ from ssa_marl.experiments.training_runs import (
     versions,
     write_learning_curve,
     write_rows_csv,
+    write_weights,
     write_yaml,
 )
 from ssa_marl.scenario import Scenario, load_scenario
@@ -331,6 +332,12 @@ class _Run(Experiment):
     def _save_experiment(self) -> None:  # BenchMARL's hook: every checkpoint_interval frames
         self.save_checkpoint()
 
+    def _load_experiment(self) -> Experiment:  # BenchMARL's restore, tensors only (no code)
+        state = torch.load(self.config.restore_file, map_location=self.config.restore_map_location,
+                           weights_only=True)  # fmt: skip
+        self.load_state_dict(state)
+        return self
+
 
 class _Progress(Callback):
     """``progress.csv`` and ``tensorboard/``: one row per iteration, the SB3 runs' columns."""
@@ -378,30 +385,6 @@ class _Progress(Callback):
                 if key != "time/env_steps":
                     self.writer.add_scalar(key, value, steps)
             self.writer.flush()
-
-
-def _save_weights(experiment: Experiment, path: Path) -> Path:
-    """Write the policy's weights as safetensors (no code runs when they are loaded).
-
-    Args:
-        experiment: a BenchMARL experiment.
-        path: the file (replaced).
-
-    Returns:
-        ``path``.
-    """
-    from safetensors.torch import save_file
-
-    weights = {
-        k: v.detach().cpu().clone().contiguous()
-        for k, v in experiment.policy.state_dict().items()
-        if isinstance(v, torch.Tensor)
-    }  # fmt: skip  (not TensorDict's metadata)
-    tmp = path.with_suffix(".tmp")
-    save_file(weights, str(tmp))
-    tmp.chmod(0o644)  # safetensors writes 0600; a model file is shared
-    tmp.replace(path)
-    return path
 
 
 def train(
@@ -485,7 +468,7 @@ def train(
             found = checkpoints(out, CHECKPOINT_SUFFIX)
             if not found or found[-1][0] < env_steps:
                 experiment.save_checkpoint()
-            _save_weights(experiment, out / WEIGHTS_FILE)
+            write_weights(experiment.policy.state_dict(), out / WEIGHTS_FILE)
         except KeyboardInterrupt:  # an iteration whose batch was collected counts as done
             experiment.n_iters_performed = experiment.total_frames // batch  # (the collector's)
             saved = experiment.save_checkpoint()

@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
-from ssa_marl.experiments.training_runs import CHECKPOINT_DIR, CONFIG_FILE
+from ssa_marl.experiments.training_runs import CHECKPOINT_DIR, CONFIG_FILE, write_weights
 from ssa_marl.policies.base import Policy, PolicyError, masked_choice
 from ssa_marl.policies.registry import PICKLE_NOTE
 
@@ -271,16 +271,7 @@ def save_weights(model, path: Path) -> Path:
         >>> rebuild_model(TrainedRun.from_path("zoo/encoding10_ts").config, path).policy is None
         False
     """
-    from safetensors.torch import save_file
-
-    weights = {
-        k: v.detach().cpu().clone().contiguous() for k, v in model.policy.state_dict().items()
-    }  # fmt: skip  (clones: no sharing)
-    tmp = path.with_suffix(".tmp")
-    save_file(weights, str(tmp))
-    tmp.chmod(0o644)  # safetensors writes 0600; a model file is shared
-    tmp.replace(path)
-    return path
+    return write_weights(model.policy.state_dict(), path)
 
 
 def recurrent_logits(policy, observations: np.ndarray, state):
