@@ -83,6 +83,70 @@ class TrainResult:
 # -- the run directory ------------------------------------------------------------------------
 
 
+@dataclass
+class RunRecord:
+    """A run's ``train.yaml`` while it trains: its identity and budget, rewritten (atomically)
+    with the environment steps done and the status at every :meth:`save`.
+
+    Attributes:
+        path: ``DIR/train.yaml``.
+        data: what it holds (add entries, e.g. ``pretrain_result``, before a save).
+
+    Example:
+        >>> import tempfile
+        >>> record = RunRecord.start(Path(tempfile.mkdtemp()), {"seed": 0}, timesteps=64,
+        ...                          source="s", overrides={}, command=[], packages=[])
+        >>> record.save(32, "interrupted")
+        >>> saved = yaml.safe_load(record.path.read_text())
+        >>> saved["seed"], saved["status"], saved["env_steps"]
+        (0, 'interrupted', 32)
+    """
+
+    path: Path
+    data: dict[str, Any]
+
+    @classmethod
+    def start(
+        cls,
+        out: Path,
+        identity: dict[str, Any],
+        *,
+        timesteps: int,
+        source: Any,
+        overrides: Mapping[str, Any],
+        command: Iterable[str],
+        packages: Iterable[str],
+    ) -> RunRecord:
+        """A new record (not yet written) of a run in ``out``.
+
+        Args:
+            out: the run directory.
+            identity: what defines the run (the resolved scenario and the configuration).
+            timesteps: the budget in environment steps.
+            source: the scenario as given (a name, a path or a mapping).
+            overrides: the ``--set`` values.
+            command: the command line.
+            packages: the packages whose :func:`versions` to record.
+
+        Returns:
+            The record, ``status: running`` at 0 environment steps.
+        """
+        data = {**identity, "timesteps": timesteps, "scenario_source": source,
+                "overrides": dict(overrides), "command": list(command),
+                "versions": versions(packages), "status": "running", "env_steps": 0}  # fmt: skip
+        return cls(out / CONFIG_FILE, data)
+
+    def save(self, env_steps: int, status: str = "running") -> None:
+        """Write the record with ``env_steps`` done and ``status``.
+
+        Args:
+            env_steps: environment steps done.
+            status: ``running``, ``interrupted`` or ``finished``.
+        """
+        self.data.update(env_steps=int(env_steps), status=status)
+        write_yaml(self.path, self.data)
+
+
 def versions(packages: Iterable[str]) -> dict[str, str]:
     """The versions of Python and of some packages, for ``train.yaml``.
 

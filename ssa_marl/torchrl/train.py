@@ -38,19 +38,17 @@ from ssa_marl.envs.infos import EPISODE_KEYS
 from ssa_marl.errors import TrainingError
 from ssa_marl.experiments.training_runs import (
     CHECKPOINT_DIR,
-    CONFIG_FILE,
     PROGRESS_FILE,
     TENSORBOARD_DIR,
+    RunRecord,
     TrainingInterrupted,
     TrainResult,
     checkpoints,
     prepare_run_dir,
     read_progress,
-    versions,
     write_learning_curve,
     write_rows_csv,
     write_weights,
-    write_yaml,
 )
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.torchrl.env import GROUP
@@ -436,13 +434,10 @@ def train(
     if old is not None and old.get("status") == "finished" and not resume:
         return TrainResult(out, out / WEIGHTS_FILE, int(old["env_steps"]), 0.0, None, True)
     out.mkdir(parents=True, exist_ok=True)
-    record = {**identity, "timesteps": config.timesteps, "scenario_source": config.scenario,
-              "overrides": dict(config.overrides), "command": list(command),
-              "versions": versions(VERSIONED), "status": "running", "env_steps": 0}  # fmt: skip
-
-    def save_record(env_steps: int, status: str = "running") -> None:
-        record.update(env_steps=int(env_steps), status=status)
-        write_yaml(out / CONFIG_FILE, record)
+    record = RunRecord.start(out, identity, timesteps=config.timesteps, source=config.scenario,
+                             overrides=config.overrides, command=command,
+                             packages=VERSIONED)  # fmt: skip
+    save_record = record.save
 
     hyper = config.resolved_hyper
     batch = _frames_per_batch(hyper, config.on_policy)

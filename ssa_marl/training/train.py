@@ -40,15 +40,14 @@ from ssa_marl.experiments.training_runs import (
     CURVE_FILE,
     PROGRESS_FILE,
     TENSORBOARD_DIR,
+    RunRecord,
     TrainingInterrupted,
     TrainResult,
     checkpoints,
     prepare_run_dir,
     read_progress,
-    versions,
     write_learning_curve,
     write_rows_csv,
-    write_yaml,
 )
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.training.config import IDENTITY_KEYS, TrainConfig, TrainingError, upgrade_keys
@@ -396,20 +395,10 @@ def train(
     if old is not None and old.get("status") == "finished" and not resume:
         return TrainResult(out, out / MODEL_FILE, int(old["env_steps"]), 0.0, None, True)
     out.mkdir(parents=True, exist_ok=True)
-    record = {
-        **identity,
-        "timesteps": config.timesteps,
-        "scenario_source": config.scenario,
-        "overrides": dict(config.overrides),
-        "command": list(command),
-        "versions": versions(VERSIONED),
-        "status": "running",
-        "env_steps": 0,
-    }
-
-    def save_record(env_steps: int, status: str = "running") -> None:
-        record.update(env_steps=int(env_steps), status=status)
-        write_yaml(out / CONFIG_FILE, record)
+    record = RunRecord.start(out, identity, timesteps=config.timesteps, source=config.scenario,
+                             overrides=config.overrides, command=command,
+                             packages=VERSIONED)  # fmt: skip
+    save_record = record.save
 
     entries = scenario.num_sensors if config.scheme == "decentralised" else 1
     vec = make_vec_env(
@@ -428,7 +417,7 @@ def train(
         vec.seed(config.seed + model.num_timesteps)  # fresh episodes, not the first ones again
     else:
         if config.pretrain is not None:  # kept as checkpoint 0: the clone before PPO
-            record["pretrain_result"] = pretrain(config, model, scenario, progress)
+            record.data["pretrain_result"] = pretrain(config, model, scenario, progress)
             (out / CHECKPOINT_DIR).mkdir(exist_ok=True)
             model.save(out / CHECKPOINT_DIR / f"step_{0:09d}.zip")
             save_weights(model, out / CHECKPOINT_DIR / f"step_{0:09d}.safetensors")
