@@ -11,7 +11,7 @@ thread. Prints the tables of ``docs/performance.md``:
   auto-reset), on the corrected masking study at N = 20 (M = 3), E in {1, 8, 64, 256}, the first
   reset untimed in both;
 * training throughput (environment steps per second, updates included) of BenchMARL's MAPPO
-  (``ssa-marl train --framework benchmarl`` defaults, 16 copies) and of the SB3 recipe (the
+  (16 copies, BenchMARL's own on-policy settings) and of the SB3 recipe (the
   default ``ssa-marl train``: MaskablePPO with the target-scoring network, decentralised, one
   copy), on the same scenario.
 """
@@ -58,7 +58,14 @@ def torchrl_rate(e: int, steps: int) -> float:
 def mappo_rate(frames: int) -> float:
     from ssa_marl.torchrl.train import BenchmarlConfig, train
 
-    config = BenchmarlConfig(SCENARIO, "mappo", timesteps=frames, overrides=OVERRIDES)
+    benchmarl_own = {
+        "lr": 5e-5,
+        "on_policy_collected_frames_per_batch": 6000,
+        "on_policy_minibatch_size": 400,
+        "on_policy_n_minibatch_iters": 45,
+    }
+    config = BenchmarlConfig(SCENARIO, "mappo", timesteps=frames, overrides=OVERRIDES,
+                             hyper=benchmarl_own)  # fmt: skip
     with tempfile.TemporaryDirectory() as out:
         result = train(config, Path(out) / "run")
     return result.env_steps / result.wall_time_s

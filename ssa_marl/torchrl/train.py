@@ -81,10 +81,22 @@ EXPERIMENT_DEFAULTS: dict[str, Any] = {
     "evaluation": False,
     "render": False,
     "keep_checkpoints_num": None,
+    # the measured recipe (docs/training.md): it beat BenchMARL's VMAS-tuned defaults' 5e-5
+    # learning rate and 45 passes over every 6,000 frames on our tasks
+    "lr": 3.0e-4,
+    "on_policy_collected_frames_per_batch": 4608,
+    "on_policy_minibatch_size": 512,
+    "on_policy_n_minibatch_iters": 20,
 }
 """Where ``ssa-marl train`` departs from BenchMARL's experiment defaults: the CPU, one policy
 shared by the sensors, our own logs (``progress.csv``, ``tensorboard/``) instead of BenchMARL's
-loggers, no evaluation rollouts (``ssa-marl compare`` evaluates), every checkpoint kept."""
+loggers, no evaluation rollouts (``ssa-marl compare`` evaluates), every checkpoint kept, and
+the on-policy settings of the measured recipe."""
+ALGORITHM_DEFAULTS: dict[str, dict[str, Any]] = {"mappo": {"entropy_coef": 0.01},
+                                                 "ippo": {"entropy_coef": 0.01}}  # fmt: skip
+"""The recipe's algorithm settings over BenchMARL's (an entropy bonus for the PPO variants)."""
+MODEL_DEFAULTS: dict[str, Any] = {"num_cells": [128, 128]}
+"""The recipe's actor and critic MLPs (BenchMARL's default is [256, 256])."""
 _RUN_KEYS = ("max_n_frames", "max_n_iters", "checkpoint_interval", "checkpoint_at_end",
              "save_folder", "restore_file", "restore_map_location")  # fmt: skip
 """Experiment fields set by the run itself (budget, checkpoints, folders), not by ``hyper``."""
@@ -203,9 +215,12 @@ class BenchmarlConfig:
         algorithm = algorithm_config_registry[self.algo].get_from_yaml()
         sections = {
             "experiment": experiment,
-            "algorithm": dataclasses.asdict(algorithm),
-            "model": _plain(dataclasses.asdict(MlpConfig.get_from_yaml())),
-            "critic_model": _plain(dataclasses.asdict(MlpConfig.get_from_yaml())),
+            "algorithm": {**dataclasses.asdict(algorithm), **ALGORITHM_DEFAULTS.get(self.algo, {})},
+            "model": {**_plain(dataclasses.asdict(MlpConfig.get_from_yaml())), **MODEL_DEFAULTS},
+            "critic_model": {
+                **_plain(dataclasses.asdict(MlpConfig.get_from_yaml())),
+                **MODEL_DEFAULTS,
+            },
         }
         for key, value in self.hyper.items():
             section, _, name = key.rpartition(".")
