@@ -18,13 +18,13 @@ from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Discriminator, Tag, model_validator
 
-from ssa_marl.scenario.fields import (
+from ssa_marl.scenario.names import Flag, ShadowName
+from ssa_marl.scenario.numeric import (
     AnyNumber,
     Azimuth,
     AzimuthLimits,
     ElevationLimits,
     ExclusionAngle,
-    Flag,
     Fraction,
     HalfAngle,
     NoiseStd,
@@ -32,7 +32,6 @@ from ssa_marl.scenario.fields import (
     OptionalNumber,
     OptionalPositive,
     OptionalPositiveStd,
-    ShadowName,
     SignedElevation,
     SunElevation,
     _fail,

@@ -1,8 +1,9 @@
 """Scenario schema: one frozen pydantic model per YAML section, and the scenario.
 
 The sections validate in pydantic's strict mode with the value types of
-:mod:`ssa_marl.scenario.fields`; kinds chosen by one key (measurement models, reward components)
-are the per-kind models of :mod:`ssa_marl.scenario.kinds`. The loader
+:mod:`ssa_marl.scenario.numeric`, :mod:`ssa_marl.scenario.specs` (element specifications) and
+:mod:`ssa_marl.scenario.names` (names and choices); kinds chosen by one key (measurement models,
+reward components) are the per-kind models of :mod:`ssa_marl.scenario.kinds`. The loader
 (:mod:`ssa_marl.scenario.loader`) turns pydantic's error list into one :class:`ScenarioError`
 whose lines name the source, the dotted YAML path and what is allowed, walking the schema with
 :mod:`ssa_marl.scenario.walk`.
@@ -29,55 +30,6 @@ from pydantic import (
 
 from ssa_marl.errors import Problem, ScenarioError
 from ssa_marl.physics.constants import EARTH_RADIUS_KM
-from ssa_marl.scenario.fields import (  # noqa: F401 (re-exported)
-    CATALOGUE_FEATURES,
-    CUSTODY_FEATURES,
-    CUSTOM_ERROR_TYPE,
-    DISSERTATION_SCALE,
-    FEATURE_NAMES,
-    PER_SENSOR_COMPONENTS,
-    SENSOR_FEATURES,
-    STATE_DIM,
-    Altitude,
-    AngleSpec,
-    AnyNumber,
-    Combine,
-    Count,
-    Credit,
-    Diagonal,
-    EarthName,
-    EccSpec,
-    ElementSpec,
-    Elevation,
-    Epoch,
-    EstimateError,
-    FeatureList,
-    Flag,
-    Forecast,
-    InvalidActionHandling,
-    Kappa,
-    Latitude,
-    Longitude,
-    OptionalFlag,
-    OptionalPositive,
-    PositiveNumber,
-    PropagatorName,
-    Regimes,
-    Scale,
-    ScaleSpec,
-    SmaSpec,
-    SquareRoot,
-    Text,
-    Transform,
-    TruthPropagatorName,
-    Uniform,
-    Unpropagatable,
-    _fail,
-    _fmt_num,
-    describe,
-    parse_epoch,
-    spec_bounds,
-)
 from ssa_marl.scenario.kinds import (  # noqa: F401 (re-exported)
     CONSTRAINTS,
     MEASURED_COMPONENTS,
@@ -99,6 +51,60 @@ from ssa_marl.scenario.kinds import (  # noqa: F401 (re-exported)
     RewardComponentSpec,
     Section,
     TaggedUnion,
+)
+from ssa_marl.scenario.names import (
+    CATALOGUE_FEATURES,
+    CUSTODY_FEATURES,
+    DISSERTATION_SCALE,
+    FEATURE_NAMES,
+    PER_SENSOR_COMPONENTS,
+    SENSOR_FEATURES,
+    Combine,
+    Credit,
+    EarthName,
+    Epoch,
+    EstimateError,
+    FeatureList,
+    Flag,
+    Forecast,
+    InvalidActionHandling,
+    OptionalFlag,
+    PropagatorName,
+    Regimes,
+    Scale,
+    SquareRoot,
+    Text,
+    Transform,
+    TruthPropagatorName,
+    Unpropagatable,
+    parse_epoch,
+)
+from ssa_marl.scenario.numeric import (  # noqa: F401 (re-exported)
+    CUSTOM_ERROR_TYPE,
+    STATE_DIM,
+    Altitude,
+    AnyNumber,
+    Count,
+    Diagonal,
+    Elevation,
+    Kappa,
+    Latitude,
+    Longitude,
+    NonNegativeNumber,
+    OptionalPositive,
+    PositiveNumber,
+    _fail,
+    _fmt_num,
+    describe,
+)
+from ssa_marl.scenario.specs import (  # noqa: F401 (re-exported)
+    AngleSpec,
+    EccSpec,
+    ElementSpec,
+    ScaleSpec,
+    SmaSpec,
+    Uniform,
+    spec_bounds,
 )
 
 # --------------------------------------------------------------------------------------------

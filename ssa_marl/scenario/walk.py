@@ -14,9 +14,9 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel
 
-from ssa_marl.scenario.fields import _SpecMarker
 from ssa_marl.scenario.kinds import TaggedUnion
 from ssa_marl.scenario.schema import Scenario
+from ssa_marl.scenario.specs import _SpecMarker
 
 
 class SpecNode:

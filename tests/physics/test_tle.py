@@ -15,8 +15,8 @@ from sgp4.api import Satrec, jday
 from ssa_marl.experiments import compare
 from ssa_marl.physics.tle import REGIMES, ephemeris, read_tle_file, tle_checksum
 from ssa_marl.scenario import ScenarioError, load_scenario, sample_initial_conditions
-from ssa_marl.scenario.fields import ORBIT_REGIMES
 from ssa_marl.scenario.files import resolve_data_file
+from ssa_marl.scenario.names import ORBIT_REGIMES
 from ssa_marl.scenario.sampling import catalogue_pool, draw_catalogue
 from ssa_marl.sim.world import initial_world, transition
 

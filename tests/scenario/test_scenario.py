@@ -24,7 +24,7 @@ from ssa_marl.scenario import (
     parse_override,
     sample_initial_conditions,
 )
-from ssa_marl.scenario.fields import Uniform
+from ssa_marl.scenario.specs import Uniform
 
 CORPUS = Path(__file__).parent / "scenario_corpus"
 REPO = Path(__file__).parents[2]
