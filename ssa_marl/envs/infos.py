@@ -11,7 +11,7 @@ names (``env.site_names``), the raw value of each reward component
 Each agent's info (:data:`AGENT_INFO_KEYS`): ``sensor`` (its index ``m``), ``step``, ``time_s``,
 the catalogue statistics :data:`EPISODE_KEYS`; what the last step did (:class:`StepInfo`:
 ``action`` executed, ``invalid_action``, ``failed_observation``, ``duplicate_tasking``,
-``team_reward``; after a reset the neutral values 0, ``False`` and 0.0) and
+``slewing``, ``team_reward``; after a reset the neutral values 0, ``False`` and 0.0) and
 ``TimeLimit.truncated``. The action mask is in the observation
 (``observations[agent]["action_mask"]``), not repeated here: a client that finds it in both
 (TorchRL's ``PettingZooWrapper``) fails.
@@ -41,7 +41,7 @@ from ssa_marl.types import agent_name
 
 EPISODE_KEYS = ("mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction")
 """The catalogue statistics in every info (and recorded with every finished episode)."""
-STEP_KEYS = ("action", "invalid_action", "failed_observation", "duplicate_tasking")
+STEP_KEYS = ("action", "invalid_action", "failed_observation", "duplicate_tasking", "slewing")
 """The per-sensor fields of what a step did."""
 AGENT_INFO_KEYS = ("sensor", "step", "time_s", *EPISODE_KEYS, *STEP_KEYS,
                    "team_reward", "TimeLimit.truncated")  # fmt: skip
@@ -61,6 +61,7 @@ class StepInfo(NamedTuple):
     invalid_action: np.ndarray  # [M] bool, the requested action was masked
     failed_observation: np.ndarray  # [M] bool, the tasked target was truly not visible
     duplicate_tasking: np.ndarray  # [M] bool, a lower-numbered sensor tasked the same target
+    slewing: np.ndarray  # [M] bool, tasked but still slewing to the target (no measurement)
     team_reward: float  # the network reward
 
     @classmethod
@@ -79,7 +80,7 @@ class StepInfo(NamedTuple):
             ([0, 0], 0.0)
         """
         no = np.zeros(num_sensors, dtype=bool)
-        return cls(np.zeros(num_sensors, dtype=np.int64), no, no, no, 0.0)
+        return cls(np.zeros(num_sensors, dtype=np.int64), no, no, no, no, 0.0)
 
 
 def sensor_infos(
@@ -102,19 +103,20 @@ def sensor_infos(
         >>> import numpy as np
         >>> shared = {"step": 1, "time_s": 100.0}
         >>> flags = np.array([True, False])
-        >>> step = StepInfo(np.array([2, 0]), ~flags, flags, ~flags, 1.0)
+        >>> step = StepInfo(np.array([2, 0]), ~flags, flags, ~flags, ~flags, 1.0)
         >>> info = sensor_infos(shared, step, False)["sensor_0"]
         >>> info["sensor"], info["action"], info["failed_observation"], info["team_reward"]
         (0, 2, True, 1.0)
     """
-    actions, invalid, failed, duplicate = (np.asarray(v).tolist() for v in step[:4])  # once
+    actions, invalid, failed, duplicate, slewing = (np.asarray(v).tolist() for v in step[:5])
     view = shared.get("view")
     numbers = {k: v for k, v in shared.items() if k != "view"}
     infos = {}
     for m in range(len(actions)):
         info = {"sensor": m, **numbers, "action": actions[m],
                 "invalid_action": invalid[m], "failed_observation": failed[m],
-                "duplicate_tasking": duplicate[m], "team_reward": step.team_reward,
+                "duplicate_tasking": duplicate[m], "slewing": slewing[m],
+                "team_reward": step.team_reward,
                 "TimeLimit.truncated": truncated}  # fmt: skip
         if view is not None:
             info["view"] = view

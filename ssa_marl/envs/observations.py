@@ -35,6 +35,7 @@ import numpy as np
 
 from ssa_marl.scenario import Observation
 from ssa_marl.sim.forecast import pass_structure
+from ssa_marl.sim.slew import slew_times_s
 from ssa_marl.sim.state import WorldState
 
 FeatureFn = Callable[[WorldState, np.ndarray], np.ndarray]
@@ -159,6 +160,13 @@ FEATURES: dict[str, Feature] = {
             lambda s, _m: (s.est_visibility - s.prev_est_visibility) / s.config.dt_s,
         ),
         Feature("action_mask", True, "1", "Eq. 5.15", lambda _s, m: m.astype(float), True),
+        Feature(
+            "slew_time",
+            True,
+            "s",
+            "new (a site's slew_rate_deg_s and settle_s)",
+            lambda s, m: slew_times_s(s, m.shape[0]),
+        ),
     )
 }
 """The feature registry; its names and order are those of the scenario schema (tested)."""

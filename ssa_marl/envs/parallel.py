@@ -59,11 +59,12 @@ Infos
     (:data:`~ssa_marl.envs.infos.AGENT_INFO_KEYS`): ``sensor``, ``step``, ``time_s``,
     ``mean_trace_pos_km2``, ``median_trace_pos_km2``, ``custody_fraction``, ``action``
     (executed), ``invalid_action``, ``failed_observation``, ``duplicate_tasking``,
-    ``team_reward`` and ``TimeLimit.truncated`` (after a reset: 0, ``False``, 0.0), so that
-    clients which turn every info value into a tensor (TorchRL, BenchMARL) take them as they
-    are. What is not a number is asked for: ``env.site_names``, ``env.last_reward_components``
-    (the raw value of each reward component) and ``env.catalogue_view()`` (the estimated
-    catalogue the heuristics read; in every info as ``"view"`` with ``catalogue_view=True``).
+    ``slewing``, ``team_reward`` and ``TimeLimit.truncated`` (after a reset: 0, ``False``,
+    0.0), so that clients which turn every info value into a tensor (TorchRL, BenchMARL) take
+    them as they are. What is not a number is asked for: ``env.site_names``,
+    ``env.last_reward_components`` (the raw value of each reward component) and
+    ``env.catalogue_view()`` (the estimated catalogue the heuristics read; in every info as
+    ``"view"`` with ``catalogue_view=True``).
 
 Episode end
     Truncation at ``horizon_steps``; with ``terminate_when_all_lost: true``, termination once
@@ -398,7 +399,7 @@ class SSAParallelEnv(ParallelEnv):
         self.last_reward_components = components
         truncated = self.world.done
         terminated = bool(self.scenario.terminate_when_all_lost and not self.world.custody.any())
-        step = StepInfo(executed, invalid, events.failed, events.duplicate, team)
+        step = StepInfo(executed, invalid, events.failed, events.duplicate, events.slewing, team)
         observations, infos = self._observe(step, truncated and not terminated)
         rewards = dict(zip(self.possible_agents, agent_rewards.tolist(), strict=True))
         self.last_rewards = rewards

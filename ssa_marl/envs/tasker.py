@@ -13,7 +13,7 @@ first). Its info (numbers and arrays only, the same keys after a reset and a ste
 can drive the joint action), the parallel env's shared values (``step``, ``time_s``, the
 catalogue statistics, ``team_reward``, ``TimeLimit.truncated``) and its per-sensor fields as
 ``[M]`` arrays (``action``, ``invalid_action``, ``failed_observation``,
-``duplicate_tasking``); ``view`` too with ``catalogue_view=True``.
+``duplicate_tasking``, ``slewing``); ``view`` too with ``catalogue_view=True``.
 
 ``centralised_tasker(scenario, overrides=None, ...)`` builds one from a scenario; it is also
 ``gymnasium.make("ssa_marl/CentralisedTasker-v0", scenario=..., overrides={...})``.

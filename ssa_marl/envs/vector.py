@@ -296,7 +296,7 @@ class BatchedTaskers:
             return sensor_infos(shared, StepInfo.neutral(self.num_sensors), False)
         events = self.events(i)
         step = StepInfo(events.assignment, result.invalid[i], events.failed, events.duplicate,
-                        float(result.team_rewards[i]))  # fmt: skip
+                        events.slewing, float(result.team_rewards[i]))  # fmt: skip
         return sensor_infos(shared, step, bool(result.truncated[i]))
 
     def reward_components(self, i: int) -> dict[str, float]:
@@ -446,6 +446,7 @@ def episode_events(events: StepEvents, e: int, num_targets: int) -> StepEvents:
         active=events.active[e],
         failed=events.failed[e],
         duplicate=events.duplicate[e],
+        slewing=events.slewing[e],
         degenerate_propagations=int(np.asarray(events.degenerate_propagations)[e]),
         **{name: getattr(events, name)[rows] for name in per_target},
     )

@@ -10,6 +10,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ssa_marl.sim.slew import slew_times_s
 from ssa_marl.sim.state import WorldState
 
 
@@ -30,6 +31,7 @@ class CatalogueView:
     custody: np.ndarray  # [N] bool
     windows_remaining: np.ndarray  # [N, T+1] Algorithm 1: visible steps left (from estimates)
     time_to_window_s: np.ndarray  # [N, T+1] Algorithm 2: s to the next window (inf: none)
+    slew_time_s: np.ndarray | None = None  # [N, M] s to slew onto each target and settle
 
     @classmethod
     def from_world(cls, world: WorldState) -> CatalogueView:
@@ -59,6 +61,7 @@ class CatalogueView:
             "custody": world.custody,
             "windows_remaining": world.windows_remaining,
             "time_to_window_s": world.time_to_window_s,
+            "slew_time_s": slew_times_s(world),
         }
         views = {}
         for name, array in arrays.items():  # read-only views; the world's arrays stay as they are

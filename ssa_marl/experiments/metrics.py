@@ -32,6 +32,8 @@ METRICS = (
     "t_custody_0_7",
     "return",
     "duplicate_tasking_fraction",
+    "slewing",
+    "slewing_fraction",
     "unique_targets_measured",
     "measurements",
     "sqrt_fallbacks",
@@ -110,7 +112,8 @@ class EpisodeRecorder:
         self.rewards: list[float] = []
         self.actions = self.nulls = self.invalid = 0
         self.nontrivial = self.wasted = 0
-        self.attempts = self.failed = self.duplicates = self.measurements = 0
+        self.attempts = self.failed = self.duplicates = self.measurements = self.slewing = 0
+        self.slew_tracked = False
         self.measured_ever: np.ndarray | None = None
         self.final: WorldState | None = None
 
@@ -124,6 +127,7 @@ class EpisodeRecorder:
     def start(self, world: WorldState) -> None:
         """Begin the episode at ``world``, the state after the reset (step 0 of the series)."""
         self.measured_ever = np.zeros(world.num_targets, dtype=bool)
+        self.slew_tracked = world.config.slew is not None
         self._snapshot(world)
 
     def record(
@@ -160,6 +164,7 @@ class EpisodeRecorder:
         self.attempts += int(events.active.sum())
         self.failed += int(events.failed.sum())
         self.duplicates += int(events.duplicate.sum())
+        self.slewing += int(events.slewing.sum())
         self.measurements += int(events.measured.sum())
         self.measured_ever |= events.measured
         self.rewards.append(float(reward))
@@ -203,6 +208,8 @@ class EpisodeRecorder:
             "t_custody_0_7": custody_threshold_time(custody, 0.7) if custody else None,
             "return": float(np.sum(self.rewards)),  # Eq. 5.25
             "duplicate_tasking_fraction": _ratio(self.duplicates, self.attempts),
+            "slewing": self.slewing if self.slew_tracked else None,
+            "slewing_fraction": _ratio(self.slewing, self.attempts) if self.slew_tracked else None,
             "unique_targets_measured": int(self.measured_ever.sum()),
             "measurements": self.measurements,
             "sqrt_fallbacks": int(bank.sqrt_fallbacks.sum()),

@@ -103,6 +103,34 @@ class RandomPolicy(Policy):
         return int(self.rng.choice(np.flatnonzero(mask)))
 
 
+def reachable(mask: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+    """The allowed actions a sensor can carry out this step: the targets of ``mask [N + 1]``
+    it can slew onto and settle within the step (``info["view"].slew_time_s``, column
+    ``info["sensor"]``), where it can reach any; else ``mask`` (it then starts a slew).
+
+    Args:
+        mask: ``[N + 1]`` bool, the sensor's allowed actions.
+        info: its info: ``"view"`` (a :class:`~ssa_marl.envs.view.CatalogueView`) and
+            ``"sensor"`` (its index); without either, ``mask`` is returned.
+
+    Returns:
+        ``[N + 1]`` bool, a subset of ``mask`` (the null action kept as it is).
+
+    Example:
+        >>> import numpy as np
+        >>> from types import SimpleNamespace
+        >>> view = SimpleNamespace(dt_s=100.0, slew_time_s=np.array([[30.0], [400.0]]))
+        >>> reachable(np.array([True, True, True]), {"view": view, "sensor": 0}).tolist()
+        [True, True, False]
+    """
+    view = info.get("view")
+    times = getattr(view, "slew_time_s", None)
+    if view is None or times is None or "sensor" not in info:
+        return mask
+    now = np.concatenate([[True], times[:, info["sensor"]] <= view.dt_s]) & mask
+    return now if now[1:].any() else mask
+
+
 def greedy_values(trace_km2: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """The greedy heuristic's action values (Eq. 3.12 / 5.20): an allowed target is worth its
     positional uncertainty, the null action (if allowed) almost nothing.
@@ -127,6 +155,7 @@ def greedy_values(trace_km2: np.ndarray, mask: np.ndarray) -> np.ndarray:
 class GreedyPolicy(Policy):
     """The greedy baseline (Eq. 3.12 / 5.20): the allowed target with the largest positional
     uncertainty ``tr(P_1:3)``; ties at random; the null action only when no target is allowed.
+    With slew limits, the allowed targets it can measure this step come first (:func:`reachable`).
 
     Example:
         >>> import numpy as np
@@ -140,9 +169,10 @@ class GreedyPolicy(Policy):
 
     def act(self, observation, mask, info) -> int:
         """The allowed action of ``mask [N + 1]`` with the largest :func:`greedy_values`, from
-        ``info["view"].trace_pos_km2``; ``observation`` is not read."""
+        ``info["view"].trace_pos_km2``, among the :func:`reachable` ones; ``observation`` is not
+        read."""
         view = catalogue_view(info, self.name)
-        return argmax_random_tie(greedy_values(view.trace_pos_km2, mask), self.rng)
+        return argmax_random_tie(greedy_values(view.trace_pos_km2, reachable(mask, info)), self.rng)
 
 
 class CoordinatedGreedyPolicy(Policy):
@@ -177,6 +207,7 @@ class CoordinatedGreedyPolicy(Policy):
         """
         view = catalogue_view(info, self.name)
         num_sensors = masks.shape[0]
+        masks = np.stack([reachable(masks[m], {**info, "sensor": m}) for m in range(num_sensors)])
         allowed = masks[:, 1:]  # [M, N]
         trace = view.trace_pos_km2
         actions = np.zeros(num_sensors, dtype=np.int64)
@@ -222,9 +253,10 @@ class ForecastGreedyPolicy(Policy):
 
     def act(self, observation, mask, info) -> int:
         """The allowed target of ``mask [N + 1]`` with the largest :meth:`scores` of
-        ``info["view"]`` (ties at random); the null action only when no target is allowed;
-        ``observation`` is not read."""
+        ``info["view"]`` (ties at random), among the :func:`reachable` ones; the null action only
+        when no target is allowed; ``observation`` is not read."""
         view = catalogue_view(info, self.name)
+        mask = reachable(mask, info)
         score = self.scores(view)
         values = np.where(mask[1:], score, -np.inf)
         return argmax_random_tie(

@@ -147,6 +147,7 @@ SENSOR_FEATURES = (
     "visibility",  # Table 5.1, Eq. 5.2-5.3: continuous estimated visibility (rad)
     "visibility_rate",  # its time derivative (rad/s)
     "action_mask",  # Table 5.1: the agent's action mask column, N + 1 values
+    "slew_time",  # new: the time to slew onto the target and settle (s; 0 when turning at once)
 )
 FEATURE_NAMES = CATALOGUE_FEATURES + SENSOR_FEATURES
 CUSTODY_FEATURES = ("custody_proximity", "custody_proximity_rate", "custody")

@@ -115,7 +115,9 @@ class Site(Section):
     """An Earth-fixed sensor site (Table 3.1 and Table 5.4, the sites of the action masking and
     encoding studies): geodetic latitude and longitude (deg) and altitude (km) on the
     scenario's Earth model (``earth.model``: the dissertation's sphere, on which geodetic and
-    geocentric latitude coincide, or the WGS84 ellipsoid), and what it measures."""
+    geocentric latitude coincide, or the WGS84 ellipsoid), what it measures, what else it needs
+    to observe (``constraints``) and how fast it turns to a new target (``slew_rate_deg_s``,
+    ``settle_s``: unset, it turns at once, as in the dissertation)."""
 
     name: Text
     lat_deg: Latitude
@@ -123,6 +125,8 @@ class Site(Section):
     alt_km: Altitude = 0.0
     measurement: MeasurementSpec = FullStateMeasurement()
     constraints: ConstraintSpec = NoConstraints()
+    slew_rate_deg_s: OptionalPositive = None  # None: turns at once
+    settle_s: NonNegativeNumber = 0.0  # after a slew, before it measures
 
 
 class Sensors(Section):
@@ -480,6 +484,13 @@ class Scenario(Section):
                 for i, site in enumerate(self.sensors.sites)
                 if site.constraints.kind == "optical"
             ]  # fmt: skip
+        problems += [
+            (f"sensors.sites[{i}].settle_s", f"{site.settle_s:g} s does not fit in a step; "
+             f"allowed: less than time_step_s = {self.time_step_s:g} s (else the site never "
+             "measures a new target)")
+            for i, site in enumerate(self.sensors.sites)
+            if site.settle_s >= self.time_step_s
+        ]  # fmt: skip
         if self.targets.tle_file is not None and self.epoch is None:
             problems.append(("targets.tle_file", "a TLE catalogue needs the top-level epoch"))
         elif self.targets.tle_file is not None and self.targets.max_epoch_age_days is not None:

@@ -45,8 +45,9 @@ TARGET_FIELDS = (
     "measurements",
 )
 """WorldState arrays with the targets on their first axis."""
-EPISODE_FIELDS = ("failed_observations", "duplicate_taskings")
-"""WorldState counters with one entry per episode in a batch."""
+EPISODE_FIELDS = ("failed_observations", "duplicate_taskings", "pointing", "on_target")
+"""WorldState fields with one entry per episode in a batch (a single world's have no episode
+axis: its counters are ints, its sensors' pointing ``[M, 3]``)."""
 
 
 @dataclass(frozen=True)
@@ -128,11 +129,10 @@ class WorldBatch:
             world built (and stepped) with the same random stream.
         """
         single = self.take([e]).state
-        return dataclasses.replace(
-            single,
-            failed_observations=int(np.asarray(single.failed_observations)[0]),
-            duplicate_taskings=int(np.asarray(single.duplicate_taskings)[0]),
-        )
+        fields = {name: np.asarray(getattr(single, name))[0] for name in EPISODE_FIELDS}
+        fields["failed_observations"] = int(fields["failed_observations"])
+        fields["duplicate_taskings"] = int(fields["duplicate_taskings"])
+        return dataclasses.replace(single, **fields)
 
 
 def stack(worlds: Sequence[WorldState | WorldBatch]) -> WorldBatch:
@@ -170,8 +170,9 @@ def stack(worlds: Sequence[WorldState | WorldBatch]) -> WorldBatch:
     fields: dict[str, Any] = {
         name: np.concatenate([getattr(s, name) for s in states]) for name in TARGET_FIELDS
     }
-    fields.update(
-        {name: np.concatenate([np.atleast_1d(getattr(s, name)) for s in states])
+    fields.update(  # a single world's fields gain the episode axis
+        {name: np.concatenate([np.asarray(getattr(s, name))[None] if isinstance(w, WorldState)
+                               else getattr(s, name) for s, w in zip(states, worlds, strict=True)])
          for name in EPISODE_FIELDS}
     )  # fmt: skip
     state = dataclasses.replace(

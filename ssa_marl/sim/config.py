@@ -27,6 +27,7 @@ from ssa_marl.scenario import Scenario
 from ssa_marl.scenario.sampling import epoch_julian_date
 from ssa_marl.scenario.schema import parse_epoch
 from ssa_marl.sim.forecast import forecast_visibility, time_to_next_window_s, windows_remaining
+from ssa_marl.sim.slew import SlewLimits
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,7 @@ class WorldConfig:
     measurement_models: tuple[MeasurementModel, ...]  # one per site
     filter_kernels: FilterKernels  # the UKF bank's hot loops (the kernels chosen at build time)
     constraints: SensorConstraints | None = None  # darkness, sunlight, range...: None for none
+    slew: SlewLimits | None = None  # slew rates and settling times: None, every site turns at once
     truth_ephemeris: np.ndarray | None = None  # [N, T+1, 6] SGP4 truth of the episode's targets
 
     @classmethod
@@ -124,6 +126,7 @@ class WorldConfig:
                 else None
             ),
             constraints=sensor_constraints(scenario),
+            slew=SlewLimits.from_scenario(scenario),
         )
 
     @property

@@ -24,7 +24,9 @@ class WorldState:
     Shapes: ``N`` targets, ``M`` sensors, ``T`` = ``horizon_steps``. Units: km, km/s, s, rad.
     In a batch of ``E`` episodes (:class:`ssa_marl.sim.batch.WorldBatch`) every ``[N, ...]``
     array below is ``[E * N, ...]`` (episode ``e``'s targets at ``e * N .. (e + 1) * N - 1``)
-    and the two counters are ``[E]`` arrays; a single world's counters are ints.
+    and the two counters are ``[E]`` arrays; a single world's counters are ints. The sensors'
+    ``pointing`` and ``on_target`` (:mod:`ssa_marl.sim.slew`; the zenith and -1 where no site
+    has slew limits) gain a leading episode axis in a batch.
 
     The visibility values are Eq. 5.3's (rad, > 0 visible from the site), custody Eq. 5.1's
     (``tr(P_pos) < rho``), the forecast tables those of Algorithm 1 (windows remaining) and
@@ -47,6 +49,8 @@ class WorldState:
     measurements: np.ndarray  # [N] int, measurements made of each target so far
     failed_observations: int | IntArray  # attempts on truly non-visible targets so far ([E])
     duplicate_taskings: int | IntArray  # extra sensors on an already-tasked target so far ([E])
+    pointing: np.ndarray  # [M, 3] ([E, M, 3]) east-north-up unit vectors: where sensors point
+    on_target: np.ndarray  # [M] ([E, M]) int, the target each sensor is on (-1: none)
 
     @property
     def num_targets(self) -> int:
@@ -98,6 +102,7 @@ class StepEvents:
     active: np.ndarray  # [M] bool, sensor tasked a target
     failed: np.ndarray  # [M] bool, tasked target truly not visible (Eq. 5.30)
     duplicate: np.ndarray  # [M] bool, a lower-numbered sensor tasked the same target
+    slewing: np.ndarray  # [M] bool, tasked but still slewing to the target: no measurement
     measured: np.ndarray  # [N] bool, target measured this step
     est_visibility: np.ndarray  # [N, M] what the sensors believed at time_s (Eq. 5.3)
     true_visibility: np.ndarray  # [N, M] truth at time_s

@@ -10,7 +10,9 @@ Step order (time ``t`` to ``t + dt``):
 1. every sensor with ``assignment[m] = n + 1`` attempts target ``n`` at time ``t``; the attempt
    fails (Eq. 5.30, a failed observation) if the target is *truly* not visible from that sensor
    (unless the scenario sets ``sensors.measurement_requires_visibility: false``, as the
-   dissertation's Chapter 3 code, which measures whatever is tasked);
+   dissertation's Chapter 3 code, which measures whatever is tasked); a sensor that must
+   slew to a new target for longer than the step (a site's ``slew_rate_deg_s`` and
+   ``settle_s``) is *slewing* instead and attempts nothing (:mod:`ssa_marl.sim.slew`);
 2. each target with at least one successful attempt is measured: by full-state sites once,
    ``z = x_true + N(0, R)`` (several sensors on one target still give one measurement, as in
    Sec. 3.2's measurement model; the extra sensors are counted as duplicates); by a site with
@@ -55,6 +57,7 @@ from ssa_marl.scenario import Scenario, sample_initial_conditions
 from ssa_marl.scenario.sampling import check_propagated, epoch_julian_date
 from ssa_marl.sim.actions import action_problem, validate_assignment  # noqa: F401 (re-exported)
 from ssa_marl.sim.config import WorldConfig, sticky_custody  # noqa: F401 (re-exported)
+from ssa_marl.sim.slew import Slews, initial_pointing, plan_slews
 from ssa_marl.sim.state import (  # noqa: F401 (re-exported)
     StepEvents,
     WorldState,
@@ -92,8 +95,13 @@ def initial_world(scenario: Scenario, rng: np.random.Generator) -> WorldState:
         >>> state.failed_observations, bool(state.custody.all())
         (0, True)
     """
+    world = initial_worlds(scenario, [rng])
     return dataclasses.replace(
-        initial_worlds(scenario, [rng]), failed_observations=0, duplicate_taskings=0
+        world,
+        failed_observations=0,
+        duplicate_taskings=0,
+        pointing=world.pointing[0],
+        on_target=world.on_target[0],
     )
 
 
@@ -152,6 +160,7 @@ def initial_worlds(scenario: Scenario, rngs: Sequence[np.random.Generator]) -> W
     count = truth.shape[0]
     est_vis, true_vis = _visibilities(config, bank.x, truth, 0.0)
     windows, time_to = config.forecast(bank.x, 0)
+    pointing, on_target = initial_pointing(len(rngs), config.num_sensors)
     return WorldState(
         config=config,
         step=0,
@@ -169,6 +178,8 @@ def initial_worlds(scenario: Scenario, rngs: Sequence[np.random.Generator]) -> W
         measurements=np.zeros(count, dtype=np.int64),
         failed_observations=np.zeros(len(rngs), dtype=np.int64),
         duplicate_taskings=np.zeros(len(rngs), dtype=np.int64),
+        pointing=pointing,
+        on_target=on_target,
     )
 
 
@@ -230,6 +241,7 @@ class Tasking(NamedTuple):
     duplicate: np.ndarray  # [E, M] a lower-numbered sensor tasked the same target
     measured: np.ndarray  # [E * N] target measured this step
     measured_index: np.ndarray  # the measured targets' indices, ascending
+    slews: Slews | None  # the sensors' slews (None: no site has slew limits)
 
 
 @functools.cache
@@ -255,11 +267,13 @@ def _tasking(state: WorldState, a: np.ndarray) -> Tasking:
     # Duplicate: an earlier sensor in the list already tasked this target.
     same = a[:, :, None] == a[:, None, :]  # [E, m, k]
     duplicate = active & (same & _earlier(num_sensors)).any(axis=2)
-    success = active & truly_visible
+    slews = None if cfg.slew is None else plan_slews(state, a)
+    attempting = active if slews is None else active & ~slews.slewing  # slewing: no attempt
+    success = attempting & truly_visible
     measured = np.zeros(state.num_targets, dtype=bool)
     measured[target[success]] = True
-    return Tasking(a, active, target, success, active & ~truly_visible, duplicate, measured,
-                   np.flatnonzero(measured))  # fmt: skip
+    return Tasking(a, active, target, success, attempting & ~truly_visible, duplicate, measured,
+                   np.flatnonzero(measured), slews)  # fmt: skip
 
 
 def _measure_and_update(
@@ -335,6 +349,10 @@ def _refresh(state: WorldState, tasking: Tasking, truth: np.ndarray, bank: UKFBa
     duplicate: int | IntArray = duplicate_e
     if np.ndim(state.failed_observations) == 0:  # a single world keeps Python ints
         failed, duplicate = int(failed_e[0]), int(duplicate_e[0])
+    pointing, on_target = state.pointing, state.on_target
+    if tasking.slews is not None:  # a single world's [M, ...], a batch's [E, M, ...]
+        pointing = tasking.slews.pointing.reshape(pointing.shape)
+        on_target = tasking.slews.on_target.reshape(on_target.shape)
     return WorldState(  # every field (dataclasses.replace costs more on this hot path)
         config=cfg,
         step=step,
@@ -352,6 +370,8 @@ def _refresh(state: WorldState, tasking: Tasking, truth: np.ndarray, bank: UKFBa
         measurements=measurements,
         failed_observations=state.failed_observations + failed,
         duplicate_taskings=state.duplicate_taskings + duplicate,
+        pointing=pointing,
+        on_target=on_target,
     )
 
 
@@ -411,6 +431,7 @@ def step_world(
         active=tasking.active,
         failed=tasking.failed,
         duplicate=tasking.duplicate,
+        slewing=np.zeros_like(tasking.active) if tasking.slews is None else tasking.slews.slewing,
         measured=tasking.measured,
         est_visibility=state.est_visibility,
         true_visibility=state.true_visibility,
@@ -468,5 +489,6 @@ def transition(
         active=events.active[0],
         failed=events.failed[0],
         duplicate=events.duplicate[0],
+        slewing=events.slewing[0],
         degenerate_propagations=int(np.asarray(events.degenerate_propagations)[0]),
     )

@@ -15,7 +15,8 @@ key                                       shape, dtype        what
 ``("sensor", "reward")``                  ``[E, M, 1]`` f32   each sensor's reward
 ``("sensor", "info", key)``               ``[E, M]`` bool     ``invalid_action``,
                                                               ``failed_observation``,
-                                                              ``duplicate_tasking``
+                                                              ``duplicate_tasking``,
+                                                              ``slewing``
 ``"state"``                               ``[E, S]`` f32      the global state (``env.state()``)
 ``("info", key)``                         ``[E]`` f32         the catalogue statistics
                                                               (:data:`~ssa_marl.envs.infos.EPISODE_KEYS`)
@@ -49,7 +50,12 @@ from ssa_marl.types import agent_name
 
 GROUP = "sensor"
 """The name of the one agent group (BenchMARL's and TorchRL's ``group_map`` key)."""
-SENSOR_INFO_KEYS = ("invalid_action", "failed_observation", "duplicate_tasking")
+SENSOR_INFO_KEYS = (
+    "invalid_action",
+    "failed_observation",
+    "duplicate_tasking",
+    "slewing",
+)
 """The per-sensor entries of ``("sensor", "info")``."""
 
 
@@ -160,7 +166,9 @@ class SSAEnv(EnvBase):
             self._seed = None
         self.engine.reset(seeds, copies)
         none = np.zeros((e, 1), bool)
-        return self._tensordict(np.zeros((e, self.engine.num_sensors, 3), bool), none, none)
+        return self._tensordict(
+            np.zeros((e, self.engine.num_sensors, len(SENSOR_INFO_KEYS)), bool), none, none
+        )
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         actions = tensordict.get((GROUP, "action")).cpu().numpy()
@@ -174,12 +182,13 @@ class SSAEnv(EnvBase):
     # -- tensordicts ----------------------------------------------------------------------
 
     def _sensor_flags(self, result: StepResult) -> np.ndarray:
-        """``[E, M, 3]`` the :data:`SENSOR_INFO_KEYS` of the last step."""
+        """``[E, M, 4]`` the :data:`SENSOR_INFO_KEYS` of the last step."""
         flags = np.zeros((*result.invalid.shape, len(SENSOR_INFO_KEYS)), bool)
         flags[..., 0] = result.invalid
         for events, copies in self.engine.last_events:
             flags[copies, :, 1] = events.failed
             flags[copies, :, 2] = events.duplicate
+            flags[copies, :, 3] = events.slewing
         return flags
 
     def _tensordict(

@@ -13,7 +13,7 @@ from ssa_marl.sim.world import StepEvents
 N, M = 3, 2
 
 
-def fake_world(trace, custody, fallbacks=0):
+def fake_world(trace, custody, fallbacks=0, slew=None):
     bank = SimpleNamespace(
         sqrt_fallbacks=np.array([fallbacks, 0, 0]),
         psd_repairs=np.array([0, 1, 0]),
@@ -25,10 +25,11 @@ def fake_world(trace, custody, fallbacks=0):
         custody=np.asarray(custody, bool),
         num_targets=N,
         bank=bank,
+        config=SimpleNamespace(slew=slew),
     )
 
 
-def events(assignment, failed, duplicate, measured):
+def events(assignment, failed, duplicate, measured, slewing=(False, False)):
     a = np.asarray(assignment)
     z = np.zeros((N, M))
     return StepEvents(
@@ -38,6 +39,7 @@ def events(assignment, failed, duplicate, measured):
         active=a > 0,
         failed=np.asarray(failed),
         duplicate=np.asarray(duplicate),
+        slewing=np.asarray(slewing),
         measured=np.asarray(measured, bool),
         est_visibility=z,
         true_visibility=z,
@@ -64,9 +66,10 @@ def episode():
     step 2: mask s0 {0,3},   s1 {0,3};     actions [3, 3]; s0 fails, s1 duplicates (measures 2)
     step 3: mask s0 {0},     s1 {0,1};     actions [0, 0]; s1 wastes an opportunity
     step 4: mask s0 {0,2},   s1 {0,2,3};   actions [2, 1]; s1's target 0 was masked (invalid)
+            and s1 is still slewing to it
     """
     rec = EpisodeRecorder(custody_tracked=True)
-    rec.start(fake_world([10, 20, 30], [1, 1, 1]))
+    rec.start(fake_world([10, 20, 30], [1, 1, 1], slew="limits"))
     steps = [
         (
             mask([0, 1, 2], [0]),
@@ -91,7 +94,7 @@ def episode():
         ),
         (
             mask([0, 2], [0, 2, 3]),
-            events([2, 1], [False, False], [False, False], [0, 1, 0]),
+            events([2, 1], [False, False], [False, False], [0, 1, 0], [False, True]),
             [False, True],
             fake_world([19, 7, 16], [1, 0, 0], fallbacks=4),
             2.0,
@@ -121,6 +124,8 @@ def test_hand_computed_episode(episode):
         "t_custody_0_7": 2,
         "return": 3.25,  # Eq. 5.25
         "duplicate_tasking_fraction": 1 / 5,
+        "slewing": 1,  # s1 at step 4
+        "slewing_fraction": 1 / 5,
         "unique_targets_measured": 3,
         "measurements": 3,
         "sqrt_fallbacks": 4,
@@ -156,6 +161,8 @@ def test_undefined_metrics_are_none():
         "wasted_opportunity_fraction",
         "failed_observation_fraction",
         "duplicate_tasking_fraction",
+        "slewing",  # no site has slew limits
+        "slewing_fraction",
         "custody_fraction_final",
         "t_custody_0_9",
         "t_custody_0_7",

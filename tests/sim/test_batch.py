@@ -30,6 +30,10 @@ CASES = {
     "custody, closed-loop forecasts (encoding corrected)": (
         "environment_encoding_study_corrected",
         {"targets.count": 6, "forecast": "closed_loop"}),
+    "slew: a slow site, a settling site, one that turns at once": (
+        "mixed_sensor_network",
+        {"targets.count": 10, "sensors.sites[0].slew_rate_deg_s": 0.3,
+         "sensors.sites[1].slew_rate_deg_s": 1.0, "sensors.sites[1].settle_s": 30.0}),
 }  # fmt: skip
 SEEDS = (11, 12, 13)
 
@@ -54,7 +58,7 @@ def same_events(batch_events: StepEvents, e: int, n: int, single: StepEvents) ->
         x, y = getattr(batch_events, field.name), getattr(single, field.name)
         if field.name in ("step", "time_s"):
             assert x == y
-        elif field.name in ("assignment", "active", "failed", "duplicate"):
+        elif field.name in ("assignment", "active", "failed", "duplicate", "slewing"):
             assert np.array_equal(x[e], y), field.name
         elif field.name == "degenerate_propagations":
             assert x[e] == y

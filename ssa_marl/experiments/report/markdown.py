@@ -118,7 +118,8 @@ def _results_section(
     stats: dict[tuple[str, str, str], dict[str, Any]],
     custody: bool,
 ) -> list[str]:
-    present = set(_metric_keys(episodes))
+    present = {k for k in _metric_keys(episodes)  # a metric of a model the scenario lacks: None
+               if any(e.get(k) is not None for e in episodes)}  # fmt: skip
     columns = [m for m in KEY_METRICS if m in present and (custody or m not in CUSTODY_METRICS)]
     lines = ["## Results", ""]
     if not columns:

@@ -115,6 +115,10 @@ METRICS: dict[str, MetricInfo] = {
     "duplicate_tasking_fraction": MetricInfo(
         "F_dup", "fraction of taskings that another sensor also aimed at the same target"
     ),
+    "slewing": MetricInfo(
+        "N_slew", "sensor-steps spent slewing to a tasked target (no measurement)", "steps"
+    ),
+    "slewing_fraction": MetricInfo("F_slew", "fraction of taskings spent slewing"),
     "unique_targets_measured": MetricInfo("N_meas", "number of distinct targets measured"),
     "sqrt_fallbacks": MetricInfo(
         "sqrt fallbacks", "covariance square roots that needed the fallback (no Cholesky)"
@@ -147,6 +151,7 @@ KEY_METRICS: tuple[str, ...] = (
     "t_custody_0_7",
     "return",
     "duplicate_tasking_fraction",
+    "slewing_fraction",
     "unique_targets_measured",
     "sqrt_fallbacks",
 )

@@ -18,6 +18,11 @@
 # Dane, the Space Fence, the C-band radar, the deep-space dishes) are representative values, not
 # published specifications; the optical sites take the defaults (nautical night, 30 deg from
 # the Sun, half of the Sun's disc seen).
+#
+# Slew: the three dishes turn at 1 deg/s and settle in 10 s, the telescopes at 2 deg/s and
+# settle in 15 s (representative values); the phased arrays steer electronically and do not
+# slew. In a step of 100 s only a turn of more than 90 deg (85 deg for a telescope) costs the
+# sensor the step (counted as slewing).
 name: public_catalogue_study
 epoch: 2022-08-08T12:00:00Z
 time_step_s: 100
@@ -94,48 +99,64 @@ sensors:
       alt_km: 0.01
       measurement: {model: range_az_el, noise_std: [0.02, 2.0e-4, 2.0e-4]}
       constraints: {kind: radar, max_range_km: 40000}
+      slew_rate_deg_s: 1.0            # a tracking dish (representative)
+      settle_s: 10
     - name: millstone               # Millstone Hill, Westford, Massachusetts: deep-space dish
       lat_deg: 42.62
       lon_deg: -71.49
       alt_km: 0.12
       measurement: {model: range_az_el, noise_std: [0.02, 2.0e-4, 2.0e-4]}
       constraints: {kind: radar, max_range_km: 40000}
+      slew_rate_deg_s: 1.0            # a tracking dish (representative)
+      settle_s: 10
     - name: holt_c_band             # Harold E. Holt, Exmouth, Australia: C-band radar
       lat_deg: -21.82
       lon_deg: 114.17
       alt_km: 0.01
       measurement: {model: range_az_el, noise_std: [0.02, 3.0e-4, 3.0e-4]}
       constraints: {kind: radar, max_range_km: 6000}
+      slew_rate_deg_s: 1.0            # a tracking dish (representative)
+      settle_s: 10
     - name: geodss_socorro          # GEODSS Socorro, New Mexico: optical, 2 arcsec
       lat_deg: 33.82
       lon_deg: -106.66
       alt_km: 1.51
       measurement: {model: ra_dec, noise_std: [1.0e-5, 1.0e-5]}
       constraints: {kind: optical}
+      slew_rate_deg_s: 2.0            # a telescope mount (representative)
+      settle_s: 15
     - name: geodss_maui             # GEODSS Maui, Haleakala, Hawaii
       lat_deg: 20.71
       lon_deg: -156.26
       alt_km: 3.06
       measurement: {model: ra_dec, noise_std: [1.0e-5, 1.0e-5]}
       constraints: {kind: optical}
+      slew_rate_deg_s: 2.0            # a telescope mount (representative)
+      settle_s: 15
     - name: geodss_diego_garcia     # GEODSS Diego Garcia, British Indian Ocean Territory
       lat_deg: -7.41
       lon_deg: 72.45
       alt_km: 0.0
       measurement: {model: ra_dec, noise_std: [1.0e-5, 1.0e-5]}
       constraints: {kind: optical}
+      slew_rate_deg_s: 2.0            # a telescope mount (representative)
+      settle_s: 15
     - name: sst_exmouth             # Space Surveillance Telescope, Exmouth, Australia
       lat_deg: -21.82
       lon_deg: 114.17
       alt_km: 0.05
       measurement: {model: ra_dec, noise_std: [5.0e-6, 5.0e-6]}
       constraints: {kind: optical}
+      slew_rate_deg_s: 2.0            # a telescope mount (representative)
+      settle_s: 15
     - name: mosss_moron             # Moron Optical Space Surveillance, Moron AB, Spain
       lat_deg: 37.17
       lon_deg: -5.61
       alt_km: 0.09
       measurement: {model: ra_dec, noise_std: [1.0e-5, 1.0e-5]}
       constraints: {kind: optical}
+      slew_rate_deg_s: 2.0            # a telescope mount (representative)
+      settle_s: 15
 targets:
   count: 300                        # a seeded subset with the catalogue's mix of regimes
   tle_file: data/celestrak_active_20220808.tle.gz
