@@ -22,6 +22,7 @@ from ssa_marl.experiments.backends import BackendError, check_backend, run_jobs
 from ssa_marl.experiments.episodes import run_episode, run_episodes
 from ssa_marl.policies import PolicyError, check_policy, make_policy
 from ssa_marl.scenario import Scenario, load_scenario
+from ssa_marl.scenario.sampling import catalogue_pool
 from ssa_marl.types import check_scheme
 
 
@@ -242,6 +243,11 @@ def compare(
         "episodes": episodes,
         "seed": seed,
     }
+    if scenario.targets.tle_file is not None:  # what the catalogue could not serve, by name
+        _, left_out = catalogue_pool(scenario)
+        config["left_out_element_sets"] = [
+            f"{t.name} ({t.catalogue_number}), line {t.line}" for t in left_out
+        ]
     try:
         rundir.write_config(out, config)
     except rundir.RunDirError as exc:

@@ -1,12 +1,14 @@
 """Compiled (numba; the ``fast`` extra) kernels of the physics layer, chosen with
-:func:`ssa_marl.physics.kernels.set_kernel`: the universal-variable Kepler solver of
-:mod:`ssa_marl.physics.kepler`, and the visibility of Eq. 5.3 (the line of sight clears the
-spherical Earth; :func:`~ssa_marl.physics.visibility.visibility_map`) with the Earth's rotation,
-as loops
-without numpy's temporaries. The solver has the numpy solver's guess, Laguerre-Conway
-iteration, tolerance, Stumpff functions and degenerate-state rule; it steps all states in
-lockstep, coordinate by coordinate and branch-free, so that the compiler vectorises the loops.
-Results agree with the numpy path to 1e-12 relative (tested), not bit for bit.
+:func:`ssa_marl.physics.kernels.set_kernel`, as loops without numpy's temporaries: the
+universal-variable Kepler solver of :mod:`ssa_marl.physics.kepler`; the visibility of Eq. 5.3
+(the line of sight clears the spherical Earth; :func:`~ssa_marl.physics.visibility.
+visibility_map`) with the Earth's rotation; the topocentric elevation above the mask
+(:func:`~ssa_marl.physics.earth.elevation_margin`); and the RK4 integration of a point mass plus
+J2 (:func:`~ssa_marl.physics.propagators.j2_rk4_numpy`, in the same operations). The solver has
+the numpy solver's guess, Laguerre-Conway iteration, tolerance, Stumpff functions and
+degenerate-state rule; it steps all states in lockstep, coordinate by coordinate and
+branch-free, so that the compiler vectorises the loops. Results agree with the numpy path to
+1e-12 relative (tested), not bit for bit.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ssa_marl.physics.constants import EARTH_RADIUS_KM
+from ssa_marl.physics.constants import EARTH_MU_KM3_S2, EARTH_RADIUS_KM
 from ssa_marl.physics.kepler import (
     _C_SERIES,
     _LAGUERRE_N,
@@ -212,3 +214,102 @@ def visibility_rows(
             else:
                 out[i, m] = horizon + site_horizon[m] - separation
     return out
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _j2_acceleration(x: float, y: float, z: float, mu: float, c: float):
+    """:func:`~ssa_marl.physics.propagators.j2_acceleration` of one position, ``c`` being
+    ``1.5 J2 R^2``, in the same operations."""
+    r2 = x * x + y * y + z * z
+    r = math.sqrt(r2)
+    k = mu / (r2 * r)
+    j = c / r2
+    zz = 5.0 * z * z / r2
+    radial = k * (1.0 - j * (zz - 1.0))
+    return -(radial * x), -(radial * y), -(k * (1.0 - j * (zz - 3.0)) * z)
+
+
+@njit(cache=True, error_model="numpy")
+def _j2_rows(states: np.ndarray, h: float, substeps: int, mu: float, c: float) -> np.ndarray:
+    # One array per coordinate and the rows innermost: the compiler vectorises the row loop.
+    rx, ry, rz = states[:, 0].copy(), states[:, 1].copy(), states[:, 2].copy()
+    vx, vy, vz = states[:, 3].copy(), states[:, 4].copy(), states[:, 5].copy()
+    half, sixth = 0.5 * h, h / 6.0
+    for _ in range(substeps):
+        for i in range(states.shape[0]):
+            x, y, z, u, v, w = rx[i], ry[i], rz[i], vx[i], vy[i], vz[i]
+            a1x, a1y, a1z = _j2_acceleration(x, y, z, mu, c)
+            v2x, v2y, v2z = u + half * a1x, v + half * a1y, w + half * a1z
+            a2x, a2y, a2z = _j2_acceleration(x + half * u, y + half * v, z + half * w, mu, c)
+            v3x, v3y, v3z = u + half * a2x, v + half * a2y, w + half * a2z
+            a3x, a3y, a3z = _j2_acceleration(x + half * v2x, y + half * v2y, z + half * v2z,
+                                             mu, c)  # fmt: skip
+            v4x, v4y, v4z = u + h * a3x, v + h * a3y, w + h * a3z
+            a4x, a4y, a4z = _j2_acceleration(x + h * v3x, y + h * v3y, z + h * v3z, mu, c)
+            rx[i] = x + sixth * (u + 2.0 * v2x + 2.0 * v3x + v4x)
+            ry[i] = y + sixth * (v + 2.0 * v2y + 2.0 * v3y + v4y)
+            rz[i] = z + sixth * (w + 2.0 * v2z + 2.0 * v3z + v4z)
+            vx[i] = u + sixth * (a1x + 2.0 * a2x + 2.0 * a3x + a4x)
+            vy[i] = v + sixth * (a1y + 2.0 * a2y + 2.0 * a3y + a4y)
+            vz[i] = w + sixth * (a1z + 2.0 * a2z + 2.0 * a3z + a4z)
+    out = np.empty_like(states)
+    out[:, 0], out[:, 1], out[:, 2], out[:, 3], out[:, 4], out[:, 5] = rx, ry, rz, vx, vy, vz
+    return out
+
+
+def j2_rk4(states: np.ndarray, h: float, substeps: int) -> np.ndarray:
+    """The numba kernel of :func:`~ssa_marl.physics.propagators.j2_rk4_numpy`: the same RK4
+    steps and operations, each substep one vectorised loop over the states (no temporaries).
+
+    Args:
+        states: ``[K, 6]`` ECI states (km, km/s), away from the Earth's centre.
+        h: the substep (s).
+        substeps: how many.
+
+    Returns:
+        ``[K, 6]`` the states after ``substeps * h`` seconds.
+    """
+    from ssa_marl.physics.propagators import _J2_C
+
+    return _j2_rows(np.ascontiguousarray(states, dtype=float), h, substeps, EARTH_MU_KM3_S2, _J2_C)
+
+
+@njit(cache=True, error_model="numpy")
+def _elevation_rows(
+    pos: np.ndarray, sites: np.ndarray, up: np.ndarray, min_elevation: float
+) -> np.ndarray:
+    count = pos.shape[0]
+    out = np.empty((sites.shape[0], count))  # site-major: the target loop vectorises
+    px, py, pz = pos[:, 0].copy(), pos[:, 1].copy(), pos[:, 2].copy()
+    for m in range(sites.shape[0]):
+        sx, sy, sz = sites[m, 0], sites[m, 1], sites[m, 2]
+        ux, uy, uz = up[m, 0], up[m, 1], up[m, 2]
+        row = out[m]
+        for i in range(count):
+            dx, dy, dz = px[i] - sx, py[i] - sy, pz[i] - sz
+            dist = max(math.sqrt(dx * dx + dy * dy + dz * dz), 1e-12)
+            sin_el = (dx * ux + dy * uy + dz * uz) / dist
+            row[i] = math.asin(min(max(sin_el, -1.0), 1.0)) - min_elevation
+    return out.T.copy()
+
+
+def elevation_rows(
+    pos: np.ndarray, sites: np.ndarray, up: np.ndarray, min_elevation: float
+) -> np.ndarray:
+    """The numba kernel of :func:`~ssa_marl.physics.earth.elevation_margin`: the topocentric
+    elevation of targets above sites' horizons minus the mask, as one loop.
+
+    Args:
+        pos: ``[N, 3]`` target positions (km).
+        sites: ``[M, 3]`` site positions (km), in the targets' frame.
+        up: ``[M, 3]`` the sites' unit verticals.
+        min_elevation: the elevation mask (rad).
+
+    Returns:
+        ``[N, M]`` elevation minus the mask (rad).
+    """
+
+    def c(a: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(a, dtype=float)
+
+    return _elevation_rows(c(pos), c(sites), c(up), float(min_elevation))

@@ -166,13 +166,44 @@ def azimuth_elevation_rad(
 
 
 def _within_azimuth(azimuth: np.ndarray, limits: np.ndarray) -> np.ndarray:
-    """``azimuth [N, K]`` inside ``limits [K, 2]`` (wrapping through north when low > high;
+    """``azimuth [...]`` inside ``limits [..., 2]`` (wrapping through north when low > high;
     ``nan`` limits allow everything)."""
-    low, high = np.mod(limits[:, 0], 2 * np.pi), np.mod(limits[:, 1], 2 * np.pi)
-    full = np.isnan(limits[:, 0]) | (np.abs(limits[:, 1] - limits[:, 0]) >= 2 * np.pi)
+    low, high = np.mod(limits[..., 0], 2 * np.pi), np.mod(limits[..., 1], 2 * np.pi)
+    full = np.isnan(limits[..., 0]) | (np.abs(limits[..., 1] - limits[..., 0]) >= 2 * np.pi)
     inside = np.where(low <= high, (azimuth >= low) & (azimuth <= high),
                       (azimuth >= low) | (azimuth <= high))  # fmt: skip
     return inside | full
+
+
+def _pairs(where: np.ndarray | None, sites: np.ndarray, count: int) -> tuple[np.ndarray, ...]:
+    """The (target, site of the group) pairs to decide: ``(n [P], k [P])``, ``k`` indexing
+    ``sites``; every pair when ``where`` is ``None``."""
+    if where is None:
+        return np.repeat(np.arange(count), len(sites)), np.tile(np.arange(len(sites)), count)
+    return np.nonzero(where[:, sites])
+
+
+def _radar_allows(r: RadarSites, k: np.ndarray, line: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """``[P]`` whether radar ``k [P]`` (an index into ``r.sites``) may observe along the ECI
+    line of sight ``line [P, 3]``; ``up [K, 3]`` the radars' verticals."""
+    east, north = enu_axes(up)
+    axes = np.stack([east, north, up], axis=1)[k]  # [P, 3 (e n u), 3]
+    enu = np.einsum("pj,pcj->pc", line, axes)
+    distance = np.linalg.norm(enu, axis=-1)
+    azimuth, elevation = _azimuth_elevation(enu, distance)
+    ok = (distance >= r.min_range_km[k]) & (distance <= r.max_range_km[k])
+    ok &= _within_azimuth(azimuth, r.azimuth_rad[k])
+    low, high = r.elevation_rad[k, 0], r.elevation_rad[k, 1]
+    ok &= (np.isnan(low) | (elevation >= low)) & (np.isnan(high) | (elevation <= high))
+    face = r.face_rad[k]
+    if not np.isnan(face[:, 2]).all():  # a phased array's cone about its boresight
+        az, el, half = face[:, 0], face[:, 1], face[:, 2]
+        boresight = np.stack(
+            [np.cos(el) * np.sin(az), np.cos(el) * np.cos(az), np.sin(el)], axis=-1
+        )  # [P, 3] east, north, up
+        cos_off = np.sum(enu * boresight, axis=-1) / np.maximum(distance, 1e-300)
+        ok &= np.isnan(half) | (cos_off >= np.cos(half))
+    return ok
 
 
 @dataclass(frozen=True)
@@ -202,7 +233,13 @@ class SensorConstraints:
         fixed = rotate_z(sun_position_km(jd), -gmst_rad(jd))
         return rotate_z(fixed, earth.rotation_angle_rad(time_s))
 
-    def allowed(self, earth: EarthModel, pos_km: np.ndarray, time_s: float) -> np.ndarray:
+    def allowed(
+        self,
+        earth: EarthModel,
+        pos_km: np.ndarray,
+        time_s: float,
+        where: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Which sites may observe which positions at ``time_s``, as far as the constraints go
         (the elevation mask is the Earth model's).
 
@@ -210,6 +247,8 @@ class SensorConstraints:
             earth: the Earth model (the sites, their verticals and the rotation).
             pos_km: ``[N, 3]`` positions in the model's inertial frame (km).
             time_s: the time (s after t = 0).
+            where: ``[N, M]`` bool, the pairs to decide (default: all); the others are left
+                ``True``. The cost is that of the pairs decided.
 
         Returns:
             ``[N, M]`` bool: ``True`` where nothing but the elevation mask stands in the way.
@@ -219,33 +258,26 @@ class SensorConstraints:
         allowed = np.ones((pos.shape[0], sites.shape[0]), dtype=bool)
         if self.optical is not None:
             o = self.optical
-            sun = self.sun_km(earth, time_s)
-            dark = elevation_rad(sites[o.sites], up[o.sites], sun) <= o.max_sun_elevation_rad
-            lit = np.empty((pos.shape[0], len(o.sites)), dtype=bool)
-            for model in set(o.shadow):  # one shadow computation per model in use
-                columns = np.array([s == model for s in o.shadow])
-                fraction = illumination(pos, sun, model)  # type: ignore[arg-type]
-                lit[:, columns] = fraction[:, None] >= o.min_illumination[columns]
-            line = pos[:, None, :] - sites[o.sites][None]
-            away = angle_between_rad(line, (sun - sites[o.sites])[None]) >= o.solar_exclusion_rad
-            allowed[:, o.sites] &= dark[None, :] & lit & away
+            n, k = _pairs(where, o.sites, pos.shape[0])
+            if n.size:
+                sun = self.sun_km(earth, time_s)
+                dark = elevation_rad(sites[o.sites], up[o.sites], sun) <= o.max_sun_elevation_rad
+                ok = dark[k]
+                rows = np.unique(n)
+                fraction = np.empty(pos.shape[0])
+                for model in set(o.shadow):  # one shadow computation per model in use
+                    uses = np.array([s == model for s in o.shadow])[k]
+                    fraction[rows] = illumination(pos[rows], sun, model)  # type: ignore[arg-type]
+                    ok &= ~uses | (fraction[n] >= o.min_illumination[k])
+                line = pos[n] - sites[o.sites][k]
+                ok &= angle_between_rad(line, (sun - sites[o.sites])[k]) >= o.solar_exclusion_rad[k]
+                allowed[n, o.sites[k]] = ok
         if self.radar is not None:
             r = self.radar
-            enu, distance = _topocentric(sites[r.sites], up[r.sites], pos)
-            azimuth, elevation = _azimuth_elevation(enu, distance)
-            ok = (distance >= r.min_range_km) & (distance <= r.max_range_km)
-            ok &= _within_azimuth(azimuth, r.azimuth_rad)
-            low, high = r.elevation_rad[:, 0], r.elevation_rad[:, 1]
-            ok &= (np.isnan(low) | (elevation >= low)) & (np.isnan(high) | (elevation <= high))
-            face = r.face_rad
-            if not np.isnan(face[:, 2]).all():  # a phased array's cone about its boresight
-                az, el, half = face[:, 0], face[:, 1], face[:, 2]
-                boresight = np.stack(
-                    [np.cos(el) * np.sin(az), np.cos(el) * np.cos(az), np.sin(el)], axis=-1
-                )  # [K, 3] east, north, up
-                cos_off = np.einsum("nkc,kc->nk", enu, boresight) / np.maximum(distance, 1e-300)
-                ok &= np.isnan(half) | (cos_off >= np.cos(half))
-            allowed[:, r.sites] &= ok
+            n, k = _pairs(where, r.sites, pos.shape[0])
+            if n.size:
+                allowed[n, r.sites[k]] = _radar_allows(r, k, pos[n] - sites[r.sites][k],
+                                                       up[r.sites])  # fmt: skip
         return allowed
 
     def apply(
@@ -264,5 +296,6 @@ class SensorConstraints:
             ``[N, M]`` the values (rad): ``min(v, 0)`` where a constraint forbids, so ``0``
             says "above the elevation mask, but not observable now".
         """
-        allowed = self.allowed(earth, pos_km, time_s)
+        # Only where the Earth lets a site see does a constraint change anything.
+        allowed = self.allowed(earth, pos_km, time_s, where=visibility > 0)
         return np.where(allowed, visibility, np.minimum(visibility, 0.0))

@@ -335,7 +335,9 @@ class SphericalEarth(EarthModel):
         if self._elevated.any():
             sites, up = self.sites_eci(time_s)
             high = self._elevated
-            values[:, high] = elevation_margin(pos, sites[high], up[high], self.min_elevation_rad)
+            values[:, high] = self.kernels.elevation_margin(
+                pos, sites[high], up[high], self.min_elevation_rad
+            )
         return values
 
 
@@ -389,7 +391,7 @@ class WGS84Earth(EarthModel):
         ``pos_km [N, 3]`` at ``time_s``: the true topocentric elevation of each target above
         each site's geodetic horizon minus ``min_elevation_rad``."""
         sites, up = self.sites_eci(time_s)
-        return elevation_margin(pos_km, sites, up, self.min_elevation_rad)
+        return self.kernels.elevation_margin(pos_km, sites, up, self.min_elevation_rad)
 
 
 EARTH_MODELS: dict[str, type[EarthModel]] = {m.name: m for m in (SphericalEarth, WGS84Earth)}

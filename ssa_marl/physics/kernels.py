@@ -4,7 +4,8 @@ reference results) or ``"numba"`` (compiled loops, the ``fast`` extra).
 A kernel is a strategy object chosen once: a world takes the current choice when it is built
 (every reset), and the objects it is made of (the Earth model, the propagators, the UKF bank)
 keep the implementations of that choice; no function asks which kernel is in use. This layer's
-object is :class:`PhysicsKernels` (the Kepler solve and the spherical Earth's visibility);
+object is :class:`PhysicsKernels` (the Kepler solve, the spherical Earth's visibility and the
+J2 integration);
 the estimation layer has its own (:class:`ssa_marl.estimation.kernels.FilterKernels`).
 
 The compiled kernels (:mod:`ssa_marl.physics.compiled`, :mod:`ssa_marl.estimation.compiled`)
@@ -94,6 +95,12 @@ T = TypeVar("T")
 
 KeplerSolve = Callable[[np.ndarray, float, float], tuple[np.ndarray, np.ndarray]]
 """``(states [K, 6], dt_s, mu) -> (states [K, 6], degenerate [K])``, finite input."""
+ElevationMargin = Callable[[np.ndarray, np.ndarray, np.ndarray, float], np.ndarray]
+"""``(positions [N, 3], sites [M, 3], their unit verticals [M, 3], mask rad) -> [N, M]``: the
+topocentric elevation minus the mask (rad; > 0 visible)."""
+J2Integration = Callable[[np.ndarray, float, int], np.ndarray]
+"""``(states [K, 6], substep h s, substeps) -> states [K, 6]``: RK4 under a point mass plus J2
+(states away from the Earth's centre)."""
 SphereVisibility = Callable[[np.ndarray, np.ndarray, float, float], np.ndarray]
 """``(ECI positions [N, 3], ECEF sites [M, 3], Earth angle rad, min elevation rad) -> [N, M]``
 (Eq. 5.3: by how much, in rad, the line of sight clears the spherical Earth; > 0 visible)."""
@@ -107,24 +114,36 @@ class PhysicsKernels:
         name: the kernel name, ``"numpy"`` or ``"numba"``.
         kepler: the Kepler solve (:data:`KeplerSolve`).
         sphere_visibility: the spherical Earth's visibility (:data:`SphereVisibility`).
+        j2_rk4: the J2 integration (:data:`J2Integration`).
+        elevation_margin: the topocentric elevation above the mask (:data:`ElevationMargin`).
     """
 
     name: str
     kepler: KeplerSolve
     sphere_visibility: SphereVisibility
+    j2_rk4: J2Integration
+    elevation_margin: ElevationMargin
 
 
 def _numpy() -> PhysicsKernels:
+    from ssa_marl.physics.earth import elevation_margin
     from ssa_marl.physics.kepler import kepler_numpy
+    from ssa_marl.physics.propagators import j2_rk4_numpy
     from ssa_marl.physics.visibility import sphere_visibility
 
-    return PhysicsKernels("numpy", kepler_numpy, sphere_visibility)
+    return PhysicsKernels("numpy", kepler_numpy, sphere_visibility, j2_rk4_numpy, elevation_margin)
 
 
 def _numba() -> PhysicsKernels:
     from ssa_marl.physics import compiled
 
-    return PhysicsKernels("numba", compiled.propagate_compiled, compiled.visibility_rows)
+    return PhysicsKernels(
+        "numba",
+        compiled.propagate_compiled,
+        compiled.visibility_rows,
+        compiled.j2_rk4,
+        compiled.elevation_rows,
+    )
 
 
 class KernelChoice(Generic[T]):

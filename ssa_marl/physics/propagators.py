@@ -60,13 +60,68 @@ def j2_acceleration(pos_km: np.ndarray) -> np.ndarray:
     return -np.stack([radial * x, radial * y, k * (1.0 - j * (zz - 3.0)) * z], axis=-1)
 
 
-def j2(states: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+_J2_C = 1.5 * EARTH_J2 * EARTH_RADIUS_KM**2  # the factor of j2_acceleration, as it computes it
+
+
+def _j2_acceleration_rows(r: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """:func:`j2_acceleration` of positions ``r [3, K]`` (one row per coordinate) into
+    ``out [3, K]``, in the same operations."""
+    x, y, z = r[0], r[1], r[2]
+    r2 = x * x + y * y + z * z
+    k = EARTH_MU_KM3_S2 / (r2 * np.sqrt(r2))
+    j = _J2_C / r2
+    zz = 5.0 * z * z / r2
+    radial = k * (1.0 - j * (zz - 1.0))
+    np.negative(np.multiply(radial, x, out=out[0]), out=out[0])
+    np.negative(np.multiply(radial, y, out=out[1]), out=out[1])
+    np.negative(np.multiply(k * (1.0 - j * (zz - 3.0)), z, out=out[2]), out=out[2])
+    return out
+
+
+def j2_rk4_numpy(states: np.ndarray, h: float, substeps: int) -> np.ndarray:
+    """The numpy kernel of :func:`j2`'s integration: ``substeps`` classical Runge-Kutta (RK4)
+    steps of ``h`` seconds under :func:`j2_acceleration`, on one row per coordinate (the
+    arithmetic of RK4 on the stacked state, element by element).
+
+    Args:
+        states: ``[K, 6]`` ECI states (km, km/s), away from the Earth's centre.
+        h: the substep (s).
+        substeps: how many.
+
+    Returns:
+        ``[K, 6]`` the states after ``substeps * h`` seconds.
+
+    Example:
+        >>> import numpy as np
+        >>> x = j2_rk4_numpy(np.array([[7000.0, 0, 0, 0, 7.546053, 0]]), 10.0, 10)
+        >>> x.shape, bool(abs(np.linalg.norm(x[0, :3]) - 7000.0) < 1.0)
+        ((1, 6), True)
+    """
+    r, v = np.ascontiguousarray(states[:, :3].T), np.ascontiguousarray(states[:, 3:].T)
+    a1, a2, a3, a4 = (np.empty_like(r) for _ in range(4))
+    for _ in range(substeps):
+        _j2_acceleration_rows(r, a1)
+        r2, v2 = r + 0.5 * h * v, v + 0.5 * h * a1
+        _j2_acceleration_rows(r2, a2)
+        r3, v3 = r + 0.5 * h * v2, v + 0.5 * h * a2
+        _j2_acceleration_rows(r3, a3)
+        r4, v4 = r + h * v3, v + h * a3
+        _j2_acceleration_rows(r4, a4)
+        r = r + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
+        v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    return np.concatenate([r.T, v.T], axis=1)
+
+
+def j2(
+    states: np.ndarray, dt_s: float, kernels: PhysicsKernels | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Propagate states under a point mass plus J2 (:func:`j2_acceleration`) by classical
     Runge-Kutta (RK4) in equal substeps of at most :data:`J2_MAX_SUBSTEP_S`.
 
     Args:
         states: ``[..., 6]`` finite ECI states (km, km/s).
         dt_s: the time step (s); negative steps propagate backwards, 0 returns a copy.
+        kernels: the implementation of the integration (default: the current choice).
 
     Returns:
         ``(states [..., 6], degenerate [...])``: the states after ``dt_s``; a state within
@@ -92,17 +147,8 @@ def j2(states: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
     y[degenerate] = 0.0  # propagated harmlessly, replaced below
     y[degenerate, 0] = EARTH_RADIUS_KM
     substeps = max(1, math.ceil(abs(dt_s) / J2_MAX_SUBSTEP_S))
-    h = dt_s / substeps
-
-    def rate(s: np.ndarray) -> np.ndarray:
-        return np.concatenate([s[..., 3:], j2_acceleration(s[..., :3])], axis=-1)
-
-    for _ in range(substeps):
-        k1 = rate(y)
-        k2 = rate(y + 0.5 * h * k1)
-        k3 = rate(y + 0.5 * h * k2)
-        k4 = rate(y + h * k3)
-        y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    rk4 = (kernels or physics_kernels()).j2_rk4
+    y = rk4(y.reshape(-1, 6), dt_s / substeps, substeps).reshape(y.shape)
     if degenerate.any():
         s = np.asarray(states, dtype=float)[degenerate]
         y[degenerate] = np.concatenate([s[..., :3] + dt_s * s[..., 3:], s[..., 3:]], axis=-1)
@@ -140,11 +186,11 @@ class TwoBody:
 
 class J2:
     """The ``j2`` propagator: a point mass plus the Earth's oblateness J2, integrated by RK4
-    (:func:`j2`; numpy in every kernel). Called as ``propagator(states [..., 6], dt_s) ->
+    (:func:`j2`) in the given kernels. Called as ``propagator(states [..., 6], dt_s) ->
     (states, degenerate [...])``.
 
     Args:
-        kernels: kept for the common interface; the integration is numpy's in every kernel.
+        kernels: the implementation of the integration (default: the current choice).
 
     Example:
         >>> import numpy as np
@@ -161,10 +207,10 @@ class J2:
     def __call__(self, states: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
         """``(states [..., 6], degenerate [...])`` of ECI ``states [..., 6]`` (km, km/s)
         after ``dt_s`` seconds under a point mass plus J2."""
-        return j2(states, dt_s)
+        return j2(states, dt_s, self.kernels)
 
     def __repr__(self) -> str:
-        return "J2()"
+        return f"J2(kernels={self.kernels.name!r})"
 
 
 PROPAGATORS: dict[str, type[TwoBody] | type[J2]] = {p.name: p for p in (TwoBody, J2)}
@@ -189,8 +235,8 @@ def propagator(name: str, kernels: PhysicsKernels | None = None) -> Propagator:
         >>> from ssa_marl.physics.kernels import physics_kernels
         >>> propagator("two_body", physics_kernels("numpy"))
         TwoBody(kernels='numpy')
-        >>> propagator("j2")
-        J2()
+        >>> propagator("j2", physics_kernels("numpy"))
+        J2(kernels='numpy')
     """
     if name not in PROPAGATORS:
         raise ValueError(f"unknown propagator {name!r}; allowed: {', '.join(PROPAGATORS)}")

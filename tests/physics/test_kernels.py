@@ -267,3 +267,27 @@ def test_a_world_keeps_the_kernels_it_was_built_with():
         assert [k.name for k in parts] == ["numba"] * 3
     finally:
         kernels.set_kernel(previous)
+
+
+def test_the_j2_integration_and_the_topocentric_elevation_are_the_numpy_ones():
+    from ssa_marl.physics.earth import elevation_margin
+    from ssa_marl.physics.propagators import j2
+
+    rng = np.random.default_rng(7)
+    radius = rng.uniform(6600.0, 42_500.0, (500, 1))
+    r = rng.normal(size=(500, 3))
+    r *= radius / np.linalg.norm(r, axis=1, keepdims=True)
+    v = rng.normal(size=(500, 3))
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    v *= rng.uniform(0.7, 1.2, (500, 1)) * np.sqrt(398600.4418 / radius)
+    states = np.concatenate([r, v], axis=1)
+    for dt in (100.0, -35.0, 3.0):
+        a, b = (j2(states, dt, kernels.physics_kernels(name)) for name in kernels.KERNELS)
+        assert_close(a[0], b[0])
+        assert np.array_equal(a[1], b[1])
+    sites = rng.normal(size=(7, 3))
+    up = sites / np.linalg.norm(sites, axis=1, keepdims=True)
+    numba = kernels.physics_kernels("numba").elevation_margin
+    got = numba(r, EARTH_RADIUS_KM * up, up, 0.1)
+    assert_close(elevation_margin(r, EARTH_RADIUS_KM * up, up, 0.1), got)
+    assert (got > 0).any() and (got < 0).any()

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 pytest.importorskip("sgp4")
 from sgp4.api import Satrec, jday
@@ -102,6 +103,9 @@ def test_the_tle_catalogue_study_runs_in_compare(tmp_path: Path):
     result = compare(scenario, ["greedy", "random"], ["decentralised"], 2, 0, tmp_path,
                      progress=False)  # fmt: skip
     assert result["ran"] == 4 and (tmp_path / "report.md").exists()
+    config = yaml.safe_load((tmp_path / "config.yaml").read_text())
+    assert config["left_out_element_sets"] == []
+    assert "Left out" not in (tmp_path / "report.md").read_text()
 
 
 PUBLIC = "public_catalogue_study"
@@ -161,6 +165,20 @@ def test_the_public_catalogue_study_runs_at_a_small_subset_in_compare(tmp_path: 
     result = compare(scenario, ["greedy", "random"], ["decentralised", "centralised"], 1, 0,
                      tmp_path, progress=False)  # fmt: skip
     assert result["ran"] == 4 and (tmp_path / "report.md").exists()
+    config = yaml.safe_load((tmp_path / "config.yaml").read_text())
+    (left_out,) = config["left_out_element_sets"]  # named where the run is recorded
+    assert re.fullmatch(r"AEROCUBE 7B \(OCSD B\) \(43042\), line \d+", left_out)
+    assert (
+        f"Left out of the catalogue (1: SGP4 cannot propagate them over the horizon): "
+        f"{left_out}" in (tmp_path / "report.md").read_text()
+    )
+    config = yaml.safe_load((tmp_path / "config.yaml").read_text())
+    (left_out,) = config["left_out_element_sets"]  # named where the run is recorded
+    assert re.fullmatch(r"AEROCUBE 7B \(OCSD B\) \(43042\), line \d+", left_out)
+    assert (
+        f"Left out of the catalogue (1: SGP4 cannot propagate them over the horizon): "
+        f"{left_out}" in (tmp_path / "report.md").read_text()
+    )
 
 
 def signed(line: str) -> str:

@@ -98,6 +98,13 @@ def _run_section(
         f"- Episodes: {show(config.get('episodes'))} per policy x scheme, "
         f"seed {show(config.get('seed'))}",
     ]
+    left_out = config.get("left_out_element_sets")
+    if left_out:
+        lines.append(
+            f"- Left out of the catalogue ({len(left_out)}: SGP4 cannot propagate them over "
+            f"the horizon): {'; '.join(map(str, left_out[:10]))}"
+            + (f"; and {len(left_out) - 10} more (config.yaml)" if len(left_out) > 10 else "")
+        )
     if skipped:
         lines.append(f"- Skipped {skipped} unreadable line(s) of episodes.jsonl")
     requested = _number(config.get("episodes"))
