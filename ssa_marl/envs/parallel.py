@@ -25,10 +25,10 @@ whole catalogue.
 Arguments
     ``scenario``: a bundled name (:func:`ssa_marl.scenario.bundled_scenarios`), a YAML path, a
     mapping or a :class:`~ssa_marl.scenario.Scenario`; the default
-    (:data:`DEFAULT_SCENARIO`) is the corrected action masking study, whose filter stays
-    consistent and whose observations stay of order one. ``overrides``: the scenario's
-    dotted keys and their values (``{"targets.count": 40}``). ``render_mode``: ``"human"``
-    or ``"rgb_array"``. ``catalogue_view=True`` adds ``"view"`` to the infos.
+    (:data:`~ssa_marl.envs.arguments.DEFAULT_SCENARIO`) is the corrected action masking study,
+    whose filter stays consistent and whose observations stay of order one. ``overrides``: the
+    scenario's dotted keys and their values (``{"targets.count": 40}``). ``render_mode``:
+    ``"human"`` or ``"rgb_array"``. ``catalogue_view=True`` adds ``"view"`` to the infos.
 
 Observations
     The same space for every agent; ``D`` is set by the scenario's ``observation`` section
@@ -92,7 +92,7 @@ Example:
 
 from __future__ import annotations
 
-import warnings
+import warnings  # noqa: F401 (re-exported)
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -102,10 +102,12 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
+from ssa_marl.envs.arguments import DEFAULT_SCENARIO, merged_overrides
 from ssa_marl.envs.infos import StepInfo, sensor_infos
 from ssa_marl.envs.masks import action_mask, refuse_masked
 from ssa_marl.envs.observations import ObservationBuilder, ObservationLayout
 from ssa_marl.envs.rewards import StepOutcome, step_rewards
+from ssa_marl.envs.spaces import agent_action_space, agent_observation_space, observation_box
 from ssa_marl.envs.view import CatalogueView
 from ssa_marl.errors import ActionError
 from ssa_marl.scenario import Scenario, load_scenario
@@ -113,59 +115,6 @@ from ssa_marl.sim.actions import validate_assignment
 from ssa_marl.sim.state import StepEvents, WorldState, median
 from ssa_marl.sim.world import initial_world, transition
 from ssa_marl.types import agent_names
-
-DEFAULT_SCENARIO = "action_masking_study_corrected"
-"""The scenario of ``parallel_env()`` with no arguments: fit for learning."""
-
-
-def merged_overrides(
-    overrides: Mapping[str, Any] | None, keywords: Mapping[str, Any], where: str
-) -> dict[str, Any] | None:
-    """The scenario overrides of an env constructor: ``overrides`` and, deprecated since 0.5,
-    overrides given as keywords (``**{"targets.count": 40}``).
-
-    Args:
-        overrides: the ``overrides=`` mapping of dotted scenario keys and values, or ``None``.
-        keywords: the constructor's extra keyword arguments (deprecated overrides); they win
-            over ``overrides`` on the same key.
-        where: the constructor's name, for the warning.
-
-    Returns:
-        The merged overrides, or ``None`` when there are none.
-
-    Raises:
-        TypeError: a keyword is not a scenario key (``frameskip``, say), as for any function
-            given an unexpected keyword: wrappers that probe a constructor's keywords
-            (TorchRL's ``GymEnv``) rely on it.
-
-    Warns:
-        DeprecationWarning: once per call, when ``keywords`` is not empty.
-
-    Example:
-        >>> merged_overrides({"targets.count": 5}, {}, "parallel_env")
-        {'targets.count': 5}
-        >>> merged_overrides(None, {}, "parallel_env") is None
-        True
-        >>> import warnings
-        >>> with warnings.catch_warnings(record=True) as caught:
-        ...     warnings.simplefilter("always")
-        ...     merged_overrides(None, {"targets.count": 5}, "parallel_env")
-        {'targets.count': 5}
-        >>> caught[0].category.__name__
-        'DeprecationWarning'
-    """
-    for key in keywords:
-        if str(key).split(".")[0] not in Scenario.model_fields:
-            raise TypeError(f"{where}() got an unexpected keyword argument {key!r}")
-    if keywords:
-        warnings.warn(
-            f"{where}(**overrides) is deprecated since ssa_marl 0.5: pass "
-            f"overrides={dict(keywords)!r}",
-            DeprecationWarning,
-            stacklevel=3,
-        )
-    merged = {**(overrides or {}), **keywords}
-    return merged or None
 
 
 class SSAParallelEnv(ParallelEnv):
@@ -238,17 +187,15 @@ class SSAParallelEnv(ParallelEnv):
         self._index = {a: m for m, a in enumerate(self.possible_agents)}
         self.site_names: tuple[str, ...] = tuple(sc.site_names)
         self._builder = ObservationBuilder(sc.observation, self.num_targets, self.num_sensors)
-        clip = np.float32(sc.observation.clip)
-        self._obs_box = gymnasium.spaces.Box(-clip, clip, (self._builder.agent_size,), np.float32)
-        self._mask_box = gymnasium.spaces.Box(0, 1, (self.num_targets + 1,), np.int8)
-        self._observation_space = gymnasium.spaces.Dict(
-            {"observation": self._obs_box, "action_mask": self._mask_box}
+        clip = sc.observation.clip
+        self._observation_space = agent_observation_space(
+            clip, self._builder.agent_size, self.num_targets
         )
-        self.state_space = gymnasium.spaces.Box(
-            -clip, clip, (self._builder.state_size,), np.float32
-        )
+        self._obs_box = self._observation_space["observation"]
+        self._mask_box = self._observation_space["action_mask"]
+        self.state_space = observation_box(clip, self._builder.state_size)
         self._action_spaces: dict[str, gymnasium.spaces.Discrete] = {
-            a: gymnasium.spaces.Discrete(self.num_targets + 1) for a in self.possible_agents
+            a: agent_action_space(self.num_targets) for a in self.possible_agents
         }
         self._observation_spaces = {a: self._observation_space for a in self.possible_agents}
         self.np_random: np.random.Generator | None = None

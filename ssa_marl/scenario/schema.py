@@ -4,9 +4,9 @@ The sections validate in pydantic's strict mode with the value types of
 :mod:`ssa_marl.scenario.numeric`, :mod:`ssa_marl.scenario.specs` (element specifications) and
 :mod:`ssa_marl.scenario.names` (names and choices); kinds chosen by one key (measurement models,
 reward components) are the per-kind models of :mod:`ssa_marl.scenario.kinds`. The loader
-(:mod:`ssa_marl.scenario.loader`) turns pydantic's error list into one :class:`ScenarioError`
-whose lines name the source, the dotted YAML path and what is allowed, walking the schema with
-:mod:`ssa_marl.scenario.walk`.
+(:mod:`ssa_marl.scenario.loader`, with :mod:`ssa_marl.scenario.messages`) turns pydantic's
+error list into one :class:`ScenarioError` whose lines name the source, the dotted YAML path
+and what is allowed, walking the schema with :mod:`ssa_marl.scenario.walk`.
 
 Units are in the key names (``_deg``, ``_km``, ``_s``, ``_km2``); angles stay in degrees here
 and are converted to radians by :mod:`ssa_marl.scenario.sampling`.
