@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ssa_marl.errors import TrainingError
-from ssa_marl.training.policy import ALGORITHMS
+from ssa_marl.training.loading import ALGORITHMS
 from ssa_marl.training.vec_env import CRITICS
 from ssa_marl.types import check_scheme
 
@@ -190,7 +190,7 @@ def resolve_hyper(
         preset: a name of :data:`PRESETS` (``"dissertation_ch3"``, ``"dissertation_ch5"``) or
             ``None``.
         hyper: the ``--hyper`` values, which override everything else.
-        algo: the algorithm (a name of :data:`~ssa_marl.training.policy.ALGORITHMS`);
+        algo: the algorithm (a name of :data:`~ssa_marl.training.loading.ALGORITHMS`);
             ``lstm_hidden_size`` applies to the recurrent ones (:data:`RECURRENT`) only.
         net: the policy network (:data:`NETWORKS`).
 
@@ -252,7 +252,7 @@ class TrainConfig:
         scheme: ``"centralised"`` (one joint action) or ``"decentralised"`` (one policy shared
             by the sensor agents).
         algo: ``"ppo"``, ``"maskable_ppo"`` or ``"maskable_recurrent_ppo"``
-            (:data:`~ssa_marl.training.policy.ALGORITHMS`).
+            (:data:`~ssa_marl.training.loading.ALGORITHMS`).
         timesteps: the budget in environment steps (world transitions), in both schemes.
         seed: the seed of the model and of the copies (copy ``i`` gets ``seed + i``).
         num_envs: copies of the world stepped together.

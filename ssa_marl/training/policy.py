@@ -1,5 +1,6 @@
 """Trained Stable-Baselines3 models as tasking policies (``sb3:PATH``), and the layout of a
-training directory.
+training directory (its files and their loading: :mod:`ssa_marl.training.loading`; the forward
+pass: :mod:`ssa_marl.training.logits`).
 
 ``ssa-marl train ... --out DIR`` leaves ``DIR/model.zip``, ``DIR/train.yaml`` (the resolved
 scenario, scheme, algorithm, hyper-parameters, seeds and versions) and ``DIR/checkpoints/``.
@@ -39,323 +40,32 @@ the CPU with ``threads`` threads (default 1).
 
 from __future__ import annotations
 
-import importlib
-from dataclasses import dataclass
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from ssa_marl.experiments.training_runs import (
+from ssa_marl.experiments.training_runs import (  # noqa: F401 (re-exported)
     CHECKPOINT_DIR,
     CONFIG_FILE,
     read_config,
     write_weights,
 )
 from ssa_marl.policies.base import Policy, PolicyError, masked_choice, observed_scenario
-from ssa_marl.policies.registry import PICKLE_NOTE
+from ssa_marl.policies.registry import PICKLE_NOTE  # noqa: F401 (re-exported)
 from ssa_marl.scenario import Observation
-
-if TYPE_CHECKING:  # Stable-Baselines3 is imported when a model is loaded, not with this module
-    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
-
-ZOO = Path(__file__).resolve().parent / "zoo"
-"""The bundled trained models (``sb3:zoo/NAME``), package data."""
-MODEL_FILE = "model.zip"
-"""The final model of a training directory, as Stable-Baselines3 saves it (a pickle: for
-resuming and for SB3 itself; ``sb3:`` loads it only when trusted)."""
-WEIGHTS_FILE = "policy.safetensors"
-"""The final policy's weights (safetensors: loading them runs no code), beside ``train.yaml``,
-which rebuilds the network; what ``sb3:DIR`` loads. Each checkpoint ``step_<N>.zip`` has its
-``step_<N>.safetensors``."""
-
-ALGORITHMS = {
-    "ppo": "stable_baselines3:PPO",
-    "maskable_ppo": "sb3_contrib:MaskablePPO",
-    "maskable_recurrent_ppo": "ssa_marl.training.recurrent:MaskableRecurrentPPO",
-}
-"""``ssa-marl train --algo`` names and the classes that implement (and load) them."""
-
-
-def algorithm_class(name: str) -> type[OnPolicyAlgorithm]:
-    """The Stable-Baselines3 class that trains and loads an algorithm (imported on demand).
-
-    Args:
-        name: an ``ssa-marl train --algo`` name of :data:`ALGORITHMS`.
-
-    Returns:
-        The algorithm class: SB3's ``PPO``, sb3-contrib's ``MaskablePPO`` or
-        :class:`~ssa_marl.training.recurrent.MaskableRecurrentPPO`.
-
-    Raises:
-        PolicyError: an unknown name.
-
-    Example:
-        >>> algorithm_class("maskable_ppo").__name__
-        'MaskablePPO'
-        >>> algorithm_class("dqn")
-        Traceback (most recent call last):
-        ...
-        ssa_marl.errors.PolicyError: unknown algorithm 'dqn'; allowed: ppo, maskable_ppo, ...
-    """
-    if name not in ALGORITHMS:
-        raise PolicyError(f"unknown algorithm {name!r}; allowed: {', '.join(ALGORITHMS)}")
-    module, _, attr = ALGORITHMS[name].partition(":")
-    return getattr(importlib.import_module(module), attr)
-
-
-@dataclass(frozen=True)
-class TrainedRun:
-    """A model file and the ``train.yaml`` of the run that produced it.
-
-    Attributes:
-        model_path: the model ``.zip`` (``model.zip`` or a checkpoint).
-        config: the run's ``train.yaml`` as read (scenario, scheme, algorithm, network,
-            hyper-parameters, ...).
-
-    Example:
-        >>> run = TrainedRun.from_path("zoo/encoding10_ts")
-        >>> run.model_path.name, run.scheme, run.agent_id, run.config["algo"]
-        ('policy.safetensors', 'decentralised', False, 'maskable_ppo')
-    """
-
-    model_path: Path
-    config: dict[str, Any]
-
-    @classmethod
-    def from_path(cls, path: str | Path, trust: bool = False) -> TrainedRun:
-        """Find the model and the ``train.yaml`` of a training run: its weights
-        (``policy.safetensors``, or a checkpoint's ``step_<N>.safetensors``), or with ``trust``
-        a pickled SB3 ``.zip`` that has none.
-
-        Args:
-            path: a training directory, a ``.safetensors`` or ``.zip`` inside one (the
-                directory itself or its ``checkpoints/``), or ``zoo/NAME`` (a bundled model,
-                found from any working directory).
-            trust: allow loading a pickled ``.zip`` (it can run code) when there are no
-                weights beside it.
-
-        Returns:
-            The run, ``train.yaml`` read (plain YAML, safely).
-
-        Raises:
-            PolicyError: ``path`` is missing, a directory without a model (an unfinished run),
-                a pickle without ``trust``, or has no ``train.yaml`` beside it.
-        """
-        path = Path(path)
-        if not path.exists() and path.parts[:1] == ("zoo",) and (ZOO.parent / path).exists():
-            path = ZOO.parent / path  # sb3:zoo/NAME: a bundled model, from anywhere
-        if path.is_dir():
-            model = path / WEIGHTS_FILE
-            if not model.exists():
-                model = path / MODEL_FILE
-            if not model.exists():
-                raise PolicyError(
-                    f"sb3:{path}: no {WEIGHTS_FILE} (an unfinished run? give a checkpoint, e.g. "
-                    f"sb3:{path / CHECKPOINT_DIR}/<file>.safetensors, or resume the training)"
-                )
-        elif path.suffix in (".zip", ".safetensors") and path.exists():
-            weights = path.with_suffix(".safetensors")
-            model = weights if weights.exists() else path
-        else:
-            raise PolicyError(
-                f"sb3:{path}: not found (expected a training directory, a .safetensors or a .zip)"
-            )
-        if model.suffix == ".zip" and not trust:
-            raise PolicyError(f"sb3:{path}: {model.name} has no weights file beside it; it is "
-                              + PICKLE_NOTE)  # fmt: skip
-        folder = model.parent
-        if folder.name == CHECKPOINT_DIR and not (folder / CONFIG_FILE).exists():
-            folder = folder.parent
-        config_path = folder / CONFIG_FILE
-        if not config_path.exists():
-            raise PolicyError(
-                f"sb3:{path}: no {CONFIG_FILE} beside the model; sb3: loads models trained by "
-                "ssa-marl train (train.yaml holds the observation settings the model needs)"
-            )
-        return cls(model, read_config(config_path))
-
-    @property
-    def scheme(self) -> str:
-        """The scheme the model was trained in: ``"centralised"`` or ``"decentralised"``."""
-        return self.config["scheme"]
-
-    @property
-    def agent_id(self) -> bool:
-        """Whether the model's inputs end with the one-hot sensor id (``--agent-id``)."""
-        return bool(self.config.get("agent_id", False))
-
-
-_MODELS: dict[tuple[str, float], Any] = {}
-
-
-def load_model(run: TrainedRun, threads: int = 1):
-    """Load the SB3 model of ``run`` on the CPU, once per process: later calls with the same
-    file (path and modification time) return the same object. Weights (``.safetensors``) go
-    into the network ``train.yaml`` describes, rebuilt (:func:`rebuild_model`); a ``.zip``
-    (only with ``trust``, :meth:`TrainedRun.from_path`) is SB3's own ``load``.
-
-    Args:
-        run: the training run (:meth:`TrainedRun.from_path`).
-        threads: torch threads to use from now on (``torch.set_num_threads``).
-
-    Returns:
-        The model, an instance of ``algorithm_class(run.config["algo"])``.
-
-    Example:
-        >>> run = TrainedRun.from_path("zoo/encoding10_ts")
-        >>> model = load_model(run)
-        >>> type(model).__name__, model is load_model(run)
-        ('MaskablePPO', True)
-    """
-    import torch
-
-    torch.set_num_threads(threads)
-    key = (str(run.model_path.resolve()), run.model_path.stat().st_mtime)
-    if key not in _MODELS:
-        if run.model_path.suffix == ".safetensors":
-            _MODELS[key] = rebuild_model(run.config, run.model_path)
-        else:
-            _MODELS[key] = algorithm_class(run.config["algo"]).load(run.model_path, device="cpu")
-    return _MODELS[key]
-
-
-def rebuild_model(config: dict[str, Any], weights: Path):
-    """A run's model rebuilt from its ``train.yaml`` (scenario, scheme, algorithm, network,
-    hyper-parameters) with the weights of a ``.safetensors`` file: nothing is unpickled.
-
-    Args:
-        config: the run's ``train.yaml``.
-        weights: a file of :func:`save_weights`.
-
-    Returns:
-        The model (its policy has the weights; no optimiser state: for acting).
-
-    Raises:
-        PolicyError: the weights do not fit the network ``train.yaml`` describes.
-
-    Example:
-        >>> run = TrainedRun.from_path("zoo/encoding10_ts")
-        >>> model = rebuild_model(run.config, run.model_path)
-        >>> type(model.policy).__name__
-        'TargetScoringPolicy'
-    """
-    from safetensors.torch import load_file
-
-    from ssa_marl.scenario import load_scenario
-    from ssa_marl.training.config import TrainConfig
-    from ssa_marl.training.train import build_model
-    from ssa_marl.training.vec_env import make_vec_env
-
-    scenario = load_scenario(config["scenario"])
-    run = TrainConfig(scenario=scenario.name, scheme=config["scheme"], algo=config["algo"],
-                      net=config.get("net", "mlp"), critic=config.get("critic", "local"),
-                      agent_id=bool(config.get("agent_id", False)),
-                      hyper=dict(config["hyper"]))  # fmt: skip
-    vec = make_vec_env(scenario, scheme=run.scheme, num_envs=1, agent_id=run.agent_id,
-                       critic=run.critic)  # fmt: skip
-    try:
-        model = build_model(run, vec, 0, scenario)
-        try:
-            model.policy.load_state_dict(load_file(str(weights)))
-        except RuntimeError as exc:
-            raise PolicyError(f"sb3:{weights}: the weights do not fit the network of "
-                              f"{CONFIG_FILE}: {str(exc)[:300]}") from None  # fmt: skip
-    finally:
-        vec.close()
-    return model
-
-
-def save_weights(model, path: Path) -> Path:
-    """Write an SB3 model's policy weights as safetensors (atomically).
-
-    Args:
-        model: an SB3 model.
-        path: the ``.safetensors`` file (replaced).
-
-    Returns:
-        ``path``.
-
-    Example:
-        >>> import tempfile
-        >>> model = load_model(TrainedRun.from_path("zoo/encoding10_ts"))
-        >>> path = save_weights(model, Path(tempfile.mkdtemp()) / "policy.safetensors")
-        >>> rebuild_model(TrainedRun.from_path("zoo/encoding10_ts").config, path).policy is None
-        False
-    """
-    return write_weights(model.policy.state_dict(), path)
-
-
-def recurrent_logits(policy, observations: np.ndarray, state):
-    """One step of a recurrent SB3 policy: its action logits, and its LSTM state after the step.
-
-    Args:
-        policy: a recurrent actor-critic policy (``model.policy`` of
-            :class:`~ssa_marl.training.recurrent.MaskableRecurrentPPO`).
-        observations: a batch of observations ``[B, D]``, one per instance.
-        state: the actor LSTM's ``(hidden, cell)`` states ``[layers, B, H]`` of the previous
-            step, or ``None`` at the start of an episode (zero states).
-
-    Returns:
-        ``(logits, state)``: the logits ``[B, K]`` (``K`` the sum of the action sizes, no mask
-        applied) and the new ``(hidden, cell)`` torch tensors, to pass to the next step.
-
-    Example:
-        >>> from ssa_marl.training import MaskableRecurrentPPO, make_vec_env
-        >>> vec = make_vec_env("action_masking_study_corrected", scheme="centralised",
-        ...                    overrides={"targets.count": 4, "horizon_steps": 5})
-        >>> model = MaskableRecurrentPPO("MlpLstmPolicy", vec, n_steps=8, batch_size=8,
-        ...                              policy_kwargs={"lstm_hidden_size": 8})
-        >>> logits, state = recurrent_logits(model.policy, vec.reset(), None)
-        >>> logits.shape, tuple(state[0].shape)  # 3 sensors x (4 targets + null)
-        ((1, 15), (1, 1, 8))
-    """
-    import torch
-
-    obs, _ = policy.obs_to_tensor(observations)
-    n = obs.shape[0]
-    with torch.no_grad():
-        if state is None:
-            zeros = torch.zeros((policy.lstm_actor.num_layers, n, policy.lstm_actor.hidden_size))
-            state = (zeros, zeros.clone())
-        starts = torch.zeros(n)
-        features = policy.extract_features(obs)
-        features = features[0] if isinstance(features, tuple) else features
-        latent, state = policy._process_sequence(features, state, starts, policy.lstm_actor)
-        logits = policy.action_net(policy.mlp_extractor.forward_actor(latent))
-    return logits.cpu().numpy(), state
-
-
-def policy_logits(policy, observations: np.ndarray) -> np.ndarray:
-    """The raw action logits (no mask applied) of an SB3 actor-critic policy, without
-    gradients. Our networks (:mod:`ssa_marl.training.networks`) read the actor's inputs alone,
-    at any catalogue size; other policies check the observations against their space.
-
-    Args:
-        policy: an SB3 or sb3-contrib actor-critic policy (``model.policy``).
-        observations: the actor's observations ``[B, D]``.
-
-    Returns:
-        The logits ``[B, K]``, ``K`` the sum of the action sizes.
-
-    Example:
-        >>> import numpy as np
-        >>> model = load_model(TrainedRun.from_path("zoo/encoding10_ts"))  # target scoring
-        >>> policy_logits(model.policy, np.zeros((2, 41), np.float32)).shape  # N = 4 targets
-        (2, 5)
-    """
-    import torch
-
-    if hasattr(policy, "action_logits"):  # ours, at any catalogue size: no space check
-        with torch.no_grad():
-            return policy.action_logits(observations).cpu().numpy()
-    with torch.no_grad():
-        obs, _ = policy.obs_to_tensor(observations)
-        features = policy.extract_features(obs)
-        if isinstance(features, tuple):  # separate actor and critic feature extractors
-            features = features[0]
-        latent = policy.mlp_extractor.forward_actor(features)
-        return policy.action_net(latent).cpu().numpy()
+from ssa_marl.training.loading import (  # noqa: F401 (re-exported)
+    _MODELS,
+    ALGORITHMS,
+    MODEL_FILE,
+    WEIGHTS_FILE,
+    ZOO,
+    TrainedRun,
+    algorithm_class,
+    load_model,
+    rebuild_model,
+    save_weights,
+)
+from ssa_marl.training.logits import policy_logits, recurrent_logits
 
 
 class SB3Policy(Policy):

@@ -51,7 +51,7 @@ from ssa_marl.experiments.training_runs import (
 )
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.training.config import IDENTITY_KEYS, TrainConfig, TrainingError, upgrade_keys
-from ssa_marl.training.policy import MODEL_FILE, WEIGHTS_FILE, algorithm_class, save_weights
+from ssa_marl.training.loading import MODEL_FILE, WEIGHTS_FILE, algorithm_class, save_weights
 from ssa_marl.training.vec_env import EPISODE_KEYS, make_vec_env
 
 __all__ = [  # the run directory's names are re-exported from experiments.training_runs
