@@ -57,6 +57,7 @@ nav:
       - Scenarios: scenarios.md
       - Policies: policies.md
       - Metrics: metrics.md
+      - The benchmark: benchmark.md
       - Reproducing the dissertation: reproduction.md
   - Contributors:
       - Architecture: architecture.md

@@ -107,7 +107,7 @@ def _smoke(words: list[str]) -> list[str]:
     for flag, value in budgets.items():
         if flag in args:
             args[args.index(flag) + 1] = value
-    extra = [] if command == "sweep" else list(SMOKE)
+    extra = [] if command in ("sweep", "benchmark") else list(SMOKE)  # no SCENARIO to shrink
     if command == "train" and "benchmarl" in args:  # --framework benchmarl
         small = (
             "on_policy_collected_frames_per_batch=32",
@@ -121,7 +121,7 @@ def _smoke(words: list[str]) -> list[str]:
     elif command == "train":
         extra += ["--hyper", "rollout_steps=32", "--hyper", "batch_size=32", "--hyper",
                   "n_epochs=1"]  # fmt: skip
-    if command in ("compare", "train", "sweep"):
+    if command in ("compare", "train", "sweep", "benchmark"):
         extra.append("--quiet")
     return [command, *args, *extra]
 

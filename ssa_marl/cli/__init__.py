@@ -3,7 +3,8 @@
 Commands: ``simulate`` (one episode of the built-in max-trace rule), ``run`` (one episode of
 one policy with a per-step trace), ``compare`` (a paired Monte Carlo comparison with its
 report), ``calibrate-reward`` (the z-score coefficients of the reward components), ``train``
-and ``sweep`` (Stable-Baselines3 training, the ``train`` extra). Every command taking a
+and ``sweep`` (Stable-Baselines3 training, the ``train`` extra), ``benchmark`` (the benchmark
+tasks and their leaderboard). Every command taking a
 SCENARIO accepts ``--seed`` and repeatable ``--set KEY=VALUE`` overrides.
 
 Exit status: 0 on success; 2 for bad input (a usage or scenario error, one message line on
@@ -20,8 +21,9 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from ssa_marl.cli import calibrate, compare, run, simulate, sweep, train
+from ssa_marl.cli import benchmark, calibrate, compare, run, simulate, sweep, train
 from ssa_marl.cli.arguments import Help
+from ssa_marl.cli.benchmark import cmd_benchmark
 from ssa_marl.cli.calibrate import cmd_calibrate_reward
 from ssa_marl.cli.compare import cmd_compare
 from ssa_marl.cli.run import cmd_run
@@ -34,6 +36,7 @@ from ssa_marl.physics.kernels import KERNELS, set_kernel
 __all__ = [
     "FRAMEWORKS",
     "build_parser",
+    "cmd_benchmark",
     "cmd_calibrate_reward",
     "cmd_compare",
     "cmd_run",
@@ -74,7 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
         "processes inherit it",
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    for command in (simulate, compare, run, calibrate, train, sweep):  # the order of --help
+    for command in (simulate, compare, run, calibrate, train, sweep, benchmark):  # --help order
         command.add_parser(sub)
     return parser
 

@@ -6,12 +6,13 @@ as ``info["view"]``: read-only views of the world's *estimated* quantities at th
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from ssa_marl.sim.slew import slew_times_s
 from ssa_marl.sim.state import WorldState
+from ssa_marl.sim.world import estimated_world
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,6 +33,10 @@ class CatalogueView:
     windows_remaining: np.ndarray  # [N, T+1] Algorithm 1: visible steps left (from estimates)
     time_to_window_s: np.ndarray  # [N, T+1] Algorithm 2: s to the next window (inf: none)
     slew_time_s: np.ndarray | None = None  # [N, M] s to slew onto each target and settle
+    model: WorldState | None = field(default=None, compare=False)  # the estimated world
+
+    # ``model``: :func:`~ssa_marl.sim.world.estimated_world`, the world with the truth replaced
+    # by the estimates: what a planner may simulate ahead (``rollout``).
 
     @classmethod
     def from_world(cls, world: WorldState) -> CatalogueView:
@@ -67,7 +72,8 @@ class CatalogueView:
         for name, array in arrays.items():  # read-only views; the world's arrays stay as they are
             views[name] = array.view()
             views[name].flags.writeable = False
-        return cls(world.step, world.config.dt_s, world.config.horizon_steps, **views)
+        return cls(world.step, world.config.dt_s, world.config.horizon_steps, **views,
+                   model=estimated_world(world))  # fmt: skip
 
     def __eq__(self, other: object) -> bool:
         """Field by field, arrays exactly (so infos holding views can be compared, as the
@@ -75,7 +81,9 @@ class CatalogueView:
         if not isinstance(other, CatalogueView):
             return NotImplemented
         return all(
-            np.array_equal(getattr(self, f.name), getattr(other, f.name)) for f in fields(self)
+            np.array_equal(getattr(self, f.name), getattr(other, f.name))
+            for f in fields(self)
+            if f.compare
         )
 
     # Mutable-looking arrays: not hashable. (typeshed declares object.__hash__ a method, but

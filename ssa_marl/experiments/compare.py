@@ -242,6 +242,7 @@ def compare(
         "schemes": list(schemes),
         "episodes": episodes,
         "seed": seed,
+        "unsupported": [[p, s] for p, s in unsupported],  # centralised-only policies
     }
     if scenario.targets.tle_file is not None:  # what the catalogue could not serve, by name
         _, left_out = catalogue_pool(scenario)

@@ -3,8 +3,10 @@ reads or writes them.
 
 * ``config.yaml``: ``command`` (argv), ``scenario`` (the resolved scenario mapping),
   ``policies``, ``scheme`` (``decentralised`` | ``centralised`` | ``both``), ``schemes``,
-  ``episodes``, ``seed``; with a TLE catalogue, ``left_out_element_sets`` (those SGP4 cannot
-  propagate over the horizon, by name, number and file line);
+  ``episodes``, ``seed``, ``unsupported`` (the [policy, scheme] pairs a policy cannot run: a
+  centralised-only policy in the decentralised scheme); with a TLE catalogue,
+  ``left_out_element_sets`` (those SGP4 cannot propagate over the horizon, by name, number and
+  file line);
 * ``episodes.jsonl``: one JSON object per finished (policy, scheme, episode) with ``seed`` and
   the metric values of :data:`ssa_marl.experiments.metrics.METRICS` (numbers, or null when
   undefined), appended and flushed to disk one line per episode;

@@ -2,7 +2,7 @@
 
 >>> from ssa_marl.policies import make_policy, POLICIES
 >>> sorted(POLICIES)
-['coordinated_greedy', 'forecast_greedy', 'greedy', 'null', 'random']
+['assignment', 'coordinated_greedy', 'forecast_greedy', 'greedy', 'null', 'random', 'rollout']
 >>> make_policy("greedy").name
 'greedy'
 
@@ -35,16 +35,19 @@ from ssa_marl.policies.base import (  # noqa: E402
     masked_choice,
 )
 from ssa_marl.policies.heuristics import (  # noqa: E402
+    AssignmentPolicy,
     CoordinatedGreedyPolicy,
     ForecastGreedyPolicy,
     GreedyPolicy,
     NullPolicy,
     RandomPolicy,
 )
+from ssa_marl.policies.planners import RolloutPolicy  # noqa: E402
 from ssa_marl.policies.registry import POLICIES, check_policy, make_policy  # noqa: E402
 
 __all__ = [
     "POLICIES",
+    "AssignmentPolicy",
     "CatalogueView",
     "CoordinatedGreedyPolicy",
     "ForecastGreedyPolicy",
@@ -53,6 +56,7 @@ __all__ = [
     "Policy",
     "PolicyError",
     "RandomPolicy",
+    "RolloutPolicy",
     "argmax_random_tie",
     "check_policy",
     "make_policy",

@@ -1,6 +1,7 @@
 """Benchmark tasking heuristics (dissertation Sec. 3.7 and 5.4: the random and greedy
-baselines of its two studies) and two additions (a coordinated greedy assignment and a greedy
-weighted by the access-window forecast), with the null policy as a floor.
+baselines of its two studies) and additions (a greedy weighted by the access-window forecast,
+and the conflict-free assignment of targets to sensors with its greedy special case), with the
+null policy as a floor.
 
 All read only estimated quantities: the action mask and
 :class:`~ssa_marl.envs.view.CatalogueView`.
@@ -175,12 +176,83 @@ class GreedyPolicy(Policy):
         return argmax_random_tie(greedy_values(view.trace_pos_km2, reachable(mask, info)), self.rng)
 
 
-class CoordinatedGreedyPolicy(Policy):
-    """Centralised only: the assignment of *distinct* targets to sensors that maximises the summed
-    tr(P_1:3) (``scipy.optimize.linear_sum_assignment``); null where a sensor has nothing left.
+class AssignmentPolicy(Policy):
+    """Centralised and conflict-free: each step, the assignment of *distinct* targets to sensors
+    that maximises the summed score (``scipy.optimize.linear_sum_assignment`` over sensors x
+    targets); a sensor with no target left stays idle (the null action).
 
-    A sensor whose null action is masked (wasted-action mask) but that lost every target it sees to
-    other sensors falls back to its greedy choice (a duplicate is then unavoidable).
+    Scores (``score``): ``trace``, the positional uncertainty ``tr(P_1:3)`` greedy ranks by
+    (:class:`CoordinatedGreedyPolicy` is this one); ``forecast`` (the default), that uncertainty
+    weighted by the access-window forecast as :class:`ForecastGreedyPolicy` weighs it, so a
+    target about to leave view for long goes first. Where slew limits apply, the targets a sensor
+    can measure this step come first (:func:`reachable`). A sensor whose null action is masked
+    (wasted-action mask) but that lost every target it sees to other sensors falls back to its
+    greedy choice (a duplicate is then unavoidable). It needs every sensor's decision at once, so
+    the decentralised scheme refuses it.
+
+    Args:
+        score: ``"forecast"`` or ``"trace"``.
+
+    Example:
+        >>> import numpy as np
+        >>> from types import SimpleNamespace
+        >>> info = {"view": SimpleNamespace(trace_pos_km2=np.array([5.0, 3.0, 1.0]))}
+        >>> masks = np.array([[True, True, True, False], [True, True, False, True]])  # [M, N + 1]
+        >>> AssignmentPolicy(score="trace").act_joint(None, masks, info).tolist()  # greedy: [1, 1]
+        [2, 1]
+    """
+
+    name = "assignment"
+    centralised_only = True
+    SCORES = ("forecast", "trace")
+
+    def __init__(self, score: str = "forecast") -> None:
+        super().__init__()
+        if score not in self.SCORES:
+            raise PolicyError(f"{self.name}: score must be one of {', '.join(self.SCORES)}, "
+                              f"got {score!r}")  # fmt: skip
+        self.score = score
+
+    def scores(self, view: CatalogueView) -> np.ndarray:
+        """``[N]`` every target's score now (masked or not): the trace, or the forecast-weighted
+        trace of :meth:`ForecastGreedyPolicy.scores`."""
+        if self.score == "trace":
+            return view.trace_pos_km2
+        return ForecastGreedyPolicy.scores(view)
+
+    def act_joint(self, observations, masks: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+        """The joint action of distinct targets with the largest summed score.
+
+        Args:
+            observations: not read.
+            masks: ``[M, N + 1]`` bool, each sensor's allowed actions.
+            info: the tasker's info; its ``"view"`` gives the catalogue.
+
+        Returns:
+            ``[M]`` int64 actions (0 where a sensor has no target left).
+        """
+        view = catalogue_view(info, self.name)
+        num_sensors = masks.shape[0]
+        masks = np.stack([reachable(masks[m], {**info, "sensor": m}) for m in range(num_sensors)])
+        allowed = masks[:, 1:]  # [M, N]
+        score = self.scores(view)
+        actions = np.zeros(num_sensors, dtype=np.int64)
+        rows = np.flatnonzero(allowed.any(axis=1))
+        if rows.size:
+            # Scale into [1, 2] so that any allowed pair beats any forbidden one (weight 0).
+            weights = np.where(allowed[rows], 1.0 + score / max(score.max(), 1e-300), 0.0)
+            r, c = linear_sum_assignment(weights, maximize=True)
+            ok = weights[r, c] > 0
+            actions[rows[r[ok]]] = c[ok] + 1
+        for m in np.flatnonzero((actions == 0) & ~masks[:, 0]):
+            actions[m] = argmax_random_tie(greedy_values(score, masks[m]), self.rng)
+        return actions
+
+
+class CoordinatedGreedyPolicy(AssignmentPolicy):
+    """Centralised only: the assignment of *distinct* targets to sensors that maximises the summed
+    tr(P_1:3) (:class:`AssignmentPolicy` with ``score="trace"``); null where a sensor has nothing
+    left.
 
     Example:
         >>> import numpy as np
@@ -192,35 +264,9 @@ class CoordinatedGreedyPolicy(Policy):
     """
 
     name = "coordinated_greedy"
-    centralised_only = True
 
-    def act_joint(self, observations, masks: np.ndarray, info: dict[str, Any]) -> np.ndarray:
-        """The joint action of distinct targets with the largest summed trace.
-
-        Args:
-            observations: not read.
-            masks: ``[M, N + 1]`` bool, each sensor's allowed actions.
-            info: the tasker's info; its ``"view"`` gives the traces.
-
-        Returns:
-            ``[M]`` int64 actions (0 where a sensor has no target left).
-        """
-        view = catalogue_view(info, self.name)
-        num_sensors = masks.shape[0]
-        masks = np.stack([reachable(masks[m], {**info, "sensor": m}) for m in range(num_sensors)])
-        allowed = masks[:, 1:]  # [M, N]
-        trace = view.trace_pos_km2
-        actions = np.zeros(num_sensors, dtype=np.int64)
-        rows = np.flatnonzero(allowed.any(axis=1))
-        if rows.size:
-            # Scale into [1, 2] so that any allowed pair beats any forbidden one (weight 0).
-            weights = np.where(allowed[rows], 1.0 + trace / max(trace.max(), 1e-300), 0.0)
-            r, c = linear_sum_assignment(weights, maximize=True)
-            ok = weights[r, c] > 0
-            actions[rows[r[ok]]] = c[ok] + 1
-        for m in np.flatnonzero((actions == 0) & ~masks[:, 0]):
-            actions[m] = argmax_random_tie(greedy_values(trace, masks[m]), self.rng)
-        return actions
+    def __init__(self) -> None:
+        super().__init__(score="trace")
 
 
 class ForecastGreedyPolicy(Policy):

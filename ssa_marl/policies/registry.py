@@ -10,18 +10,21 @@ from typing import Any
 
 from ssa_marl.policies.base import Policy, PolicyError, observed_scenario
 from ssa_marl.policies.heuristics import (
+    AssignmentPolicy,
     CoordinatedGreedyPolicy,
     ForecastGreedyPolicy,
     GreedyPolicy,
     NullPolicy,
     RandomPolicy,
 )
+from ssa_marl.policies.planners import RolloutPolicy
 from ssa_marl.scenario.loader import read_key_value
 
 POLICIES: dict[str, type[Policy]] = {
     p.name: p
-    for p in (RandomPolicy, GreedyPolicy, CoordinatedGreedyPolicy, ForecastGreedyPolicy, NullPolicy)
-}
+    for p in (RandomPolicy, GreedyPolicy, CoordinatedGreedyPolicy, ForecastGreedyPolicy,
+              AssignmentPolicy, RolloutPolicy, NullPolicy)
+}  # fmt: skip
 """The heuristics by registry name."""
 SB3_PREFIX = "sb3:"
 """The prefix of a Stable-Baselines3 model's spec (``sb3:PATH``)."""

@@ -443,6 +443,36 @@ def step_world(
     return _refresh(state, tasking, truth, bank), events
 
 
+def estimated_world(state: WorldState) -> WorldState:
+    """The world as a tasker can know it: the same state with the truth replaced by the
+    estimates (its visibility by theirs) and moved with the filter's dynamics, without process
+    noise: what a planner may simulate ahead (never the truth).
+
+    Args:
+        state: the world now (a single world or a batch's stacked state).
+
+    Returns:
+        A :class:`WorldState` whose ``truth`` is ``bank.x`` and ``true_visibility`` is
+        ``est_visibility``, with a configuration that propagates that truth with
+        ``filter.dynamics`` (no SGP4 ephemeris, no truth noise); the filter bank is shared
+        (:func:`transition` never changes its input).
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.scenario import load_scenario
+        >>> scenario = load_scenario("tle_catalogue_study", {"targets.count": 3})
+        >>> world = initial_world(scenario, np.random.default_rng(0))
+        >>> model = estimated_world(world)
+        >>> bool((model.truth == world.estimates).all()), model.config.truth_ephemeris is None
+        (True, True)
+    """
+    cfg = state.config
+    model_cfg = dataclasses.replace(cfg, truth_ephemeris=None, truth_propagator=cfg.filter_dynamics,
+                                    truth_noise_std=None)  # fmt: skip
+    return dataclasses.replace(state, config=model_cfg, truth=state.bank.x.copy(),
+                               true_visibility=state.est_visibility)  # fmt: skip
+
+
 def transition(
     state: WorldState, assignment: np.ndarray, rng: np.random.Generator
 ) -> tuple[WorldState, StepEvents]:

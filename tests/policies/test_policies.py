@@ -12,6 +12,7 @@ import ssa_marl
 from ssa_marl.experiments import run_episode
 from ssa_marl.policies import (
     POLICIES,
+    AssignmentPolicy,
     CatalogueView,
     CoordinatedGreedyPolicy,
     ForecastGreedyPolicy,
@@ -70,18 +71,29 @@ def best_distinct_assignment(trace, masks):
     return best
 
 
+@pytest.mark.parametrize("score", ["trace", "forecast"])
 @pytest.mark.parametrize("seed", range(25))
-def test_coordinated_greedy_matches_the_brute_force_optimum(seed):
+def test_the_assignment_matches_the_brute_force_optimum(seed, score):
     rng = np.random.default_rng(seed)
     n, m = rng.integers(1, 6), rng.integers(1, 4)
     trace = rng.uniform(1.0, 100.0, n)
+    horizon = 10
+    visible = rng.uniform(size=(n, horizon + 1)) < 0.4
+    visible[:, 0] = True
+    from ssa_marl.sim.forecast import time_to_next_window_s, windows_remaining
+
+    v = view(trace, windows=windows_remaining(visible), horizon=horizon,
+             time_to=time_to_next_window_s(visible, 100.0))  # fmt: skip
     masks = np.concatenate([np.ones((m, 1), bool), rng.uniform(size=(m, n)) < 0.5], axis=1)
-    actions = CoordinatedGreedyPolicy().act_joint(None, masks, {"view": view(trace)})
+    policy = CoordinatedGreedyPolicy() if score == "trace" else AssignmentPolicy()
+    value = trace if score == "trace" else ForecastGreedyPolicy.scores(v)
+    assert policy.score == score and np.array_equal(policy.scores(v), value)
+    actions = policy.act_joint(None, masks, {"view": v})
     targets = [a for a in actions if a]
     assert len(targets) == len(set(targets))
     assert all(masks[i, a] for i, a in enumerate(actions))
-    assert sum(trace[a - 1] for a in targets) == pytest.approx(
-        best_distinct_assignment(trace, masks)
+    assert sum(value[a - 1] for a in targets) == pytest.approx(
+        best_distinct_assignment(value, masks)
     )
     for i, a in enumerate(actions):  # null only when every target the sensor may take is taken
         if a == 0:
@@ -120,7 +132,10 @@ def test_forecast_greedy_prefers_the_target_leaving_view_for_longest():
 def test_null_policy_and_registry():
     assert NullPolicy().act(None, np.array([1, 1, 1], bool), {}) == 0
     assert NullPolicy().act(None, np.array([0, 0, 1], bool), {}) == 2
-    assert set(POLICIES) == {"random", "greedy", "coordinated_greedy", "forecast_greedy", "null"}
+    assert set(POLICIES) == {"random", "greedy", "coordinated_greedy", "forecast_greedy",
+                             "assignment", "rollout", "null"}  # fmt: skip
+    with pytest.raises(PolicyError, match="score must be one of forecast, trace, got 'gain'"):
+        make_policy("assignment?score=gain")
     assert isinstance(make_policy("ssa_marl.policies.heuristics:GreedyPolicy"), GreedyPolicy)
     with pytest.raises(ValueError, match="unknown policy 'greedyy'"):
         make_policy("greedyy")

@@ -110,12 +110,16 @@ def _run_section(
     requested = _number(config.get("episodes"))
     expected = [(str(p), s) for p in policies for s in schemes]
     rows = list(dict.fromkeys([*expected, *by_group]))
+    unsupported = {tuple(pair) for pair in config.get("unsupported") or []}
     lines += ["", "| policy | scheme | episodes completed |", "|---|---|---|"]
     for group in rows:
         records = by_group.get(group, [])
         done = len({r.get("episode", i) for i, r in enumerate(records)})
         total = f" of {int(requested)}" if requested is not None else ""
-        lines.append(f"| {_md(group[0])} | {_md(group[1])} | {done}{total} |")
+        cell = (
+            "n/a (centralised only)" if group in unsupported and not records else f"{done}{total}"
+        )
+        lines.append(f"| {_md(group[0])} | {_md(group[1])} | {cell} |")
     return lines
 
 
@@ -131,12 +135,7 @@ def _results_section(
     lines = ["## Results", ""]
     if not columns:
         return [*lines, "No metric values were recorded."]
-    lines += [
-        "Median [25 %, 75 %] over episodes (numpy linear-interpolation percentiles).",
-        "",
-        "| policy (scheme) | " + " | ".join(METRICS[m].symbol for m in columns) + " |",
-        "|---|" + "---|" * len(columns),
-    ]
+    table = {}
     for group, records in by_group.items():
         cells = []
         for metric in columns:
@@ -151,8 +150,25 @@ def _results_section(
             if metric.startswith("t_custody") and never:
                 cell = f"never in {never}" if not row["n"] else f"{cell}; never in {never}"
             cells.append(cell)
-        lines.append(f"| {_md(_label(group))} | " + " | ".join(cells) + " |")
+        table[group] = cells
+    # A column the same for every policy says nothing about them: a note instead.
+    constant = [] if len(table) < 2 else [
+        i for i in range(len(columns)) if len({cells[i] for cells in table.values()}) == 1
+    ]  # fmt: skip
+    shown = [i for i in range(len(columns)) if i not in constant] or list(range(len(columns)))
+    lines += [
+        "Median [25 %, 75 %] over episodes (numpy linear-interpolation percentiles).",
+        "",
+        "| policy (scheme) | " + " | ".join(METRICS[columns[i]].symbol for i in shown) + " |",
+        "|---|" + "---|" * len(shown),
+    ]
+    for group, cells in table.items():
+        lines.append(f"| {_md(_label(group))} | " + " | ".join(cells[i] for i in shown) + " |")
     lines += [""]
+    if constant and len(shown) < len(columns):
+        first = next(iter(table.values()))
+        lines += ["The same for every policy and scheme: " + ", ".join(
+            f"{METRICS[columns[i]].symbol} {first[i]}" for i in constant) + ".", ""]  # fmt: skip
     lines += [
         f"- {METRICS[m].symbol}: {METRICS[m].description}"
         + (f", {METRICS[m].unit}" if METRICS[m].unit else "")
@@ -320,16 +336,45 @@ def _custody_sentences(
     return [text + "."]
 
 
+def _keyed(records: list[dict[str, Any]]) -> dict[int, tuple[float, Any]]:
+    """``{episode: (P̄(T), seed)}`` of one group's records with a value."""
+    out = {}
+    for r in records:
+        value, episode = _number(r.get(PRIMARY)), r.get("episode")
+        if value is not None and isinstance(episode, int) and not isinstance(episode, bool):
+            out[episode] = (value, r.get("seed"))
+    return out
+
+
+def _wins_section(by_group: dict[Group, list[dict[str, Any]]]) -> list[str]:
+    """The paired wins of every policy x scheme against every other: row beat column (a lower
+    P̄(T)) in k of n paired episodes."""
+    groups = [g for g in by_group if _keyed(by_group[g])]
+    if len(groups) < 2:
+        return []
+    keyed = {g: _keyed(by_group[g]) for g in groups}
+    lines = ["## Paired wins", "",
+             "Episodes in which the row's P̄(T) was lower than the column's, of the paired "
+             "episodes (same seed) both finished.", "",
+             "| beat → | " + " | ".join(_label(g) for g in groups) + " |",
+             "|---|" + "---|" * len(groups)]  # fmt: skip
+    for row in groups:
+        cells = []
+        for column in groups:
+            if row == column:
+                cells.append("")
+                continue
+            shared = [k for k in set(keyed[row]) & set(keyed[column])
+                      if keyed[row][k][1] == keyed[column][k][1]]  # fmt: skip
+            wins = sum(keyed[row][k][0] < keyed[column][k][0] for k in shared)
+            cells.append(f"{wins} of {len(shared)}" if shared else "n/a")
+        lines.append(f"| {_label(row)} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
 def _paired_sentences(best: Group, by_group: dict[Group, list[dict[str, Any]]]) -> list[str]:
     """How often ``best`` had the lower P̄(T) than each other group in the same episode."""
-
-    def keyed(records: list[dict[str, Any]]) -> dict[int, tuple[float, Any]]:
-        out = {}
-        for r in records:
-            value, episode = _number(r.get(PRIMARY)), r.get("episode")
-            if value is not None and isinstance(episode, int) and not isinstance(episode, bool):
-                out[episode] = (value, r.get("seed"))
-        return out
+    keyed = _keyed
 
     ours = keyed(by_group[best])
     sentences = []
@@ -440,6 +485,7 @@ def write_report(out_dir: str | Path) -> Path:
         caption = _FIGURE_CAPTIONS.get(path.name, path.stem)
         lines += [f"![{path.stem}](figures/{path.name})", "", caption, ""]
     lines += _reading_section(config, by_group, stats, custody)
+    lines += ["", *_wins_section(by_group)]
     report = out_dir / "report.md"
     report.write_text("\n".join(lines).rstrip() + "\n", encoding="utf-8")
     return report

@@ -12,9 +12,12 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ssa_marl.types import SCHEMES
+
+if TYPE_CHECKING:
+    import numpy as np
 
 # --------------------------------------------------------------------------------------------
 # Metric table
@@ -245,6 +248,41 @@ def _stats(values: Sequence[float]) -> dict[str, Any]:
         "mean": float(v.mean()),
         "std": float(v.std()),
     }
+
+
+def paired_bootstrap(
+    a: Sequence[float] | np.ndarray,
+    b: Sequence[float] | np.ndarray,
+    resamples: int = 4000,
+    seed: int = 0,
+) -> tuple[float, float, float]:
+    """The mean paired difference ``a - b`` with its percentile-bootstrap 95 % interval
+    (``resamples`` resamples of the pairs with replacement, seeded: the same numbers every run).
+
+    Args:
+        a: ``[K]`` one policy's values, episode by episode.
+        b: ``[K]`` the other's, for the same episodes.
+        resamples: bootstrap resamples.
+        seed: the resampling seed.
+
+    Returns:
+        ``(mean, low, high)``: the mean of ``a - b`` and the 2.5 and 97.5 percentiles of the
+        resampled means.
+
+    Example:
+        >>> mean, low, high = paired_bootstrap([3.0, 4.0, 5.0, 6.0], [1.0, 1.0, 1.0, 1.0])
+        >>> mean, 2.0 <= low <= mean <= high <= 5.0
+        (3.5, True)
+    """
+    import numpy as np
+
+    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    if d.size == 0:
+        raise ValueError("paired_bootstrap needs at least one pair")
+    rng = np.random.default_rng(seed)
+    means = d[rng.integers(0, d.size, (resamples, d.size))].mean(axis=1)
+    low, high = np.percentile(means, [2.5, 97.5])
+    return float(d.mean()), float(low), float(high)
 
 
 def summarise(episodes: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:

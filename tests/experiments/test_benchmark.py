@@ -1,0 +1,121 @@
+"""The benchmark: the task registry, the leaderboard's numbers against an independent
+computation from episodes.jsonl, a tiny `ssa-marl benchmark` with resume, and the coordination
+task's finding at a small size."""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+
+import numpy as np
+import pytest
+
+from ssa_marl.cli import main
+from ssa_marl.experiments import run_episode
+from ssa_marl.experiments.benchmark import TASKS, BenchmarkTask, Split, benchmark
+from ssa_marl.experiments.metrics import METRICS
+from ssa_marl.experiments.report.statistics import paired_bootstrap
+
+
+def test_every_task_and_split_loads_and_names_its_version_and_metric():
+    assert set(TASKS) == {"masking-v1", "custody-v1", "coordination-v1", "catalogue-v1"}
+    for name, task in TASKS.items():
+        assert re.fullmatch(r"[a-z]+-v\d+", name) and task.metric in METRICS
+        assert task.seed != 0  # away from the training default
+        base = task.load()
+        assert base.name == task.scenario and task.splits
+        for split in task.splits:
+            held_out = task.load(split.name)
+            assert held_out.to_dict() != base.to_dict(), split.name  # it does change something
+    assert TASKS["custody-v1"].load().custody_threshold_km2 is not None  # the metric exists
+    with pytest.raises(ValueError, match="masking-v1 has no split 'n7'; allowed: other_network"):
+        TASKS["masking-v1"].load("n7")
+
+
+def test_the_paired_bootstrap_interval_matches_scipy():
+    from scipy.stats import bootstrap
+
+    rng = np.random.default_rng(4)
+    a, b = rng.normal(1.0, 2.0, 300), rng.normal(0.0, 2.0, 300)
+    mean, low, high = paired_bootstrap(a, b)
+    ref = bootstrap((a - b,), np.mean, method="percentile", n_resamples=4000,
+                    random_state=np.random.default_rng(0)).confidence_interval  # fmt: skip
+    assert mean == pytest.approx(np.mean(a - b))
+    assert low == pytest.approx(ref.low, abs=0.04) and high == pytest.approx(ref.high, abs=0.04)
+    assert paired_bootstrap(a, b) == (mean, low, high)  # seeded: the same numbers every run
+
+
+TINY = BenchmarkTask("tiny-v1", "environment_encoding_study_corrected",
+                     {"targets.count": 4, "horizon_steps": 6}, "mean_trace_pos_final_km2",
+                     False, 500, "a tiny task of the tests",
+                     (Split("n5", {"targets.count": 5}, "five targets"),))  # fmt: skip
+
+
+def test_a_tiny_benchmark_runs_resumes_and_ranks_against_an_independent_count(
+    tmp_path, monkeypatch, capsys
+):
+    monkeypatch.setitem(TASKS, "tiny-v1", TINY)
+    argv = [
+        "benchmark",
+        "--tasks",
+        "tiny-v1",
+        "--policies",
+        "random,greedy,coordinated_greedy",
+        "--episodes",
+        "3",
+        "--workers",
+        "1",
+        "--splits",
+        "--quiet",
+        "--out",
+        str(tmp_path),
+    ]
+    assert main(argv) == 0
+    assert "ran 30 episodes (0 already finished)" in capsys.readouterr().out  # 5 groups x 3 x 2
+    assert main(argv) == 0
+    assert "ran 0 episodes (30 already finished)" in capsys.readouterr().out
+    for entry in (tmp_path / "tiny-v1", tmp_path / "tiny-v1" / "n5"):
+        assert (entry / "report.md").exists()
+    rows = list(csv.DictReader((tmp_path / "leaderboard.csv").open()))
+    assert {r["split"] for r in rows} == {"", "n5"}
+    base = [r for r in rows if r["split"] == ""]
+    records = [json.loads(line) for line in (tmp_path / "tiny-v1" / "episodes.jsonl").open()]
+    values = {}
+    for r in records:
+        values.setdefault((r["policy"], r["scheme"]), {})[r["episode"]] = r[TINY.metric]
+    medians = {g: np.median(list(v.values())) for g, v in values.items()}
+    floor = np.mean([m for (p, _), m in medians.items() if p == "random"])
+    best = min((g for g in medians if g[0] != "random"), key=medians.get)
+    for r in base:
+        group = (r["policy"], r["scheme"])
+        assert float(r["median"]) == pytest.approx(medians[group])
+        expected = (medians[group] - floor) / (medians[best] - floor)
+        assert float(r["score"]) == pytest.approx(expected)
+        diffs = [values[best][k] - values[group][k] for k in values[group]]  # lower is better
+        assert float(r["vs_best_planner"]) == pytest.approx(np.mean(diffs))
+        assert float(r["vs_best_low"]) <= float(r["vs_best_planner"]) <= float(r["vs_best_high"])
+        wins = sum(d > 0 for d in diffs)
+        assert r["wins_vs_best_planner"] == f"{wins}/3"
+    assert [float(r["score"]) for r in base] == sorted((float(r["score"]) for r in base),
+                                                      reverse=True)  # fmt: skip
+    board = (tmp_path / "leaderboard.md").read_text()
+    assert "## tiny-v1 / n5" in board and "Best centralised (" in board
+    assert "n/a (centralised only)" in (tmp_path / "tiny-v1" / "report.md").read_text()
+
+
+def test_an_unknown_task_is_refused_with_the_names(tmp_path):
+    with pytest.raises(ValueError, match=r"unknown task\(s\) 'masking-v9'; allowed: masking-v1"):
+        benchmark(["masking-v9"], ["random"], 1, tmp_path, progress=False)
+
+
+def test_on_the_coordination_task_the_assignment_shares_the_sensors_out():
+    scenario = TASKS["coordination-v1"].load()
+    scenario = type(scenario).model_validate({**scenario.to_dict(), "horizon_steps": 24})
+    for seed in (1, 2):
+        greedy, _ = run_episode(scenario, "greedy", "decentralised", seed)
+        shared, _ = run_episode(scenario, "assignment", "centralised", seed)
+        assert (
+            greedy["duplicate_tasking_fraction"] > 0.5 and shared["duplicate_tasking_fraction"] == 0
+        )
+        assert shared["mean_trace_pos_avg_km2"] < 0.7 * greedy["mean_trace_pos_avg_km2"]
