@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import contextlib
 import math
+import signal
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -122,6 +124,28 @@ class ProgressCSV(KVWriter):
         """Nothing to close: every write leaves the file complete."""
 
 
+@contextlib.contextmanager
+def _interrupt_at_a_step(callback: _RunCallback):
+    """While training: Ctrl-C (SIGINT) asks ``callback`` to stop at its next step, so that the
+    interrupt is raised where the run can save itself, never inside a logger or a writer thread's
+    lock (which could then hang the exit). A second Ctrl-C interrupts at once. Outside the main
+    thread, signals are left alone."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def request_stop(signum, frame) -> None:
+        if callback.interrupted:  # asked twice: now
+            raise KeyboardInterrupt
+        callback.interrupted = True
+
+    previous = signal.signal(signal.SIGINT, request_stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 class _RunCallback(BaseCallback):
     """Environment-step accounting, the progress bar, checkpoints and episode statistics."""
 
@@ -131,6 +155,7 @@ class _RunCallback(BaseCallback):
         self.progress, self.on_save = progress, on_save
         self.bar = None
         self.next_save = 0
+        self.interrupted = False  # set by Ctrl-C; acted on at the next step (a safe point)
 
     @property
     def env_steps(self) -> int:
@@ -155,6 +180,8 @@ class _RunCallback(BaseCallback):
         return path
 
     def _on_step(self) -> bool:
+        if self.interrupted:  # here, not wherever SIGINT happened to land (a logger's lock)
+            raise KeyboardInterrupt
         if self.bar is not None:
             self.bar.update(self.env_steps - self.bar.n)
         if self.env_steps >= self.next_save:
@@ -441,7 +468,7 @@ def train(
     t0 = time.perf_counter()
     try:
         if start_steps < config.timesteps:
-            with _no_distribution_validation():
+            with _no_distribution_validation(), _interrupt_at_a_step(callback):
                 # SB3 counts a resumed run's budget from its checkpoint: ask for what is left.
                 done = model.num_timesteps if checkpoint is not None else 0
                 model.learn(
