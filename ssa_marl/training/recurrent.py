@@ -18,6 +18,9 @@ Its interface follows sb3-contrib: the policy ``"MlpLstmPolicy"``
 ``predict(observation, state=None, episode_start=None, deterministic=False, action_masks=None)``,
 which returns ``(actions, state)`` as both ``RecurrentPPO`` and ``MaskablePPO`` do.
 
+The buffer is in :mod:`ssa_marl.training.recurrent_buffer`, the policy and :class:`FCFeatures`
+in :mod:`ssa_marl.training.recurrent_policy` (both re-exported here).
+
 >>> import numpy as np
 >>> from ssa_marl.training import make_vec_env
 >>> vec = make_vec_env("action_masking_study_corrected", scheme="centralised", num_envs=2,
@@ -30,311 +33,41 @@ which returns ``(actions, state)`` as both ``RecurrentPPO`` and ``MaskablePPO`` 
 
 from __future__ import annotations
 
-import itertools
-from collections.abc import Generator
 from copy import deepcopy
-from typing import ClassVar, NamedTuple
+from typing import ClassVar
 
 import numpy as np
 import torch as th
 from gymnasium import spaces
 from sb3_contrib import RecurrentPPO
-from sb3_contrib.common.maskable.distributions import make_masked_proba_distribution
+from sb3_contrib.common.maskable.distributions import (  # noqa: F401 (re-exported)
+    make_masked_proba_distribution,
+)
 from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_supported
-from sb3_contrib.common.recurrent.buffers import RecurrentRolloutBuffer
-from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
+from sb3_contrib.common.recurrent.buffers import RecurrentRolloutBuffer  # noqa: F401 (re-exported)
+from sb3_contrib.common.recurrent.policies import (  # noqa: F401 (re-exported)
+    RecurrentActorCriticPolicy,
+)
 from sb3_contrib.common.recurrent.type_aliases import RNNStates
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.common.torch_layers import (  # noqa: F401 (re-exported)
+    BaseFeaturesExtractor,
+)
 from stable_baselines3.common.utils import explained_variance, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv
-from torch import nn
+from torch import nn  # noqa: F401 (re-exported)
 
-
-class FCFeatures(BaseFeaturesExtractor):
-    """Fully connected layers before the LSTM, as in the dissertation's Fig. 5.2 (FC -> LSTM ->
-    mask): ``policy_kwargs={"features_extractor_class": FCFeatures, "features_extractor_kwargs":
-    {"layers": [250, 100]}, "net_arch": []}``. Each layer is a linear map and the activation.
-
-    Args:
-        observation_space: the observation ``Box`` (flattened).
-        layers: the layer widths, at least one; the last is the features' width.
-        activation: the activation class (default ``torch.nn.Tanh``).
-
-    Example:
-        >>> import torch
-        >>> from gymnasium import spaces
-        >>> features = FCFeatures(spaces.Box(-1, 1, (36,)), [16, 8])
-        >>> features.features_dim, tuple(features(torch.zeros(2, 36)).shape)
-        (8, (2, 8))
-    """
-
-    def __init__(self, observation_space: spaces.Box, layers: list[int], activation=nn.Tanh):
-        super().__init__(observation_space, features_dim=layers[-1])
-        sizes = [int(np.prod(observation_space.shape)), *layers]
-        modules: list[nn.Module] = [nn.Flatten()]
-        for a, b in itertools.pairwise(sizes):
-            modules += [nn.Linear(a, b), activation()]
-        self.net = nn.Sequential(*modules)
-
-    def forward(self, observations: th.Tensor) -> th.Tensor:
-        """The features ``[B, layers[-1]]`` of observations ``[B, ...]``."""
-        return self.net(observations)
-
-
-def mask_dims(action_space: spaces.Space) -> int:
-    """The length of the flat action mask of an action space: one entry per action of each
-    head.
-
-    Args:
-        action_space: a ``Discrete`` or ``MultiDiscrete`` space.
-
-    Returns:
-        ``n`` for ``Discrete(n)``, the sum of ``nvec`` for ``MultiDiscrete(nvec)``.
-
-    Raises:
-        ValueError: another kind of space.
-
-    Example:
-        >>> from gymnasium import spaces
-        >>> mask_dims(spaces.MultiDiscrete([5, 5, 5])), mask_dims(spaces.Discrete(11))
-        (15, 11)
-    """
-    if isinstance(action_space, spaces.Discrete):
-        return int(action_space.n)
-    if isinstance(action_space, spaces.MultiDiscrete):
-        return int(np.sum(action_space.nvec))
-    raise ValueError(f"masks need a Discrete or MultiDiscrete action space, got {action_space}")
-
-
-def _pair(states: tuple[th.Tensor, ...]) -> tuple[th.Tensor, th.Tensor]:
-    """An LSTM's ``(hidden, cell)`` states as the pair sb3-contrib's methods take (its
-    ``RNNStates`` types them as tuples of any length)."""
-    hidden, cell = states
-    return hidden, cell
-
-
-class MaskableRecurrentRolloutBufferSamples(NamedTuple):
-    """A minibatch of padded sequences: ``RecurrentRolloutBufferSamples`` and the action masks.
-    ``mask`` is 1 on real steps and 0 on padding; ``action_masks`` is ``[padded batch, sum of
-    action sizes]`` bool (padding: every action allowed)."""
-
-    observations: th.Tensor
-    actions: th.Tensor
-    old_values: th.Tensor
-    old_log_prob: th.Tensor
-    advantages: th.Tensor
-    returns: th.Tensor
-    lstm_states: RNNStates
-    episode_starts: th.Tensor
-    mask: th.Tensor  # 1 on real steps, 0 on padding
-    action_masks: th.Tensor  # [padded batch, sum of action sizes] bool
-
-
-class MaskableRecurrentRolloutBuffer(RecurrentRolloutBuffer):
-    """sb3-contrib's ``RecurrentRolloutBuffer`` that also stores each step's action masks
-    (``action_masks`` ``[buffer_size, n_envs, mask size]``, all ones until added), flattened
-    and padded with the sequences like every other field.
-
-    Built with ``RecurrentRolloutBuffer``'s arguments: ``buffer_size`` (steps per env in a
-    rollout, ``n_steps``), ``observation_space``, ``action_space`` (``Discrete`` or
-    ``MultiDiscrete``; it sets the mask size, :func:`mask_dims`), ``hidden_state_shape`` (the
-    LSTM states' ``(n_steps, layers, n_envs, hidden size)``), ``device``, ``gae_lambda``,
-    ``gamma`` and ``n_envs`` (the VecEnv's entries).
-
-    Example:
-        >>> from gymnasium import spaces
-        >>> buffer = MaskableRecurrentRolloutBuffer(4, spaces.Box(-1, 1, (36,)),
-        ...                                         spaces.MultiDiscrete([5, 5, 5]), (4, 1, 2, 8),
-        ...                                         n_envs=2)
-        >>> buffer.action_masks.shape
-        (4, 2, 15)
-    """
-
-    def reset(self) -> None:
-        """Empty the buffer; every stored mask allows every action again."""
-        super().reset()
-        dims = mask_dims(self.action_space)
-        self.action_masks = np.ones((self.buffer_size, self.n_envs, dims), dtype=np.float32)
-
-    def add(self, *args, action_masks: np.ndarray | None = None, **kwargs) -> None:
-        """Add one step, as ``RecurrentRolloutBuffer.add`` (``lstm_states=`` among the
-        keywords), with the step's masks ``[n_envs, mask size]`` (``None``: all allowed)."""
-        if action_masks is not None:
-            self.action_masks[self.pos] = action_masks.reshape(self.n_envs, -1)
-        super().add(*args, **kwargs)
-
-    def get(  # type: ignore[override]  # the samples carry the action masks as well
-        self, batch_size: int | None = None
-    ) -> Generator[MaskableRecurrentRolloutBufferSamples]:
-        """Minibatches of padded sequences, as ``RecurrentRolloutBuffer.get``, with the masks.
-
-        Args:
-            batch_size: steps per minibatch (``None``: the whole rollout at once).
-
-        Yields:
-            :class:`MaskableRecurrentRolloutBufferSamples`.
-        """
-        if not self.generator_ready:  # same flattening as the other fields (sequence order)
-            self.action_masks = self.swap_and_flatten(self.action_masks)
-        yield from super().get(batch_size)  # type: ignore[misc]  # what _get_samples returns
-
-    # sb3-contrib's recurrent buffers add env_change to the base class's signature
-    def _get_samples(  # type: ignore[override]
-        self, batch_inds: np.ndarray, env_change: np.ndarray, env=None
-    ):
-        samples = super()._get_samples(batch_inds, env_change, env)
-        masks = self.pad(self.action_masks[batch_inds], padding_value=1.0)  # padding: all allowed
-        return MaskableRecurrentRolloutBufferSamples(
-            *samples, action_masks=masks.reshape(-1, masks.shape[-1]) > 0.5
-        )
-
-
-class MaskableRecurrentActorCriticPolicy(RecurrentActorCriticPolicy):
-    """sb3-contrib's ``RecurrentActorCriticPolicy`` whose action distribution takes masks: its
-    ``forward``, ``evaluate_actions``, ``get_distribution`` and ``predict`` accept
-    ``action_masks`` (flat ``[B, sum of action sizes]``, true where allowed) and apply them to
-    the logits. It is the ``"MlpLstmPolicy"`` of :class:`MaskableRecurrentPPO`.
-
-    Built with ``RecurrentActorCriticPolicy``'s arguments (observation space, action space,
-    learning-rate schedule, which the algorithm passes) and keywords (``policy_kwargs``), e.g.
-    ``lstm_hidden_size``, ``n_lstm_layers``, ``enable_critic_lstm``, ``net_arch``,
-    ``activation_fn``, ``features_extractor_class``.
-
-    Example:
-        >>> import numpy as np
-        >>> from ssa_marl.training import make_vec_env
-        >>> vec = make_vec_env("action_masking_study_corrected", scheme="decentralised",
-        ...                    overrides={"targets.count": 4, "horizon_steps": 5})
-        >>> model = MaskableRecurrentPPO("MlpLstmPolicy", vec, n_steps=8, batch_size=8,
-        ...                              policy_kwargs={"lstm_hidden_size": 8})
-        >>> masks = np.zeros((3, 5), bool)
-        >>> masks[:, 0] = True  # only the null action allowed
-        >>> actions, state = model.policy.predict(vec.reset(), action_masks=masks)
-        >>> actions.tolist(), state[0].shape
-        ([0, 0, 0], (1, 3, 8))
-    """
-
-    def _build(self, lr_schedule) -> None:
-        super()._build(lr_schedule)  # its action_net is a linear layer for either distribution
-        self.action_dist = make_masked_proba_distribution(self.action_space)
-
-    def _get_action_dist_from_latent(self, latent_pi):
-        return self.action_dist.proba_distribution(action_logits=self.action_net(latent_pi))
-
-    def _lstm(
-        self, features: th.Tensor, states: tuple[th.Tensor, ...], starts: th.Tensor, lstm: nn.LSTM
-    ) -> tuple[th.Tensor, tuple[th.Tensor, th.Tensor]]:
-        """``_process_sequence``: the LSTM's output and its ``(hidden, cell)`` states after."""
-        latent, after = self._process_sequence(features, _pair(states), starts, lstm)
-        return latent, after  # type: ignore[return-value]  # sb3-contrib: the states as a tensor
-
-    def _latents(self, obs, lstm_states: RNNStates, episode_starts):
-        features = self.extract_features(obs)
-        pi_features, vf_features = features if isinstance(features, tuple) else (features,) * 2
-        latent_pi, states_pi = self._lstm(
-            pi_features, lstm_states.pi, episode_starts, self.lstm_actor
-        )
-        if self.lstm_critic is not None:
-            latent_vf, states_vf = self._lstm(
-                vf_features, lstm_states.vf, episode_starts, self.lstm_critic
-            )
-        elif self.shared_lstm:
-            latent_vf = latent_pi.detach()
-            states_vf = (states_pi[0].detach(), states_pi[1].detach())
-        else:
-            assert self.critic is not None  # no LSTM for the critic: sb3-contrib's linear layer
-            latent_vf, states_vf = self.critic(vf_features), states_pi
-        return (
-            self.mlp_extractor.forward_actor(latent_pi),
-            self.mlp_extractor.forward_critic(latent_vf),
-            RNNStates(states_pi, states_vf),
-        )
-
-    def _distribution(self, latent_pi, action_masks):
-        distribution = self._get_action_dist_from_latent(latent_pi)
-        if action_masks is not None:
-            distribution.apply_masking(action_masks)
-        return distribution
-
-    def forward(self, obs, lstm_states, episode_starts, deterministic=False, action_masks=None):
-        """Sample (or take the most probable) actions of the masked distribution.
-
-        Returns:
-            ``(actions, values, log probabilities, new RNNStates)``, as
-            ``RecurrentActorCriticPolicy.forward``.
-        """
-        latent_pi, latent_vf, states = self._latents(obs, lstm_states, episode_starts)
-        distribution = self._distribution(latent_pi, action_masks)
-        actions = distribution.get_actions(deterministic=deterministic)
-        log_prob = distribution.log_prob(actions)
-        actions = actions.reshape((-1, *self.action_space.shape))
-        return actions, self.value_net(latent_vf), log_prob, states
-
-    def evaluate_actions(self, obs, actions, lstm_states, episode_starts, action_masks=None):
-        """The values, the log probabilities of ``actions`` and the entropy under the masked
-        distribution (the loss of :meth:`MaskableRecurrentPPO.train`).
-
-        Returns:
-            ``(values, log probabilities, entropy)``.
-        """
-        latent_pi, latent_vf, _ = self._latents(obs, lstm_states, episode_starts)
-        distribution = self._distribution(latent_pi, action_masks)
-        return self.value_net(latent_vf), distribution.log_prob(actions), distribution.entropy()
-
-    def get_distribution(self, obs, lstm_states, episode_starts, action_masks=None):
-        """The action distribution with ``action_masks`` applied, and the actor LSTM's states.
-
-        Returns:
-            ``(distribution, (hidden, cell))``.
-        """
-        distribution, states = super().get_distribution(obs, lstm_states, episode_starts)
-        if action_masks is not None:
-            distribution.apply_masking(action_masks)
-        return distribution, states
-
-    def _predict(self, observation, lstm_states, episode_starts, deterministic=False,
-                 action_masks=None):  # fmt: skip
-        distribution, states = self.get_distribution(
-            observation, lstm_states, episode_starts, action_masks
-        )
-        return distribution.get_actions(deterministic=deterministic), states
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=False,
-                action_masks=None):  # fmt: skip
-        """Actions for observations, as ``RecurrentActorCriticPolicy.predict``, with the masks
-        of ``MaskablePPO``.
-
-        Args:
-            observation: a batch ``[B, ...]`` (or one observation).
-            state: the LSTM ``(hidden, cell)`` arrays ``[layers, B, H]`` of the previous step;
-                ``None``: zero states.
-            episode_start: ``[B]`` bool, true where an episode starts (the state is reset);
-                ``None``: none does.
-            deterministic: take the most probable allowed actions instead of sampling.
-            action_masks: flat masks ``[B, sum of action sizes]``, true where allowed;
-                ``None``: no mask.
-
-        Returns:
-            ``(actions, state)``: the actions ``[B, ...]`` (numpy) and the new LSTM states.
-        """
-        self.set_training_mode(False)
-        obs, vectorized = self.obs_to_tensor(observation)
-        n_envs = obs.shape[0]
-        if state is None:
-            zeros = np.concatenate([np.zeros(self.lstm_hidden_state_shape)] * n_envs, axis=1)
-            state = (zeros, zeros)
-        if episode_start is None:
-            episode_start = np.zeros(n_envs, dtype=bool)
-        with th.no_grad():
-            states = tuple(th.tensor(s, dtype=th.float32, device=self.device) for s in state)
-            starts = th.tensor(episode_start, dtype=th.float32, device=self.device)
-            actions, states = self._predict(obs, states, starts, deterministic, action_masks)
-        actions = actions.cpu().numpy().reshape((-1, *self.action_space.shape))
-        if not vectorized:
-            actions = actions.squeeze(axis=0)
-        return actions, (states[0].cpu().numpy(), states[1].cpu().numpy())
+from ssa_marl.training.recurrent_buffer import (  # noqa: F401 (re-exported)
+    MaskableRecurrentRolloutBuffer,
+    MaskableRecurrentRolloutBufferSamples,
+    mask_dims,
+)
+from ssa_marl.training.recurrent_policy import (  # noqa: F401 (re-exported)
+    FCFeatures,
+    MaskableRecurrentActorCriticPolicy,
+    _pair,
+)
 
 
 class MaskableRecurrentPPO(RecurrentPPO):
