@@ -121,15 +121,33 @@ def enu_axes(up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return east, np.cross(up, east)
 
 
+def enu_basis(up: np.ndarray) -> np.ndarray:
+    """The east-north-up axes of sites with unit verticals ``up [..., 3]`` as rows:
+    ``[..., 3 (e n u), 3]`` (:func:`enu_axes`, then the vertical).
+
+    Args:
+        up: ``[..., 3]`` unit verticals.
+
+    Returns:
+        ``[..., 3, 3]``: ``basis @ v`` is ``v`` in east-north-up components.
+
+    Example:
+        >>> import numpy as np
+        >>> (enu_basis(np.array([1.0, 0.0, 0.0])) @ np.array([0.0, 0.0, 2.0])).tolist()
+        [0.0, 2.0, 0.0]
+    """
+    up = np.asarray(up, dtype=float)
+    east, north = enu_axes(up)
+    return np.stack([east, north, up], axis=-2)
+
+
 def _topocentric(
     site_km: np.ndarray, up: np.ndarray, points_km: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """The lines of sight ``[N, M, 3]`` in each site's east-north-up axes, and their lengths
     ``[N, M]`` (km)."""
     line = np.asarray(points_km, dtype=float)[:, None, :] - np.asarray(site_km)[None]
-    east, north = enu_axes(up)
-    axes = np.stack([east, north, np.asarray(up, dtype=float)], axis=1)  # [M, 3 (e n u), 3]
-    enu = np.einsum("nmj,mcj->nmc", line, axes)
+    enu = np.einsum("nmj,mcj->nmc", line, enu_basis(up))
     return enu, np.linalg.norm(enu, axis=-1)
 
 
@@ -186,9 +204,7 @@ def _pairs(where: np.ndarray | None, sites: np.ndarray, count: int) -> tuple[np.
 def _radar_allows(r: RadarSites, k: np.ndarray, line: np.ndarray, up: np.ndarray) -> np.ndarray:
     """``[P]`` whether radar ``k [P]`` (an index into ``r.sites``) may observe along the ECI
     line of sight ``line [P, 3]``; ``up [K, 3]`` the radars' verticals."""
-    east, north = enu_axes(up)
-    axes = np.stack([east, north, up], axis=1)[k]  # [P, 3 (e n u), 3]
-    enu = np.einsum("pj,pcj->pc", line, axes)
+    enu = np.einsum("pj,pcj->pc", line, enu_basis(up)[k])
     distance = np.linalg.norm(enu, axis=-1)
     azimuth, elevation = _azimuth_elevation(enu, distance)
     ok = (distance >= r.min_range_km[k]) & (distance <= r.max_range_km[k])

@@ -132,6 +132,33 @@ def reachable(mask: np.ndarray, info: dict[str, Any]) -> np.ndarray:
     return now if now[1:].any() else mask
 
 
+def distinct_assignment(allowed: np.ndarray, score: np.ndarray) -> np.ndarray:
+    """The assignment of distinct targets to sensors that maximises the summed score
+    (``scipy.optimize.linear_sum_assignment``; scores scaled into [1, 2] so that any allowed
+    pair beats any forbidden one), 0 where a sensor has no target left.
+
+    Args:
+        allowed: ``[M, N]`` bool, which targets each sensor may take.
+        score: ``[N]`` the targets' scores (positive).
+
+    Returns:
+        ``[M]`` int64 actions: ``n + 1`` for target ``n``, 0 for none.
+
+    Example:
+        >>> import numpy as np
+        >>> distinct_assignment(np.array([[True, True], [True, False]]), np.array([5.0, 3.0]))
+        array([2, 1])
+    """
+    actions = np.zeros(allowed.shape[0], dtype=np.int64)
+    rows = np.flatnonzero(allowed.any(axis=1))
+    if rows.size:
+        weights = np.where(allowed[rows], 1.0 + score / max(score.max(), 1e-300), 0.0)
+        r, c = linear_sum_assignment(weights, maximize=True)
+        ok = weights[r, c] > 0
+        actions[rows[r[ok]]] = c[ok] + 1
+    return actions
+
+
 def greedy_values(trace_km2: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """The greedy heuristic's action values (Eq. 3.12 / 5.20): an allowed target is worth its
     positional uncertainty, the null action (if allowed) almost nothing.
@@ -234,16 +261,8 @@ class AssignmentPolicy(Policy):
         view = catalogue_view(info, self.name)
         num_sensors = masks.shape[0]
         masks = np.stack([reachable(masks[m], {**info, "sensor": m}) for m in range(num_sensors)])
-        allowed = masks[:, 1:]  # [M, N]
         score = self.scores(view)
-        actions = np.zeros(num_sensors, dtype=np.int64)
-        rows = np.flatnonzero(allowed.any(axis=1))
-        if rows.size:
-            # Scale into [1, 2] so that any allowed pair beats any forbidden one (weight 0).
-            weights = np.where(allowed[rows], 1.0 + score / max(score.max(), 1e-300), 0.0)
-            r, c = linear_sum_assignment(weights, maximize=True)
-            ok = weights[r, c] > 0
-            actions[rows[r[ok]]] = c[ok] + 1
+        actions = distinct_assignment(masks[:, 1:], score)
         for m in np.flatnonzero((actions == 0) & ~masks[:, 0]):
             actions[m] = argmax_random_tie(greedy_values(score, masks[m]), self.rng)
         return actions

@@ -26,11 +26,10 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from ssa_marl.envs.masks import action_masks
 from ssa_marl.policies.base import Policy, PolicyError
-from ssa_marl.policies.heuristics import catalogue_view
+from ssa_marl.policies.heuristics import catalogue_view, distinct_assignment
 from ssa_marl.scenario import Masks
 from ssa_marl.sim.batch import stack, transition_batch
 from ssa_marl.sim.state import WorldState, trace_pos
@@ -62,20 +61,13 @@ def base_actions(state: WorldState, masks: np.ndarray, base: str) -> np.ndarray:
         ...     state, masks, "coordinated_greedy").tolist()
         ([[2, 2]], [[2, 1]])
     """
-    episodes, rows, num_sensors = masks.shape
+    episodes, rows = masks.shape[:2]
     trace = trace_pos(state.bank.P).reshape(episodes, rows - 1)
     value = np.where(masks[:, 1:], trace[:, :, None], -np.inf)  # [E, N, M]
     if base == "greedy":
         best = np.argmax(value, axis=1)  # [E, M]
         return np.where(np.isfinite(value.max(axis=1)), best + 1, 0)
-    actions = np.zeros((episodes, num_sensors), dtype=np.int64)
-    for e in range(episodes):
-        allowed = masks[e, 1:].T  # [M, N]
-        weights = np.where(allowed, 1.0 + trace[e] / max(trace[e].max(), 1e-300), 0.0)
-        r, c = linear_sum_assignment(weights, maximize=True)
-        ok = weights[r, c] > 0
-        actions[e, r[ok]] = c[ok] + 1
-    return actions
+    return np.stack([distinct_assignment(masks[e, 1:].T, trace[e]) for e in range(episodes)])
 
 
 class RolloutPolicy(Policy):

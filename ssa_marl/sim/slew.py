@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from ssa_marl.physics.constraints import enu_axes
+from ssa_marl.physics.constraints import enu_basis
 from ssa_marl.physics.slew import slew_time_s, turn_towards
 from ssa_marl.scenario import Scenario
 
@@ -70,8 +70,7 @@ class SlewLimits:
 def _enu_axes(config: WorldConfig, time_s: float) -> tuple[np.ndarray, np.ndarray]:
     """The sites' ECI positions ``[M, 3]`` and east-north-up axes ``[M, 3 (e n u), 3]``."""
     sites, up = config.earth.sites_eci(time_s)
-    east, north = enu_axes(up)
-    return sites, np.stack([east, north, up], axis=1)
+    return sites, enu_basis(up)
 
 
 def initial_pointing(episodes: int, num_sensors: int) -> tuple[np.ndarray, np.ndarray]:
