@@ -19,7 +19,7 @@ DEFAULT_POLICIES = "random,greedy,coordinated_greedy,forecast_greedy,assignment"
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
-    """``ssa-marl benchmark``: every task of ``--tasks`` (:data:`ssa_marl.experiments.benchmark.
+    """``ssa-marl benchmark``: every task of ``--tasks`` (:data:`ssa_marl.experiments.tasks.
     TASKS`; with ``--splits`` their held-out splits too) as a paired comparison of ``--policies``
     in both schemes into ``--out DIR/<task>``, then ``DIR/leaderboard.md``, ``.csv`` and ``.png``
     (:func:`ssa_marl.experiments.benchmark.benchmark`); re-running resumes. ``--list`` prints
@@ -45,7 +45,8 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         0
     """
     from ssa_marl.experiments import EpisodeError
-    from ssa_marl.experiments.benchmark import TASKS, benchmark, task_table
+    from ssa_marl.experiments.benchmark import benchmark
+    from ssa_marl.experiments.tasks import TASKS, task_table
 
     if args.list:
         for row in task_table():

@@ -1,22 +1,6 @@
-"""The benchmark: versioned tasks (a scenario, a metric, evaluation seeds, schemes and held-out
-splits), run as paired comparisons and gathered in a leaderboard (``ssa-marl benchmark``).
-
-A task's name ends in its version (``coordination-v1``); a version never changes what it
-measures, so results under one name stay comparable. :data:`TASKS` holds them:
-
-* ``masking-v1``: the corrected action masking study (Table 3.1 with a consistent filter), the
-  final mean trace ``P̄(T)``;
-* ``custody-v1``: the corrected encoding study at N = 20, where greedy loses targets: the final
-  custody fraction ``C(T)`` (the times it falls to 0.9 and 0.7 are in each report);
-* ``coordination-v1``: nine overlapping sites over an arc of the geostationary belt
-  (``coordination_study``), where duplicate taskings waste sensors: the time-averaged mean
-  trace;
-* ``catalogue-v1``: a seeded 100-object subset of the real public catalogue on its 17
-  constrained sites, 96 steps: ``P̄(T)``.
-
-Each task has held-out variants (:class:`Split`: another sensor network, other target counts,
-another regime mix) on which a policy trained on the task is evaluated zero-shot
-(``--splits``).
+"""The benchmark: the versioned tasks of :mod:`ssa_marl.experiments.tasks` (with
+``--splits`` their held-out variants), run as paired comparisons and gathered in a leaderboard
+(``ssa-marl benchmark``).
 
 :func:`benchmark` runs ``compare`` for every task (and split) into ``DIR/<task>[/<split>]`` (each
 resumable as ``compare`` is) and writes ``DIR/leaderboard.md``, ``DIR/leaderboard.csv`` and
@@ -29,19 +13,25 @@ centralised policy against the best decentralised one, paired.
 from __future__ import annotations
 
 import csv
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
-from ssa_marl.errors import ExperimentError
 from ssa_marl.experiments import rundir
 from ssa_marl.experiments.compare import compare
-from ssa_marl.experiments.report.statistics import METRICS, format_number, paired_bootstrap
-from ssa_marl.scenario import Scenario, load_scenario
+from ssa_marl.experiments.report.statistics import (
+    METRICS,
+    _number,
+    format_number,
+    paired_bootstrap,
+)
+from ssa_marl.experiments.tasks import (
+    BenchmarkTask,
+    task_entries,
+)
 from ssa_marl.types import SCHEMES
 
 PLANNERS = ("greedy", "coordinated_greedy", "forecast_greedy", "assignment", "rollout")
@@ -52,133 +42,6 @@ LEADERBOARD_COLUMNS = ("task", "split", "policy", "scheme", "metric", "episodes"
                        "score", "vs_best_planner", "vs_best_low", "vs_best_high",
                        "wins_vs_best_planner")  # fmt: skip
 """The columns of ``leaderboard.csv``."""
-
-
-@dataclass(frozen=True)
-class Split:
-    """A held-out variant of a task: its scenario overrides on top of the task's.
-
-    Attributes:
-        name: the split's name (``other_network``, ``n50``, ...).
-        overrides: the scenario keys it changes (dotted keys, as ``--set``).
-        description: what it holds out.
-    """
-
-    name: str
-    overrides: Mapping[str, Any]
-    description: str
-
-
-@dataclass(frozen=True)
-class BenchmarkTask:
-    """A versioned benchmark task.
-
-    Attributes:
-        name: ``<name>-v<version>``.
-        scenario: the bundled scenario.
-        overrides: the scenario keys the task sets.
-        metric: the episode metric it ranks by (a name of :data:`METRICS`).
-        higher_is_better: whether a larger metric is better.
-        seed: the evaluation seed base (episode ``k`` uses ``seed + k``; away from the training
-            default 0, so training runs do not see the evaluation episodes).
-        description: what it measures.
-        splits: its held-out variants.
-    """
-
-    name: str
-    scenario: str
-    overrides: Mapping[str, Any]
-    metric: str
-    higher_is_better: bool
-    seed: int
-    description: str
-    splits: tuple[Split, ...] = field(default=())
-
-    def load(self, split: str | None = None) -> Scenario:
-        """The task's scenario, or one split's.
-
-        Args:
-            split: a split's name, or ``None`` for the task itself.
-
-        Returns:
-            The validated :class:`~ssa_marl.scenario.Scenario`.
-
-        Raises:
-            ExperimentError: an unknown split.
-
-        Example:
-            >>> TASKS["masking-v1"].load("n50").targets.count
-            50
-        """
-        overrides = dict(self.overrides)
-        if split is not None:
-            splits = {s.name: s for s in self.splits}
-            if split not in splits:
-                raise ExperimentError(f"{self.name} has no split {split!r}; allowed: "
-                                      f"{', '.join(splits) or 'none'}")  # fmt: skip
-            overrides.update(splits[split].overrides)
-        return load_scenario(self.scenario, overrides or None)
-
-
-_WEST_NETWORK = [  # the masking study's three sites moved to other latitudes and longitudes
-    {"name": "w0", "lat_deg": 20.0, "lon_deg": -100.0},
-    {"name": "w1", "lat_deg": -30.0, "lon_deg": -70.0},
-    {"name": "w2", "lat_deg": 50.0, "lon_deg": -120.0},
-]
-
-TASKS: dict[str, BenchmarkTask] = {
-    t.name: t
-    for t in (
-        BenchmarkTask(
-            "masking-v1", "action_masking_study_corrected", {}, "mean_trace_pos_final_km2",
-            False, 10_000, "the corrected action masking study (N = 100, 3 sites): P̄(T)",
-            (Split("other_network", {"sensors.sites": _WEST_NETWORK}, "three other sites"),
-             Split("n50", {"targets.count": 50}, "50 targets instead of 100")),
-        ),
-        BenchmarkTask(
-            "custody-v1", "environment_encoding_study_corrected", {"targets.count": 20},
-            "custody_fraction_final", True, 10_000,
-            "the corrected encoding study at N = 20, where greedy loses targets: C(T)",
-            (Split("n30", {"targets.count": 30}, "30 targets instead of 20"),),
-        ),
-        BenchmarkTask(
-            "coordination-v1", "coordination_study", {}, "mean_trace_pos_avg_km2", False,
-            10_000,
-            "nine overlapping sites over a GEO arc, where duplicates waste sensors: the "
-            "time-averaged mean trace",
-            (Split("n60", {"targets.count": 60}, "60 objects instead of 40"),
-             Split("six_sites", {"sensors.sites": [
-                 {"name": f"s{i}", "lat_deg": lat, "lon_deg": lon} for i, (lat, lon) in
-                 enumerate([(25, -50), (45, -30), (25, -10), (45, 10), (25, 30), (45, 50)])]},
-                 "six other sites")),
-        ),
-        BenchmarkTask(
-            "catalogue-v1", "public_catalogue_study",
-            {"targets.count": 100, "horizon_steps": 96}, "mean_trace_pos_final_km2", False,
-            10_000,
-            "100 objects of the real public catalogue on its 17 constrained sites, 96 steps: P̄(T)",
-            (Split("geo", {"targets.regimes": ["geo"], "targets.count": 60},
-                   "60 geostationary objects only"),),
-        ),
-    )
-}  # fmt: skip
-"""The benchmark tasks by name."""
-
-
-def _entries(tasks: Sequence[str], splits: bool) -> list[tuple[BenchmarkTask, str | None]]:
-    unknown = [t for t in tasks if t not in TASKS]
-    if unknown:
-        raise ExperimentError(f"unknown task(s) {', '.join(map(repr, unknown))}; allowed: "
-                              f"{', '.join(TASKS)}")  # fmt: skip
-    if not tasks:
-        raise ExperimentError("--tasks needs at least one task")
-    out: list[tuple[BenchmarkTask, str | None]] = []
-    for name in tasks:
-        task = TASKS[name]
-        out.append((task, None))
-        if splits:
-            out += [(task, s.name) for s in task.splits]
-    return out
 
 
 def entry_dir(out_dir: str | Path, task: str, split: str | None = None) -> Path:
@@ -245,7 +108,7 @@ def benchmark(
         >>> result["ran"], result["leaderboard"].name
         (8, 'leaderboard.md')
     """
-    entries = _entries(list(tasks), splits)
+    entries = task_entries(list(tasks), splits)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ran = skipped = 0
@@ -264,14 +127,39 @@ def benchmark(
             "skipped_finished": skipped, "rows": rows}  # fmt: skip
 
 
-def _paired(records: list[dict[str, Any]], metric: str) -> dict[int, float]:
-    """``{episode: value}`` of one group's finite values of ``metric``."""
-    out = {}
+Group = tuple[str, str]
+
+
+def _entry_values(
+    out_dir: str | Path, task: BenchmarkTask, split: str | None
+) -> dict[Group, dict[int, float]]:
+    """``{(policy, scheme): {episode: value}}``: each group's finite values of the task's metric
+    in its run directory."""
+    records, _ = rundir.read_episodes(entry_dir(out_dir, task.name, split))
+    values: dict[Group, dict[int, float]] = {}
     for r in records:
-        value = r.get(metric)
-        if isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value):
-            out[int(r["episode"])] = float(value)
-    return out
+        group = values.setdefault((r["policy"], r["scheme"]), {})
+        value = _number(r.get(task.metric))
+        if value is not None:
+            group[int(r["episode"])] = value
+    return values
+
+
+def _medians(values: dict[Group, dict[int, float]]) -> dict[Group, float]:
+    return {g: float(np.median(list(v.values()))) for g, v in values.items() if v}
+
+
+def _paired_gain(
+    ours: dict[int, float], theirs: dict[int, float], sign: float
+) -> tuple[float, float, float, str] | None:
+    """The mean paired difference ``ours - theirs`` (times ``sign``: positive = better) with its
+    bootstrap 95 % interval and the wins (``"k/n"``); ``None`` without shared episodes."""
+    shared = sorted(set(ours) & set(theirs))
+    if not shared:
+        return None
+    a = sign * np.array([ours[k] for k in shared])
+    b = sign * np.array([theirs[k] for k in shared])
+    return (*paired_bootstrap(a, b), f"{int(np.sum(a > b))}/{len(shared)}")
 
 
 def leaderboard_rows(
@@ -310,13 +198,9 @@ def leaderboard_rows(
     """
     rows: list[dict[str, Any]] = []
     for task, split in entries:
-        records, _ = rundir.read_episodes(entry_dir(out_dir, task.name, split))
-        groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
-        for r in records:
-            groups.setdefault((r["policy"], r["scheme"]), []).append(r)
         sign = 1.0 if task.higher_is_better else -1.0
-        values = {g: _paired(rs, task.metric) for g, rs in groups.items()}
-        medians = {g: float(np.median(list(v.values()))) for g, v in values.items() if v}
+        values = _entry_values(out_dir, task, split)
+        medians = _medians(values)
         random = [m for (p, _), m in medians.items() if p == BASELINE]
         planners = {g: m for g, m in medians.items() if g[0] in PLANNERS}
         best = max(planners, key=lambda g: sign * planners[g]) if planners else None
@@ -331,15 +215,9 @@ def leaderboard_rows(
                                    "episodes": len(values[group]), "median": median,
                                    "score": score}  # fmt: skip
             row.update(dict.fromkeys(LEADERBOARD_COLUMNS[8:]))
-            if best is not None:
-                shared = sorted(set(values[group]) & set(values[best]))
-                if shared:
-                    ours = np.array([values[group][k] for k in shared])
-                    theirs = np.array([values[best][k] for k in shared])
-                    mean, low, high = paired_bootstrap(sign * ours, sign * theirs)
-                    wins = int(np.sum(sign * ours > sign * theirs))
-                    row.update(vs_best_planner=mean, vs_best_low=low, vs_best_high=high,
-                               wins_vs_best_planner=f"{wins}/{len(shared)}")  # fmt: skip
+            gain = None if best is None else _paired_gain(values[group], values[best], sign)
+            if gain is not None:
+                row.update(zip(LEADERBOARD_COLUMNS[8:], gain, strict=True))
             entry_rows.append(row)
         entry_rows.sort(key=lambda r: -np.inf if r["score"] is None else -r["score"])
         rows += entry_rows
@@ -380,29 +258,24 @@ def scheme_gaps(
     """
     out = []
     for task, split in entries:
-        rows = leaderboard_rows(out_dir, [(task, split)])
         sign = 1.0 if task.higher_is_better else -1.0
+        values = _entry_values(out_dir, task, split)
+        medians = _medians(values)
         best = {}
         for scheme in SCHEMES:
-            mine = [r for r in rows if r["scheme"] == scheme]
+            mine = [g for g in medians if g[1] == scheme]
             if mine:
-                best[scheme] = max(mine, key=lambda r: sign * r["median"])["policy"]
+                best[scheme] = max(mine, key=lambda g: sign * medians[g])
         gap: dict[str, Any] = {"task": task.name, "split": split or "",
-                               "centralised": best.get("centralised"),
-                               "decentralised": best.get("decentralised"),
+                               "centralised": best["centralised"][0] if "centralised" in best
+                               else None,
+                               "decentralised": best["decentralised"][0] if "decentralised" in best
+                               else None,
                                "gain": None, "low": None, "high": None, "wins": None}  # fmt: skip
         if len(best) == 2:
-            records, _ = rundir.read_episodes(entry_dir(out_dir, task.name, split))
-            c = _paired([r for r in records if (r["policy"], r["scheme"])
-                         == (best["centralised"], "centralised")], task.metric)  # fmt: skip
-            d = _paired([r for r in records if (r["policy"], r["scheme"])
-                         == (best["decentralised"], "decentralised")], task.metric)  # fmt: skip
-            shared = sorted(set(c) & set(d))
-            if shared:
-                a = sign * np.array([c[k] for k in shared])
-                b = sign * np.array([d[k] for k in shared])
-                gap["gain"], gap["low"], gap["high"] = paired_bootstrap(a, b)
-                gap["wins"] = f"{int(np.sum(a > b))}/{len(shared)}"
+            gain = _paired_gain(values[best["centralised"]], values[best["decentralised"]], sign)
+            if gain is not None:
+                gap["gain"], gap["low"], gap["high"], gap["wins"] = gain
         out.append(gap)
     return out
 
@@ -516,38 +389,13 @@ def _figure(path: Path, rows: Sequence[dict[str, Any]], entries) -> None:
     fig.savefig(path, dpi=100)
 
 
-def task_table() -> list[dict[str, Any]]:
-    """The tasks and their splits as rows (``ssa-marl benchmark --list``).
-
-    Returns:
-        One mapping per task and split: ``task`` (``name`` or ``name/split``), ``scenario``,
-        ``metric`` and ``description``.
-
-    Example:
-        >>> [r["task"] for r in task_table()][:2]
-        ['masking-v1', 'masking-v1/other_network']
-    """
-    out = []
-    for task in TASKS.values():
-        out.append({"task": task.name, "scenario": task.scenario, "metric": task.metric,
-                    "description": task.description})  # fmt: skip
-        out += [{"task": f"{task.name}/{s.name}", "scenario": task.scenario,
-                 "metric": task.metric, "description": s.description}
-                for s in task.splits]  # fmt: skip
-    return out
-
-
 __all__ = [
     "BASELINE",
     "LEADERBOARD_COLUMNS",
     "PLANNERS",
-    "TASKS",
-    "BenchmarkTask",
-    "Split",
     "benchmark",
     "entry_dir",
     "leaderboard_rows",
     "scheme_gaps",
-    "task_table",
     "write_leaderboard",
 ]

@@ -13,9 +13,10 @@ import pytest
 
 from ssa_marl.cli import main
 from ssa_marl.experiments import run_episode
-from ssa_marl.experiments.benchmark import TASKS, BenchmarkTask, Split, benchmark
+from ssa_marl.experiments.benchmark import benchmark
 from ssa_marl.experiments.metrics import METRICS
 from ssa_marl.experiments.report.statistics import paired_bootstrap
+from ssa_marl.experiments.tasks import TASKS, BenchmarkTask, Split
 
 
 def test_every_task_and_split_loads_and_names_its_version_and_metric():
