@@ -28,9 +28,12 @@ from ssa_marl.experiments.report.statistics import (
     format_number,
     paired_bootstrap,
 )
-from ssa_marl.experiments.tasks import (
+from ssa_marl.experiments.tasks import (  # noqa: F401 (re-exported: the tasks' old path)
+    TASKS,
     BenchmarkTask,
+    Split,
     task_entries,
+    task_table,
 )
 from ssa_marl.types import SCHEMES
 
