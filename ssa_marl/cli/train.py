@@ -199,8 +199,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     tr.add_argument(
         "--net",
-        help="sb3 policy network: mlp | target_scoring (default: target_scoring, which learns "
-        "from scratch; mlp, the dissertation's, with --preset or maskable_recurrent_ppo)",
+        help="sb3 policy network: mlp | target_scoring | autoregressive (centralised: "
+        "target_scoring with the conflict-free joint action) (default: target_scoring, which "
+        "learns from scratch; mlp, the dissertation's, with --preset or maskable_recurrent_ppo)",
     )
     tr.add_argument(
         "--critic",

@@ -32,6 +32,7 @@ from ssa_marl.policies.base import (  # noqa: E402
     Policy,
     PolicyError,
     argmax_random_tie,
+    distinct_choice,
     masked_choice,
 )
 from ssa_marl.policies.heuristics import (  # noqa: E402
@@ -59,6 +60,7 @@ __all__ = [
     "RolloutPolicy",
     "argmax_random_tie",
     "check_policy",
+    "distinct_choice",
     "make_policy",
     "masked_choice",
 ]

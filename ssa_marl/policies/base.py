@@ -40,6 +40,7 @@ __all__ = [
     "Policy",
     "PolicyError",
     "argmax_random_tie",
+    "distinct_choice",
     "masked_choice",
     "observed_scenario",
 ]
@@ -317,3 +318,47 @@ def masked_choice(
     else:
         draws = np.array([[generator.random()] for generator in rng])
     return np.minimum((cumulative < draws).sum(axis=1), masked.shape[1] - 1)
+
+
+def distinct_choice(
+    logits: np.ndarray,
+    masks: np.ndarray,
+    deterministic: bool,
+    rng: np.random.Generator | Sequence[np.random.Generator],
+) -> np.ndarray:
+    """Joint actions in which no two sensors take one target: the sensors choose in turn
+    (sensor 0 first), each by :func:`masked_choice` among its allowed actions but the targets
+    the sensors before it took (the null action when nothing else is left). What a policy
+    trained with the conflict-free head (``--net autoregressive``,
+    :class:`~ssa_marl.training.autoregressive.ConflictFreeDistribution`) does.
+
+    Args:
+        logits: ``[B, M, K]`` each sensor's unnormalised log-probabilities (``0`` the null
+            action).
+        masks: ``[B, M, K]`` bool, the allowed actions.
+        deterministic: each sensor takes its largest remaining logit (the first on a tie).
+        rng: one generator for every row, or one per joint action ``[B]`` (it draws for
+            sensor 0, 1, ... in turn).
+
+    Returns:
+        ``[B, M]`` int actions.
+
+    Example:
+        >>> import numpy as np
+        >>> logits = np.array([[[0.0, 3.0, 1.0], [0.0, 2.0, 1.5]]])  # both prefer target 0
+        >>> masks = np.ones((1, 2, 3), bool)
+        >>> distinct_choice(logits, masks, True, np.random.default_rng(0)).tolist()
+        [[1, 2]]
+    """
+    logits, masks = np.asarray(logits), np.asarray(masks, dtype=bool)
+    count, sensors, size = logits.shape
+    taken = np.zeros((count, size), dtype=bool)  # the targets taken so far
+    actions = np.zeros((count, sensors), dtype=np.int64)
+    rows = np.arange(count)
+    for m in range(sensors):  # a handful of sensors; each choice is batched over B
+        free = masks[:, m] & ~taken
+        free[:, 0] |= ~free[:, 1:].any(axis=1)
+        actions[:, m] = masked_choice(logits[:, m], free, deterministic, rng)
+        taken[rows, actions[:, m]] = True
+        taken[:, 0] = False
+    return actions

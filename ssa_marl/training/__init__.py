@@ -4,6 +4,7 @@ target-scoring network, masked recurrent PPO and ``ssa-marl train`` (``docs/trai
 >>> from ssa_marl.training import make_vec_env, MaskableRecurrentPPO, TargetScoringPolicy
 """
 
+from ssa_marl.training.autoregressive import ConflictFreePolicy
 from ssa_marl.training.networks import (
     StateCriticPolicy,
     TargetScoringPolicy,
@@ -13,6 +14,7 @@ from ssa_marl.training.recurrent import MaskableRecurrentPPO
 from ssa_marl.training.vec_env import CopyEnv, SharedPolicyVecEnv, make_vec_env, vector_env
 
 __all__ = [
+    "ConflictFreePolicy",
     "CopyEnv",
     "MaskableRecurrentPPO",
     "SharedPolicyVecEnv",

@@ -33,11 +33,16 @@ from ssa_marl.training.loading import ALGORITHMS
 from ssa_marl.training.vec_env import CRITICS
 from ssa_marl.types import check_scheme
 
-NETWORKS = ("mlp", "target_scoring")
+NETWORKS = ("mlp", "target_scoring", "autoregressive")
 """Policy networks: ``mlp`` is SB3's ``MlpPolicy`` over the flat observation;
 ``target_scoring`` scores every target with one shared network
 (:class:`~ssa_marl.training.networks.TargetScoringPolicy`; ``net_arch`` sizes its per-target
-encoder). ``activation`` applies to both."""
+encoder); ``autoregressive`` (centralised, ``maskable_ppo``) is the same network with the
+conflict-free joint action, the sensors choosing in turn among the targets the others left
+(:class:`~ssa_marl.training.autoregressive.ConflictFreePolicy`). ``activation`` applies to
+all."""
+SIZE_FREE_NETWORKS = ("target_scoring", "autoregressive")
+"""The networks whose weights score a catalogue of any size."""
 
 
 def _positive(kind: type[int] | type[float]) -> Callable[[Any], bool]:
@@ -219,7 +224,7 @@ def resolve_hyper(
             f"--algo is {algo}"
         )
     recurrent = {"lstm_hidden_size": 64} if algo in RECURRENT else {}
-    network = TARGET_SCORING_HYPER if net == "target_scoring" else {}
+    network = TARGET_SCORING_HYPER if net in SIZE_FREE_NETWORKS else {}
     chosen = PRESETS[preset] if preset is not None else {}
     return {**DEFAULT_HYPER, **network, **recurrent, **chosen, **given}
 
@@ -264,7 +269,8 @@ class TrainConfig:
         batched: step the copies in one batched world (:mod:`ssa_marl.training.batched`).
         checkpoint_every: environment steps between checkpoints; ``None``: ten per run.
         threads: torch threads.
-        net: the policy network, ``"mlp"`` or ``"target_scoring"`` (:data:`NETWORKS`); ``None``
+        net: the policy network, ``"mlp"``, ``"target_scoring"`` or ``"autoregressive"``
+            (:data:`NETWORKS`); ``None``
             (the default) chooses :func:`default_net`: the target-scoring network, which
             learns from scratch (docs/training.md), unless a dissertation preset or the
             recurrent algorithm asks for the dissertation's MLP.
@@ -338,6 +344,13 @@ class TrainConfig:
             raise TrainingError("--batched steps every copy in this process: drop --subprocess")
         if self.checkpoint_every is not None and self.checkpoint_every < 1:
             raise TrainingError("--checkpoint-every must be >= 1")
+        if self.net == "autoregressive" and (
+            self.scheme != "centralised" or self.algo != "maskable_ppo"
+        ):
+            raise TrainingError(
+                "--net autoregressive is the conflict-free joint action of the centralised "
+                "scheme: it needs --scheme centralised and --algo maskable_ppo"
+            )
         if self.algo in RECURRENT and (self.net != "mlp" or self.critic != "local"):
             raise TrainingError(
                 f"--algo {self.algo} runs the MLP + LSTM network with a local critic; "

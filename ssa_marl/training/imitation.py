@@ -139,6 +139,27 @@ def demonstrations(
     return Demonstrations(obs_arr, mask_arr, act_arr, ret_arr.sum(axis=1))
 
 
+def duplicate_fraction(actions: np.ndarray) -> float:
+    """The fraction of joint actions ``[S, M]`` in which two sensors take one target.
+
+    Args:
+        actions: ``[S, M]`` joint actions (``0`` the null action, which may repeat).
+
+    Returns:
+        A fraction in ``[0, 1]`` (``0.0`` for no samples).
+
+    Example:
+        >>> duplicate_fraction(np.array([[1, 2, 0], [3, 3, 0], [0, 0, 1], [2, 1, 2]]))
+        0.5
+    """
+    actions = np.asarray(actions)
+    if actions.size == 0:
+        return 0.0
+    ordered = np.sort(actions, axis=1)
+    doubled = ((ordered[:, 1:] == ordered[:, :-1]) & (ordered[:, 1:] > 0)).any(axis=1)
+    return float(doubled.mean())
+
+
 def _discounted(rewards: np.ndarray, gamma: float) -> np.ndarray:
     """``[T, M]`` rewards -> discounted returns from every step on."""
     out = np.zeros_like(rewards, dtype=float)

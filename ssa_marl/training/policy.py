@@ -50,9 +50,16 @@ from ssa_marl.experiments.training_runs import (  # noqa: F401 (re-exported)
     read_config,
     write_weights,
 )
-from ssa_marl.policies.base import Policy, PolicyError, masked_choice, observed_scenario
+from ssa_marl.policies.base import (
+    Policy,
+    PolicyError,
+    distinct_choice,
+    masked_choice,
+    observed_scenario,
+)
 from ssa_marl.policies.registry import PICKLE_NOTE  # noqa: F401 (re-exported)
 from ssa_marl.scenario import Observation
+from ssa_marl.training.config import SIZE_FREE_NETWORKS
 from ssa_marl.training.loading import (  # noqa: F401 (re-exported)
     _MODELS,
     ALGORITHMS,
@@ -142,8 +149,15 @@ class SB3Policy(Policy):
 
     @property
     def size_free(self) -> bool:
-        """Whether the network runs at any catalogue size (``--net target_scoring``)."""
-        return self.run.config.get("net", "mlp") == "target_scoring"
+        """Whether the network runs at any catalogue size (``--net target_scoring`` or
+        ``autoregressive``)."""
+        return self.run.config.get("net", "mlp") in SIZE_FREE_NETWORKS
+
+    @property
+    def conflict_free(self) -> bool:
+        """Whether the model has the conflict-free joint action (``--net autoregressive``): its
+        sensors choose in turn among the targets the others left (:func:`distinct_choice`)."""
+        return self.run.config.get("net", "mlp") == "autoregressive"
 
     # -- compatibility ------------------------------------------------------------------------
 
@@ -277,6 +291,8 @@ class SB3Policy(Policy):
             vectors = np.concatenate([np.asarray(info["agent_observations"]) for info in infos])
             sensors = np.tile(np.arange(m), count)
             logits = _forward(policies, per_policy, lead._with_id(vectors, sensors))
+        if lead.conflict_free:
+            return _choose_distinct(policies, logits.reshape(masks.shape), masks)
         flat = masks.reshape(count * m, -1)
         return _choose(policies, per_policy, logits.reshape(flat.shape), flat).reshape(count, m)
 
@@ -340,3 +356,14 @@ def _choose(
         return masked_choice(logits, masks, True, lead.rng)
     rngs = [p.rng for p, r in zip(policies, rows_of, strict=True) for _ in range(int(r))]
     return masked_choice(logits, masks, False, rngs)
+
+
+def _choose_distinct(
+    policies: list[SB3Policy], logits: np.ndarray, masks: np.ndarray
+) -> np.ndarray:
+    """The conflict-free joint choices ``[B, M]`` of logits ``[B, M, K]`` (one joint action per
+    instance, drawn with its own generator), as the model's distribution makes them."""
+    lead = policies[0]
+    masks = masks if lead.masked else np.ones(logits.shape, bool)
+    rng = lead.rng if lead.deterministic else [p.rng for p in policies]
+    return distinct_choice(logits, masks, lead.deterministic, rng)

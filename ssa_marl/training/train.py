@@ -246,7 +246,7 @@ def pretrain(config: TrainConfig, model, scenario: Scenario, progress: bool = Fa
         >>> pretrain(config, model, scenario)["samples"]  # 5 steps x 3 agents
         15
     """
-    from ssa_marl.training.imitation import clone, demonstrations
+    from ssa_marl.training.imitation import clone, demonstrations, duplicate_fraction
 
     if config.pretrain is None:
         raise TrainingError("pretrain: the configuration names no teacher (--pretrain)")
@@ -261,6 +261,13 @@ def pretrain(config: TrainConfig, model, scenario: Scenario, progress: bool = Fa
         with_state=config.critic == "state",
         progress=progress,
     )
+    if config.net == "autoregressive" and (doubled := duplicate_fraction(demos.actions)) > 0:
+        raise TrainingError(
+            f"--pretrain {config.pretrain}: the teacher put two sensors on one target in "
+            f"{doubled:.0%} of its steps, which --net autoregressive cannot do; clone a "
+            "conflict-free teacher (assignment, coordinated_greedy, "
+            "rollout?base=coordinated_greedy)"
+        )
     batch = config.resolved_hyper["batch_size"]
     return clone(model, demos, epochs=config.pretrain_epochs, batch_size=batch, seed=config.seed)
 
@@ -305,7 +312,8 @@ def build_model(config: TrainConfig, vec, seed: int, scenario: Scenario):
     """A new model of ``config`` on ``vec`` with the resolved hyper-parameters: the policy
     ``MlpPolicy`` (an MLP of ``net_arch``), the FC -> LSTM network ``MlpLstmPolicy`` of the
     recurrent algorithm, :class:`~ssa_marl.training.networks.TargetScoringPolicy`
-    (``net="target_scoring"``) or :class:`~ssa_marl.training.networks.StateCriticPolicy`
+    (``net="target_scoring"``), :class:`~ssa_marl.training.autoregressive.ConflictFreePolicy`
+    (``net="autoregressive"``) or :class:`~ssa_marl.training.networks.StateCriticPolicy`
     (``critic="state"``), on the CPU.
 
     Args:
@@ -346,6 +354,13 @@ def build_model(config: TrainConfig, vec, seed: int, scenario: Scenario):
             "net_arch": [],
             "lstm_hidden_size": hyper.pop("lstm_hidden_size"),
         }  # fmt: skip
+    elif config.net == "autoregressive":  # the conflict-free joint action (centralised)
+        from ssa_marl.training import autoregressive, networks
+
+        policy = autoregressive.ConflictFreePolicy
+        policy_kwargs["layout"] = networks.layout_spec(
+            scenario.observation, scenario.num_sensors, "state", False
+        )
     elif config.net == "target_scoring":
         from ssa_marl.training import networks
 
