@@ -223,10 +223,14 @@ def clone(model, demos: Demonstrations, *, epochs: int, batch_size: int, seed: i
             torch.nn.utils.clip_grad_norm_(policy.parameters(), model.max_grad_norm)
             policy.optimizer.step()
     policy.set_training_mode(False)
-    with torch.no_grad():
-        dist = policy.get_distribution(obs, action_masks=masks.numpy())
-        agree = (dist.get_actions(deterministic=True) == actions).reshape(n, -1)  # [S, heads]
-        values = policy.predict_values(obs).flatten()
+    agree_parts, value_parts = [], []
+    with torch.no_grad():  # in minibatches: a large catalogue's activations of every sample
+        for idx in torch.arange(n).split(batch_size):  # at once would take gigabytes
+            dist = policy.get_distribution(obs[idx], action_masks=masks[idx].numpy())
+            chosen = dist.get_actions(deterministic=True)
+            agree_parts.append((chosen == actions[idx]).reshape(len(idx), -1))  # [s, heads]
+            value_parts.append(policy.predict_values(obs[idx]).flatten())
+    agree, values = torch.cat(agree_parts), torch.cat(value_parts)
     heads = agree.shape[1]
     choices = masks.reshape(n, heads, -1).sum(dim=-1)  # allowed actions per head
     open_ = choices > 1  # decisions with a choice to make

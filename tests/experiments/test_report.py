@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -276,6 +277,10 @@ def test_report_contents(written: tuple[Path, str]) -> None:
         assert f"(figures/{name}.png)" in text
     assert "(figures/custody_timeseries.png)" in text
     assert "(figures/custody_time_box.png)" in text
+    # every metric named in the results links to its definition, which is in the report
+    links = re.findall(r"\]\(#(metric-[a-z0-9_]+)\)", text)
+    assert "metric-mean_trace_pos_final_km2" in links
+    assert all(f'<a id="{anchor}"></a>' in text for anchor in links)
     # results cell: median [q25, q75] with 3 significant figures
     assert "| greedy (decentralised) | 300 [200, 400] |" in text
     assert "30 [20, 35]; never in 2" in text

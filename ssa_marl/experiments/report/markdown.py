@@ -159,7 +159,7 @@ def _results_section(
     lines += [
         "Median [25 %, 75 %] over episodes (numpy linear-interpolation percentiles).",
         "",
-        "| policy (scheme) | " + " | ".join(METRICS[columns[i]].symbol for i in shown) + " |",
+        "| policy (scheme) | " + " | ".join(_metric_link(columns[i]) for i in shown) + " |",
         "|---|" + "---|" * len(shown),
     ]
     for group, cells in table.items():
@@ -168,9 +168,9 @@ def _results_section(
     if constant and len(shown) < len(columns):
         first = next(iter(table.values()))
         lines += ["The same for every policy and scheme: " + ", ".join(
-            f"{METRICS[columns[i]].symbol} {first[i]}" for i in constant) + ".", ""]  # fmt: skip
-    lines += [
-        f"- {METRICS[m].symbol}: {METRICS[m].description}"
+            f"{_metric_link(columns[i])} {first[i]}" for i in constant) + ".", ""]  # fmt: skip
+    lines += [  # each column's definition, the target of its header's link
+        f'- <a id="{_anchor(m)}"></a>{METRICS[m].symbol}: {METRICS[m].description}'
         + (f", {METRICS[m].unit}" if METRICS[m].unit else "")
         + (f" ({METRICS[m].equation})" if METRICS[m].equation else "")
         for m in columns
@@ -181,6 +181,16 @@ def _results_section(
             "stayed above x for the whole episode."
         )
     return lines
+
+
+def _anchor(metric: str) -> str:
+    """The id of a metric's definition in the report."""
+    return f"metric-{metric}"
+
+
+def _metric_link(metric: str) -> str:
+    """A results column's header: the metric's symbol, linked to its definition below."""
+    return f"[{METRICS[metric].symbol}](#{_anchor(metric)})"
 
 
 def _times(ratio: float) -> str:
