@@ -20,8 +20,9 @@ from typing import Any
 import numpy as np
 import yaml
 
+from ssa_marl.errors import ExperimentError
 from ssa_marl.experiments import rundir
-from ssa_marl.experiments.compare import compare
+from ssa_marl.experiments.compare import compare, plan
 from ssa_marl.experiments.report.statistics import (
     METRICS,
     _number,
@@ -97,10 +98,12 @@ def benchmark(
 
     Returns:
         ``{"leaderboard": Path of leaderboard.md, "ran": episodes run now, "skipped_finished":
-        episodes already in DIR, "rows": the leaderboard rows}``.
+        episodes already in DIR, "rows": the leaderboard rows, "left_out": per
+        ``"task/split"`` the policies that could not serve it and why}``.
 
     Raises:
-        ExperimentError: an unknown task, a bad count or backend, a policy that cannot run, or
+        ExperimentError: an unknown task, a bad count or backend, a policy that cannot run the
+            task (one that cannot serve a split is left out of it and named under its table), or
             a ``DIR/<task>`` holding another run.
         EpisodeError: an episode failed (the finished ones are kept).
 
@@ -115,8 +118,14 @@ def benchmark(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ran = skipped = 0
+    left_out: dict[str, dict[str, str]] = {}
     for task, split in entries:
-        result = compare(task.load(split), list(policies), list(SCHEMES), episodes, task.seed,
+        scenario, runnable = task.load(split), list(policies)
+        if split is not None:  # zero-shot: a model that cannot serve a split is left out of it
+            runnable, refused = servable(scenario, policies)
+            if refused:
+                left_out[f"{task.name}/{split}"] = refused
+        result = compare(scenario, runnable, list(SCHEMES), episodes, task.seed,
                          entry_dir(out, task.name, split), workers=workers, command=command,
                          progress=progress, backend=backend, address=address,
                          batch=batch)  # fmt: skip
@@ -125,9 +134,37 @@ def benchmark(
     rows = leaderboard_rows(out, entries)
     (out / "benchmark.yaml").write_text(yaml.safe_dump({
         "command": list(command), "tasks": list(tasks), "splits": splits,
-        "policies": list(policies), "episodes": episodes}, sort_keys=False))  # fmt: skip
-    return {"leaderboard": write_leaderboard(out, rows, entries), "ran": ran,
-            "skipped_finished": skipped, "rows": rows}  # fmt: skip
+        "policies": list(policies), "episodes": episodes, "left_out": left_out},
+        sort_keys=False, allow_unicode=True))  # fmt: skip
+    return {"leaderboard": write_leaderboard(out, rows, entries, left_out), "ran": ran,
+            "skipped_finished": skipped, "rows": rows, "left_out": left_out}  # fmt: skip
+
+
+def servable(scenario, policies: Sequence[str]) -> tuple[list[str], dict[str, str]]:
+    """The policies that can run ``scenario`` (in the schemes they run in), and why the others
+    cannot: a split may change what a trained model's inputs depend on (the sensors of a
+    centralised model, say).
+
+    Args:
+        scenario: the split's :class:`~ssa_marl.scenario.Scenario`.
+        policies: policy specs.
+
+    Returns:
+        ``(runnable specs in order, {left-out spec: the reason}``).
+
+    Example:
+        >>> scenario = TASKS["coordination-v1"].load("six_sites")
+        >>> servable(scenario, ["greedy", "assignment"])
+        (['greedy', 'assignment'], {})
+    """
+    runnable, refused = [], {}
+    for spec in policies:
+        try:
+            plan(scenario, [spec], list(SCHEMES), 1, 0)
+            runnable.append(spec)
+        except ExperimentError as exc:
+            refused[spec] = str(exc)
+    return runnable, refused
 
 
 Group = tuple[str, str]
@@ -287,6 +324,7 @@ def write_leaderboard(
     out_dir: str | Path,
     rows: Sequence[dict[str, Any]],
     entries: Sequence[tuple[BenchmarkTask, str | None]],
+    left_out: dict[str, dict[str, str]] | None = None,
 ) -> Path:
     """Write ``leaderboard.csv``, ``leaderboard.md`` (and ``leaderboard.png`` with the ``plot``
     extra) into ``out_dir``.
@@ -295,6 +333,8 @@ def write_leaderboard(
         out_dir: the benchmark's ``DIR``.
         rows: :func:`leaderboard_rows`.
         entries: the (task, split) pairs.
+        left_out: per ``"task/split"``, the policies left out of it and why
+            (:func:`servable`), listed under its table.
 
     Returns:
         The path of ``leaderboard.md``.
@@ -351,6 +391,8 @@ def write_leaderboard(
                       f"({g['decentralised']}): {format_number(g['gain'])} "
                       f"[{format_number(g['low'])}, {format_number(g['high'])}], centralised "
                       f"better in {g['wins']} paired episodes: {verdict}."]  # fmt: skip
+        for spec, reason in (left_out or {}).get(f"{task.name}/{split}", {}).items():
+            lines += ["", f"Left out of this split: `{spec}`, which cannot serve it ({reason})."]
         lines += ["", f"Report: [{entry_dir('.', task.name, split).as_posix()}/report.md]"
                   f"({entry_dir('.', task.name, split).as_posix()}/report.md)", ""]  # fmt: skip
     path = out / "leaderboard.md"
@@ -400,5 +442,6 @@ __all__ = [
     "entry_dir",
     "leaderboard_rows",
     "scheme_gaps",
+    "servable",
     "write_leaderboard",
 ]

@@ -120,3 +120,40 @@ def test_on_the_coordination_task_the_assignment_shares_the_sensors_out():
             greedy["duplicate_tasking_fraction"] > 0.5 and shared["duplicate_tasking_fraction"] == 0
         )
         assert shared["mean_trace_pos_avg_km2"] < 0.7 * greedy["mean_trace_pos_avg_km2"]
+
+
+FOUR_ONLY = """
+import numpy as np
+from ssa_marl.policies import Policy, PolicyError
+
+
+class FourOnly(Policy):
+    \"\"\"A policy that serves catalogues of four targets only (as a fixed-size model does).\"\"\"
+
+    def check(self, scenario, scheme):
+        if scenario.num_targets != 4:
+            raise PolicyError(f"four_only: needs N = 4, got N = {scenario.num_targets}")
+
+    def act(self, observation, mask, info):
+        return int(np.flatnonzero(mask)[-1])
+"""
+
+
+def test_a_policy_that_cannot_serve_a_split_is_left_out_of_it_and_named(tmp_path, monkeypatch):
+    monkeypatch.setitem(TASKS, "tiny-v1", TINY)
+    (tmp_path / "four_only.py").write_text(FOUR_ONLY)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    spec = "four_only:FourOnly"
+    out = tmp_path / "bench"
+    result = benchmark(["tiny-v1"], ["random", spec], 2, out, splits=True, progress=False)
+    assert list(result["left_out"]) == ["tiny-v1/n5"]
+    assert "needs N = 4, got N = 5" in result["left_out"]["tiny-v1/n5"][spec]
+    groups = {(r["split"], r["policy"]) for r in result["rows"]}
+    assert ("", spec) in groups and ("n5", spec) not in groups and ("n5", "random") in groups
+    board = (out / "leaderboard.md").read_text()
+    assert f"Left out of this split: `{spec}`, which cannot serve it" in board
+    five = BenchmarkTask("five-v1", TINY.scenario, {"targets.count": 5, "horizon_steps": 6},
+                         TINY.metric, False, 500, "five targets")  # fmt: skip
+    monkeypatch.setitem(TASKS, "five-v1", five)
+    with pytest.raises(ValueError, match="needs N = 4"):  # the task itself stays strict
+        benchmark(["five-v1"], [spec], 1, tmp_path / "strict", progress=False)
