@@ -13,7 +13,8 @@ resumes, so re-running after an interruption is cheap.
 
 The recipes:
 
-* ``shared_ppo``: one target-scoring policy shared by the sensors (decentralised);
+* ``shared_ppo``: one target-scoring policy shared by the sensors (decentralised; its
+  minibatches hold ``256 M`` agent samples, the ``256`` steps of a centralised minibatch);
 * ``ctde``: the same with a critic on the global state (``--critic state``);
 * ``centralised_ppo``: the target-scoring network over the state, independent per-sensor heads;
 * ``conflict_free``: the same network with the conflict-free head (``--net autoregressive``);
@@ -69,6 +70,9 @@ def command(task: str, recipe: str, timesteps: int, out: Path, demos: int = 14_4
     if info.get("framework") == "benchmarl":
         return [*args, "--framework", "benchmarl", "--algo", info["algo"]]
     args += ["--scheme", info["scheme"], "--net", info["net"]]
+    if info["scheme"] == "decentralised":  # M agent samples per step: minibatches M times as
+        sensors = spec.load().num_sensors  # large, so an update costs what a centralised one does
+        args += ["--hyper", f"batch_size={256 * sensors}"]
     if "critic" in info:
         args += ["--critic", info["critic"]]
     if "pretrain" in info:

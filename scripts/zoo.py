@@ -46,7 +46,8 @@ def paired_table(compare_dir: Path, model: Path, metric: str, lower_is_better: b
         sign = -1 if lower_is_better else 1
         wins = sum(sign * (by[ours][k] - values[k]) > 0 for k in common)
         cell = "—" if policy == ours else f"{wins} of {len(common)}"
-        label = policy.replace(ours, "this model") if policy.startswith(ours) else policy
+        mine = policy == ours or policy.startswith(ours + "?")  # the model, or it sampling
+        label = policy.replace(ours, "this model") if mine else policy
         lines.append(f"| {label} | {np.median(list(values.values())):.4g} | {cell} |")
     return "\n".join(lines)
 

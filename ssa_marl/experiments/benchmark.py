@@ -404,6 +404,7 @@ def write_leaderboard(
 def _figure(path: Path, rows: Sequence[dict[str, Any]], entries) -> None:
     """The normalised scores as grouped bars, one group per task (the ``plot`` extra)."""
     try:
+        import matplotlib
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
     except ImportError:
@@ -424,14 +425,15 @@ def _figure(path: Path, rows: Sequence[dict[str, Any]], entries) -> None:
                 and r["task"] + (f"/{r['split']}" if r["split"] else "") == label
             ]
             heights.append(match[0] if match and match[0] is not None else np.nan)
-        ax.bar(np.arange(len(labels)) + i * width, heights, width, label=group)
-    ax.set_xticks(np.arange(len(labels)) + 0.4 - width / 2, labels)
+        colour = matplotlib.colormaps["tab20"](i % 20)  # 20 colours: more policies than tab10
+        ax.bar(np.arange(len(labels)) + i * width, heights, width, label=group, color=colour)
+    ax.set_xticks(np.arange(len(labels)) + 0.4 - width / 2, labels, rotation=15, ha="right")
     ax.axhline(0.0, color="grey", lw=0.8)
     ax.axhline(1.0, color="grey", lw=0.8, ls="--")
     ax.set_ylabel("normalised score (0 random, 1 best planner)")
-    ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    # beside the axes: long policy specs (sb3:DIR?...) would not fit inside them
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    fig.savefig(path, dpi=100, bbox_inches="tight")
 
 
 __all__ = [

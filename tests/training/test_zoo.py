@@ -132,3 +132,18 @@ def test_a_zoo_model_runs_on_the_public_catalogue_with_its_own_observations():
     ((metrics, _),) = run_episodes(scenario, "sb3:zoo/masking100_bc", "decentralised", [0])
     assert metrics["steps"] == 8 and metrics["measurements"] > 0
     assert metrics["invalid_action_fraction"] == 0
+
+
+def test_the_conflict_free_zoo_model_shares_the_arc_out_as_the_assignment_does():
+    """zoo/coordination_ar (--net autoregressive, from scratch) never tasks an object twice and
+    ends far below greedy, within a fraction of a percent of the assignment (docs/benchmark.md:
+    0.315 km² for both over 30 episodes, greedy 1.06)."""
+    scenario = load_scenario("coordination_study", {"horizon_steps": 40})
+    results = {spec: run_episodes(scenario, spec, "centralised", [3, 4])
+               for spec in ("sb3:zoo/coordination_ar", "greedy", "assignment")}  # fmt: skip
+    trace = {spec: np.array([m["mean_trace_pos_avg_km2"] for m, _ in rows])
+             for spec, rows in results.items()}  # fmt: skip
+    ours = trace["sb3:zoo/coordination_ar"]
+    assert all(m["duplicate_tasking_fraction"] == 0 for m, _ in results["sb3:zoo/coordination_ar"])
+    assert (ours < 0.8 * trace["greedy"]).all()
+    np.testing.assert_allclose(ours, trace["assignment"], rtol=0.02)
