@@ -265,8 +265,7 @@ def pretrain(config: TrainConfig, model, scenario: Scenario, progress: bool = Fa
         raise TrainingError(
             f"--pretrain {config.pretrain}: the teacher put two sensors on one target in "
             f"{doubled:.0%} of its steps, which --net autoregressive cannot do; clone a "
-            "conflict-free teacher (assignment, coordinated_greedy, "
-            "rollout?base=coordinated_greedy)"
+            "conflict-free teacher (assignment, coordinated_greedy)"
         )
     batch = config.resolved_hyper["batch_size"]
     return clone(model, demos, epochs=config.pretrain_epochs, batch_size=batch, seed=config.seed)
