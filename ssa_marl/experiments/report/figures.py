@@ -158,9 +158,52 @@ def _box_panel(
                     color="0.25",
                 )
     ax.set_xlim(0.4, len(groups) + 0.6)
-    ax.set_xticks(positions, [_label(g) for g in groups], rotation=30, ha="right", fontsize=8)
+    ticks = _short_labels(groups)
+    ax.set_xticks(positions, [ticks[g] for g in groups], rotation=30, ha="right", fontsize=8)
     ax.set_ylabel(ylabel)
     ax.grid(axis="y", alpha=0.3)
+
+
+def _legend_height(entries: int) -> float:
+    """A figure's height (inches) that leaves its axes room beside a legend of ``entries``."""
+    return max(4.2, 1.6 + 0.16 * entries)
+
+
+TICK_CHARS = 48
+"""The longest policy label in a figure (a longer one keeps its start and end)."""
+
+
+def _short_labels(groups: Sequence[Group]) -> dict[Group, str]:
+    """The groups' labels for ticks and legends: the directory that every path-like spec
+    (``sb3:runs/a/b``) shares becomes ``…/``, and a label still longer than
+    :data:`TICK_CHARS` keeps its start and end.
+
+    Example:
+        >>> labels = _short_labels([("greedy", "centralised"), ("sb3:runs/b/ar", "centralised"),
+        ...                         ("sb3:runs/b/ppo?deterministic=false", "decentralised")])
+        >>> for label in labels.values():
+        ...     print(label)
+        greedy (centralised)
+        sb3:…/ar (centralised)
+        sb3:…/ppo?deterministic=false (decentralised)
+    """
+    import os.path
+
+    labels = {g: _label(g) for g in groups}
+    paths = [text for text in labels.values() if "/" in text]
+    # character by character, then cut back to the last "/": the shared directory
+    common = os.path.commonprefix(paths) if len(paths) > 1 else ""  # noqa: RUF071
+    common = common[: common.rfind("/") + 1]
+    out = {}
+    for group, text in labels.items():
+        if common and text.startswith(common):
+            head = common.split(":", 1)[0] + ":" if ":" in common else ""
+            text = f"{head}…/{text[len(common) :]}"
+        if len(text) > TICK_CHARS:
+            half = (TICK_CHARS - 1) // 2
+            text = text[:half] + "…" + text[-half:]
+        out[group] = text
+    return out
 
 
 def _box_figure(
@@ -176,7 +219,9 @@ def _box_figure(
     groups = list(by_group)
     style = _style(groups)
     width = max(4.0, 1.0 + 0.7 * len(groups)) * len(metrics) ** 0.8
-    fig, axes = _new_figure(1, len(metrics), (min(width, 16.0), 4.2))
+    longest = max((len(t) for t in _short_labels(groups).values()), default=0)
+    height = 4.2 + 0.04 * max(0, longest - 20)  # the rotated labels take their own room
+    fig, axes = _new_figure(1, len(metrics), (min(width, 16.0), height))
     for ax, metric in zip(axes, metrics, strict=True):
         info = METRICS.get(metric, MetricInfo(metric, metric))
         data = [_values(by_group[g], metric) for g in groups]
@@ -213,7 +258,8 @@ def _trace_figure(
         ("mean_trace_pos_km2", r"mean over targets of tr($P_\mathrm{pos}$), km² (Eq. 3.4)"),
         ("median_trace_pos_km2", r"median over targets of tr($P_\mathrm{pos}$), km²"),
     )
-    fig, axes = _new_figure(1, 2, (11.0, 4.2))
+    names = _short_labels(list(series))
+    fig, axes = _new_figure(1, 2, (11.0, _legend_height(len(series))))
     for ax, (key, ylabel) in zip(axes, panels, strict=True):
         curves = {g: s[key] for g, s in series.items() if key in s}
         if not curves:
@@ -240,7 +286,7 @@ def _trace_figure(
                 color=colour,
                 linestyle=line,
                 linewidth=1.4,
-                label=f"{_label(group)}, n={curves[group].shape[0]}",
+                label=f"{names[group]}, n={curves[group].shape[0]}",
             )
         ax.set_yscale("log")
         if clipped:
@@ -270,7 +316,8 @@ def _custody_figure(
 ) -> Path:
     import numpy as np
 
-    fig, axes = _new_figure(1, 1, (7.5, 4.2))
+    names = _short_labels(list(series))
+    fig, axes = _new_figure(1, 1, (7.5, _legend_height(len(series))))
     ax = axes[0]
     curves = {g: s["custody_fraction"] for g, s in series.items() if "custody_fraction" in s}
     if not curves:
@@ -289,7 +336,7 @@ def _custody_figure(
             color=colour,
             linestyle=line,
             linewidth=1.4,
-            label=f"{_label(group)}, n={a.shape[0]}",
+            label=f"{names[group]}, n={a.shape[0]}",
         )
     for level in (0.9, 0.7):
         ax.axhline(level, color="0.5", linewidth=0.8, linestyle=":")
