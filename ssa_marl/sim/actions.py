@@ -5,6 +5,7 @@ integral value is taken as that integer, a bool never is. One message, naming th
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -110,3 +111,27 @@ def validate_assignment(
                 where = f"{lead} {index[0]}: {where}"
             raise ActionError(f"{where}: {problem}")
     return a.astype(np.int64)
+
+
+def duplicate_taskings(joint: np.ndarray) -> np.ndarray:
+    """Which taskings repeat a lower-numbered sensor's target (the null action never does).
+
+    Args:
+        joint: ``[E, M]`` joint actions (``0`` the null action, ``n + 1`` target ``n``).
+
+    Returns:
+        ``[E, M]`` bool: sensor ``m`` tasks a target that a sensor ``k < m`` tasked too.
+
+    Example:
+        >>> duplicate_taskings(np.array([[1, 1, 0, 0], [2, 3, 2, 3]])).astype(int).tolist()
+        [[0, 1, 0, 0], [0, 0, 1, 1]]
+    """
+    joint = np.asarray(joint)
+    same = joint[:, :, None] == joint[:, None, :]  # [E, m, k]
+    return (joint > 0) & (same & _earlier(joint.shape[1])).any(axis=2)
+
+
+@functools.cache
+def _earlier(num_sensors: int) -> np.ndarray:
+    """``[m, k]``: sensor ``k`` comes before sensor ``m`` in the list (built once per size)."""
+    return np.tri(num_sensors, k=-1, dtype=bool)

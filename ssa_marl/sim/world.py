@@ -45,7 +45,6 @@ Example:
 from __future__ import annotations
 
 import dataclasses
-import functools
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -55,7 +54,11 @@ from ssa_marl.estimation.ukf import UKFBank, information_gain_nats
 from ssa_marl.physics.tle import ephemeris
 from ssa_marl.scenario import Scenario, sample_initial_conditions
 from ssa_marl.scenario.sampling import check_propagated, epoch_julian_date
-from ssa_marl.sim.actions import action_problem, validate_assignment  # noqa: F401 (re-exported)
+from ssa_marl.sim.actions import (  # noqa: F401 (re-exported)
+    action_problem,
+    duplicate_taskings,
+    validate_assignment,
+)
 from ssa_marl.sim.config import WorldConfig, sticky_custody  # noqa: F401 (re-exported)
 from ssa_marl.sim.slew import Slews, initial_pointing, plan_slews
 from ssa_marl.sim.state import (  # noqa: F401 (re-exported)
@@ -244,15 +247,9 @@ class Tasking(NamedTuple):
     slews: Slews | None  # the sensors' slews (None: no site has slew limits)
 
 
-@functools.cache
-def _earlier(num_sensors: int) -> np.ndarray:
-    """``[m, k]``: sensor ``k`` comes before sensor ``m`` in the list."""
-    return np.tri(num_sensors, k=-1, dtype=bool)
-
-
 def _tasking(state: WorldState, a: np.ndarray) -> Tasking:
     cfg = state.config
-    episodes, num_sensors = a.shape
+    episodes = a.shape[0]
     count = state.num_targets // episodes  # per episode
     active = a > 0
     target = np.where(active, a - 1 + np.arange(0, episodes * count, count)[:, None], -1)
@@ -264,9 +261,7 @@ def _tasking(state: WorldState, a: np.ndarray) -> Tasking:
         if cfg.measurement_requires_visibility
         else True
     )
-    # Duplicate: an earlier sensor in the list already tasked this target.
-    same = a[:, :, None] == a[:, None, :]  # [E, m, k]
-    duplicate = active & (same & _earlier(num_sensors)).any(axis=2)
+    duplicate = duplicate_taskings(a)  # an earlier sensor in the list tasked this target
     slews = None if cfg.slew is None else plan_slews(state, a)
     attempting = active if slews is None else active & ~slews.slewing  # slewing: no attempt
     success = attempting & truly_visible

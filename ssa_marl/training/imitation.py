@@ -28,6 +28,7 @@ from ssa_marl.envs.parallel import parallel_env
 from ssa_marl.envs.tasker import CentralisedTasker
 from ssa_marl.policies import make_policy
 from ssa_marl.scenario import Scenario
+from ssa_marl.sim.actions import duplicate_taskings
 from ssa_marl.training.vec_env import CopyEnv
 
 
@@ -155,9 +156,7 @@ def duplicate_fraction(actions: np.ndarray) -> float:
     actions = np.asarray(actions)
     if actions.size == 0:
         return 0.0
-    ordered = np.sort(actions, axis=1)
-    doubled = ((ordered[:, 1:] == ordered[:, :-1]) & (ordered[:, 1:] > 0)).any(axis=1)
-    return float(doubled.mean())
+    return float(duplicate_taskings(actions).any(axis=1).mean())
 
 
 def _discounted(rewards: np.ndarray, gamma: float) -> np.ndarray:
