@@ -29,6 +29,7 @@ import numpy as np
 from ssa_marl.estimation.ukf import UKFBank
 from ssa_marl.scenario import Scenario
 from ssa_marl.sim.actions import validate_assignment
+from ssa_marl.sim.forecast import freeze
 from ssa_marl.sim.state import StepEvents, WorldState
 from ssa_marl.sim.world import initial_worlds, step_world
 
@@ -170,6 +171,9 @@ def stack(worlds: Sequence[WorldState | WorldBatch]) -> WorldBatch:
     fields: dict[str, Any] = {
         name: np.concatenate([getattr(s, name) for s in states]) for name in TARGET_FIELDS
     }
+    fields["windows_remaining"], fields["time_to_window_s"] = freeze(
+        fields["windows_remaining"], fields["time_to_window_s"]
+    )
     fields.update(  # a single world's fields gain the episode axis
         {name: np.concatenate([np.asarray(getattr(s, name))[None] if isinstance(w, WorldState)
                                else getattr(s, name) for s, w in zip(states, worlds, strict=True)])

@@ -26,7 +26,12 @@ from ssa_marl.physics.propagators import Propagator, propagator
 from ssa_marl.scenario import Scenario
 from ssa_marl.scenario.sampling import epoch_julian_date
 from ssa_marl.scenario.schema import parse_epoch
-from ssa_marl.sim.forecast import forecast_visibility, time_to_next_window_s, windows_remaining
+from ssa_marl.sim.forecast import (
+    forecast_visibility,
+    freeze,
+    time_to_next_window_s,
+    windows_remaining,
+)
 from ssa_marl.sim.slew import SlewLimits
 
 
@@ -204,7 +209,8 @@ class WorldConfig:
             self.visibility,
             self.filter_dynamics,
         )
-        return windows_remaining(visible), time_to_next_window_s(visible, self.dt_s)
+        windows, time_to = windows_remaining(visible), time_to_next_window_s(visible, self.dt_s)
+        return freeze(windows, time_to)  # never written in place: pass_structure remembers them
 
 
 def sensor_constraints(scenario: Scenario) -> SensorConstraints | None:

@@ -17,7 +17,9 @@ visible to any sensor. From it:
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -109,6 +111,106 @@ def time_to_next_window_s(visible: np.ndarray, dt_s: float) -> np.ndarray:
     return np.where(nxt >= steps, np.inf, out)
 
 
+def pass_tables(
+    windows: np.ndarray, time_to_s: np.ndarray, horizon_steps: int, dt_s: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The pass structure of every target at every step (:func:`pass_structure` for all ``k``
+    at once).
+
+    Args:
+        windows: ``[N, T + 1]`` windows remaining (:func:`windows_remaining`).
+        time_to_s: ``[N, T + 1]`` time to the next window (s; :func:`time_to_next_window_s`).
+        horizon_steps: ``T``, the last step of the episode.
+        dt_s: the time step (s).
+
+    Returns:
+        ``(run, gap_s)``, both ``[N, T + 1]``: column ``k`` is :func:`pass_structure` at step
+        ``k``.
+
+    Example:
+        >>> import numpy as np
+        >>> visible = np.array([[True, True, False, False, True, False]])  # T = 5
+        >>> windows, time_to = windows_remaining(visible), time_to_next_window_s(visible, 10.0)
+        >>> run, gap_s = pass_tables(windows, time_to, 5, 10.0)
+        >>> run.tolist(), gap_s.tolist()
+        ([[2, 1, 0, 0, 1, 0]], [[20.0, 20.0, 20.0, 10.0, 10.0, 10.0]])
+    """
+    count, steps = windows.shape
+    k = np.arange(steps)
+    # Visible at k when a window is counted at k and not from k + 1 on (W[T + 1] = 0).
+    visible = windows > np.concatenate([windows[:, 1:], np.zeros((count, 1), windows.dtype)], 1)
+    out = np.where(visible, steps, k)  # the steps out of view (steps: never)
+    end_step = np.minimum.accumulate(out[:, ::-1], axis=1)[:, ::-1]  # first one out, >= k
+    next_in = np.take_along_axis(time_to_s, np.minimum(end_step, horizon_steps), axis=1)
+    until_end = (horizon_steps - end_step + 1) * float(dt_s)
+    gap = np.where(np.isfinite(next_in), next_in, until_end)
+    return end_step - k, np.where(end_step > horizon_steps, 0.0, gap)
+
+
+def _frozen_owner(a: np.ndarray) -> np.ndarray | None:
+    """The read-only array whose data ``a`` is, whole (``a`` itself, or the base it is a full
+    view of), or ``None``: data that may still change."""
+    owner = a
+    while isinstance(owner.base, np.ndarray):
+        owner = owner.base
+    same = (owner.shape, owner.strides, owner.__array_interface__["data"][0]) == (
+        a.shape, a.strides, a.__array_interface__["data"][0])  # fmt: skip
+    return owner if same and not owner.flags.writeable else None
+
+
+class _PassMemo:
+    """The :func:`pass_tables` of the forecast arrays of the worlds alive, so that a step's
+    :func:`pass_structure` reads a column instead of scanning the horizon. Only read-only
+    arrays are remembered (the world freezes its forecasts, :func:`freeze`; a view of them
+    counts as them), so an entry cannot go stale; it goes when its arrays do."""
+
+    def __init__(self) -> None:
+        self._tables: dict[tuple[int, int], tuple[Any, Any, int, float, np.ndarray, np.ndarray]]
+        self._tables = {}
+
+    def __call__(self, windows, time_to_s, horizon_steps: int, dt_s: float):
+        owners = _frozen_owner(windows), _frozen_owner(time_to_s)
+        if owners[0] is None or owners[1] is None:
+            return pass_tables(windows, time_to_s, horizon_steps, dt_s)
+        key = (id(owners[0]), id(owners[1]))
+        entry = self._tables.get(key)
+        if (entry is None or entry[0]() is not owners[0] or entry[1]() is not owners[1]
+                or entry[2:4] != (horizon_steps, dt_s)):  # fmt: skip
+            run, gap = pass_tables(windows, time_to_s, horizon_steps, dt_s)
+            forget = lambda _ref, key=key: self._tables.pop(key, None)  # noqa: E731
+            entry = (weakref.ref(owners[0], forget), weakref.ref(owners[1], forget),
+                     horizon_steps, dt_s, run, gap)  # fmt: skip
+            self._tables[key] = entry
+        return entry[4], entry[5]
+
+
+_pass_memo = _PassMemo()
+
+
+def freeze(windows: np.ndarray, time_to_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The forecast arrays made read-only (copied first where one is a view): they are never
+    written in place (a new forecast is a new array), and :func:`pass_structure` remembers the
+    pass tables of read-only ones.
+
+    Args:
+        windows: ``[N, T + 1]`` windows remaining (:func:`windows_remaining`).
+        time_to_s: ``[N, T + 1]`` time to the next window (s; :func:`time_to_next_window_s`).
+
+    Returns:
+        ``(windows, time_to_s)``, read-only, each owning its data.
+
+    Example:
+        >>> import numpy as np
+        >>> windows, time_to = freeze(np.arange(4)[::-1], np.zeros(4))
+        >>> windows.flags.writeable, windows.base is None, windows.tolist()
+        (False, True, [3, 2, 1, 0])
+    """
+    out = tuple(a if a.base is None else a.copy() for a in (windows, time_to_s))
+    for a in out:
+        a.flags.writeable = False
+    return out[0], out[1]
+
+
 def pass_structure(
     windows: np.ndarray, time_to_s: np.ndarray, step: int, horizon_steps: int, dt_s: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -126,7 +228,8 @@ def pass_structure(
         pass, step ``k`` included (0 when the forecast does not see the target now);
         ``gap_s`` the forecast time (s) from the end of that pass (from now, if not in view)
         to the next window: until the end of the episode if none comes, 0 if the pass
-        outlasts the episode.
+        outlasts the episode. Of read-only (:func:`freeze`) arrays, the columns of their
+        :func:`pass_tables`, computed once.
 
     Example:
         >>> import numpy as np
@@ -136,12 +239,5 @@ def pass_structure(
         >>> run.tolist(), gap_s.tolist()  # 2 steps in view, then 20 s until the next window
         ([2], [20.0])
     """
-    visible = np.diff(windows[:, ::-1], axis=1, prepend=0)[:, ::-1] > 0  # [N, T+1]
-    ahead = visible[:, step:]
-    steps = ahead.shape[1]
-    run = np.where(~ahead, np.arange(steps), steps).min(axis=1)  # first step out of view
-    end_step = step + run  # first step after the pass (> horizon: it outlasts the episode)
-    next_in = time_to_s[np.arange(windows.shape[0]), np.minimum(end_step, horizon_steps)]
-    until_end = (horizon_steps - end_step + 1) * dt_s
-    gap = np.where(np.isfinite(next_in), next_in, until_end)
-    return run, np.where(end_step > horizon_steps, 0.0, gap)
+    run, gap = _pass_memo(windows, time_to_s, horizon_steps, dt_s)
+    return run[:, step], gap[:, step]

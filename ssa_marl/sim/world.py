@@ -60,6 +60,7 @@ from ssa_marl.sim.actions import (  # noqa: F401 (re-exported)
     validate_assignment,
 )
 from ssa_marl.sim.config import WorldConfig, sticky_custody  # noqa: F401 (re-exported)
+from ssa_marl.sim.forecast import freeze
 from ssa_marl.sim.slew import Slews, initial_pointing, plan_slews
 from ssa_marl.sim.state import (  # noqa: F401 (re-exported)
     StepEvents,
@@ -334,6 +335,7 @@ def _refresh(state: WorldState, tasking: Tasking, truth: np.ndarray, bank: UKFBa
         w_new, u_new = cfg.forecast(bank.x, step)
         windows[:, step:] = w_new[:, step:]
         time_to[:, step:] = u_new[:, step:]
+        windows, time_to = freeze(windows, time_to)
     measurements = state.measurements.copy()
     measurements[idx] += 1
     episodes = tasking.assignment.shape[0]

@@ -73,6 +73,7 @@ from ssa_marl.training.loading import (  # noqa: F401 (re-exported)
     save_weights,
 )
 from ssa_marl.training.logits import policy_logits, recurrent_logits
+from ssa_marl.training.numpy_actor import NumpyActor
 
 
 class SB3Policy(Policy):
@@ -90,10 +91,14 @@ class SB3Policy(Policy):
         threads: torch threads (CPU).
         trust: allow a pickled SB3 ``.zip`` without weights beside it (a file from elsewhere;
             loading it can run code).
+        numpy: act with a numpy copy of a target-scoring network
+            (:class:`~ssa_marl.training.numpy_actor.NumpyActor`, the same logits to float32
+            round-off, several times faster at acting's batch sizes); ``False``: torch's
+            forward pass. Other networks always act with torch.
 
     Raises:
         PolicyError: ``path`` is no training run, a pickle without ``trust``, or
-            ``deterministic``, ``masked`` or ``trust`` is not a boolean.
+            ``deterministic``, ``masked``, ``trust`` or ``numpy`` is not a boolean.
 
     Example:
         >>> import ssa_marl
@@ -119,10 +124,11 @@ class SB3Policy(Policy):
         masked: bool = True,
         threads: int = 1,
         trust: bool = False,
+        numpy: bool = True,
     ) -> None:
         super().__init__()
         for name, value in (("deterministic", deterministic), ("masked", masked),
-                            ("trust", trust)):  # fmt: skip
+                            ("trust", trust), ("numpy", numpy)):  # fmt: skip
             if not isinstance(value, bool):
                 raise PolicyError(f"sb3:{path}: {name} must be true or false, got {value!r}")
         self.path = path
@@ -131,6 +137,7 @@ class SB3Policy(Policy):
         self.run = TrainedRun.from_path(path, trust)
         self.model = load_model(self.run, threads)
         self.recurrent = hasattr(self.model.policy, "lstm_actor")
+        self.actor = NumpyActor.of(self.model.policy) if numpy else None
         self.observation_settings = Observation.model_validate(
             self.run.config["scenario"]["observation"]
         )
@@ -264,7 +271,7 @@ class SB3Policy(Policy):
             raise PolicyError(f"sb3:{lead.path} was trained centralised: it has no act()")
         sensors = np.array([int(info.get("sensor", 0)) for info in infos], np.int64)
         logits = _forward(policies, np.ones(len(policies), np.int64),
-                          lead._with_id(np.asarray(observations), sensors))  # fmt: skip
+                          lead._with_id(np.asarray(observations), sensors), masks)  # fmt: skip
         return _choose(policies, np.ones(len(policies), np.int64), logits, masks)
 
     @classmethod
@@ -286,11 +293,11 @@ class SB3Policy(Policy):
         count, m = masks.shape[:2]
         per_policy = np.full(count, m, np.int64)  # action rows of each instance
         if lead.centralised_only:
-            logits = _forward(policies, np.ones(count, np.int64), np.asarray(observations))
+            logits = _forward(policies, np.ones(count, np.int64), np.asarray(observations), masks)
         else:
             vectors = np.concatenate([np.asarray(info["agent_observations"]) for info in infos])
             sensors = np.tile(np.arange(m), count)
-            logits = _forward(policies, per_policy, lead._with_id(vectors, sensors))
+            logits = _forward(policies, per_policy, lead._with_id(vectors, sensors), masks)
         if lead.conflict_free:
             return _choose_distinct(policies, logits.reshape(masks.shape), masks)
         flat = masks.reshape(count * m, -1)
@@ -323,10 +330,16 @@ class SB3Policy(Policy):
                                    np.asarray(masks)[None], [info])[0]  # fmt: skip
 
 
-def _forward(policies: list[SB3Policy], rows_of: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+def _forward(
+    policies: list[SB3Policy], rows_of: np.ndarray, inputs: np.ndarray, masks: np.ndarray
+) -> np.ndarray:
     """The logits of ``inputs [R, D]`` in one forward pass, instance ``k`` owning ``rows_of[k]``
-    consecutive rows (of a recurrent model: its LSTM state, carried to its next step)."""
+    consecutive rows (of a recurrent model: its LSTM state, carried to its next step); a
+    target-scoring model scores only what ``masks`` (``[R, K]`` however shaped) allows."""
     lead = policies[0]
+    if lead.actor is not None:
+        allowed = np.asarray(masks, bool).reshape(len(inputs), -1) if lead.masked else None
+        return lead.actor.logits(inputs, allowed)
     if not lead.recurrent:
         return policy_logits(lead.model.policy, inputs)
     import torch

@@ -9,7 +9,14 @@ import pytest
 
 import ssa_marl
 from ssa_marl.scenario import load_scenario
-from ssa_marl.sim.forecast import forecast_visibility, time_to_next_window_s, windows_remaining
+from ssa_marl.sim.forecast import (
+    forecast_visibility,
+    freeze,
+    pass_structure,
+    pass_tables,
+    time_to_next_window_s,
+    windows_remaining,
+)
 from ssa_marl.sim.world import (
     WorldConfig,
     information_gain_nats,
@@ -208,6 +215,84 @@ def test_closed_loop_forecast_recomputes_from_the_latest_estimate():
     w, u = last.config.forecast(last.bank.x, last.step)
     np.testing.assert_array_equal(last.windows_now()[0], w[:, last.step])
     np.testing.assert_array_equal(last.windows_now()[1], u[:, last.step])
+
+
+def walk_pass(visible, k, horizon, dt):
+    """The pass structure of one target at step ``k``, by walking the steps: the steps in
+    view from ``k`` on, then the time from the end of that run to the next step in view
+    (until the end of the episode if none; 0 if the run outlasts it)."""
+    j = k
+    while j <= horizon and visible[j]:
+        j += 1
+    if j > horizon:
+        return j - k, 0.0
+    later = [i for i in range(j, horizon + 1) if visible[i]]
+    return j - k, (later[0] - j) * dt if later else (horizon - j + 1) * dt
+
+
+def test_pass_tables_match_a_walk_of_every_step():
+    rng = np.random.default_rng(8)
+    theta = rng.uniform(size=(15, 41)) < 0.5
+    theta[0], theta[1], theta[2, -6:] = False, True, True  # never, always, to the end
+    W, U = windows_remaining(theta), time_to_next_window_s(theta, 60.0)
+    run, gap = pass_tables(W, U, 40, 60.0)
+    for n, k in itertools.product(range(15), range(41)):
+        assert (run[n, k], gap[n, k]) == pytest.approx(walk_pass(theta[n], k, 40, 60.0)), (n, k)
+    frozen = freeze(W, U)
+    for k in (0, 17, 40):  # a step's structure, from the remembered tables and afresh
+        np.testing.assert_array_equal(pass_structure(*frozen, k, 40, 60.0)[0], run[:, k])
+        np.testing.assert_array_equal(pass_structure(W, U, k, 40, 60.0)[1], gap[:, k])
+
+
+def test_pass_structure_remembers_only_read_only_forecasts_while_they_live():
+    import gc
+
+    from ssa_marl.sim.forecast import _pass_memo
+
+    theta = np.random.default_rng(9).uniform(size=(6, 21)) < 0.4
+    W, U = windows_remaining(theta), time_to_next_window_s(theta, 10.0)
+    before = len(_pass_memo._tables)
+    pass_structure(W.copy(), U.copy(), 3, 20, 10.0)  # writeable: computed, not kept
+    assert len(_pass_memo._tables) == before
+    frozen = freeze(W, U)
+    assert not frozen[0].flags.writeable and frozen[0].base is None  # W was a reversed view
+    with pytest.raises(ValueError, match="read-only"):
+        frozen[0][0, 0] = 5
+    view = frozen[0].view()
+    view.flags.writeable = False
+    first = pass_structure(view, frozen[1], 3, 20, 10.0)  # a view of them counts as them
+    assert len(_pass_memo._tables) == before + 1
+    np.testing.assert_array_equal(pass_structure(*frozen, 3, 20, 10.0)[0], first[0])
+    assert len(_pass_memo._tables) == before + 1
+    theta[:, 12:] = False  # no window after step 11: the gaps run to the end of the episode
+    W, U = freeze(windows_remaining(theta), time_to_next_window_s(theta, 10.0))
+    for dt in (10.0, 5.0):  # another time step: not the tables of the first
+        expected = pass_tables(W.copy(), U.copy(), 20, dt)
+        for k in (3, 15):
+            np.testing.assert_array_equal(pass_structure(W, U, k, 20, dt)[1], expected[1][:, k])
+    assert pass_structure(W, U, 15, 20, 5.0)[1].tolist() == [30.0] * 6
+    del frozen, view, W, U
+    gc.collect()
+    assert len(_pass_memo._tables) == before  # gone with its arrays
+
+
+@pytest.mark.parametrize("forecast", ["open_loop", "closed_loop"])
+def test_the_worlds_forecasts_are_read_only_and_their_pass_structure_current(forecast):
+    scenario = small_masking(forecast=forecast)
+    trajectory, _ = run_episode(scenario, seed=4)
+    cfg = scenario.horizon_steps, trajectory[0].config.dt_s
+    for state in trajectory[::7]:
+        assert not state.windows_remaining.flags.writeable
+        assert not state.time_to_window_s.flags.writeable
+        visible = state.windows_remaining > np.concatenate(
+            [state.windows_remaining[:, 1:], np.zeros((12, 1), int)], axis=1
+        )
+        k = min(state.step, cfg[0])
+        run, gap = pass_structure(state.windows_remaining, state.time_to_window_s, k, *cfg)
+        for n in range(12):
+            assert (run[n], gap[n]) == pytest.approx(walk_pass(visible[n], k, *cfg)), n
+    same = trajectory[5].windows_remaining is trajectory[6].windows_remaining
+    assert same == (forecast == "open_loop")  # closed loop: a new forecast every step
 
 
 def test_assignment_validation():

@@ -148,3 +148,73 @@ def test_the_same_weights_score_any_catalogue_size(torch):
             assert net.forward_critic(torch.as_tensor(x)).shape == (1, 16)
     with pytest.raises(ValueError, match="no catalogue size"):
         net.forward_actor(torch.zeros(1, 7))
+
+
+# -- the numpy actor (what sb3: policies act with) ------------------------------------------------
+
+
+def numpy_actor_of(net):
+    from types import SimpleNamespace
+
+    from ssa_marl.training.numpy_actor import NumpyActor
+
+    return NumpyActor.of(SimpleNamespace(mlp_extractor=net))
+
+
+@pytest.mark.parametrize(
+    ("view", "activation", "agent_id", "critic"),
+    [("agent", "Tanh", False, "local"), ("agent", "ReLU", True, "local"),
+     ("state", "Tanh", False, "local"), ("state", "ReLU", False, "local"),
+     ("agent", "Tanh", False, "state")],
+)  # fmt: skip
+def test_the_numpy_actor_computes_the_torch_networks_logits(view, activation, agent_id, critic,
+                                                            torch):  # fmt: skip
+    """Real observations (every feature of the masking study, N = 8 and 30), weights far from
+    the near-uniform start: the logits of every view agree with torch's to float32 round-off;
+    with a mask, the allowed ones do and the rest are -inf."""
+    from ssa_marl.scenario import load_scenario
+    from ssa_marl.training.networks import TargetScoringExtractor, layout_spec
+
+    features = ["covariance_diagonals", "visibility_discrete", "pass_steps_remaining",
+                "gap_after_pass", "time_to_next_window"]  # fmt: skip
+    overrides = {"targets.count": 8, "observation.features": features}
+    scenario = load_scenario(MASKING, overrides)
+    spec = layout_spec(scenario.observation, scenario.num_sensors, view, agent_id, critic)
+    torch.manual_seed(1)
+    net = TargetScoringExtractor(spec, [16, 12], [16], getattr(torch.nn, activation))
+    for p in net.parameters():
+        torch.nn.init.normal_(p, std=0.5)
+    actor = numpy_actor_of(net)
+    rng = np.random.default_rng(4)
+    for n in (8, 30):
+        env = world_observation(MASKING, {**overrides, "targets.count": n}, steps=12)
+        x = env.agent_observations() if view == "agent" else env.state()[None]
+        if agent_id:
+            x = np.concatenate([x, np.eye(3, dtype=np.float32)], axis=1)
+        with torch.no_grad():
+            expected = net.forward_actor(torch.as_tensor(x), actor_only=True).numpy()
+        got = actor.logits(x)
+        assert got.shape == expected.shape == (len(x), (1 if view == "agent" else 3) * (n + 1))
+        np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-5)
+        assert np.ptp(expected) > 0.1  # the logits do depend on the inputs
+        allowed = rng.random(expected.shape) < 0.3
+        masked = actor.logits(x, allowed)
+        views = allowed.reshape(len(x), -1, n + 1).copy()
+        views[:, :, 0] = True  # the null action is always scored
+        keep = views.reshape(allowed.shape)
+        np.testing.assert_allclose(masked[keep], expected[keep], rtol=1e-5, atol=1e-5)
+        assert np.isneginf(masked[~keep]).all() and (~keep).any()
+
+
+def test_networks_without_a_numpy_actor_are_left_to_torch(torch):
+    """A flat MLP actor, an activation the numpy actor does not compute: no numpy actor (the
+    sb3: policy then acts with torch)."""
+    from ssa_marl.scenario import load_scenario
+    from ssa_marl.training.extractors import StateCriticExtractor
+    from ssa_marl.training.networks import TargetScoringExtractor, layout_spec
+
+    scenario = load_scenario(MASKING, {"targets.count": 4})
+    spec = layout_spec(scenario.observation, scenario.num_sensors, "agent", False)
+    assert numpy_actor_of(TargetScoringExtractor(spec, [8], [8], torch.nn.ELU)) is None
+    assert numpy_actor_of(StateCriticExtractor(28, 40, [8], [8], torch.nn.Tanh)) is None
+    assert numpy_actor_of(TargetScoringExtractor(spec, [8], [8], torch.nn.Tanh)) is not None

@@ -102,7 +102,7 @@ def test_a_misspelt_argument_names_the_arguments_the_model_takes():
         make_policy("sb3:zoo/masking100_bc?determinstic=false")
     message = str(info.value)
     assert "unknown argument 'determinstic' (did you mean 'deterministic'?)" in message
-    assert message.endswith("allowed: deterministic, masked, threads, trust")
+    assert message.endswith("allowed: deterministic, masked, threads, trust, numpy")
     assert "path" not in message.replace("sb3:zoo", "")  # never the internal name
 
 
@@ -147,3 +147,47 @@ def test_the_conflict_free_zoo_model_shares_the_arc_out_as_the_assignment_does()
     assert all(m["duplicate_tasking_fraction"] == 0 for m, _ in results["sb3:zoo/coordination_ar"])
     assert (ours < 0.8 * trace["greedy"]).all()
     np.testing.assert_allclose(ours, trace["assignment"], rtol=0.02)
+
+
+@pytest.mark.parametrize("scheme", ["decentralised", "centralised"])
+def test_the_numpy_actor_makes_torchs_decisions(scheme):
+    """An sb3: model acts with its numpy copy (the default) as with torch's forward pass
+    (?numpy=false): every action of an episode of the masking study (no near-ties there)."""
+    scenario = load_scenario("action_masking_study_corrected", {"horizon_steps": 60})
+    runs = {}
+    for flag in ("true", "false"):
+        actions: list[list[int]] = []
+
+        def keep(env, action, actions=actions):
+            actions.append(np.asarray(action).tolist())
+
+        run_episode(scenario, f"sb3:zoo/masking100_bc?numpy={flag}", scheme, seed=5, on_step=keep)
+        runs[flag] = actions
+    assert make_policy("sb3:zoo/masking100_bc").actor is not None
+    assert make_policy("sb3:zoo/masking100_bc?numpy=false").actor is None
+    assert runs["true"] == runs["false"] and len(runs["true"]) == 60
+
+
+@pytest.mark.parametrize(("name", "scenario"), [("masking100_bc", "action_masking_study_corrected"),
+                                                ("coordination_ar", "coordination_study")])
+def test_the_numpy_actor_draws_what_torch_draws(name, scenario):
+    """Sampled (?deterministic=false), from generators seeded alike: the same joint actions
+    step after step, the conflict-free head's included. (Argmax decisions may differ where
+    targets tie to float32 round-off, as the coordination study's identical objects do at
+    first; a draw only where the uniform falls within round-off of a boundary.)"""
+    import ssa_marl
+    from ssa_marl.policies.base import observed_scenario
+
+    spec = f"sb3:zoo/{name}?deterministic=false"
+    ours, torch_ = make_policy(spec), make_policy(f"{spec}&numpy=false")
+    observed = observed_scenario(ours, load_scenario(scenario, {"horizon_steps": 25}))
+    tasker = ssa_marl.envs.centralised_tasker(observed)
+    for policy in (ours, torch_):
+        policy.check(observed, "centralised")
+        policy.reset(seed=7)
+    observation, info = tasker.reset(seed=3)
+    for _ in range(25):
+        masks = info["action_mask"].reshape(observed.num_sensors, -1).astype(bool)
+        joint = [p.act_joint(observation, masks, info) for p in (ours, torch_)]
+        np.testing.assert_array_equal(joint[0], joint[1])
+        observation, _, _, _, info = tasker.step(joint[0])
