@@ -37,6 +37,9 @@ from ssa_marl.sim.state import WorldState, trace_pos
 BASES = ("greedy", "coordinated_greedy")
 """The base policies a rollout can simulate (vectorised over its candidates)."""
 
+OBJECTIVES = ("trace", "custody")
+"""What a rollout scores its candidates' simulated steps by."""
+
 
 def base_actions(state: WorldState, masks: np.ndarray, base: str) -> np.ndarray:
     """The base policy's joint actions in each of ``E`` stacked worlds, deterministically (ties
@@ -79,9 +82,15 @@ class RolloutPolicy(Policy):
         candidates: the targets tried per sensor: its base choice and its best allowed targets
             by ``tr(P_1:3)``, those the earlier sensors took last.
         base: the base policy (:data:`BASES`).
+        objective: what a candidate's simulated steps are scored by: ``"trace"``, the mean
+            trace summed over them (lower is better); ``"custody"``, the targets out of custody
+            at the end of the simulation (fewer is better; the summed mean trace breaks ties),
+            for scenarios that track custody: a sum of traces does not see a threshold, and a
+            target about to cross it may have a small trace now.
 
     Raises:
-        PolicyError: a bad argument.
+        PolicyError: a bad argument, or ``objective="custody"`` on a scenario that tracks no
+            custody (:meth:`check`).
 
     Example:
         >>> policy = RolloutPolicy(horizon=4, candidates=2, base="coordinated_greedy")
@@ -96,7 +105,9 @@ class RolloutPolicy(Policy):
     name = "rollout"
     centralised_only = True
 
-    def __init__(self, horizon: int = 3, candidates: int = 3, base: str = "greedy") -> None:
+    def __init__(
+        self, horizon: int = 3, candidates: int = 3, base: str = "greedy", objective: str = "trace"
+    ) -> None:
         super().__init__()
         if not (isinstance(horizon, int) and horizon >= 1):
             raise PolicyError(f"rollout: horizon must be an integer >= 1, got {horizon!r}")
@@ -104,7 +115,11 @@ class RolloutPolicy(Policy):
             raise PolicyError(f"rollout: candidates must be an integer >= 1, got {candidates!r}")
         if base not in BASES:
             raise PolicyError(f"rollout: base must be one of {', '.join(BASES)}, got {base!r}")
+        if objective not in OBJECTIVES:
+            raise PolicyError(f"rollout: objective must be one of {', '.join(OBJECTIVES)}, "
+                              f"got {objective!r}")  # fmt: skip
         self.horizon, self.candidates, self.base = horizon, candidates, base
+        self.objective = objective
         self.masks = Masks()
 
     def check(self, scenario, scheme: str) -> None:
@@ -113,12 +128,20 @@ class RolloutPolicy(Policy):
         Args:
             scenario: the :class:`~ssa_marl.scenario.Scenario` to be run.
             scheme: ``"centralised"`` (the decentralised scheme is refused before this).
+
+        Raises:
+            PolicyError: ``objective="custody"`` and the scenario has no
+                ``custody_threshold_km2``.
         """
+        if self.objective == "custody" and scenario.custody_threshold_km2 is None:
+            raise PolicyError(f"rollout: objective=custody needs a scenario that tracks custody; "
+                              f"{scenario.name!r} has no custody_threshold_km2")  # fmt: skip
         self.masks = scenario.masks
 
     def _cost(self, model: WorldState, first: np.ndarray) -> np.ndarray:
         """``[E]`` the mean trace summed over ``H`` simulated steps from ``model``, the first
-        step with the joint actions ``first [E, M]``, the rest with the base policy."""
+        step with the joint actions ``first [E, M]``, the rest with the base policy; with the
+        custody objective, ``[2, E]``: the targets out of custody at the end, then that sum."""
         episodes = first.shape[0]
         batch = stack([model] * episodes)
         rngs = [np.random.default_rng(0) for _ in range(episodes)]  # common random numbers
@@ -133,7 +156,15 @@ class RolloutPolicy(Policy):
                 )
             batch, _ = transition_batch(batch, actions, rngs)
             cost += trace_pos(batch.state.bank.P).reshape(episodes, -1).mean(axis=1)
+        if self.objective == "custody":
+            lost = (~batch.state.custody).reshape(episodes, -1).sum(axis=1)
+            return np.stack([lost.astype(float), cost])
         return cost
+
+    def _best(self, cost: np.ndarray) -> int:
+        """The index of the lowest cost (lexicographic for the custody objective; the
+        first of equals)."""
+        return int(np.lexsort(cost[::-1])[0]) if cost.ndim == 2 else int(np.argmin(cost))
 
     def act_joint(self, observations: Any, masks: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         """The rollout's joint action.
@@ -166,5 +197,5 @@ class RolloutPolicy(Policy):
                 continue
             first = np.repeat(chosen[None], len(options), axis=0)
             first[:, m] = options
-            chosen = first[int(np.argmin(self._cost(model, first)))]
+            chosen = first[self._best(self._cost(model, first))]
         return chosen

@@ -169,7 +169,9 @@ def _discounted(rewards: np.ndarray, gamma: float) -> np.ndarray:
     return out
 
 
-def clone(model, demos: Demonstrations, *, epochs: int, batch_size: int, seed: int) -> dict:
+def clone(
+    model, demos: Demonstrations, *, epochs: int, batch_size: int, seed: int, progress: bool = False
+) -> dict:
     """Behaviour cloning: fit ``model``'s policy to the teacher's actions (masked
     cross-entropy) and its value function to the returns (squared error, weight 0.5), with the
     model's optimizer and gradient clipping, in shuffled minibatches.
@@ -181,6 +183,7 @@ def clone(model, demos: Demonstrations, *, epochs: int, batch_size: int, seed: i
         epochs: passes over the samples.
         batch_size: samples per gradient step.
         seed: the seed of the shuffling.
+        progress: show a progress bar over the samples of every epoch.
 
     Returns:
         ``{"samples", "agreement", "nontrivial_agreement", "value_rmse"}``: the number of
@@ -211,6 +214,7 @@ def clone(model, demos: Demonstrations, *, epochs: int, batch_size: int, seed: i
     actions = torch.as_tensor(demos.actions)
     returns = torch.as_tensor(demos.returns, dtype=torch.float32)
     n = obs.shape[0]
+    bar = tqdm(total=epochs * n, desc="behaviour cloning", unit="sample", disable=not progress)
     for _ in range(epochs):
         for idx in torch.randperm(n, generator=generator).split(batch_size):
             values, log_prob, _ = policy.evaluate_actions(
@@ -221,6 +225,8 @@ def clone(model, demos: Demonstrations, *, epochs: int, batch_size: int, seed: i
             loss.backward()
             torch.nn.utils.clip_grad_norm_(policy.parameters(), model.max_grad_norm)
             policy.optimizer.step()
+            bar.update(len(idx))
+    bar.close()
     policy.set_training_mode(False)
     agree_parts, value_parts = [], []
     with torch.no_grad():  # in minibatches: a large catalogue's activations of every sample

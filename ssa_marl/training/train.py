@@ -268,7 +268,8 @@ def pretrain(config: TrainConfig, model, scenario: Scenario, progress: bool = Fa
             "conflict-free teacher (assignment, coordinated_greedy)"
         )
     batch = config.resolved_hyper["batch_size"]
-    return clone(model, demos, epochs=config.pretrain_epochs, batch_size=batch, seed=config.seed)
+    return clone(model, demos, epochs=config.pretrain_epochs, batch_size=batch, seed=config.seed,
+                 progress=progress)  # fmt: skip
 
 
 def resume_from(model, checkpoint: Path, entries: int) -> None:

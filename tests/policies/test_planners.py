@@ -77,3 +77,41 @@ def test_bad_rollout_arguments_and_the_decentralised_scheme_are_refused():
     scenario = load_scenario("coordination_study", SMALL)
     with pytest.raises(PolicyError, match="centralised only"):
         run_episode(scenario, "rollout", "decentralised", 0)
+    with pytest.raises(PolicyError, match="objective must be one of trace, custody, got 'loss'"):
+        make_policy("rollout?objective=loss")
+    with pytest.raises(PolicyError, match="objective=custody needs a scenario that tracks"):
+        run_episode(scenario, "rollout?objective=custody", "centralised", 0)
+
+
+def test_the_custody_rollout_keeps_the_candidate_that_loses_fewest_targets():
+    """objective=custody: every decision takes a candidate with the fewest targets out of
+    custody at the end of its simulation, the summed mean trace deciding among those; the
+    trace objective takes the lowest sum. (One sensor: its decision is the chosen candidate.)"""
+    scenario = load_scenario("environment_encoding_study_corrected",
+                             {"targets.count": 20, "horizon_steps": 125})  # fmt: skip
+    spread = 0
+    for objective in ("custody", "trace"):
+        policy = make_policy(f"rollout?horizon=60&candidates=20&objective={objective}")
+        policy.check(scenario, "centralised")
+        seen = []
+        cost = policy._cost
+        policy._cost = lambda model, first, cost=cost: seen.append((first, cost(model, first))) \
+            or seen[-1][1]  # fmt: skip
+        world = initial_world(scenario, np.random.default_rng(4))
+        rng = np.random.default_rng(5)
+        while world.step < 64:  # the first two passes
+            before = len(seen)
+            action, _ = _decide(policy, world, scenario)
+            if len(seen) > before:  # a decision among candidates
+                first, out = seen[-1]
+                taken = int(np.flatnonzero((first == action).all(axis=1))[0])
+                if objective == "trace":
+                    assert out.shape == (len(first),) and out[taken] == out.min()
+                else:
+                    lost, trace = out
+                    assert lost[taken] == lost.min()
+                    assert trace[taken] == trace[lost == lost.min()].min()
+                    spread += np.ptp(lost) > 0
+            world, _ = transition(world, action, rng)
+        assert len(seen) > 5
+    assert spread > 0  # some decisions' candidates differ in the targets they lose
