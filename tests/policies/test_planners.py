@@ -93,10 +93,13 @@ def test_the_custody_rollout_keeps_the_candidate_that_loses_fewest_targets():
     for objective in ("custody", "trace"):
         policy = make_policy(f"rollout?horizon=60&candidates=20&objective={objective}")
         policy.check(scenario, "centralised")
-        seen = []
-        cost = policy._cost
-        policy._cost = lambda model, first, cost=cost: seen.append((first, cost(model, first))) \
-            or seen[-1][1]  # fmt: skip
+        seen: list = []  # (candidates, their cost) of every decision
+
+        def spy(model, first, cost=policy._cost, seen=seen):
+            seen.append((first, cost(model, first)))
+            return seen[-1][1]
+
+        policy._cost = spy
         world = initial_world(scenario, np.random.default_rng(4))
         rng = np.random.default_rng(5)
         while world.step < 64:  # the first two passes

@@ -168,8 +168,13 @@ def test_the_numpy_actor_makes_torchs_decisions(scheme):
     assert runs["true"] == runs["false"] and len(runs["true"]) == 60
 
 
-@pytest.mark.parametrize(("name", "scenario"), [("masking100_bc", "action_masking_study_corrected"),
-                                                ("coordination_ar", "coordination_study")])
+@pytest.mark.parametrize(
+    ("name", "scenario"),
+    [
+        ("masking100_bc", "action_masking_study_corrected"),
+        ("coordination_ar", "coordination_study"),
+    ],
+)
 def test_the_numpy_actor_draws_what_torch_draws(name, scenario):
     """Sampled (?deterministic=false), from generators seeded alike: the same joint actions
     step after step, the conflict-free head's included. (Argmax decisions may differ where
@@ -191,3 +196,19 @@ def test_the_numpy_actor_draws_what_torch_draws(name, scenario):
         joint = [p.act_joint(observation, masks, info) for p in (ours, torch_)]
         np.testing.assert_array_equal(joint[0], joint[1])
         observation, _, _, _, info = tasker.step(joint[0])
+
+
+def test_the_catalogue_zoo_model_keeps_the_real_catalogue_tighter_than_greedy():
+    """zoo/catalogue100_bc on catalogue-v1's first evaluation episodes (100 objects of the public
+    catalogue, 17 constrained sites): a lower final mean trace than greedy in each
+    (docs/benchmark.md: 130 km² against 189 over 30 episodes, better than forecast_greedy too)."""
+    from ssa_marl.experiments.tasks import TASKS
+
+    spec = TASKS["catalogue-v1"]
+    scenario = spec.load()
+    seeds = [spec.seed, spec.seed + 1]
+    ours = [m["mean_trace_pos_final_km2"] for m, _ in
+            run_episodes(scenario, "sb3:zoo/catalogue100_bc", "decentralised", seeds)]  # fmt: skip
+    greedy = [m["mean_trace_pos_final_km2"] for m, _ in
+              run_episodes(scenario, "greedy", "decentralised", seeds)]  # fmt: skip
+    assert all(o < 0.85 * g for o, g in zip(ours, greedy, strict=True)), (ours, greedy)
