@@ -19,6 +19,7 @@ from ssa_marl.scenario.schema import (
     REWARD_COMPONENTS,
     SENSOR_FEATURES,
 )
+from tests.helpers.forecast import walk_pass
 
 CUSTOM = str(Path(__file__).parents[1] / "data" / "small_custom.yaml")
 
@@ -315,15 +316,7 @@ def test_pass_features_against_a_step_by_step_walk_of_the_forecast():
         visible = table - np.concatenate([table[:, 1:], np.zeros((25, 1), int)], axis=1) > 0
         obs = env.agent_observations()[0]
         for n in range(25):
-            j = k
-            while j <= horizon and visible[n, j]:
-                j += 1
-            run = j - k
-            if j > horizon:
-                gap = 0.0
-            else:
-                later = [i for i in range(j, horizon + 1) if visible[n, i]]
-                gap = (later[0] - j) * dt if later else (horizon - j + 1) * dt
+            run, gap = walk_pass(visible[n], k, horizon, dt)
             assert obs[n] == run, (k, n)
             assert obs[25 + n] == pytest.approx(gap), (k, n)
             checked_in_view += run > 0

@@ -26,6 +26,7 @@ from ssa_marl.sim.world import (
     transition,
     validate_assignment,
 )
+from tests.helpers.forecast import walk_pass
 
 SMALL = {"targets.count": 12, "horizon_steps": 30}
 
@@ -215,19 +216,6 @@ def test_closed_loop_forecast_recomputes_from_the_latest_estimate():
     w, u = last.config.forecast(last.bank.x, last.step)
     np.testing.assert_array_equal(last.windows_now()[0], w[:, last.step])
     np.testing.assert_array_equal(last.windows_now()[1], u[:, last.step])
-
-
-def walk_pass(visible, k, horizon, dt):
-    """The pass structure of one target at step ``k``, by walking the steps: the steps in
-    view from ``k`` on, then the time from the end of that run to the next step in view
-    (until the end of the episode if none; 0 if the run outlasts it)."""
-    j = k
-    while j <= horizon and visible[j]:
-        j += 1
-    if j > horizon:
-        return j - k, 0.0
-    later = [i for i in range(j, horizon + 1) if visible[i]]
-    return j - k, (later[0] - j) * dt if later else (horizon - j + 1) * dt
 
 
 def test_pass_tables_match_a_walk_of_every_step():
