@@ -38,7 +38,7 @@ from ssa_marl.experiments.tasks import (  # noqa: F401 (re-exported: the tasks' 
 )
 from ssa_marl.types import SCHEMES
 
-PLANNERS = ("greedy", "coordinated_greedy", "forecast_greedy", "assignment", "rollout")
+PLANNERS = ("greedy", "coordinated_greedy", "forecast_greedy", "assignment", "rollout", "endgame")
 """The non-learned planners a normalised score of 1 refers to (the best of them in the run)."""
 BASELINE = "random"
 """The policy a normalised score of 0 refers to."""

@@ -17,13 +17,13 @@ from ssa_marl.policies.heuristics import (
     NullPolicy,
     RandomPolicy,
 )
-from ssa_marl.policies.planners import RolloutPolicy
+from ssa_marl.policies.planners import EndgamePolicy, RolloutPolicy
 from ssa_marl.scenario.loader import read_key_value
 
 POLICIES: dict[str, type[Policy]] = {
     p.name: p
     for p in (RandomPolicy, GreedyPolicy, CoordinatedGreedyPolicy, ForecastGreedyPolicy,
-              AssignmentPolicy, RolloutPolicy, NullPolicy)
+              AssignmentPolicy, RolloutPolicy, EndgamePolicy, NullPolicy)
 }  # fmt: skip
 """The heuristics by registry name."""
 SB3_PREFIX = "sb3:"

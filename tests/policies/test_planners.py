@@ -118,3 +118,83 @@ def test_the_custody_rollout_keeps_the_candidate_that_loses_fewest_targets():
             world, _ = transition(world, action, rng)
         assert len(seen) > 5
     assert spread > 0  # some decisions' candidates differ in the targets they lose
+
+
+MASKING_SMALL = {"targets.count": 30, "horizon_steps": 60}
+
+
+def _played(scenario, seed, steps):
+    """A world of ``scenario`` after ``steps`` steps of greedy tasking."""
+    world = initial_world(scenario, np.random.default_rng(seed))
+    greedy = GreedyPolicy()
+    rng = np.random.default_rng(seed + 1)
+    for _ in range(steps):
+        world, _ = transition(world, _decide(greedy, world, scenario)[0], rng)
+    return world
+
+
+def test_the_endgame_never_reads_the_truth_and_takes_distinct_allowed_targets():
+    scenario = load_scenario("action_masking_study_corrected", MASKING_SMALL)
+    world = _played(scenario, 0, 20)
+    moved = dataclasses.replace(world, truth=world.truth + 300.0,
+                                true_visibility=-world.true_visibility)  # fmt: skip
+    decisions = []
+    for state in (world, moved):
+        policy = make_policy("endgame")
+        policy.check(scenario, "centralised")
+        policy.reset(seed=0)
+        decisions.append(_decide(policy, state, scenario))
+    (a, masks), (b, _) = decisions
+    assert np.array_equal(a, b)
+    assert all(masks[m, a[m]] for m in range(len(a)))
+    taken = a[a > 0]
+    assert taken.size == np.unique(taken).size > 0  # conflict-free
+
+
+def test_the_endgame_plan_gives_each_target_one_forecast_slot_and_fixes_only_help():
+    """The plan's slots are distinct, forecast visible (or allowed now), and each planned fix
+    lowers its target's final trace; a fix now lowers every final trace again, with a later
+    planned fix or without (information never hurts a linear-Gaussian estimate)."""
+    scenario = load_scenario("action_masking_study_corrected", MASKING_SMALL)
+    world = _played(scenario, 1, 30)
+    policy = make_policy("endgame")
+    policy.reset(seed=0)
+    model = CatalogueView.from_world(world).model
+    masks = action_mask(world, scenario.masks).T
+    plan = policy.plan(model, masks)
+    planned = np.flatnonzero(plan.planned >= 0)
+    assert planned.size > 10
+    slots = plan.planned[planned] * 3 + plan.sensor[planned]
+    assert np.unique(slots).size == planned.size  # one target per slot
+    sight = plan.sightings_km
+    now = plan.planned[planned] == 0
+    assert (sight[planned[~now], plan.planned[planned[~now]], plan.sensor[planned[~now]]] > 0).all()
+    assert masks[plan.sensor[planned[now]], planned[now] + 1].all()
+    assert (plan.at_planned[planned] < plan.final[planned]).all()
+    assert (plan.investment() > 0).all()
+    later = planned[~now]
+    assert later.size and (plan.investment()[later] < plan.at_planned[later]).all()
+
+
+def test_the_endgame_ends_with_a_lower_mean_trace_than_assignment_and_greedy():
+    """The full masking study's horizon with 40 targets (paired episodes)."""
+    scenario = load_scenario("action_masking_study_corrected", {"targets.count": 40})
+    for seed in (0, 2):
+        final = {
+            name: run_episode(scenario, name, "centralised", seed)[0]["mean_trace_pos_final_km2"]
+            for name in ("greedy", "assignment", "endgame")
+        }
+        assert final["endgame"] < 0.99 * final["assignment"] < final["greedy"]
+
+
+def test_bad_endgame_arguments_and_other_sensors_are_refused():
+    with pytest.raises(PolicyError, match="confidence must be a number > 0, got 0"):
+        make_policy("endgame?confidence=0")
+    with pytest.raises(PolicyError, match="fill must be one of value, forecast, got 'best'"):
+        make_policy("endgame?fill=best")
+    scenario = load_scenario("public_catalogue_study")
+    with pytest.raises(PolicyError, match=r"endgame plans full-state fixes; site .* measures"):
+        make_policy("endgame").check(scenario, "centralised")
+    with pytest.raises(PolicyError, match="centralised only"):
+        run_episode(load_scenario("action_masking_study_corrected", MASKING_SMALL), "endgame",
+                    "decentralised", 0)  # fmt: skip
