@@ -2,7 +2,8 @@
 
 >>> from ssa_marl.policies import make_policy, POLICIES
 >>> sorted(POLICIES)
-['assignment', 'coordinated_greedy', 'forecast_greedy', 'greedy', 'null', 'random', 'rollout']
+['assignment', 'coordinated_greedy', 'endgame', 'forecast_greedy', 'greedy', 'null', 'random',
+ 'rollout']
 >>> make_policy("greedy").name
 'greedy'
 
@@ -43,7 +44,7 @@ from ssa_marl.policies.heuristics import (  # noqa: E402
     NullPolicy,
     RandomPolicy,
 )
-from ssa_marl.policies.planners import RolloutPolicy  # noqa: E402
+from ssa_marl.policies.planners import EndgamePolicy, RolloutPolicy  # noqa: E402
 from ssa_marl.policies.registry import POLICIES, check_policy, make_policy  # noqa: E402
 
 __all__ = [
@@ -51,6 +52,7 @@ __all__ = [
     "AssignmentPolicy",
     "CatalogueView",
     "CoordinatedGreedyPolicy",
+    "EndgamePolicy",
     "ForecastGreedyPolicy",
     "GreedyPolicy",
     "NullPolicy",

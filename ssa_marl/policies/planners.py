@@ -40,7 +40,7 @@ from ssa_marl.estimation.linearised import (
     trace_at_horizon,
     transition_matrices,
 )
-from ssa_marl.policies.base import Policy, PolicyError
+from ssa_marl.policies.base import CatalogueView, Policy, PolicyError
 from ssa_marl.policies.heuristics import (
     ForecastGreedyPolicy,
     catalogue_view,
@@ -56,6 +56,26 @@ BASES = ("greedy", "coordinated_greedy")
 
 OBJECTIVES = ("trace", "custody")
 """What a rollout scores its candidates' simulated steps by."""
+
+
+def estimated_model(info: dict[str, Any], policy: str) -> tuple[CatalogueView, WorldState]:
+    """The view a planner decides on and the estimated world it looks ahead on (``view.model``).
+
+    Args:
+        info: the tasker's info (``info["view"]``).
+        policy: the planner's name, for the messages.
+
+    Returns:
+        ``(view, model)``.
+
+    Raises:
+        PolicyError: the info has no view, or the view no estimated world.
+    """
+    view = catalogue_view(info, policy)
+    if view.model is None:
+        raise PolicyError(f"{policy} looks ahead on the estimated world, view.model: build the "
+                          "view with CatalogueView.from_world")  # fmt: skip
+    return view, view.model
 
 
 def base_actions(state: WorldState, masks: np.ndarray, base: str) -> np.ndarray:
@@ -198,11 +218,7 @@ class RolloutPolicy(Policy):
         Raises:
             PolicyError: the view has no estimated world.
         """
-        view = catalogue_view(info, self.name)
-        model = view.model
-        if model is None:
-            raise PolicyError("rollout simulates the estimated world, view.model: build the view "
-                              "with CatalogueView.from_world")  # fmt: skip
+        view, model = estimated_model(info, self.name)
         chosen = base_actions(model, masks.T[None], self.base)[0]
         trace = view.trace_pos_km2
         for m in range(masks.shape[0]):
@@ -333,11 +349,7 @@ class EndgamePolicy(Policy):
         Raises:
             PolicyError: the view has no estimated world.
         """
-        view = catalogue_view(info, self.name)
-        model = view.model
-        if model is None:
-            raise PolicyError("endgame plans on the estimated world, view.model: build the view "
-                              "with CatalogueView.from_world")  # fmt: skip
+        view, model = estimated_model(info, self.name)
         sensors = masks.shape[0]
         masks = np.stack([reachable(masks[m], {**info, "sensor": m}) for m in range(sensors)])
         plan = self.plan(model, masks)

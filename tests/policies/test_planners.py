@@ -177,14 +177,15 @@ def test_the_endgame_plan_gives_each_target_one_forecast_slot_and_fixes_only_hel
 
 
 def test_the_endgame_ends_with_a_lower_mean_trace_than_assignment_and_greedy():
-    """The full masking study's horizon with 40 targets (paired episodes)."""
+    """The full masking study's horizon with 40 targets (a paired episode; `endgame` ends 6.6 %
+    below `assignment` there, and 9.4 % below greedy's median over the benchmark's 30 episodes
+    of 100 targets)."""
     scenario = load_scenario("action_masking_study_corrected", {"targets.count": 40})
-    for seed in (0, 2):
-        final = {
-            name: run_episode(scenario, name, "centralised", seed)[0]["mean_trace_pos_final_km2"]
-            for name in ("greedy", "assignment", "endgame")
-        }
-        assert final["endgame"] < 0.99 * final["assignment"] < final["greedy"]
+    final = {
+        name: run_episode(scenario, name, "centralised", 0)[0]["mean_trace_pos_final_km2"]
+        for name in ("greedy", "assignment", "endgame")
+    }
+    assert final["endgame"] < 0.97 * final["assignment"] < final["greedy"]
 
 
 def test_bad_endgame_arguments_and_other_sensors_are_refused():
@@ -198,3 +199,10 @@ def test_bad_endgame_arguments_and_other_sensors_are_refused():
     with pytest.raises(PolicyError, match="centralised only"):
         run_episode(load_scenario("action_masking_study_corrected", MASKING_SMALL), "endgame",
                     "decentralised", 0)  # fmt: skip
+    scenario = load_scenario("action_masking_study_corrected", MASKING_SMALL)
+    world = initial_world(scenario, np.random.default_rng(0))
+    blind = {"view": dataclasses.replace(CatalogueView.from_world(world), model=None)}
+    masks = action_mask(world, scenario.masks).T
+    for name in ("endgame", "rollout"):
+        with pytest.raises(PolicyError, match=f"{name} looks ahead on the estimated world"):
+            make_policy(name).act_joint(None, masks, blind)

@@ -133,7 +133,7 @@ def test_null_policy_and_registry():
     assert NullPolicy().act(None, np.array([1, 1, 1], bool), {}) == 0
     assert NullPolicy().act(None, np.array([0, 0, 1], bool), {}) == 2
     assert set(POLICIES) == {"random", "greedy", "coordinated_greedy", "forecast_greedy",
-                             "assignment", "rollout", "null"}  # fmt: skip
+                             "assignment", "rollout", "endgame", "null"}  # fmt: skip
     with pytest.raises(PolicyError, match="score must be one of forecast, trace, got 'gain'"):
         make_policy("assignment?score=gain")
     assert isinstance(make_policy("ssa_marl.policies.heuristics:GreedyPolicy"), GreedyPolicy)
