@@ -70,6 +70,16 @@ def estimated_model(info: dict[str, Any], policy: str) -> tuple[CatalogueView, W
 
     Raises:
         PolicyError: the info has no view, or the view no estimated world.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.scenario import load_scenario
+        >>> from ssa_marl.sim.world import initial_world
+        >>> scenario = load_scenario("action_masking_study_corrected", {"targets.count": 3})
+        >>> world = initial_world(scenario, np.random.default_rng(0))
+        >>> view, model = estimated_model({"view": CatalogueView.from_world(world)}, "endgame")
+        >>> bool((model.truth == world.estimates).all())  # the estimates stand in for the truth
+        True
     """
     view = catalogue_view(info, policy)
     if view.model is None:
@@ -450,7 +460,7 @@ class _EndgameEpisode:
             lookup = np.full(odds.shape[:2], np.nan)
             lookup[target, step] = fixed
             at_planned[rows] = lookup[rows, planned[rows]]
-        return EndgamePlan(planned, sensor, at_planned, final, margin, priors[0], F,
+        return EndgamePlan(planned, sensor, at_planned, final, margin, odds, priors[0], F,
                            self.A[now:], self.c[now:], cfg.Q, cfg.R)  # fmt: skip
 
 
@@ -465,6 +475,7 @@ class EndgamePlan:
     at_planned: np.ndarray  # [N] the final trace the planned fix leaves (km^2)
     final: np.ndarray  # [N] the final trace with no further fix (km^2)
     sightings_km: np.ndarray  # [N, K, M] forecast visibility margin x range (> 0 visible)
+    odds: np.ndarray  # [N, K, M] the probability that each sighting holds (0: none forecast)
     prior: np.ndarray  # [N, 6, 6] the covariances now
     F: np.ndarray  # [K, N, 6, 6] one-step STMs from now
     A: np.ndarray  # [K + 1, N, 3, 6] position rows of the STMs to the horizon

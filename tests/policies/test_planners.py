@@ -15,6 +15,7 @@ from ssa_marl.experiments import run_episode
 from ssa_marl.policies import CoordinatedGreedyPolicy, GreedyPolicy, PolicyError, make_policy
 from ssa_marl.policies.planners import base_actions
 from ssa_marl.scenario import load_scenario
+from ssa_marl.sim.state import trace_pos
 from ssa_marl.sim.world import initial_world, transition
 
 SMALL = {"targets.count": 12, "horizon_steps": 24}
@@ -206,3 +207,30 @@ def test_bad_endgame_arguments_and_other_sensors_are_refused():
     for name in ("endgame", "rollout"):
         with pytest.raises(PolicyError, match=f"{name} looks ahead on the estimated world"):
             make_policy(name).act_joint(None, masks, blind)
+
+
+def test_the_endgame_weighs_each_forecast_sighting_by_the_odds_it_holds():
+    """A sighting k steps ahead with visibility margin m (km, margin x range) holds with
+    probability Phi(m / sigma_k), sigma_k the target's position uncertainty then (here from the
+    unscented filter itself, stepped ahead: the planner's linear model agrees to about 1 %); a
+    sighting the forecast does not see has none."""
+    from scipy.stats import norm
+
+    scenario = load_scenario("action_masking_study_corrected", MASKING_SMALL)
+    world = _played(scenario, 1, 30)
+    policy = make_policy("endgame")
+    policy.reset(seed=0)
+    model = CatalogueView.from_world(world).model
+    plan = policy.plan(model, action_mask(world, scenario.masks).T)
+    steps = plan.odds.shape[1]
+    bank = world.bank.copy()
+    sigma = [np.sqrt(trace_pos(bank.P))]
+    for _ in range(steps - 1):
+        bank.predict(world.config.dt_s)
+        sigma.append(np.sqrt(trace_pos(bank.P)))
+    sigma_km = np.stack(sigma, axis=1)[:, :, None]  # [N, K, 1]
+    ahead = plan.sightings_km[:, 1:] > 0
+    expected = norm.cdf(plan.sightings_km[:, 1:] / sigma_km[:, 1:])
+    assert ahead.sum() > 100 and (expected[ahead] < 0.99).sum() > 10  # some doubtful sightings
+    np.testing.assert_allclose(plan.odds[:, 1:][ahead], expected[ahead], atol=0.01)
+    assert (plan.odds[:, 1:][~ahead] == 0).all()
