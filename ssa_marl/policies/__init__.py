@@ -36,6 +36,7 @@ from ssa_marl.policies.base import (  # noqa: E402
     distinct_choice,
     masked_choice,
 )
+from ssa_marl.policies.endgame import EndgamePolicy  # noqa: E402
 from ssa_marl.policies.heuristics import (  # noqa: E402
     AssignmentPolicy,
     CoordinatedGreedyPolicy,
@@ -44,7 +45,7 @@ from ssa_marl.policies.heuristics import (  # noqa: E402
     NullPolicy,
     RandomPolicy,
 )
-from ssa_marl.policies.planners import EndgamePolicy, RolloutPolicy  # noqa: E402
+from ssa_marl.policies.planners import RolloutPolicy  # noqa: E402
 from ssa_marl.policies.registry import POLICIES, check_policy, make_policy  # noqa: E402
 
 __all__ = [

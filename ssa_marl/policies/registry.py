@@ -9,6 +9,7 @@ import inspect
 from typing import Any
 
 from ssa_marl.policies.base import Policy, PolicyError, observed_scenario
+from ssa_marl.policies.endgame import EndgamePolicy
 from ssa_marl.policies.heuristics import (
     AssignmentPolicy,
     CoordinatedGreedyPolicy,
@@ -17,7 +18,7 @@ from ssa_marl.policies.heuristics import (
     NullPolicy,
     RandomPolicy,
 )
-from ssa_marl.policies.planners import EndgamePolicy, RolloutPolicy
+from ssa_marl.policies.planners import RolloutPolicy
 from ssa_marl.scenario.loader import read_key_value
 
 POLICIES: dict[str, type[Policy]] = {
