@@ -1,16 +1,17 @@
 """Linear covariance analysis along a reference trajectory: how a covariance will grow, and what
-a full-state measurement at a future step leaves at a later one, without running the filter.
+a measurement at a future step leaves at a later one, without running the filter.
 
 Along the estimates' orbits the filter's prediction is, to first order, ``P <- F P F^T + Q``
 with ``F`` the one-step state transition matrix (STM) of its dynamics. With the STMs of every
 step ahead (:func:`transition_matrices`, by central differences of the dynamics, so any
 propagator works), a planner can predict every target's covariance at every future step
 (:func:`predict_covariances`), the covariance a full-state fix would leave
-(:func:`full_state_posterior`) and the trace that reaches the horizon from it
-(:func:`horizon_maps`, :func:`trace_at_horizon`): batched over targets and steps, thousands of
-times cheaper than simulating each option with the unscented filter. For the covariances of the
-bundled scenarios the two agree to about 1 % (tested against :class:`~ssa_marl.estimation.ukf.
-UKFBank`).
+(:func:`full_state_posterior`; a radar's or a telescope's, linearised by its measurement
+Jacobians: :func:`measurement_jacobians`, :func:`measurement_posterior`) and the trace that
+reaches the horizon from it (:func:`horizon_maps`, :func:`trace_at_horizon`): batched over
+targets and steps, thousands of times cheaper than simulating each option with the unscented
+filter. For the covariances of the bundled scenarios the two agree to about 1 % (tested against
+:class:`~ssa_marl.estimation.ukf.UKFBank`).
 """
 
 from __future__ import annotations
@@ -100,6 +101,62 @@ def full_state_posterior(P: np.ndarray, R: np.ndarray) -> np.ndarray:
         0.8
     """
     return P - P @ np.linalg.solve(P + R, P)
+
+
+def measurement_posterior(P: np.ndarray, H: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """The covariance after a measurement linearised as ``z = H x + N(0, R)``:
+    ``P - P H^T (H P H^T + R)^-1 H P`` (a radar's or telescope's fix, to first order).
+
+    Args:
+        P: ``[..., 6, 6]`` prior covariances.
+        H: ``[..., p, 6]`` the measurement Jacobians (:func:`measurement_jacobians`); a row of
+            zeros with a noise variance of 1 measures nothing (padding).
+        R: ``[..., p, p]`` the measurement noise.
+
+    Returns:
+        ``[..., 6, 6]`` posterior covariances; with ``H = I`` the full-state posterior
+        (:func:`full_state_posterior`).
+
+    Example:
+        >>> import numpy as np
+        >>> H = np.eye(6)[:1]  # x alone, with a variance of 1
+        >>> post = measurement_posterior(4.0 * np.eye(6), H, np.eye(1))
+        >>> round(float(post[0, 0]), 12), float(post[1, 1])  # the rest is not measured
+        (0.8, 4.0)
+    """
+    PHt = P @ np.swapaxes(H, -1, -2)  # [..., 6, p]
+    S = H @ PHt + R
+    return P - PHt @ np.linalg.solve(S, np.swapaxes(PHt, -1, -2))
+
+
+def measurement_jacobians(model, states: np.ndarray, site) -> np.ndarray:
+    """The Jacobians ``d h / d x`` of a measurement model at states, by central differences
+    (the steps of :data:`STEP_SIZES`; angle residuals wrapped, so azimuth near north works).
+
+    Args:
+        model: a :class:`~ssa_marl.estimation.measurement.MeasurementModel` (its ``h`` and
+            ``residual``).
+        states: ``[N, 6]`` ECI states (km, km/s).
+        site: the measuring :class:`~ssa_marl.estimation.measurement.SiteFrame`.
+
+    Returns:
+        ``[N, p, 6]``: row ``i``, column ``j`` is ``d h_i / d x_j``.
+
+    Example:
+        >>> import numpy as np
+        >>> from ssa_marl.estimation.measurement import measurement_model, site_frames
+        >>> (site,) = site_frames(np.array([[6378.1363, 0, 0]]), 7.27e-5, np.array([[1.0, 0, 0]]))
+        >>> radar = measurement_model("range_az_el", (0.1, 1e-3, 1e-3))
+        >>> H = measurement_jacobians(radar, np.array([[7378.1363, 0, 0, 0, 7.0, 0]]), site)
+        >>> H[0, 0].round(6).tolist()  # the range grows with x, straight overhead
+        [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    """
+    x = np.asarray(states, dtype=float)
+    offsets = np.diag(STEP_SIZES)
+    both = np.concatenate([x[:, None] + offsets, x[:, None] - offsets], axis=1)  # [N, 12, 6]
+    z = model.h(both, site)  # [N, 12, p]
+    columns = model.residual(z[:, :6], z[:, 6:]) / (2.0 * STEP_SIZES)[None, :, None]
+    return np.swapaxes(columns, 1, 2)
 
 
 def horizon_maps(F: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -6,6 +6,7 @@ measurement before the horizon on a linear model of its covariance
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,6 +17,8 @@ from scipy.special import ndtr
 from ssa_marl.estimation.linearised import (
     full_state_posterior,
     horizon_maps,
+    measurement_jacobians,
+    measurement_posterior,
     predict_covariances,
     trace_at_horizon,
     transition_matrices,
@@ -44,23 +47,29 @@ class EndgamePolicy(Policy):
     3. assigns targets to (sensor, step) slots, at most one slot per target and one target per
        slot, maximising the expected reduction of the summed final trace
        (``scipy.optimize.linear_sum_assignment``), and carries out this step's slots;
-    4. gives the sensors left free the targets their fix now helps most: by default
-       (``fill="value"``) the reduction of the final trace that a fix now adds to the target's
-       planned last fix (a better orbit before it), or (``fill="forecast"``)
-       :class:`~ssa_marl.policies.heuristics.AssignmentPolicy`'s forecast-weighted trace.
+    4. gives the sensors left free the targets their fix now helps most: ``fill="value"``, the
+       reduction of the final trace that a fix now adds to the target's planned last fix (a
+       better orbit before it), or ``fill="forecast"``,
+       :class:`~ssa_marl.policies.heuristics.AssignmentPolicy`'s forecast-weighted trace. The
+       default, ``"auto"``, is what measured best: ``value`` where every site measures the full
+       state (the masking study), ``forecast`` elsewhere (the public catalogue's radars and
+       telescopes; ``docs/policies.md``).
 
-    Full-state sensors only (the fix's posterior is ``P - P (P + R)^-1 P``); slews and sensor
-    constraints are respected through the masks and the visibility forecast. It optimises the
-    trace at the horizon, not its time average (``coordination-v1``'s metric).
+    A full-state fix leaves ``P - P (P + R)^-1 P``; a radar's or a telescope's (``range_az_el``,
+    ``ra_dec``) is linearised at the forecast geometry of its site and step,
+    ``P - P H^T (H P H^T + R)^-1 H P``
+    (:func:`~ssa_marl.estimation.linearised.measurement_posterior`), so a slot's value depends
+    on its sensor: angles alone leave the range unknown. Slews and sensor constraints are
+    respected through the masks and the visibility forecast. It optimises the trace at the
+    horizon, not its time average (``coordination-v1``'s metric).
 
     Args:
         confidence: scales the visibility margins in the sighting probabilities (larger trusts
             the forecast more).
-        fill: ``"value"`` or ``"forecast"``, what the free sensors are given.
+        fill: ``"auto"``, ``"value"`` or ``"forecast"``, what the free sensors are given.
 
     Raises:
-        PolicyError: a bad argument, or (:meth:`check`) a scenario with a site that does not
-            measure the full state.
+        PolicyError: a bad argument.
 
     Example:
         >>> import ssa_marl
@@ -76,9 +85,9 @@ class EndgamePolicy(Policy):
 
     name = "endgame"
     centralised_only = True
-    FILLS = ("value", "forecast")
+    FILLS = ("auto", "value", "forecast")
 
-    def __init__(self, confidence: float = 1.0, fill: str = "value") -> None:
+    def __init__(self, confidence: float = 1.0, fill: str = "auto") -> None:
         super().__init__()
         if not (isinstance(confidence, int | float) and confidence > 0):
             raise PolicyError(f"endgame: confidence must be a number > 0, got {confidence!r}")
@@ -87,22 +96,6 @@ class EndgamePolicy(Policy):
                               f"{fill!r}")  # fmt: skip
         self.confidence, self.fill = float(confidence), fill
         self._episode: _EndgameEpisode | None = None
-
-    def check(self, scenario, scheme: str) -> None:
-        """Refuse a scenario with a site that does not measure the full state.
-
-        Args:
-            scenario: the :class:`~ssa_marl.scenario.Scenario` to be run.
-            scheme: ``"centralised"``.
-
-        Raises:
-            PolicyError: a site with a radar or optical model, naming it.
-        """
-        for site in scenario.sensors.sites:
-            model = getattr(site, "measurement", None)
-            if model is not None and getattr(model, "model", "full_state") != "full_state":
-                raise PolicyError(f"endgame plans full-state fixes; site {site.name!r} measures "
-                                  f"{model.model}")  # fmt: skip
 
     def reset(self, seed: int | np.random.SeedSequence | None = None) -> None:
         """Start an episode: a new :attr:`rng`, and the plan's tables forgotten."""
@@ -120,9 +113,6 @@ class EndgamePolicy(Policy):
         Returns:
             The :class:`EndgamePlan`.
         """
-        if not model.config.full_state_only:
-            raise PolicyError("endgame plans full-state fixes; this world has a radar or optical "
-                              "site")  # fmt: skip
         if self._episode is None or self._episode.start > model.step:
             self._episode = _EndgameEpisode(model)
         return self._episode.plan(model, masks[:, 1:].T, self.confidence)
@@ -151,8 +141,10 @@ class EndgamePolicy(Policy):
             allowed = masks[:, 1:].copy()
             allowed[~free] = False
             allowed[:, actions[~free] - 1] = False
-            score = (plan.investment() if self.fill == "value"
-                     else ForecastGreedyPolicy.scores(view))  # fmt: skip
+            fill = self.fill
+            if fill == "auto":
+                fill = "forecast" if plan.sensors_differ else "value"
+            score = plan.investment() if fill == "value" else ForecastGreedyPolicy.scores(view)
             actions[free] = distinct_assignment(allowed, np.maximum(score, 1e-300))[free]
         return actions
 
@@ -164,10 +156,11 @@ forecast again (a measurement moves it; the filter's prediction hardly does)."""
 
 class _EndgameEpisode:
     """One episode's tables for :class:`EndgamePolicy`, from the first step it plans: the STMs
-    along the estimated orbits, the maps to the horizon, and the sighting forecast. The forecast
+    along the estimated orbits, the maps to the horizon, the sighting forecast and, where a site
+    does not measure the full state, its measurement Jacobians along the forecast. The forecast
     states are the first estimates moved ahead; when an estimate moves (a measurement), its row
     is shifted by the STMs (the deviation is km on orbits of thousands) and its sightings are
-    computed again."""
+    computed again (its Jacobians are kept: km change a site's view of an orbit little)."""
 
     def __init__(self, model: WorldState) -> None:
         cfg = self.config = model.config
@@ -188,6 +181,41 @@ class _EndgameEpisode:
         self.sites = np.stack([cfg.site_eci_km(time_s) for time_s in times])  # [K0, M, 3]
         self.margin_km = np.zeros((count, steps, cfg.num_sensors))  # [N, K0, M] margin x range
         self._sight(np.arange(count), 0)
+        self.H: np.ndarray | None = None  # [N, K0, M, p, 6] linearised sites' Jacobians
+        self.R: np.ndarray | None = None  # [M, p, p] their noises
+        if not cfg.full_state_only:
+            self._linearise(times)
+
+    def _linearise(self, times: np.ndarray) -> None:
+        """Every site's measurement Jacobians along the forecast states, padded to the largest
+        measurement (rows of zeros with unit noise measure nothing)."""
+        cfg, models = self.config, self.config.measurement_models
+        p = max(6 if m.linear else m.dim for m in models)
+        count, steps = self.states.shape[:2]
+        self.H = np.zeros((count, steps, len(models), p, 6))
+        self.R = np.broadcast_to(np.eye(p), (len(models), p, p)).copy()
+        for m, site_model in enumerate(models):
+            noise = cfg.R if site_model.linear else site_model.R
+            self.R[m, : len(noise), : len(noise)] = noise
+            if site_model.linear:
+                self.H[:, :, m, :6] = np.eye(6)
+        for j, time_s in enumerate(times):
+            frames = cfg.site_frames(time_s)
+            for m, site_model in enumerate(models):
+                if not site_model.linear:
+                    self.H[:, j, m, : site_model.dim] = measurement_jacobians(
+                        site_model, self.states[:, j], frames[m]
+                    )
+
+    def posterior(
+        self, P: np.ndarray, target: np.ndarray, step: np.ndarray, sensor: np.ndarray
+    ) -> np.ndarray:
+        """``[..., 6, 6]`` the covariances ``P`` after a fix of ``target`` by ``sensor`` at
+        ``step`` (of the tables; index arrays broadcast together)."""
+        if self.H is None or self.R is None:
+            shape = np.broadcast_shapes(np.shape(target), np.shape(step), np.shape(sensor))
+            return np.broadcast_to(full_state_posterior(P, self.config.R), (*shape, 6, 6))
+        return measurement_posterior(P, self.H[target, step, sensor], self.R[sensor])
 
     def _sight(self, rows: np.ndarray, now: int) -> None:
         """Compute the sightings of ``rows`` from step ``now`` (of the tables) on."""
@@ -224,13 +252,22 @@ class _EndgameEpisode:
         sigma_km = np.sqrt(trace_pos(priors[:steps])).T  # [N, K]
         odds = np.where(usable, ndtr(confidence * np.maximum(margin, 0.0) / sigma_km[..., None]),
                         0.0)  # fmt: skip
-        target, step = np.nonzero(odds.any(axis=2))
         final = trace_pos(priors[steps])  # [N] with no further fix
-        fixed = trace_at_horizon(self.A[now + step, target], self.c[now + step, target],
-                                 full_state_posterior(priors[step, target], cfg.R))  # fmt: skip
-        expected = np.zeros(odds.shape)  # [N, K, M] expected reductions of the final trace
-        gain = np.maximum(final[target] - fixed, 0.0)  # per visible (target, step)
-        expected[target, step] = gain[:, None] * odds[target, step]
+        fixed = np.full(odds.shape, np.nan)  # [N, K, M] the final trace each slot's fix leaves
+        if self.H is None:  # a full-state fix leaves the same whichever sensor makes it
+            target, step = np.nonzero(odds.any(axis=2))
+            post = full_state_posterior(priors[step, target], cfg.R)
+            fixed[target, step] = trace_at_horizon(
+                self.A[now + step, target], self.c[now + step, target], post
+            )[:, None]
+        else:
+            target, step, sensor = np.nonzero(odds)
+            post = self.posterior(priors[step, target], target, now + step, sensor)
+            fixed[target, step, sensor] = trace_at_horizon(
+                self.A[now + step, target], self.c[now + step, target], post
+            )
+        # [N, K, M] expected reductions of the final trace
+        expected = np.where(odds > 0, np.maximum(final[:, None, None] - fixed, 0.0) * odds, 0.0)
         weights = expected.reshape(count, -1)
         slots = np.flatnonzero(weights.any(axis=0))
         planned = np.full(count, -1)
@@ -241,11 +278,15 @@ class _EndgameEpisode:
             keep = weights[rows, slots[cols]] > 0
             rows, cols = rows[keep], slots[cols[keep]]
             planned[rows], sensor[rows] = np.divmod(cols, odds.shape[2])
-            lookup = np.full(odds.shape[:2], np.nan)
-            lookup[target, step] = fixed
-            at_planned[rows] = lookup[rows, planned[rows]]
+            at_planned[rows] = fixed[rows, planned[rows], sensor[rows]]
         return EndgamePlan(planned, sensor, at_planned, final, margin, odds, priors[0], F,
-                           self.A[now:], self.c[now:], cfg.Q, cfg.R)  # fmt: skip
+                           self.A[now:], self.c[now:], cfg.Q,
+                           lambda P, n, j, m: self.posterior(P, n, now + j, m),
+                           self.H is not None)  # fmt: skip
+
+
+Posterior = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+"""``(P [..., 6, 6], target, step from now, sensor) -> [..., 6, 6]`` a fix's posterior."""
 
 
 @dataclass(frozen=True)
@@ -265,7 +306,8 @@ class EndgamePlan:
     A: np.ndarray  # [K + 1, N, 3, 6] position rows of the STMs to the horizon
     c: np.ndarray  # [K + 1, N] process noise's positional trace to the horizon
     Q: np.ndarray  # [6, 6]
-    R: np.ndarray  # [6, 6]
+    posterior: Posterior  # a fix's posterior covariance, by target, step and sensor
+    sensors_differ: bool  # whether it depends on the sensor (not in a full-state network)
 
     def actions_now(self, sensors: int) -> np.ndarray:
         """``[M]`` the targets planned for now (``n + 1``; 0 where none)."""
@@ -275,16 +317,24 @@ class EndgamePlan:
         return actions
 
     def investment(self) -> np.ndarray:
-        """``[N]`` how much a fix now lowers each target's final trace: on top of its planned
-        last fix where it has one later, else on its own."""
-        post = full_state_posterior(self.prior, self.R)
-        score = self.final - trace_at_horizon(self.A[0], self.c[0], post)
+        """``[M, N]`` how much a fix now by each sensor lowers each target's final trace: on
+        top of the target's planned last fix where it has one later, else on its own."""
+        count, sensors = self.prior.shape[0], self.odds.shape[2]
+        targets = np.arange(count)
         later = np.flatnonzero(self.planned > 0)
-        if later.size:
-            steps = self.planned[later]
-            grown = predict_covariances(self.F[: steps.max(), later], post[later], self.Q)
-            twice = trace_at_horizon(self.A[steps, later], self.c[steps, later],
-                                     full_state_posterior(grown[steps, np.arange(later.size)],
-                                                          self.R))  # fmt: skip
-            score[later] = self.at_planned[later] - twice
-        return score
+        steps = self.planned[later]
+        score = np.empty((sensors if self.sensors_differ else 1, count))
+        for m in range(score.shape[0]):
+            post = self.posterior(self.prior, targets, np.array(0), np.array(m))
+            score[m] = self.final - trace_at_horizon(self.A[0], self.c[0], post)
+            if later.size:
+                grown = predict_covariances(self.F[: steps.max(), later], post[later], self.Q)
+                twice = trace_at_horizon(
+                    self.A[steps, later],
+                    self.c[steps, later],
+                    self.posterior(
+                        grown[steps, np.arange(later.size)], later, steps, self.sensor[later]
+                    ),
+                )
+                score[m, later] = self.at_planned[later] - twice
+        return np.broadcast_to(score, (sensors, count))

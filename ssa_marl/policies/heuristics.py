@@ -139,7 +139,7 @@ def distinct_assignment(allowed: np.ndarray, score: np.ndarray) -> np.ndarray:
 
     Args:
         allowed: ``[M, N]`` bool, which targets each sensor may take.
-        score: ``[N]`` the targets' scores (positive).
+        score: ``[N]`` the targets' scores, or ``[M, N]`` each sensor's (positive).
 
     Returns:
         ``[M]`` int64 actions: ``n + 1`` for target ``n``, 0 for none.
@@ -152,6 +152,7 @@ def distinct_assignment(allowed: np.ndarray, score: np.ndarray) -> np.ndarray:
     actions = np.zeros(allowed.shape[0], dtype=np.int64)
     rows = np.flatnonzero(allowed.any(axis=1))
     if rows.size:
+        score = np.broadcast_to(score, allowed.shape)[rows]
         weights = np.where(allowed[rows], 1.0 + score / max(score.max(), 1e-300), 0.0)
         r, c = linear_sum_assignment(weights, maximize=True)
         ok = weights[r, c] > 0

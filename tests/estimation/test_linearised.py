@@ -10,10 +10,13 @@ import pytest
 from ssa_marl.estimation.linearised import (
     full_state_posterior,
     horizon_maps,
+    measurement_jacobians,
+    measurement_posterior,
     predict_covariances,
     trace_at_horizon,
     transition_matrices,
 )
+from ssa_marl.estimation.measurement import measurement_model, site_frames
 from ssa_marl.estimation.ukf import UKFBank
 from ssa_marl.physics.propagators import J2, TwoBody
 from ssa_marl.scenario import load_scenario
@@ -109,3 +112,63 @@ def test_the_full_state_posterior_is_the_banks_update():
     bank.update(np.arange(bank.count), bank.x + 0.1, cfg.R)
     np.testing.assert_allclose(full_state_posterior(prior, cfg.R), bank.P, rtol=1e-7, atol=1e-12)
     assert (trace_pos(bank.P) < 0.3).all()  # R's positional trace bounds it
+
+
+def _site():
+    """A site on the equator at longitude 0, at time 0 (ECI = ECEF)."""
+    (site,) = site_frames(np.array([[6378.1363, 0.0, 0.0]]), 7.292115e-5, np.array([[1.0, 0, 0]]))
+    return site
+
+
+def test_the_measurement_jacobians_are_the_analytic_ones():
+    """Range, range rate, right ascension and declination differentiated by hand, at a target
+    whose right ascension is just below 2 pi: a Jacobian without wrapped residuals is 1e6
+    times too large there."""
+    site = _site()
+    x = np.array([[7000.0, -0.004, 900.0, 0.3, 7.2, 1.1], [6000.0, 3e3, -2e3, -1.0, 5.0, 4.0]])
+    rho, w = x[:, :3] - site.position, x[:, 3:] - site.velocity
+    r = np.linalg.norm(rho, axis=1, keepdims=True)
+    u = rho / r
+    radar = measurement_model("range_az_el", (0.02, 3e-4, 3e-4), range_rate=True)
+    H = measurement_jacobians(radar, x, site)
+    np.testing.assert_allclose(H[:, 0, :3], u, atol=1e-8)  # d range / d position
+    np.testing.assert_allclose(H[:, 0, 3:], 0.0, atol=1e-8)
+    rate = (w - np.sum(u * w, axis=1, keepdims=True) * u) / r  # d range rate / d position
+    np.testing.assert_allclose(H[:, 3, :3], rate, atol=1e-8)
+    np.testing.assert_allclose(H[:, 3, 3:], u, atol=1e-8)
+    H = measurement_jacobians(measurement_model("ra_dec", (1e-5, 1e-5)), x, site)
+    xy = rho[:, 0] ** 2 + rho[:, 1] ** 2
+    d_ra = np.stack([-rho[:, 1] / xy, rho[:, 0] / xy, 0 * xy], axis=1)
+    d_dec = (np.eye(3)[2] - u[:, 2:] * u) / (r * np.sqrt(xy)[:, None] / r)
+    np.testing.assert_allclose(H[:, 0, :3], d_ra, rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(H[:, 1, :3], d_dec, rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(H[:, :, 3:], 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "name, noise", [("range_az_el", (0.02, 3e-4, 3e-4)), ("ra_dec", (1e-5, 1e-5))],
+    ids=["radar", "optical"],
+)  # fmt: skip
+def test_a_linearised_fix_is_the_unscented_update_at_small_covariances(name, noise):
+    """The unscented update of a radar or a telescope 1,500 km away, against its linearisation:
+    equal to 1e-7 of the prior with 10 m covariances, and the difference (second order) grows
+    with the covariance, still below 1e-3 with 10 km. With H = I it is the full-state
+    posterior."""
+    site, model = _site(), measurement_model(name, noise)
+    world = _world(count=6)
+    x = world.bank.x.copy()
+    x[:, :3] = site.position + 1500.0 * np.array([1.0, 0.3, 0.2])  # in view, 1,500 km away
+    x[:, :3] += np.arange(6)[:, None] * np.array([10.0, -40.0, 25.0])
+    errors = []
+    for scale in (1e-4, 1.0, 100.0):
+        P = np.broadcast_to(np.diag([scale] * 3 + [scale * 1e-4] * 3), (6, 6, 6)).copy()
+        P[:, 0, 1] = P[:, 1, 0] = 0.3 * scale  # correlated
+        cfg = world.config
+        bank = UKFBank(x, P.copy(), cfg.Q, alpha=cfg.alpha, beta=cfg.beta, kappa=cfg.kappa)
+        bank.update_nonlinear(np.arange(6), model.h(x, site), model, site)
+        linear = measurement_posterior(P, measurement_jacobians(model, x, site), model.R)
+        errors.append(np.abs(linear - bank.P).max() / np.abs(P).max())
+    assert (trace_pos(linear) < 0.5 * trace_pos(P)).all()  # at 10 km the fix tells much
+    assert errors[0] < 1e-7 and errors[0] < errors[1] < errors[2] < 1e-3
+    R = world.config.R
+    np.testing.assert_allclose(measurement_posterior(P, np.eye(6), R), full_state_posterior(P, R))

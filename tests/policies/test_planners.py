@@ -174,7 +174,40 @@ def test_the_endgame_plan_gives_each_target_one_forecast_slot_and_fixes_only_hel
     assert (plan.at_planned[planned] < plan.final[planned]).all()
     assert (plan.investment() > 0).all()
     later = planned[~now]
-    assert later.size and (plan.investment()[later] < plan.at_planned[later]).all()
+    assert plan.investment().shape == (3, 30)
+    assert later.size and (plan.investment()[:, later] < plan.at_planned[later]).all()
+
+
+def test_the_endgame_plans_radar_and_telescope_fixes_by_their_sensor():
+    """On the public catalogue's network (radars and telescopes, with their constraints) a fix's
+    value depends on the sensor that makes it (linearised at its geometry); the planned fixes
+    and a fix now by any sensor still only lower the final traces; the decisions ignore the
+    truth and take distinct allowed targets."""
+    scenario = load_scenario("public_catalogue_study", {"targets.count": 20, "horizon_steps": 24})
+    world = _played(scenario, 0, 4)
+    moved = dataclasses.replace(world, truth=world.truth + 300.0,
+                                true_visibility=-world.true_visibility)  # fmt: skip
+    decisions = []
+    for state in (world, moved):
+        policy = make_policy("endgame")
+        policy.check(scenario, "centralised")
+        policy.reset(seed=0)
+        decisions.append(_decide(policy, state, scenario))
+    (a, masks), (b, _) = decisions
+    assert np.array_equal(a, b)
+    assert all(masks[m, a[m]] for m in range(len(a)))
+    taken = a[a > 0]
+    assert taken.size == np.unique(taken).size > 0
+    policy.reset(seed=0)
+    plan = policy.plan(CatalogueView.from_world(world).model, masks)
+    planned = np.flatnonzero(plan.planned >= 0)
+    assert plan.sensors_differ and planned.size > 5
+    assert (plan.at_planned[planned] < plan.final[planned]).all()
+    gain = plan.investment()  # [M, N]
+    assert gain.shape == (17, 20) and (gain >= -1e-9 * plan.final).all()
+    models = [type(m).__name__ for m in world.config.measurement_models]
+    radar, telescope = models.index("RangeAzEl"), models.index("RaDec")
+    assert not np.allclose(gain[radar], gain[telescope])
 
 
 def test_the_endgame_ends_with_a_lower_mean_trace_than_assignment_and_greedy():
@@ -189,14 +222,11 @@ def test_the_endgame_ends_with_a_lower_mean_trace_than_assignment_and_greedy():
     assert final["endgame"] < 0.97 * final["assignment"] < final["greedy"]
 
 
-def test_bad_endgame_arguments_and_other_sensors_are_refused():
+def test_bad_endgame_arguments_and_the_decentralised_scheme_are_refused():
     with pytest.raises(PolicyError, match="confidence must be a number > 0, got 0"):
         make_policy("endgame?confidence=0")
-    with pytest.raises(PolicyError, match="fill must be one of value, forecast, got 'best'"):
+    with pytest.raises(PolicyError, match="fill must be one of auto, value, forecast, got 'best'"):
         make_policy("endgame?fill=best")
-    scenario = load_scenario("public_catalogue_study")
-    with pytest.raises(PolicyError, match=r"endgame plans full-state fixes; site .* measures"):
-        make_policy("endgame").check(scenario, "centralised")
     with pytest.raises(PolicyError, match="centralised only"):
         run_episode(load_scenario("action_masking_study_corrected", MASKING_SMALL), "endgame",
                     "decentralised", 0)  # fmt: skip
