@@ -134,9 +134,9 @@ def _played(scenario, seed, steps):
     return world
 
 
-def test_the_endgame_never_reads_the_truth_and_takes_distinct_allowed_targets():
-    scenario = load_scenario("action_masking_study_corrected", MASKING_SMALL)
-    world = _played(scenario, 0, 20)
+def _endgame_ignores_the_truth(scenario, world):
+    """``endgame``'s decision on ``world`` and on it with the truth moved: the same, allowed and
+    distinct. Returns the masks and the policy."""
     moved = dataclasses.replace(world, truth=world.truth + 300.0,
                                 true_visibility=-world.true_visibility)  # fmt: skip
     decisions = []
@@ -150,6 +150,13 @@ def test_the_endgame_never_reads_the_truth_and_takes_distinct_allowed_targets():
     assert all(masks[m, a[m]] for m in range(len(a)))
     taken = a[a > 0]
     assert taken.size == np.unique(taken).size > 0  # conflict-free
+    return masks, policy
+
+
+def test_the_endgame_never_reads_the_truth_and_takes_distinct_allowed_targets():
+    scenario = load_scenario("action_masking_study_corrected", MASKING_SMALL)
+    world = _played(scenario, 0, 20)
+    _endgame_ignores_the_truth(scenario, world)
 
 
 def test_the_endgame_plan_gives_each_target_one_forecast_slot_and_fixes_only_help():
@@ -185,19 +192,7 @@ def test_the_endgame_plans_radar_and_telescope_fixes_by_their_sensor():
     truth and take distinct allowed targets."""
     scenario = load_scenario("public_catalogue_study", {"targets.count": 20, "horizon_steps": 24})
     world = _played(scenario, 0, 4)
-    moved = dataclasses.replace(world, truth=world.truth + 300.0,
-                                true_visibility=-world.true_visibility)  # fmt: skip
-    decisions = []
-    for state in (world, moved):
-        policy = make_policy("endgame")
-        policy.check(scenario, "centralised")
-        policy.reset(seed=0)
-        decisions.append(_decide(policy, state, scenario))
-    (a, masks), (b, _) = decisions
-    assert np.array_equal(a, b)
-    assert all(masks[m, a[m]] for m in range(len(a)))
-    taken = a[a > 0]
-    assert taken.size == np.unique(taken).size > 0
+    masks, policy = _endgame_ignores_the_truth(scenario, world)
     policy.reset(seed=0)
     plan = policy.plan(CatalogueView.from_world(world).model, masks)
     planned = np.flatnonzero(plan.planned >= 0)
