@@ -102,6 +102,8 @@ def test_a_tiny_benchmark_runs_resumes_and_ranks_against_an_independent_count(
                                                       reverse=True)  # fmt: skip
     board = (tmp_path / "leaderboard.md").read_text()
     assert "## tiny-v1 / n5" in board and "Best centralised (" in board
+    split_section = board.split("## tiny-v1 / n5")[1]  # says what the split holds out
+    assert split_section.lstrip().startswith(f"{TINY.description}; held out, zero-shot: five")
     assert "n/a (centralised only)" in (tmp_path / "tiny-v1" / "report.md").read_text()
 
 
