@@ -369,8 +369,9 @@ def write_leaderboard(
         info = METRICS.get(task.metric)
         label = info.symbol if info else task.metric
         better = "higher" if task.higher_is_better else "lower"
-        held_out = {s.name: s.description for s in task.splits}.get(split or "")
-        what = task.description + (f"; held out, zero-shot: {held_out}" if held_out else "")
+        what = task.description + (
+            f"; held out, zero-shot: {task.split(split).description}" if split else ""
+        )
         lines += [f"## {title}", "", f"{what}. Metric: {label} "
                   f"(`{task.metric}`, {better} is better).", "",
                   f"| policy (scheme) | episodes | median {label} | score | vs best planner "

@@ -86,12 +86,30 @@ class BenchmarkTask:
         """
         overrides = dict(self.overrides)
         if split is not None:
-            splits = {s.name: s for s in self.splits}
-            if split not in splits:
-                raise ExperimentError(f"{self.name} has no split {split!r}; allowed: "
-                                      f"{', '.join(splits) or 'none'}")  # fmt: skip
-            overrides.update(splits[split].overrides)
+            overrides.update(self.split(split).overrides)
         return load_scenario(self.scenario, overrides or None)
+
+    def split(self, name: str) -> Split:
+        """One of the task's held-out splits, by name.
+
+        Args:
+            name: the split's name.
+
+        Returns:
+            The :class:`Split`.
+
+        Raises:
+            ExperimentError: an unknown split, naming the allowed ones.
+
+        Example:
+            >>> TASKS["masking-v1"].split("n50").description
+            '50 targets instead of 100'
+        """
+        splits = {s.name: s for s in self.splits}
+        if name not in splits:
+            raise ExperimentError(f"{self.name} has no split {name!r}; allowed: "
+                                  f"{', '.join(splits) or 'none'}")  # fmt: skip
+        return splits[name]
 
 
 _WEST_NETWORK = [  # the masking study's three sites moved to other latitudes and longitudes
