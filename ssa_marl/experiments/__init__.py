@@ -8,6 +8,8 @@ components, measured over greedy and random episodes).
 * :mod:`~ssa_marl.experiments.calibration`: :func:`calibrate_reward`,
   :func:`calibrated_scenario` (``ssa-marl calibrate-reward``);
 * :mod:`~ssa_marl.experiments.metrics`: the episode metrics;
+* :mod:`~ssa_marl.experiments.bounds`: :func:`~ssa_marl.experiments.bounds.custody_upper_bound`,
+  the most a policy can keep in custody;
 * :mod:`~ssa_marl.experiments.rundir`: the files of a run directory;
 * :mod:`~ssa_marl.experiments.backends`: where the episodes run (``local`` or ``ray``);
 * :mod:`~ssa_marl.experiments.report`: ``summary.csv``, the figures and ``report.md``.

@@ -22,6 +22,7 @@ import yaml
 
 from ssa_marl.errors import ExperimentError
 from ssa_marl.experiments import rundir
+from ssa_marl.experiments.bounds import custody_upper_bound
 from ssa_marl.experiments.compare import compare, plan
 from ssa_marl.experiments.report.statistics import (
     METRICS,
@@ -394,6 +395,7 @@ def write_leaderboard(
                       f"({g['decentralised']}): {format_number(g['gain'])} "
                       f"[{format_number(g['low'])}, {format_number(g['high'])}], centralised "
                       f"better in {g['wins']} paired episodes: {verdict}."]  # fmt: skip
+        lines += bound_lines(task, split, _entry_values(out, task, split))
         for spec, reason in (left_out or {}).get(f"{task.name}/{split}", {}).items():
             lines += ["", f"Left out of this split: `{spec}`, which cannot serve it ({reason})."]
         lines += ["", f"Report: [{entry_dir('.', task.name, split).as_posix()}/report.md]"
@@ -402,6 +404,40 @@ def write_leaderboard(
     path.write_text("\n".join(lines))
     _figure(out / "leaderboard.png", rows, entries)
     return path
+
+
+def bound_lines(
+    task: BenchmarkTask, split: str | None, values: dict[Group, dict[int, float]]
+) -> list[str]:
+    """The lines under a custody task's table: the upper bound on C(T) of its episodes
+    (:func:`~ssa_marl.experiments.bounds.custody_upper_bound`) and how often each group
+    reaches it; none for other metrics.
+
+    Args:
+        task: the task.
+        split: its split, or ``None``.
+        values: ``{(policy, scheme): {episode: C(T)}}`` of the task's run.
+
+    Returns:
+        Markdown lines (a blank one first), or ``[]``.
+
+    Example:
+        >>> values = {("greedy", "decentralised"): {0: 0.55}, ("random", "centralised"): {0: 0.4}}
+        >>> line = bound_lines(TASKS["custody-v1"], None, values)[1]
+        >>> line[line.index("median"):]
+        'median 0.55; at the bound: greedy (decentralised) in 1/1, random (centralised) in 0/1.'
+    """
+    episodes = sorted({k for v in values.values() for k in v})
+    if task.metric != "custody_fraction_final" or not episodes:
+        return []
+    scenario = task.load(split)
+    bound = {k: custody_upper_bound(scenario, task.seed + k).fraction for k in episodes}
+    reached = [f"{p} ({s}) in {sum(v[k] >= bound[k] for k in v)}/{len(v)}"
+               for (p, s), v in values.items()]  # fmt: skip
+    median = format_number(float(np.median(list(bound.values()))))
+    return ["", "Upper bound on C(T) for any policy (the targets that can get a first fix while "
+            f"in custody: ssa_marl.experiments.bounds): median {median}; at the bound: "
+            f"{', '.join(reached)}."]  # fmt: skip
 
 
 def _figure(path: Path, rows: Sequence[dict[str, Any]], entries) -> None:

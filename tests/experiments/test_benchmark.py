@@ -5,6 +5,7 @@ task's finding at a small size."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import re
 
@@ -159,3 +160,23 @@ def test_a_policy_that_cannot_serve_a_split_is_left_out_of_it_and_named(tmp_path
     monkeypatch.setitem(TASKS, "five-v1", five)
     with pytest.raises(ValueError, match="needs N = 4"):  # the task itself stays strict
         benchmark(["five-v1"], [spec], 1, tmp_path / "strict", progress=False)
+
+
+def test_a_custody_task_shows_the_upper_bound_and_who_reaches_it(tmp_path, monkeypatch):
+    # six co-located targets, four steps in view, lost unmeasured within 30 steps
+    # (tests/experiments/test_bounds.py): the bound is 4 of 6, which greedy reaches
+    task = BenchmarkTask("keep-v1", "environment_encoding_study_corrected",
+                         {"targets.count": 6, "horizon_steps": 30, "custody_threshold_km2": 100},
+                         "custody_fraction_final", True, 0, "six targets, one pass")  # fmt: skip
+    monkeypatch.setitem(TASKS, "keep-v1", task)
+    benchmark(["keep-v1"], ["random", "greedy"], 2, tmp_path, progress=False)
+    board = (tmp_path / "leaderboard.md").read_text()
+    assert "Upper bound on C(T) for any policy" in board
+    line = next(x for x in board.splitlines() if x.startswith("Upper bound"))
+    assert "median 0.667" in line and "greedy (decentralised) in 2/2" in line
+    random_at_bound = re.search(r"random \(decentralised\) in (\d)/2", line)
+    assert random_at_bound and int(random_at_bound.group(1)) < 2
+    trace = dataclasses.replace(task, metric="mean_trace_pos_final_km2", higher_is_better=False)
+    monkeypatch.setitem(TASKS, "keep-v1", trace)
+    benchmark(["keep-v1"], ["random"], 1, tmp_path / "trace", progress=False)
+    assert "Upper bound" not in (tmp_path / "trace" / "leaderboard.md").read_text()
