@@ -55,6 +55,10 @@ class EndgamePolicy(Policy):
        state (the masking study), ``forecast`` elsewhere (the public catalogue's radars and
        telescopes; ``docs/policies.md``).
 
+    ``slots="independent"`` drops step 3's constraint of one target per slot (the ablation of
+    ``docs/policies.md``): each target plans its own best slot, and of the targets planned for
+    one sensor now, the one its fix helps most is taken.
+
     A full-state fix leaves ``P - P (P + R)^-1 P``; a radar's or a telescope's (``range_az_el``,
     ``ra_dec``) is linearised at the forecast geometry of its site and step,
     ``P - P H^T (H P H^T + R)^-1 H P``
@@ -67,6 +71,7 @@ class EndgamePolicy(Policy):
         confidence: scales the visibility margins in the sighting probabilities (larger trusts
             the forecast more).
         fill: ``"auto"``, ``"value"`` or ``"forecast"``, what the free sensors are given.
+        slots: ``"assignment"`` (one target per slot) or ``"independent"`` (the ablation).
 
     Raises:
         PolicyError: a bad argument.
@@ -86,15 +91,19 @@ class EndgamePolicy(Policy):
     name = "endgame"
     centralised_only = True
     FILLS = ("auto", "value", "forecast")
+    SLOTS = ("assignment", "independent")
 
-    def __init__(self, confidence: float = 1.0, fill: str = "auto") -> None:
+    def __init__(self, confidence: float = 1.0, fill: str = "auto", slots: str = "assignment"):
         super().__init__()
         if not (isinstance(confidence, int | float) and confidence > 0):
             raise PolicyError(f"endgame: confidence must be a number > 0, got {confidence!r}")
         if fill not in self.FILLS:
             raise PolicyError(f"endgame: fill must be one of {', '.join(self.FILLS)}, got "
                               f"{fill!r}")  # fmt: skip
-        self.confidence, self.fill = float(confidence), fill
+        if slots not in self.SLOTS:
+            raise PolicyError(f"endgame: slots must be one of {', '.join(self.SLOTS)}, got "
+                              f"{slots!r}")  # fmt: skip
+        self.confidence, self.fill, self.slots = float(confidence), fill, slots
         self._episode: _EndgameEpisode | None = None
 
     def reset(self, seed: int | np.random.SeedSequence | None = None) -> None:
@@ -115,7 +124,8 @@ class EndgamePolicy(Policy):
         """
         if self._episode is None or self._episode.start > model.step:
             self._episode = _EndgameEpisode(model)
-        return self._episode.plan(model, masks[:, 1:].T, self.confidence)
+        return self._episode.plan(model, masks[:, 1:].T, self.confidence,
+                                  self.slots == "independent")  # fmt: skip
 
     def act_joint(self, observations: Any, masks: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         """This step's slots of the plan, then the free sensors' fills.
@@ -238,9 +248,11 @@ class _EndgameEpisode:
             self._sight(rows, now)
         return self.margin_km[:, now:]
 
-    def plan(self, model: WorldState, allowed: np.ndarray, confidence: float) -> EndgamePlan:
+    def plan(
+        self, model: WorldState, allowed: np.ndarray, confidence: float, independent: bool
+    ) -> EndgamePlan:
         """The assignment of targets to (step, sensor) slots from now (``allowed [N, M]``:
-        what the sensors may take now)."""
+        what the sensors may take now; ``independent``: each target its own best slot)."""
         cfg, now = self.config, model.step - self.start
         F = self.F[now:]
         steps, count = F.shape[:2]
@@ -274,9 +286,13 @@ class _EndgameEpisode:
         sensor = np.full(count, -1)
         at_planned = np.zeros(count)
         if slots.size:
-            rows, cols = linear_sum_assignment(weights[:, slots], maximize=True)
-            keep = weights[rows, slots[cols]] > 0
-            rows, cols = rows[keep], slots[cols[keep]]
+            if independent:
+                rows, cols = np.arange(count), weights.argmax(axis=1)
+            else:
+                rows, cols = linear_sum_assignment(weights[:, slots], maximize=True)
+                cols = slots[cols]
+            keep = weights[rows, cols] > 0
+            rows, cols = rows[keep], cols[keep]
             planned[rows], sensor[rows] = np.divmod(cols, odds.shape[2])
             at_planned[rows] = fixed[rows, planned[rows], sensor[rows]]
         return EndgamePlan(planned, sensor, at_planned, final, margin, odds, priors[0], F,
@@ -310,10 +326,14 @@ class EndgamePlan:
     sensors_differ: bool  # whether it depends on the sensor (not in a full-state network)
 
     def actions_now(self, sensors: int) -> np.ndarray:
-        """``[M]`` the targets planned for now (``n + 1``; 0 where none)."""
+        """``[M]`` the targets planned for now (``n + 1``; 0 where none); of several planned
+        for one sensor (``slots="independent"``), the one whose fix lowers its final trace
+        most."""
         actions = np.zeros(sensors, dtype=np.int64)
         now = np.flatnonzero(self.planned == 0)
-        actions[self.sensor[now]] = now + 1
+        now = now[np.argsort(self.at_planned[now] - self.final[now], kind="stable")]
+        _, first = np.unique(self.sensor[now], return_index=True)  # each sensor's best
+        actions[self.sensor[now[first]]] = now[first] + 1
         return actions
 
     def investment(self) -> np.ndarray:

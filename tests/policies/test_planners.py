@@ -134,14 +134,14 @@ def _played(scenario, seed, steps):
     return world
 
 
-def _endgame_ignores_the_truth(scenario, world):
-    """``endgame``'s decision on ``world`` and on it with the truth moved: the same, allowed and
-    distinct. Returns the masks and the policy."""
+def _endgame_ignores_the_truth(scenario, world, spec="endgame"):
+    """``endgame``'s (``spec``'s) decision on ``world`` and on it with the truth moved: the
+    same, allowed and distinct. Returns the masks and the policy."""
     moved = dataclasses.replace(world, truth=world.truth + 300.0,
                                 true_visibility=-world.true_visibility)  # fmt: skip
     decisions = []
     for state in (world, moved):
-        policy = make_policy("endgame")
+        policy = make_policy(spec)
         policy.check(scenario, "centralised")
         policy.reset(seed=0)
         decisions.append(_decide(policy, state, scenario))
@@ -183,6 +183,27 @@ def test_the_endgame_plan_gives_each_target_one_forecast_slot_and_fixes_only_hel
     later = planned[~now]
     assert plan.investment().shape == (3, 30)
     assert later.size and (plan.investment()[:, later] < plan.at_planned[later]).all()
+
+
+def test_the_independent_slots_ablation_lets_targets_share_a_slot():
+    """``slots=independent`` drops the one-target-per-slot constraint: targets share slots in
+    its plan (never in the default's, above), its decisions still ignore the truth and take
+    distinct allowed targets, and of two targets planned for one sensor now it takes the one
+    whose fix lowers its final trace most."""
+    scenario = load_scenario("action_masking_study_corrected", MASKING_SMALL)
+    world = _played(scenario, 1, 30)
+    masks, policy = _endgame_ignores_the_truth(scenario, world, "endgame?slots=independent")
+    policy.reset(seed=0)
+    plan = policy.plan(CatalogueView.from_world(world).model, masks)
+    planned = np.flatnonzero(plan.planned >= 0)
+    slots = plan.planned[planned] * 3 + plan.sensor[planned]
+    assert np.unique(slots).size < planned.size
+    two = dataclasses.replace(plan, planned=np.full(30, -1), sensor=np.full(30, -1))
+    two.planned[[4, 9]], two.sensor[[4, 9]] = 0, 2
+    two.at_planned[[4, 9]] = two.final[[4, 9]] - np.array([1.0, 2.0])  # 9's fix helps more
+    assert two.actions_now(3).tolist() == [0, 0, 10]
+    with pytest.raises(PolicyError, match="slots must be one of assignment, independent"):
+        make_policy("endgame?slots=none")
 
 
 def test_the_endgame_plans_radar_and_telescope_fixes_by_their_sensor():
