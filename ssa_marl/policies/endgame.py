@@ -93,7 +93,9 @@ class EndgamePolicy(Policy):
     FILLS = ("auto", "value", "forecast")
     SLOTS = ("assignment", "independent")
 
-    def __init__(self, confidence: float = 1.0, fill: str = "auto", slots: str = "assignment"):
+    def __init__(
+        self, confidence: float = 1.0, fill: str = "auto", slots: str = "assignment"
+    ) -> None:
         super().__init__()
         if not (isinstance(confidence, int | float) and confidence > 0):
             raise PolicyError(f"endgame: confidence must be a number > 0, got {confidence!r}")
