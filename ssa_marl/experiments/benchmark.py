@@ -422,7 +422,7 @@ def bound_lines(
         Markdown lines (a blank one first), or ``[]``.
 
     Example:
-        >>> values = {("greedy", "decentralised"): {0: 0.55}, ("random", "centralised"): {0: 0.4}}
+        >>> values = {("random", "centralised"): {0: 0.4}, ("greedy", "decentralised"): {0: 0.55}}
         >>> line = bound_lines(TASKS["custody-v1"], None, values)[1]
         >>> line[line.index("median"):]
         'median 0.55; at the bound: greedy (decentralised) in 1/1, random (centralised) in 0/1.'
@@ -432,8 +432,9 @@ def bound_lines(
         return []
     scenario = task.load(split)
     bound = {k: custody_upper_bound(scenario, task.seed + k).fraction for k in episodes}
-    reached = [f"{p} ({s}) in {sum(v[k] >= bound[k] for k in v)}/{len(v)}"
-               for (p, s), v in values.items()]  # fmt: skip
+    at = {g: sum(v[k] >= bound[k] for k in v) for g, v in values.items()}
+    reached = [f"{p} ({s}) in {at[p, s]}/{len(values[p, s])}"
+               for p, s in sorted(at, key=lambda g: -at[g])]  # fmt: skip
     median = format_number(float(np.median(list(bound.values()))))
     return ["", "Upper bound on C(T) for any policy (the targets that can get a first fix while "
             f"in custody: ssa_marl.experiments.bounds): median {median}; at the bound: "
