@@ -81,7 +81,7 @@ def first_fix_slots(scenario: Scenario, seed: int) -> tuple[np.ndarray, np.ndarr
     # the truth depend on the policy, and true visibility is not required (a looser bound).
     truth_needed = cfg.measurement_requires_visibility and cfg.truth_noise_std is None
     for k in range(cfg.horizon_steps):
-        slot = np.ones(usable.shape[::2], dtype=bool)  # [N, M]
+        slot = np.ones((world.num_targets, cfg.num_sensors), dtype=bool)
         if custody_needed:
             slot &= world.custody[:, None]
         if estimate_needed:
