@@ -6,7 +6,8 @@ BenchMARL's for ``mappo`` and ``ippo``) on the task's scenario into ``OUT/<task>
 training's episodes use the seeds 0, 1, ..., never the task's evaluation seeds ``10000 + k``.
 Then one ``ssa-marl benchmark`` of the planners and every trained model (deterministic) on the
 task and, with ``--splits``, its held-out splits (zero-shot) into ``OUT/benchmark``. Every step
-resumes, so re-running after an interruption is cheap.
+resumes, so re-running after an interruption is cheap; ``--jobs N`` trains ``N`` recipes at once
+(a process each).
 
     .venv/bin/python scripts/benchmark_learned.py --tasks coordination-v1 --timesteps 100000
     .venv/bin/python scripts/benchmark_learned.py --tasks all --recipes shared_ppo,conflict_free
@@ -30,7 +31,9 @@ task's metric, the time-averaged mean trace.
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import shlex
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -105,6 +108,8 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=30)
     parser.add_argument("--splits", action="store_true", help="also the held-out splits")
     parser.add_argument("--extra-policies", default="", help="more specs for the benchmark")
+    parser.add_argument("--jobs", type=int, default=1,
+                        help="recipes trained at once, each in its own process")  # fmt: skip
     parser.add_argument("--out", type=Path, default=REPO / "runs" / "benchmark_learned")
     args = parser.parse_args()
     tasks = list(TASKS) if args.tasks == "all" else args.tasks.split(",")
@@ -112,9 +117,17 @@ def main() -> None:
     unknown = [r for r in recipes if r not in RECIPES] + [t for t in tasks if t not in TASKS]
     if unknown:
         parser.error(f"unknown recipe or task: {', '.join(unknown)}")
+    if args.jobs < 1:
+        parser.error(f"--jobs must be >= 1, got {args.jobs}")
     for task in tasks:
-        trained = [train_one(task, r, args.timesteps, args.out / task / r, args.pretrain_steps)
-                   for r in recipes]  # fmt: skip
+        jobs = [(task, r, args.timesteps, args.out / task / r, args.pretrain_steps)
+                for r in recipes]  # fmt: skip
+        if args.jobs == 1:
+            trained = [train_one(*job) for job in jobs]
+        else:  # one process per run: each trains with its own torch and its own world
+            context = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(args.jobs, mp_context=context) as pool:
+                trained = list(pool.map(train_one, *zip(*jobs, strict=True)))
         extra = [p for p in args.extra_policies.split(",") if p]
         result = benchmark([task], [*PLANNERS, *extra, *trained], args.episodes,
                            args.out / "benchmark", splits=args.splits, batch=5,
