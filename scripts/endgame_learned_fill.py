@@ -18,9 +18,8 @@ from typing import Any
 import numpy as np
 
 from ssa_marl.policies import make_policy
-from ssa_marl.policies.endgame import EndgamePolicy
-from ssa_marl.policies.heuristics import reachable
-from ssa_marl.policies.planners import estimated_model
+from ssa_marl.policies.base import CatalogueView
+from ssa_marl.policies.endgame import EndgamePlan, EndgamePolicy
 
 
 class LearnedFill(EndgamePolicy):
@@ -37,16 +36,13 @@ class LearnedFill(EndgamePolicy):
         super().reset(seed)
         self.learned.reset(seed)
 
-    def act_joint(self, observations: Any, masks: np.ndarray, info: dict[str, Any]) -> np.ndarray:
-        _, model = estimated_model(info, self.name)
-        sensors = masks.shape[0]
-        masks = np.stack([reachable(masks[m], {**info, "sensor": m}) for m in range(sensors)])
-        actions = self.plan(model, masks).actions_now(sensors)
-        free = actions == 0
-        if free.any():
-            allowed = masks.copy()
-            allowed[:, actions[~free]] = False  # the plan's targets of this step
-            allowed[~free] = False
-            allowed[:, 0] = True  # a planned sensor's row is not read; a free one may idle
-            actions[free] = self.learned.act_joint(observations, allowed, info)[free]
-        return actions
+    def _fill(
+        self,
+        plan: EndgamePlan,
+        view: CatalogueView,
+        allowed: np.ndarray,
+        observations: Any,
+        info: dict[str, Any],
+    ) -> np.ndarray:
+        masks = np.concatenate([np.ones((len(allowed), 1), bool), allowed], axis=1)  # may idle
+        return self.learned.act_joint(observations, masks, info)

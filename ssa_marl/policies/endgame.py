@@ -23,7 +23,7 @@ from ssa_marl.estimation.linearised import (
     trace_at_horizon,
     transition_matrices,
 )
-from ssa_marl.policies.base import Policy, PolicyError
+from ssa_marl.policies.base import CatalogueView, Policy, PolicyError
 from ssa_marl.policies.heuristics import ForecastGreedyPolicy, distinct_assignment, reachable
 from ssa_marl.policies.planners import estimated_model
 from ssa_marl.sim.state import WorldState, trace_pos
@@ -153,12 +153,25 @@ class EndgamePolicy(Policy):
             allowed = masks[:, 1:].copy()
             allowed[~free] = False
             allowed[:, actions[~free] - 1] = False
-            fill = self.fill
-            if fill == "auto":
-                fill = "forecast" if plan.sensors_differ else "value"
-            score = plan.investment() if fill == "value" else ForecastGreedyPolicy.scores(view)
-            actions[free] = distinct_assignment(allowed, np.maximum(score, 1e-300))[free]
+            actions[free] = self._fill(plan, view, allowed, observations, info)[free]
         return actions
+
+    def _fill(
+        self,
+        plan: EndgamePlan,
+        view: CatalogueView,
+        allowed: np.ndarray,
+        observations: Any,
+        info: dict[str, Any],
+    ) -> np.ndarray:
+        """``[M]`` the free sensors' actions (``n + 1``; 0: none) from ``allowed [M, N]``, the
+        targets each may take (none for a sensor the plan took; the plan's targets of this step
+        taken out): the distinct targets of largest :attr:`fill` score."""
+        fill = self.fill
+        if fill == "auto":
+            fill = "forecast" if plan.sensors_differ else "value"
+        score = plan.investment() if fill == "value" else ForecastGreedyPolicy.scores(view)
+        return distinct_assignment(allowed, np.maximum(score, 1e-300))
 
 
 FORECAST_TOLERANCE_KM = 1.0
