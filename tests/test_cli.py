@@ -132,6 +132,27 @@ def test_kernel_option_gives_the_numpy_results_and_restores_the_choice(capsys, m
     assert "the numba kernels need numba: pip install -e '.[fast]'" in capsys.readouterr().err
 
 
+def test_a_policy_module_of_the_working_directory_loads(tmp_path, monkeypatch, capsys):
+    # The console script's sys.path holds its bin folder, not the working directory: a user's
+    # `mine.py` beside them must load as `--policy mine:Class` all the same.
+    (tmp_path / "ssa_cli_own_policy.py").write_text(
+        "from ssa_marl.policies import Policy\n"
+        "class LastAllowed(Policy):\n"
+        "    def act(self, observation, mask, info):\n"
+        "        return int(mask.nonzero()[0][-1])\n"
+    )
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "path", [p for p in sys.path if p not in ("", str(tmp_path))])
+    monkeypatch.delitem(sys.modules, "ssa_cli_own_policy", raising=False)
+    args = ["run", "action_masking_study_corrected", "--set", "targets.count=4",
+            "--set", "horizon_steps=3", "--every", "0", "--policy"]  # fmt: skip
+    assert main([*args, "ssa_cli_own_policy:LastAllowed"]) == 0
+    assert "steps                            3" in capsys.readouterr().out
+    assert str(tmp_path) not in sys.path  # restored after the command
+    assert main([*args, "no_such_module_here:LastAllowed"]) == 2
+    assert "No module named 'no_such_module_here'" in capsys.readouterr().err
+
+
 def test_an_unknown_kernel_in_the_environment_is_refused():
     result = subprocess.run(
         [sys.executable, "-c", "import ssa_marl"], capture_output=True, text=True, timeout=120,

@@ -18,6 +18,7 @@ interrupted.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -86,8 +87,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run ``ssa-marl`` with the command line ``argv``.
 
     ``--kernel`` is set for the command and restored afterwards (so an in-process call
-    leaves the choice as it was). A usage or scenario error is printed as one line,
-    ``ssa-marl <command>: error: ...``, on stderr.
+    leaves the choice as it was); so is the working directory on ``sys.path`` (appended, as
+    ``python -m`` puts it first), for a ``module:Class`` policy spec of a file there. A usage
+    or scenario error is printed as one line, ``ssa-marl <command>: error: ...``, on stderr.
 
     Args:
         argv: the arguments after the program name; ``None``: ``sys.argv[1:]``.
@@ -111,6 +113,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     previous_kernel = None
+    here = os.getcwd()
+    importable = here not in sys.path and "" not in sys.path
+    if importable:  # a `module:Class` spec of the working directory loads, as `python -m` has it
+        sys.path.append(here)
     try:
         if args.kernel is not None:
             try:
@@ -126,3 +132,5 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if previous_kernel is not None:  # main() called in-process leaves the choice as it was
             set_kernel(previous_kernel)
+        if importable and here in sys.path:
+            sys.path.remove(here)
