@@ -17,6 +17,8 @@ The recipes:
 * ``shared_ppo``: one target-scoring policy shared by the sensors (decentralised; its
   minibatches hold ``256 M`` agent samples, the ``256`` steps of a centralised minibatch);
 * ``ctde``: the same with a critic on the global state (``--critic state``);
+* ``ctde_pooled``: that critic on the state pooled over the sensors (``--critic pooled_state``:
+  ``M`` times cheaper, for the many sensors of ``catalogue-v1``);
 * ``centralised_ppo``: the target-scoring network over the state, independent per-sensor heads;
 * ``conflict_free``: the same network with the conflict-free head (``--net autoregressive``);
 * ``conflict_free_bc``: that head cloned from ``assignment`` first (``--pretrain assignment``);
@@ -46,6 +48,8 @@ PLANNERS = ["random", "greedy", "coordinated_greedy", "forecast_greedy", "assign
 RECIPES: dict[str, dict[str, Any]] = {
     "shared_ppo": {"scheme": "decentralised", "net": "target_scoring"},
     "ctde": {"scheme": "decentralised", "net": "target_scoring", "critic": "state"},
+    "ctde_pooled": {"scheme": "decentralised", "net": "target_scoring",
+                    "critic": "pooled_state"},
     "centralised_ppo": {"scheme": "centralised", "net": "target_scoring"},
     "conflict_free": {"scheme": "centralised", "net": "autoregressive"},
     "conflict_free_bc": {"scheme": "centralised", "net": "autoregressive",

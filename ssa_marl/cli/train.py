@@ -205,7 +205,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     tr.add_argument(
         "--critic",
-        help="sb3: what the value function sees: local | state (decentralised: env.state()) "
+        help="sb3: what the value function sees: local | state (decentralised: env.state()) | "
+        "pooled_state (target_scoring: env.state() pooled over the sensors, M times cheaper) "
         "(default: local)",
     )
     tr.add_argument("--out", required=True, metavar="DIR", help="output directory")

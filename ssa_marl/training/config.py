@@ -29,8 +29,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ssa_marl.errors import TrainingError
+from ssa_marl.training.layouts import CRITICS
 from ssa_marl.training.loading import ALGORITHMS
-from ssa_marl.training.vec_env import CRITICS
 from ssa_marl.types import check_scheme
 
 NETWORKS = ("mlp", "target_scoring", "autoregressive")
@@ -274,8 +274,9 @@ class TrainConfig:
             (the default) chooses :func:`default_net`: the target-scoring network, which
             learns from scratch (docs/training.md), unless a dissertation preset or the
             recurrent algorithm asks for the dissertation's MLP.
-        critic: what the value function sees: ``"local"`` (the actor's input) or ``"state"``
-            (decentralised: the global state as well).
+        critic: what the value function sees: ``"local"`` (the actor's input), ``"state"``
+            (decentralised: the global state as well) or ``"pooled_state"`` (the target-scoring
+            network: the state pooled over the sensors); :data:`CRITICS`.
         pretrain: a teacher policy spec to clone before PPO (:mod:`ssa_marl.training.imitation`),
             or ``None``.
         pretrain_steps: environment steps of the teacher's demonstrations.
@@ -313,7 +314,7 @@ class TrainConfig:
     checkpoint_every: int | None = None  # environment steps; None: 10 checkpoints per run
     threads: int = 1  # torch threads
     net: str | None = None  # the policy network (NETWORKS); None: default_net()
-    critic: str = "local"  # what the value function sees: local | state (decentralised)
+    critic: str = "local"  # what the value function sees: local | state | pooled_state
     pretrain: str | None = None  # a teacher policy spec to clone before PPO (imitation.py)
     pretrain_steps: int = 20_000  # environment steps of the teacher's demonstrations
     pretrain_epochs: int = 10
@@ -332,10 +333,16 @@ class TrainConfig:
             raise TrainingError(
                 f"--critic must be one of {', '.join(CRITICS)}, got {self.critic!r}"
             )
-        if self.critic == "state" and self.scheme != "decentralised":
+        if self.critic != "local" and self.scheme != "decentralised":
             raise TrainingError(
-                "--critic state applies to the decentralised scheme (the centralised policy's "
-                "critic already sees the state)"
+                f"--critic {self.critic} applies to the decentralised scheme (the centralised "
+                "policy's critic already sees the state)"
+            )
+        if self.critic == "pooled_state" and self.net != "target_scoring":
+            raise TrainingError(
+                "--critic pooled_state pools the target-scoring network's per-sensor views of "
+                "the state: it needs --net target_scoring (with --net mlp, --critic state's flat "
+                "state costs no more)"
             )
         for name in ("timesteps", "num_envs", "threads"):
             if getattr(self, name) < 1:
@@ -354,7 +361,7 @@ class TrainConfig:
         if self.algo in RECURRENT and (self.net != "mlp" or self.critic != "local"):
             raise TrainingError(
                 f"--algo {self.algo} runs the MLP + LSTM network with a local critic; "
-                "--net target_scoring and --critic state need ppo or maskable_ppo"
+                "--net target_scoring and a state critic need ppo or maskable_ppo"
             )
         if self.pretrain is not None:
             if self.algo != "maskable_ppo":

@@ -137,7 +137,8 @@ class TargetScoringExtractor(nn.Module):
         appended with a state critic): the critic head of the pooled target encodings and the
         views' mean context."""
         _, _, _, _, target_index, context_index = self.layouts(obs.shape[-1])
-        targets, context = self._inputs(obs, target_index, context_index, self.critic_embedding)
+        x = self.layouts.critic_input(obs)  # obs, or the state pooled over the sensors
+        targets, context = self._inputs(x, target_index, context_index, self.critic_embedding)
         g = self.critic_encoder(targets)  # [B, C, N, H]
         return self.critic_head(torch.cat([self._pool(g, (1, 2)), context.mean(dim=1)], dim=-1))
 

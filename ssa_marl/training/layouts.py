@@ -14,6 +14,10 @@ import torch
 from ssa_marl.envs.observations import ObservationBuilder, ObservationLayout
 from ssa_marl.scenario import Observation
 
+CRITICS = ("local", "state", "pooled_state")
+"""What the value function sees: the agent's own observation; the global state after it, every
+sensor's view encoded; or that state pooled over the sensors before it is encoded."""
+
 
 def layout_spec(
     observation: Observation, num_sensors: int, view: str, agent_id: bool, critic: str = "local"
@@ -27,15 +31,17 @@ def layout_spec(
         view: ``"agent"`` (one agent's vector: the decentralised scheme) or ``"state"`` (the
             global state: the centralised scheme, one view per sensor).
         agent_id: the agent's vector ends with the one-hot sensor id.
-        critic: ``"local"``, or ``"state"`` (agent view only: each vector is the agent's, then
-            the global state, for the critic).
+        critic: ``"local"``, or (agent view only: each vector is the agent's, then the global
+            state) ``"state"``, a critic that encodes every sensor's view of the state, or
+            ``"pooled_state"``, one that encodes each target's catalogue features with the mean
+            and the maximum over the sensors of its sensor columns (``M`` times cheaper).
 
     Returns:
         A JSON-friendly mapping: ``observation`` (the settings), ``num_sensors``, ``view``,
         ``agent_id`` and ``critic``.
 
     Raises:
-        ValueError: a bad ``view`` or ``critic``, or ``critic="state"`` with the state view.
+        ValueError: a bad ``view`` or ``critic``, or a state critic with the state view.
 
     Example:
         >>> from ssa_marl.scenario import load_scenario
@@ -46,8 +52,11 @@ def layout_spec(
     """
     if view not in ("agent", "state"):
         raise ValueError(f"view must be 'agent' or 'state', got {view!r}")
-    if critic not in ("local", "state") or (critic == "state" and view != "agent"):
-        raise ValueError(f"critic must be 'local', or 'state' with the agent view; got {critic!r}")
+    if critic not in CRITICS or (critic != "local" and view != "agent"):
+        raise ValueError(
+            f"critic must be 'local', or 'state' or 'pooled_state' with the agent view; "
+            f"got {critic!r}"
+        )
     return {
         "observation": observation.model_dump(mode="json"),
         "num_sensors": int(num_sensors),
@@ -59,13 +68,16 @@ def layout_spec(
 
 class _Layouts:
     """The layouts of ``spec`` for the catalogue size implied by a vector length (cached):
-    the actor's view and, with a state critic, the state appended after it."""
+    the actor's view and, with a state critic, the state appended after it (or, pooled, the
+    vector :meth:`critic_input` makes of it)."""
 
     def __init__(self, spec: dict) -> None:
         self.spec = spec
         self.config = Observation.model_validate(spec["observation"])
-        self.state_critic = spec.get("critic", "local") == "state"
+        critic = spec.get("critic", "local")
+        self.state_critic, self.pooled = critic != "local", critic == "pooled_state"
         self._cache: dict[tuple[int, bool], tuple] = {}
+        self._state_parts: dict[int, tuple[int, int]] = {}  # N: (catalogue, column) lengths
         self.actor_line = self._line(lambda n: self._actor(n).size)
         self.full_line = self._line(lambda n: self._full_size(n))
 
@@ -102,7 +114,10 @@ class _Layouts:
                 )
             actor = self._actor(n)
             critic_target, critic_context = actor.target_index, actor.context_index
-            if self.state_critic:
+            if self.pooled:  # positions in critic_input's vector
+                pooled = self._pooled_builder(n).agent_layout()
+                critic_target, critic_context = pooled.target_index, pooled.context_index
+            elif self.state_critic:
                 state = self._builder(n).state_layout()
                 critic_target = state.target_index + actor.size
                 critic_context = state.context_index + actor.size
@@ -113,3 +128,24 @@ class _Layouts:
                 *(torch.as_tensor(a) for a in (critic_target, critic_context)),
             )
         return self._cache[key]
+
+    def _pooled_builder(self, n: int) -> ObservationBuilder:
+        """The builder whose agent vector is the pooled state: the catalogue features, then
+        two sensor columns (the mean over the sensors, the maximum) seen as one view."""
+        config = self.config.model_copy(update={"share_other_sensors": True})
+        return ObservationBuilder(config, n, 2)
+
+    def critic_input(self, obs: torch.Tensor) -> torch.Tensor:
+        """What the critic's indices of :meth:`__call__` point into: ``obs`` itself, or with a
+        pooled state critic ``[B, catalogue + 2 * column]``, the state's catalogue part, then
+        the mean and the maximum of its ``M`` sensor columns."""
+        if not self.pooled:
+            return obs
+        n, actor_size = self(obs.shape[-1])[:2]
+        if n not in self._state_parts:
+            builder = self._builder(n)
+            self._state_parts[n] = builder.catalogue_size, builder.column_size
+        catalogue, column = self._state_parts[n]
+        state = obs[:, actor_size:]
+        columns = state[:, catalogue:].reshape(obs.shape[0], self.spec["num_sensors"], column)
+        return torch.cat([state[:, :catalogue], columns.mean(dim=1), columns.amax(dim=1)], dim=-1)

@@ -186,7 +186,7 @@ class SB3Policy(Policy):
         if self.run.scheme == "centralised":
             return (builder.state_size,), [n + 1] * m
         size = builder.agent_size + (m if self.run.agent_id else 0)
-        if self.run.config.get("critic", "local") == "state":  # the state follows, for the critic
+        if self.run.config.get("critic", "local") != "local":  # the state follows, for the critic
             size += builder.state_size
         return (size,), [n + 1]
 

@@ -258,7 +258,7 @@ def pretrain(config: TrainConfig, model, scenario: Scenario, progress: bool = Fa
         gamma=config.resolved_hyper["gamma"],
         seed=config.seed + 1_000_000,  # episodes of their own, apart from PPO's
         agent_id=config.agent_id,
-        with_state=config.critic == "state",
+        with_state=config.critic != "local",
         progress=progress,
     )
     if config.net == "autoregressive" and (doubled := duplicate_fraction(demos.actions)) > 0:

@@ -46,10 +46,8 @@ from ssa_marl.envs.parallel import parallel_env
 from ssa_marl.envs.tasker import CentralisedTasker
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.training.agents import shared_policy_observations, shared_policy_space
+from ssa_marl.training.layouts import CRITICS
 from ssa_marl.types import check_scheme
-
-CRITICS = ("local", "state")
-"""What the value function sees: the agent's own observation, or the global state after it."""
 
 
 class CopyEnv(gymnasium.Wrapper):
@@ -399,8 +397,9 @@ def make_vec_env(
         overrides: dotted scenario keys and values, e.g. ``{"targets.count": 10}``.
         agent_id: decentralised: each agent's vector followed by its one-hot sensor id.
         subprocess: step the copies in worker processes (not with ``batched``).
-        critic: ``"local"``, or ``"state"`` (decentralised: each agent's vector followed by the
-            global state, for a critic that sees it).
+        critic: ``"local"``, or ``"state"`` or ``"pooled_state"`` (decentralised: each agent's
+            vector followed by the global state, for a critic that sees it; the two differ in
+            the network only).
         batched: step the copies in one batched world.
         n_envs: the name of ``num_envs`` before 0.5 (deprecated: warns, then wins).
 
@@ -409,7 +408,7 @@ def make_vec_env(
 
     Raises:
         ValueError: a bad ``scheme``, ``num_envs`` or ``critic``, ``agent_id`` or
-            ``critic="state"`` in the centralised scheme, or ``batched`` with ``subprocess``.
+            a state critic in the centralised scheme, or ``batched`` with ``subprocess``.
         ScenarioError: the scenario or an override is invalid.
 
     Example:
@@ -428,9 +427,9 @@ def make_vec_env(
         raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
     if agent_id and scheme == "centralised":
         raise ValueError("agent_id applies to the decentralised scheme only")
-    if critic not in CRITICS or (critic == "state" and scheme == "centralised"):
+    if critic not in CRITICS or (critic != "local" and scheme == "centralised"):
         raise ValueError(
-            f"critic must be one of {', '.join(CRITICS)} ('state': decentralised only), "
+            f"critic must be one of {', '.join(CRITICS)} (a state critic: decentralised only), "
             f"got {critic!r}"
         )
     if batched and subprocess:
@@ -441,9 +440,9 @@ def make_vec_env(
     if batched:
         from ssa_marl.training.batched import BatchedCopies
 
-        copies = BatchedCopies(resolved, num_envs, observation, agent_id, critic == "state")
+        copies = BatchedCopies(resolved, num_envs, observation, agent_id, critic != "local")
     else:
-        factory = _copy_factory(resolved.to_dict(), observation, agent_id, critic == "state")
+        factory = _copy_factory(resolved.to_dict(), observation, agent_id, critic != "local")
         fns = [factory for _ in range(num_envs)]
         copies = SubprocVecEnv(fns) if subprocess else DummyVecEnv(fns)
     vec = (

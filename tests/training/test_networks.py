@@ -150,6 +150,54 @@ def test_the_same_weights_score_any_catalogue_size(torch):
         net.forward_actor(torch.zeros(1, 7))
 
 
+def test_the_pooled_state_critic_reads_the_state_pooled_over_the_sensors(torch):
+    """``--critic pooled_state``: the critic's input is each target's catalogue features and the
+    mean and maximum over the sensors of its sensor columns (the null mask a context), computed
+    here by hand from the world; its value does not change when the sensors' columns of the
+    state are permuted (a state critic's embedding tells them apart, so its does), and does
+    change with the state."""
+    from ssa_marl.scenario import load_scenario
+    from ssa_marl.training.networks import TargetScoringExtractor, layout_spec
+
+    features = ["covariance_diagonals", "visibility_discrete", "action_mask"]
+    overrides = {"targets.count": 6, "observation.features": features}
+    env = world_observation(MASKING, overrides, steps=8)
+    scenario = load_scenario(MASKING, overrides)
+    agents, state = env.agent_observations(), env.state()
+    x = np.concatenate([agents, np.broadcast_to(state, (3, state.size))], axis=1)
+    nets = {}
+    for critic in ("state", "pooled_state"):
+        spec = layout_spec(scenario.observation, 3, "agent", False, critic)
+        torch.manual_seed(0)
+        nets[critic] = TargetScoringExtractor(spec, [16], [16], torch.nn.Tanh)
+        for p in nets[critic].parameters():
+            torch.nn.init.normal_(p, std=0.5)
+    pooled = nets["pooled_state"].layouts.critic_input(torch.as_tensor(x)).numpy()
+    diag = state[: 6 * 6]  # the catalogue part: the six diagonals of each target
+    columns = state[6 * 6 :].reshape(3, -1)  # [M, visibility (6) then the mask (null + 6)]
+    expected = np.concatenate([diag, columns.mean(axis=0), columns.max(axis=0)])
+    np.testing.assert_allclose(pooled, np.broadcast_to(expected, pooled.shape), rtol=1e-6)
+    assert np.ptp(columns, axis=0).max() > 0  # the sensors' columns differ: pooling does work
+    _, _, _, _, target_index, context_index = nets["pooled_state"].layouts(x.shape[1])
+    assert target_index.shape == (1, 6, 6 + 2 + 2)  # diagonals, then visibility and mask x 2
+    null_masks = expected[[36 + 6, 36 + 13 + 6]]  # the mean's and the maximum's
+    np.testing.assert_array_equal(pooled[0, context_index[0]], null_masks)
+
+    swapped = x.copy()
+    start = agents.shape[1] + 36
+    swapped[:, start:] = columns[[2, 0, 1]].ravel()  # the sensors' columns in another order
+    changed = x.copy()
+    changed[:, agents.shape[1] : start] += 0.5  # another catalogue, the same columns
+    with torch.no_grad():
+        value = {k: net.forward_critic(torch.as_tensor(x)).numpy() for k, net in nets.items()}
+        for_swapped = {k: net.forward_critic(torch.as_tensor(swapped)).numpy()
+                       for k, net in nets.items()}  # fmt: skip
+        assert not np.allclose(nets["pooled_state"].forward_critic(torch.as_tensor(changed)),
+                               value["pooled_state"])  # fmt: skip
+    np.testing.assert_allclose(for_swapped["pooled_state"], value["pooled_state"], rtol=1e-5)
+    assert not np.allclose(for_swapped["state"], value["state"])
+
+
 # -- the numpy actor (what sb3: policies act with) ------------------------------------------------
 
 
@@ -165,7 +213,7 @@ def numpy_actor_of(net):
     ("view", "activation", "agent_id", "critic"),
     [("agent", "Tanh", False, "local"), ("agent", "ReLU", True, "local"),
      ("state", "Tanh", False, "local"), ("state", "ReLU", False, "local"),
-     ("agent", "Tanh", False, "state")],
+     ("agent", "Tanh", False, "state"), ("agent", "Tanh", False, "pooled_state")],
 )  # fmt: skip
 def test_the_numpy_actor_computes_the_torch_networks_logits(view, activation, agent_id, critic,
                                                             torch):  # fmt: skip

@@ -262,6 +262,7 @@ def test_interrupted_training_leaves_a_checkpoint_that_resumes(tmp_path, monkeyp
         (["--net", "cnn"], "--net must be one of mlp, target_scoring"),
         (["--critic", "global"], "--critic must be one of local, state"),
         (["--scheme", "centralised", "--critic", "state"], "applies to the decentralised"),
+        (["--net", "mlp", "--critic", "pooled_state"], "it needs --net target_scoring"),
         (["--hyper", "lstm_hidden_size=8"], "lstm_hidden_size needs a recurrent algorithm"),
         (["--algo", "maskable_recurrent_ppo", "--net", "target_scoring"], "need ppo or maskable"),
     ],
@@ -478,10 +479,13 @@ def test_ctrl_c_on_the_cli_leaves_a_usable_checkpoint(tmp_path):
     assert f"resumed from {path}" in resumed.stdout
 
 
-@pytest.mark.parametrize("net", ["mlp", "target_scoring"])
-def test_a_state_critic_sees_the_state_and_the_actor_does_not(net, tmp_path):
+@pytest.mark.parametrize(
+    ("net", "critic"),
+    [("mlp", "state"), ("target_scoring", "state"), ("target_scoring", "pooled_state")],
+)
+def test_a_state_critic_sees_the_state_and_the_actor_does_not(net, critic, tmp_path):
     out = tmp_path / net
-    train(small_config(net=net, critic="state", timesteps=64), out, progress=False)
+    train(small_config(net=net, critic=critic, timesteps=64), out, progress=False)
     model = MaskablePPO.load(out / "model.zip", device="cpu")
     penv = ssa_marl.parallel_env(MASKING, overrides=SMALL)
     penv.reset(seed=0)
