@@ -242,22 +242,19 @@ class RLlibTaskerEnv(gymnasium.Env):
         self.tasker.close()
 
 
-_REGISTERED: list[bool] = []
-
-
 def register_envs() -> None:
-    """Register both environments with Ray's registry (once per process), under
-    :data:`ENV_DECENTRALISED` and :data:`ENV_CENTRALISED`; :func:`ppo_config` calls it.
+    """Register both environments with Ray's registry, under :data:`ENV_DECENTRALISED` and
+    :data:`ENV_CENTRALISED`; :func:`ppo_config` calls it. Every call registers again: the
+    registry lives in the running Ray cluster, so a cluster started after ``ray.shutdown()``
+    has none of an earlier one's names.
 
     Example:
         >>> register_envs()  # idempotent; RLlib then finds the envs by these names
         >>> ENV_DECENTRALISED, ENV_CENTRALISED
         ('ssa_marl/RLlibParallel-v0', 'ssa_marl/RLlibTasker-v0')
     """
-    if not _REGISTERED:
-        register_env(ENV_DECENTRALISED, RLlibParallelEnv)
-        register_env(ENV_CENTRALISED, RLlibTaskerEnv)
-        _REGISTERED.append(True)
+    register_env(ENV_DECENTRALISED, RLlibParallelEnv)
+    register_env(ENV_CENTRALISED, RLlibTaskerEnv)
 
 
 class InvalidActionCounter(RLlibCallback):

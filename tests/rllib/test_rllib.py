@@ -130,3 +130,19 @@ def test_bad_variants_are_refused():
         ppo_config(SCENARIO, scheme="both")
     with pytest.raises(ValueError, match="policies must be one of shared, per_agent"):
         ppo_config(SCENARIO, policies="each")
+
+
+def test_a_config_built_after_ray_restarts_finds_its_envs():
+    """Ray's registry lives in the cluster: after ``ray.shutdown()`` and a new ``ray.init()``
+    (a notebook's second run, the next test module), ``ppo_config`` must register again."""
+    from ray.tune.registry import ENV_CREATOR, _global_registry
+
+    from ssa_marl.rllib import ENV_CENTRALISED, ENV_DECENTRALISED
+
+    ppo_config(SCENARIO, overrides=TINY)
+    ray.shutdown()
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    assert not _global_registry.contains(ENV_CREATOR, ENV_DECENTRALISED)  # the new cluster's
+    ppo_config(SCENARIO, overrides=TINY)
+    for name in (ENV_DECENTRALISED, ENV_CENTRALISED):
+        assert _global_registry.contains(ENV_CREATOR, name)
