@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import itertools
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
@@ -156,7 +157,7 @@ def run_jobs(
     CPUs or on the cluster at ``address``; a task whose worker process died is run again up
     to :data:`RAY_RETRIES` times. The first exception raised by ``fn`` is re-raised (as
     itself) after the jobs already running have finished and been yielded; jobs not yet
-    started are cancelled.
+    started never start (``ray`` keeps as many tasks in flight as the cluster has CPUs).
 
     Args:
         fn: the job function (a module-level function, to be picklable).
@@ -220,22 +221,26 @@ def _run_ray(
 ) -> Iterator[Any]:
     with ray_session(address, workers) as ray:
         task = ray.remote(num_cpus=1, max_retries=RAY_RETRIES, retry_exceptions=False)(fn)
-        pending = [task.remote(*args) for args in jobs]
+        # As many tasks in flight as the cluster has CPUs: each submitted task runs at once, so
+        # after a failure the ones running finish and nothing else starts. No ray.cancel on
+        # that path: it races with a finishing task and can abort the driver (Ray's "Tried to
+        # complete task that was not pending", seen here with 2.60).
+        window = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        queue = iter(jobs)
+        pending = [task.remote(*args) for args in itertools.islice(queue, window)]
         failure: BaseException | None = None
         try:
             while pending:
                 done, pending = ray.wait(pending, num_returns=1)
                 try:
                     result = ray.get(done[0])
-                except ray.exceptions.TaskCancelledError:
-                    continue
                 except ray.exceptions.RayTaskError as exc:  # fn raised: re-raise its exception
                     failure = failure or exc.as_instanceof_cause()
-                    for ref in pending:
-                        ray.cancel(ref)
                     continue
+                if failure is None:
+                    pending += [task.remote(*args) for args in itertools.islice(queue, 1)]
                 yield result
-        except BaseException:
+        except BaseException:  # interrupted, or the caller stopped iterating
             for ref in pending:
                 ray.cancel(ref, force=True)
             raise

@@ -98,6 +98,23 @@ def test_an_error_in_a_task_is_raised_as_itself_after_the_others(marker, monkeyp
     assert 2 not in seen and set(seen) <= {0, 1, 3}
 
 
+def test_after_an_error_the_running_jobs_finish_and_no_other_starts(marker, monkeypatch):
+    """Job 1 is running when job 0 fails: it is yielded, not interrupted; jobs 2 and 3 never
+    start (the module's instance has 2 CPUs: two tasks in flight). Without ``ray.cancel``:
+    Ray 2.60's cancel races with a task that is finishing and can abort the driver."""
+    monkeypatch.syspath_prepend(str(HELPERS))
+    from crashing import fail_first
+
+    cancelled = []
+    monkeypatch.setattr(ray, "cancel", lambda *args, **kwargs: cancelled.append(args))
+    flag = str(marker.parent / "failed")
+    seen = []
+    with pytest.raises(EpisodeError, match="episode 0 failed"):
+        for value in run_jobs(fail_first, [(i, flag) for i in range(4)], backend="ray"):
+            seen.append(value)
+    assert seen == [1] and cancelled == []
+
+
 def test_the_cli_runs_on_ray_and_refuses_bad_backends(marker, tmp_path, capsys):
     out = tmp_path / "cli"
     args = ["compare", "action_masking_study_corrected", "--policies", "greedy", "--episodes",

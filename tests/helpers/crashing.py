@@ -38,3 +38,21 @@ def fail_on_two(x: int) -> int:
 
         raise EpisodeError("episode 2 failed")
     return x
+
+
+def fail_first(x: int, flag: str) -> int:
+    """Job 0 writes ``flag`` and raises; every other job waits for ``flag`` (up to 30 s), then
+    half a second more, and returns ``x``: a job still running when another fails."""
+    import time
+    from pathlib import Path
+
+    if x == 0:
+        from ssa_marl.experiments import EpisodeError
+
+        Path(flag).touch()
+        raise EpisodeError("episode 0 failed")
+    deadline = time.monotonic() + 30.0
+    while not Path(flag).exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    return x
