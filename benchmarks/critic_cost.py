@@ -18,7 +18,7 @@ import torch
 from ssa_marl.envs.observations import ObservationBuilder
 from ssa_marl.experiments.tasks import TASKS
 from ssa_marl.training.extractors import TargetScoringExtractor
-from ssa_marl.training.layouts import CRITICS, layout_spec
+from ssa_marl.training.layouts import CRITICS, appends_state, layout_spec
 
 
 def seconds_per_minibatch(task: str, critic: str, batch: int | None, repeats: int) -> float:
@@ -29,7 +29,7 @@ def seconds_per_minibatch(task: str, critic: str, batch: int | None, repeats: in
     spec = layout_spec(scenario.observation, m, "agent", False, critic)
     torch.manual_seed(0)
     net = TargetScoringExtractor(spec, [64, 64], [64, 64], torch.nn.Tanh)
-    size = builder.agent_size + (builder.state_size if critic != "local" else 0)
+    size = builder.agent_size + (builder.state_size if appends_state(critic) else 0)
     x = torch.randn(batch or 256 * m, size)
     times = []
     for _ in range(repeats):

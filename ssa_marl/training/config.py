@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ssa_marl.errors import TrainingError
-from ssa_marl.training.layouts import CRITICS
+from ssa_marl.training.layouts import CRITICS, appends_state
 from ssa_marl.training.loading import ALGORITHMS
 from ssa_marl.types import check_scheme
 
@@ -333,7 +333,7 @@ class TrainConfig:
             raise TrainingError(
                 f"--critic must be one of {', '.join(CRITICS)}, got {self.critic!r}"
             )
-        if self.critic != "local" and self.scheme != "decentralised":
+        if appends_state(self.critic) and self.scheme != "decentralised":
             raise TrainingError(
                 f"--critic {self.critic} applies to the decentralised scheme (the centralised "
                 "policy's critic already sees the state)"
@@ -358,7 +358,7 @@ class TrainConfig:
                 "--net autoregressive is the conflict-free joint action of the centralised "
                 "scheme: it needs --scheme centralised and --algo maskable_ppo"
             )
-        if self.algo in RECURRENT and (self.net != "mlp" or self.critic != "local"):
+        if self.algo in RECURRENT and (self.net != "mlp" or appends_state(self.critic)):
             raise TrainingError(
                 f"--algo {self.algo} runs the MLP + LSTM network with a local critic; "
                 "--net target_scoring and a state critic need ppo or maskable_ppo"

@@ -19,6 +19,17 @@ CRITICS = ("local", "state", "pooled_state")
 sensor's view encoded; or that state pooled over the sensors before it is encoded."""
 
 
+def appends_state(critic: str) -> bool:
+    """Whether the critic ``critic`` (of :data:`CRITICS`) reads the global state, which then
+    follows each agent's vector in what the policy is given (every critic but ``"local"``).
+
+    Example:
+        >>> [appends_state(critic) for critic in CRITICS]
+        [False, True, True]
+    """
+    return critic != "local"
+
+
 def layout_spec(
     observation: Observation, num_sensors: int, view: str, agent_id: bool, critic: str = "local"
 ) -> dict:
@@ -52,7 +63,7 @@ def layout_spec(
     """
     if view not in ("agent", "state"):
         raise ValueError(f"view must be 'agent' or 'state', got {view!r}")
-    if critic not in CRITICS or (critic != "local" and view != "agent"):
+    if critic not in CRITICS or (appends_state(critic) and view != "agent"):
         raise ValueError(
             f"critic must be 'local', or 'state' or 'pooled_state' with the agent view; "
             f"got {critic!r}"
@@ -75,7 +86,7 @@ class _Layouts:
         self.spec = spec
         self.config = Observation.model_validate(spec["observation"])
         critic = spec.get("critic", "local")
-        self.state_critic, self.pooled = critic != "local", critic == "pooled_state"
+        self.state_critic, self.pooled = appends_state(critic), critic == "pooled_state"
         self._cache: dict[tuple[int, bool], tuple] = {}
         self._state_parts: dict[int, tuple[int, int]] = {}  # N: (catalogue, column) lengths
         self.actor_line = self._line(lambda n: self._actor(n).size)

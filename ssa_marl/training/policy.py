@@ -60,6 +60,7 @@ from ssa_marl.policies.base import (
 from ssa_marl.policies.registry import PICKLE_NOTE  # noqa: F401 (re-exported)
 from ssa_marl.scenario import Observation
 from ssa_marl.training.config import SIZE_FREE_NETWORKS
+from ssa_marl.training.layouts import appends_state
 from ssa_marl.training.loading import (  # noqa: F401 (re-exported)
     _MODELS,
     ALGORITHMS,
@@ -186,7 +187,7 @@ class SB3Policy(Policy):
         if self.run.scheme == "centralised":
             return (builder.state_size,), [n + 1] * m
         size = builder.agent_size + (m if self.run.agent_id else 0)
-        if self.run.config.get("critic", "local") != "local":  # the state follows, for the critic
+        if appends_state(self.run.config.get("critic", "local")):  # the state follows
             size += builder.state_size
         return (size,), [n + 1]
 

@@ -53,6 +53,7 @@ from ssa_marl.experiments.training_runs import (
 )
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.training.config import IDENTITY_KEYS, TrainConfig, TrainingError, upgrade_keys
+from ssa_marl.training.layouts import appends_state
 from ssa_marl.training.loading import MODEL_FILE, WEIGHTS_FILE, algorithm_class, save_weights
 from ssa_marl.training.vec_env import EPISODE_KEYS, make_vec_env
 
@@ -258,7 +259,7 @@ def pretrain(config: TrainConfig, model, scenario: Scenario, progress: bool = Fa
         gamma=config.resolved_hyper["gamma"],
         seed=config.seed + 1_000_000,  # episodes of their own, apart from PPO's
         agent_id=config.agent_id,
-        with_state=config.critic != "local",
+        with_state=appends_state(config.critic),
         progress=progress,
     )
     if config.net == "autoregressive" and (doubled := duplicate_fraction(demos.actions)) > 0:

@@ -46,7 +46,7 @@ from ssa_marl.envs.parallel import parallel_env
 from ssa_marl.envs.tasker import CentralisedTasker
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.training.agents import shared_policy_observations, shared_policy_space
-from ssa_marl.training.layouts import CRITICS
+from ssa_marl.training.layouts import CRITICS, appends_state
 from ssa_marl.types import check_scheme
 
 
@@ -427,7 +427,7 @@ def make_vec_env(
         raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
     if agent_id and scheme == "centralised":
         raise ValueError("agent_id applies to the decentralised scheme only")
-    if critic not in CRITICS or (critic != "local" and scheme == "centralised"):
+    if critic not in CRITICS or (appends_state(critic) and scheme == "centralised"):
         raise ValueError(
             f"critic must be one of {', '.join(CRITICS)} (a state critic: decentralised only), "
             f"got {critic!r}"
@@ -440,9 +440,9 @@ def make_vec_env(
     if batched:
         from ssa_marl.training.batched import BatchedCopies
 
-        copies = BatchedCopies(resolved, num_envs, observation, agent_id, critic != "local")
+        copies = BatchedCopies(resolved, num_envs, observation, agent_id, appends_state(critic))
     else:
-        factory = _copy_factory(resolved.to_dict(), observation, agent_id, critic != "local")
+        factory = _copy_factory(resolved.to_dict(), observation, agent_id, appends_state(critic))
         fns = [factory for _ in range(num_envs)]
         copies = SubprocVecEnv(fns) if subprocess else DummyVecEnv(fns)
     vec = (
