@@ -23,6 +23,12 @@ def appends_state(critic: str) -> bool:
     """Whether the critic ``critic`` (of :data:`CRITICS`) reads the global state, which then
     follows each agent's vector in what the policy is given (every critic but ``"local"``).
 
+    Args:
+        critic: a ``--critic`` value.
+
+    Returns:
+        ``True`` for ``"state"`` and ``"pooled_state"``.
+
     Example:
         >>> [appends_state(critic) for critic in CRITICS]
         [False, True, True]
