@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test lint types docs bench reproduce clean
+.PHONY: demo test docs-check check-docs-figures lint types docs bench reproduce clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -35,15 +35,31 @@ demo: $(VENV)/.installed-demo
 	$(BIN)/ssa-marl compare action_masking_study_corrected --policies $(DEMO_POLICIES) \
 		--scheme both --episodes 10 --seed 0 --workers 2 --out runs/demo
 
-# The suite: lint, types, the documentation's strict build (a broken link or reference fails),
-# then the tests (with the README's and the docs' code blocks, and the wheel installed outside
-# the checkout: tests/test_docs.py, tests/test_release.py).
+# The suite: lint, types, the documentation's strict build (any warning fails), then the tests
+# (with the README's and the docs' code blocks, and the wheel installed outside the checkout:
+# tests/test_docs.py, tests/test_release.py), ending with the 15 slowest.
 test: $(VENV)/.installed-dev
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
-	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet --site-dir $(VENV)/site-check
-	$(BIN)/python -m pytest -n 2 -q
+	$(MAKE) --no-print-directory docs-check
+	$(BIN)/python -m pytest -n 2 -q --durations=15
+
+# The documentation's strict build, as make test runs it: any warning (a broken link or
+# reference, a docstring naming a parameter its signature lacks) fails it. Never --quiet: it
+# raises the log level above WARNING, so --strict counts no warnings at all (the check passed
+# for a release while `make docs` failed). tests/test_docs.py plants a warning in a small site
+# (DOCS_CONFIG) and watches this target fail.
+DOCS_CONFIG ?= mkdocs.yml
+DOCS_SITE ?= $(VENV)/site-check
+docs-check:
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --config-file $(DOCS_CONFIG) \
+		--site-dir $(DOCS_SITE)
+
+# Every figure of the docs that a script computes, re-run in full and held to the docs
+# (tests/test_docs_figures.py; make test re-runs a few rows of each).
+check-docs-figures: $(VENV)/.installed-dev
+	SSA_MARL_DOCS_FIGURES=all $(BIN)/python -m pytest -n 2 -q tests/test_docs_figures.py
 
 types: $(VENV)/.installed-dev
 	$(BIN)/mypy

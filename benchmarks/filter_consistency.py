@@ -7,12 +7,14 @@ the ANEES over all steps, its median over steps, and the fraction of steps whose
 targets and episodes lies inside the 95 % chi-square bounds of a consistent filter (bounds for
 N x episodes independent samples per step; steps are not independent of each other, so there is
 no bound on the overall mean). NEES needs a positive-definite P: samples where it is not (right
-after an ``R = 0`` fix) are left out and counted. The figures in ``docs/performance.md`` come
-from it."""
+after an ``R = 0`` fix) are left out and counted. The table in ``docs/performance.md`` is its
+output (the seconds per configuration go to stderr); ``tests/test_docs_figures.py`` re-runs its
+rows and holds the docs to them."""
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import numpy as np
@@ -68,10 +70,14 @@ def step_anees(scenario_name: str, overrides: dict, episodes: int) -> tuple[np.n
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=5)
+    parser.add_argument("--only", action="append", choices=list(CONFIGURATIONS), metavar="LABEL",
+                        help="one configuration (repeatable; default: all)")  # fmt: skip
     args = parser.parse_args()
-    print("| configuration | ANEES | median over steps | steps inside 95 % bounds | P not PD | s |")
-    print("|---|---:|---:|---:|---:|---:|")
+    print("| configuration | ANEES | median over steps | steps inside 95 % bounds | P not PD |")
+    print("| --- | ---: | ---: | ---: | ---: |")
     for label, (name, overrides) in CONFIGURATIONS.items():
+        if args.only and label not in args.only:
+            continue
         t0 = time.perf_counter()
         values, undefined = step_anees(name, overrides, args.episodes)
         count = load_scenario(name, overrides).targets.count
@@ -79,9 +85,11 @@ def main() -> None:
         per_step = np.nanmean(values, axis=0)
         inside = np.mean((per_step > low) & (per_step < high))
         print(
-            f"| {label} | {np.nanmean(values):.4g} | {np.nanmedian(per_step):.4g} | {inside:.0%} "
-            f"| {undefined:.1%} | {time.perf_counter() - t0:.0f} |"
+            f"| {label} | {np.nanmean(values):.4g} | {np.nanmedian(per_step):.4g} | "
+            f"{100 * inside:.0f} % | {100 * undefined:.1f} % |",
+            flush=True,
         )
+        print(f"{label}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
 
 
 if __name__ == "__main__":

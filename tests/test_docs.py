@@ -19,6 +19,7 @@ from __future__ import annotations
 import os
 import re
 import shlex
+import shutil
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -161,3 +162,70 @@ def test_links_resolve_inside_the_repository(document):
             broken.append(f"{target}: no such file")
     assert not broken, broken
     assert "../shared" not in text, "a reference outside the repository"
+
+
+_PLANTED_MODULE = '''
+def speed(distance_km: float, time_s: float) -> float:
+    """The mean speed.
+
+    Args:
+        distance_km: the distance.
+        {parameter}: the time.
+    """
+    return distance_km / time_s
+'''
+
+
+def _planted_site(folder: Path, parameter: str) -> Path:
+    """A small documentation site of one module documented by mkdocstrings, as ours is; with
+    ``parameter`` other than ``time_s`` its docstring names a parameter the signature lacks (the
+    griffe warning that a ``--quiet`` strict build let through)."""
+    (folder / "docs").mkdir()
+    (folder / "docs" / "index.md").write_text("# Planted\n\n::: planted_module\n")
+    (folder / "planted_module.py").write_text(_PLANTED_MODULE.format(parameter=parameter))
+    config = folder / "mkdocs.yml"
+    config.write_text(
+        "site_name: planted\ndocs_dir: docs\nplugins:\n  - mkdocstrings:\n      handlers:\n"
+        f"        python:\n          paths: [{str(folder)!r}]\n"
+        "          options: {docstring_style: google}\n"
+    )
+    return config
+
+
+def _docs_check(config: Path, site: Path) -> subprocess.CompletedProcess:
+    """``make docs-check`` (the strict build ``make test`` runs) on another site."""
+    if shutil.which("make") is None:
+        pytest.skip("no make on this machine")
+    pytest.importorskip("mkdocstrings", reason="the docs extra")
+    return subprocess.run(
+        ["make", "--no-print-directory", "-C", str(REPO), "docs-check", f"VENV={sys.prefix}",
+         f"DOCS_CONFIG={config}", f"DOCS_SITE={site}"],
+        capture_output=True, text=True, timeout=600, env=_environment(),
+    )  # fmt: skip
+
+
+def test_the_docs_check_fails_on_a_planted_warning(tmp_path):
+    """A warning fails ``make test``'s docs build: the check can fail (a ``--quiet`` build
+    counted no warnings and passed for a release while ``make docs`` failed)."""
+    (tmp_path / "bad").mkdir()
+    done = _docs_check(_planted_site(tmp_path / "bad", "duration_s"), tmp_path / "bad-site")
+    output = done.stdout + done.stderr
+    assert done.returncode != 0, output
+    assert "Parameter 'duration_s' does not appear in the function signature" in output
+    assert re.search(r"Aborted with \d+ warnings? in strict mode", output), output
+
+
+def test_the_docs_check_passes_the_same_site_without_the_fault(tmp_path):
+    """The control of the planted warning: the same site, its docstring right, builds."""
+    done = _docs_check(_planted_site(tmp_path, "time_s"), tmp_path / "site")
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert (tmp_path / "site" / "index.html").read_text().count("distance_km") >= 1
+
+
+def test_make_test_runs_the_docs_check_without_quiet():
+    """``make test`` runs the target the planted warning fails, and no build hides warnings."""
+    makefile = (REPO / "Makefile").read_text()
+    recipe = re.search(r"^test:.*\n((?:\t.*\n)+)", makefile, re.M)
+    assert recipe and "$(MAKE) --no-print-directory docs-check" in recipe.group(1)
+    builds = [line for line in makefile.splitlines() if "mkdocs build" in line]
+    assert builds and not [line for line in builds if "--quiet" in line or " -q" in line], builds

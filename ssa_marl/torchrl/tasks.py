@@ -59,9 +59,10 @@ def _check_config(config: Any) -> dict[str, Any]:
 
 
 class SSATaskClass(TaskClass):
-    """A bundled scenario as a BenchMARL task (built from :class:`SSATask`).
+    """A bundled scenario as a BenchMARL task (built from :class:`SSATask`; the constructor is
+    BenchMARL's ``TaskClass(name, config)``).
 
-    Args:
+    Attributes:
         name: the task's name (its :class:`SSATask` member).
         config: ``{"scenario": NAME_OR_PATH, "overrides": {KEY: VALUE}}``.
 
