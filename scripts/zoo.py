@@ -1,6 +1,6 @@
 """Put a trained model into the zoo: ``zoo/NAME/{policy.safetensors, train.yaml,
-learning_curve.png, README.md}``, the README holding the training command and the measured
-comparison. The zoo ships weights only (safetensors: nothing to unpickle), with the
+learning_curve.png, README.md, SHA256SUMS}``, the README holding the training command and the
+measured comparison. The zoo ships weights only (safetensors: nothing to unpickle), with the
 ``train.yaml`` that rebuilds the network.
 
     .venv/bin/python scripts/zoo.py NAME --run runs/recipes/x/model --compare runs/recipes/x/compare
@@ -24,6 +24,7 @@ import numpy as np
 import yaml
 
 from ssa_marl.experiments.rundir import read_config, read_episodes
+from ssa_marl.experiments.training_runs import record_files
 from ssa_marl.training.config import upgrade_keys
 
 REPO = Path(__file__).resolve().parents[1]
@@ -114,6 +115,7 @@ episodes from seed {config["seed"]}, which training never used; schemes {config[
 {table}
 """
     (target / "README.md").write_text(readme)
+    record_files(target)  # SHA256SUMS: sb3:zoo/NAME checks the files it reads
     size = sum(f.stat().st_size for f in target.iterdir())
     print(f"zoo/{args.name}: {size / 1e6:.2f} MB")
 

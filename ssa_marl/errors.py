@@ -105,6 +105,23 @@ class UsageError(SSAMarlError, ValueError):
     """Bad command-line input."""
 
 
+def exception_line(exc: BaseException, limit: int = 200) -> str:
+    """An exception as a part of a one-line message: its type and the start of its text.
+
+    Args:
+        exc: the exception.
+        limit: the characters of its text kept.
+
+    Returns:
+        ``"Type: text"``, the text's whitespace (line breaks included) collapsed.
+
+    Example:
+        >>> exception_line(KeyError("scheme")), exception_line(ValueError("a\\n  b"), limit=3)
+        ("KeyError: 'scheme'", 'ValueError: a b')
+    """
+    return f"{type(exc).__name__}: {' '.join(str(exc).split())[:limit]}"
+
+
 __all__ = [
     "ActionError",
     "BackendError",
@@ -118,4 +135,5 @@ __all__ = [
     "SweepError",
     "TrainingError",
     "UsageError",
+    "exception_line",
 ]

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ssa_marl.errors import RunDirError
+from ssa_marl.errors import RunDirError, exception_line
 
 CONFIG_FILE = "config.yaml"
 EPISODES_FILE = "episodes.jsonl"
@@ -151,7 +151,14 @@ def write_config(out_dir: str | Path, config: Mapping[str, Any]) -> dict[str, An
     path = Path(out_dir) / CONFIG_FILE
     config = dict(config)
     if path.exists():
-        old = yaml.safe_load(path.read_text()) or {}
+        try:
+            old = yaml.safe_load(path.read_bytes().decode("utf-8")) or {}
+        except (UnicodeDecodeError, yaml.YAMLError) as exc:
+            old = exc
+        if not isinstance(old, dict):  # damaged: one line naming it, not a traceback
+            reason = exception_line(old) if isinstance(old, Exception) else type(old).__name__
+            raise RunDirError(f"{path}: cannot be read ({reason}); the run directory is damaged: "
+                              "choose another --out")  # fmt: skip
         for key in IDENTITY_KEYS:
             if not _same(key, old.get(key), config[key]):
                 raise RunDirError(

@@ -8,13 +8,19 @@ Stable-Baselines3, :mod:`ssa_marl.torchrl` for BenchMARL).
 * ``progress.csv`` (one row per policy update; ``time/env_steps`` is the x axis) and
   ``tensorboard/``;
 * ``learning_curve.png`` (network return, final mean trace and custody against environment
-  steps).
+  steps);
+* ``SHA256SUMS``: the SHA-256 of every model file (``train.yaml``, the weights, the models and
+  the checkpoints), rewritten with ``train.yaml``. The policy specs check each file they read
+  against it (:func:`read_model_file`), so a damaged file is one message naming it, never a
+  traceback or a model silently different from the one trained; ``sha256sum -c SHA256SUMS``
+  checks the same by hand. A run without it (before 0.6) loads unchecked.
 """
 
 from __future__ import annotations
 
 import copy
 import csv
+import hashlib
 import os
 import platform
 import re
@@ -26,7 +32,7 @@ from typing import Any
 
 import yaml
 
-from ssa_marl.errors import TrainingError
+from ssa_marl.errors import PolicyError, SSAMarlError, TrainingError, exception_line
 from ssa_marl.experiments.rundir import same_scenario
 
 CONFIG_FILE = "train.yaml"
@@ -39,6 +45,11 @@ CURVE_FILE = "learning_curve.png"
 """The learning curve of the run (with matplotlib)."""
 TENSORBOARD_DIR = "tensorboard"
 """The TensorBoard logs of the run."""
+MANIFEST_FILE = "SHA256SUMS"
+"""The SHA-256 of each model file of the run, in ``sha256sum``'s format, in the run directory."""
+MODEL_SUFFIXES = (".safetensors", ".zip", ".pt")
+"""The suffixes of the model files (weights, models, checkpoints) that ``SHA256SUMS`` covers,
+beside ``train.yaml``."""
 
 
 class TrainingInterrupted(KeyboardInterrupt):
@@ -138,15 +149,19 @@ class RunRecord:
                 "versions": versions(packages), "status": "running", "env_steps": 0}  # fmt: skip
         return cls(out / CONFIG_FILE, data)
 
-    def save(self, env_steps: int, status: str = "running") -> None:
-        """Write the record with ``env_steps`` done and ``status``.
+    def save(self, env_steps: int, status: str = "running", wrote: Iterable[Path] = ()) -> None:
+        """Write the record with ``env_steps`` done and ``status``, and record the SHA-256 of
+        it and of the model files just written (:func:`record_files`).
 
         Args:
             env_steps: environment steps done.
             status: ``running``, ``interrupted`` or ``finished``.
+            wrote: the model files written since the last save (checkpoints, the final
+                model).
         """
         self.data.update(env_steps=int(env_steps), status=status)
         write_yaml(self.path, self.data)
+        record_files(self.path.parent, [self.path, *wrote])
 
 
 def versions(packages: Iterable[str]) -> dict[str, str]:
@@ -219,19 +234,244 @@ def write_yaml(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
-_CONFIGS: dict[tuple[str, int, int], dict[str, Any]] = {}
+# -- the model files and their checksums -------------------------------------------------------
 
 
-def read_config(path: Path) -> dict[str, Any]:
-    """A run's ``train.yaml`` read safely (plain YAML), parsed once per process: later reads of
-    the same file (path, modification time and size) return a copy of the same data, so the
-    policy instances of a batch of episodes (one per sensor and episode) do not parse it again.
+def record_files(out: Path, written: Iterable[Path] | None = None) -> Path:
+    """Record the SHA-256 of model files in ``out/SHA256SUMS`` (atomically): of the files just
+    written, the others' recorded digests kept (so a file damaged since it was recorded stays
+    caught, however often the run is saved); or of every model file of the run (``train.yaml``
+    and :data:`MODEL_SUFFIXES`, in ``out`` and ``out/checkpoints``) when the run has no
+    manifest yet or ``written`` is ``None``.
+
+    Args:
+        out: the run directory.
+        written: the files just written (in ``out``); ``None``: every model file.
+
+    Returns:
+        The manifest's path.
+
+    Example:
+        >>> import tempfile
+        >>> out = Path(tempfile.mkdtemp())
+        >>> write_yaml(out / "train.yaml", {"algo": "ppo"})
+        >>> print(record_files(out).read_text(), end="")
+        4bf9b1a455cdd71590cc998481bc7d39ae73d40ee3c2bbe53d4c83590b82e05d  train.yaml
+    """
+    target = out / MANIFEST_FILE
+    if written is None or not target.exists():
+        found = [*sorted(out.glob("*")), *sorted((out / CHECKPOINT_DIR).glob("*"))]
+        written = [out / CONFIG_FILE] if (out / CONFIG_FILE).is_file() else []
+        written += [path for path in found if path.is_file() and path.suffix in MODEL_SUFFIXES]
+        sums: dict[str, str] = {}
+    else:  # the lines that are still right; a damaged one is dropped (its file then unlisted)
+        lines = re.findall(r"^([0-9a-f]{64})  (\S.*)$", target.read_text(errors="replace"), re.M)
+        sums = {name: digest for digest, name in lines}
+    for path in dict.fromkeys(written):
+        sums[path.relative_to(out).as_posix()] = hashlib.sha256(path.read_bytes()).hexdigest()
+    tmp = target.with_suffix(".tmp")
+    tmp.write_text("".join(f"{digest}  {name}\n" for name, digest in sums.items()))
+    os.replace(tmp, target)
+    return target
+
+
+def run_folder(path: Path) -> Path:
+    """The run directory of a file in it: its folder, or the one above ``checkpoints/``.
+
+    Args:
+        path: ``train.yaml``, a model file or a checkpoint of a run.
+
+    Returns:
+        The folder holding the run's ``train.yaml`` (and ``SHA256SUMS``).
+
+    Example:
+        >>> run_folder(Path("runs/a/checkpoints/step_000000064.pt")).as_posix()
+        'runs/a'
+        >>> run_folder(Path("runs/a/policy.safetensors")).as_posix()
+        'runs/a'
+    """
+    folder = path.parent
+    if folder.name == CHECKPOINT_DIR and not (folder / CONFIG_FILE).exists():
+        return folder.parent
+    return folder
+
+
+def _sums(manifest: Path, what: str, error: type[SSAMarlError]) -> dict[str, str]:
+    """``{relative path: SHA-256}`` of a ``SHA256SUMS``, read strictly: any damage is an error."""
+    fix = f"copy the run again, or delete {manifest.name} to load the run unchecked"
+    try:
+        text = manifest.read_bytes().decode("ascii")
+    except UnicodeDecodeError:
+        raise error(f"{what}: {manifest}: not a checksums file (damaged); {fix}") from None
+    lines = text.split("\n")
+    if lines[-1] or len(lines) < 2:  # sha256sum's format ends every line, the last included
+        raise error(f"{what}: {manifest}: cut short (damaged); {fix}")
+    sums = {}
+    for k, line in enumerate(lines[:-1], start=1):
+        match = re.fullmatch(r"([0-9a-f]{64})  (\S[^\n]*)", line)
+        if match is None or match.group(2) in sums:
+            raise error(f"{what}: {manifest}: line {k} is not '<SHA-256>  <file>' (damaged); "
+                        f"{fix}")  # fmt: skip
+        sums[match.group(2)] = match.group(1)
+    return sums
+
+
+def read_model_file(
+    path: Path, what: str, error: type[SSAMarlError] = PolicyError
+) -> tuple[bytes, str]:
+    """The bytes of a model file of a run (``train.yaml``, weights, a model or a checkpoint),
+    checked against the run's ``SHA256SUMS`` when it has one (a run of 0.5 or before has none
+    and is read unchecked).
+
+    Args:
+        path: the file.
+        what: who reads it, for the message (``"sb3:runs/a"``).
+        error: the error to raise (:class:`~ssa_marl.errors.PolicyError` for a policy spec,
+            :class:`~ssa_marl.errors.TrainingError` for ``--resume``).
+
+    Returns:
+        ``(the file's bytes, their SHA-256)``.
+
+    Raises:
+        SSAMarlError: ``error``: the file cannot be read, ``SHA256SUMS`` is damaged or does not
+            list it, or its SHA-256 is not the one recorded; one line naming the file, what is
+            wrong and what to do.
+
+    Example:
+        >>> import tempfile
+        >>> out = Path(tempfile.mkdtemp())
+        >>> write_yaml(out / "train.yaml", {"algo": "ppo"})
+        >>> _ = record_files(out)
+        >>> read_model_file(out / "train.yaml", "sb3:run")[0]
+        b'algo: ppo\\n'
+        >>> _ = (out / "train.yaml").write_text("algo: dqn\\n")
+        >>> read_model_file(out / "train.yaml", "sb3:run")
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.PolicyError: sb3:run: .../train.yaml: damaged or changed since training ...
+    """
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise error(f"{what}: {path}: cannot be read ({exc.strerror or exc})") from None
+    digest = hashlib.sha256(data).hexdigest()
+    folder = run_folder(path)
+    manifest = folder / MANIFEST_FILE
+    if manifest.exists():
+        name = path.relative_to(folder).as_posix()
+        recorded = _sums(manifest, what, error).get(name)
+        if recorded is None:
+            raise error(f"{what}: {manifest} does not list {name} (damaged, or the file was "
+                        f"added after training); copy the run again, or delete {manifest.name} "
+                        "to load the run unchecked")  # fmt: skip
+        if recorded != digest:
+            raise error(f"{what}: {path}: damaged or changed since training (its SHA-256 is not "
+                        f"the one {manifest.name} records); copy the run again or retrain it, "
+                        f"or delete {manifest.name} to load it as it is")  # fmt: skip
+    return data, digest
+
+
+def unreadable(
+    what: str, path: Path, exc: BaseException, error: type[SSAMarlError] = PolicyError
+) -> SSAMarlError:
+    """The one-line error for a model file that does not parse: the file, the parser's reason
+    (its first 200 characters, on one line) and what to do.
+
+    Args:
+        what: who reads it (``"sb3:runs/a"``).
+        path: the file.
+        exc: the parser's exception.
+        error: the error class to build.
+
+    Returns:
+        The error, to raise.
+
+    Example:
+        >>> print(unreadable("sb3:a", Path("a/policy.safetensors"), ValueError("bad\\nheader")))
+        sb3:a: a/policy.safetensors: cannot be read (ValueError: bad header); the file is
+        damaged: copy the run again or retrain it
+    """
+    return error(f"{what}: {path}: cannot be read ({exception_line(exc)}); the file is damaged: "
+                 "copy the run again or retrain it")  # fmt: skip
+
+
+def check_record(
+    config: dict[str, Any], path: Path, what: str, checks: Mapping[str, Callable[[Any], bool]]
+) -> None:
+    """Refuse a ``train.yaml`` that lacks what rebuilding its model needs, naming the key.
+
+    Args:
+        config: the record as read (:func:`read_config`).
+        path: its file, for the message.
+        what: who reads it (``"sb3:runs/a"``).
+        checks: ``{key: test of its value}``; a missing key or a value failing its test is an
+            error.
+
+    Raises:
+        PolicyError: the first key missing or failing its test.
+
+    Example:
+        >>> check_record({"algo": "ppo"}, Path("a/train.yaml"), "sb3:a",
+        ...              {"algo": lambda v: v in ("ppo",), "hyper": lambda v: True})
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.PolicyError: sb3:a: a/train.yaml: 'hyper' is not that of a training run ...
+    """
+    for key, valid in checks.items():
+        if key not in config or not valid(config[key]):
+            found = "missing" if key not in config else f"{config[key]!r:.60}"
+            raise PolicyError(f"{what}: {path}: {key!r} is not that of a training run ({found}); "
+                              "the file is damaged: copy the run again or retrain it")  # fmt: skip
+
+
+def is_mapping_with(*keys: str) -> Callable[[Any], bool]:
+    """A :func:`check_record` test: a mapping whose ``keys`` (dotted paths) are mappings or lists.
+
+    Args:
+        keys: dotted paths inside the value (``"sensors.sites"``).
+
+    Returns:
+        The test.
+
+    Example:
+        >>> test = is_mapping_with("observation", "sensors.sites")
+        >>> test({"observation": {}, "sensors": {"sites": []}}), test({"observation": {}})
+        (True, False)
+    """
+
+    def test(value: Any) -> bool:
+        if not isinstance(value, dict):
+            return False
+        for key in keys:
+            node: Any = value
+            for part in key.split("."):
+                node = node.get(part) if isinstance(node, dict) else None
+            if not isinstance(node, (dict, list)):
+                return False
+        return True
+
+    return test
+
+
+_CONFIGS: dict[str, dict[str, Any]] = {}
+
+
+def read_config(path: Path, what: str | None = None) -> dict[str, Any]:
+    """A run's ``train.yaml`` read safely (plain YAML) and checked against ``SHA256SUMS``
+    (:func:`read_model_file`), parsed once per process: later reads of the same content return
+    a copy of the same data, so the policy instances of a batch of episodes (one per sensor and
+    episode) do not parse it again.
 
     Args:
         path: the ``train.yaml``.
+        what: who reads it, for messages (default: the path).
 
     Returns:
         Its data (a copy: changing it changes no other reader's).
+
+    Raises:
+        PolicyError: the file is damaged (:func:`read_model_file`), is not YAML or not a
+            mapping.
 
     Example:
         >>> import tempfile
@@ -241,13 +481,26 @@ def read_config(path: Path) -> dict[str, Any]:
         >>> first["hyper"]["lr"] = 1.0
         >>> read_config(path)
         {'algo': 'mappo', 'hyper': {'lr': 0.1}}
+        >>> _ = path.write_text("algo: [mappo")
+        >>> read_config(path, "benchmarl:run")
+        Traceback (most recent call last):
+        ...
+        ssa_marl.errors.PolicyError: benchmarl:run: .../train.yaml: cannot be read (ParserError: ...
     """
-    stat = path.stat()
-    key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size)
-    if key not in _CONFIGS:
+    what = what or str(path)
+    data, digest = read_model_file(path, what)
+    if digest not in _CONFIGS:
         loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-        _CONFIGS[key] = yaml.load(path.read_text(), Loader=loader) or {}  # safe
-    return copy.deepcopy(_CONFIGS[key])
+        try:
+            config = yaml.load(data.decode("utf-8"), Loader=loader)  # safe
+        except (UnicodeDecodeError, yaml.YAMLError) as exc:
+            raise unreadable(what, path, exc) from None
+        if not isinstance(config, dict):
+            raise PolicyError(f"{what}: {path}: not the record of a training run (a mapping "
+                              f"of keys; got {type(config).__name__}); the file is damaged: copy "
+                              "the run again or retrain it")  # fmt: skip
+        _CONFIGS[digest] = config
+    return copy.deepcopy(_CONFIGS[digest])
 
 
 def _differences(old: dict, new: dict, prefix: str = "") -> list[str]:
@@ -310,7 +563,10 @@ def prepare_run_dir(
                 f"{out} exists and is not a training directory; choose another --out"
             )
         return None, None
-    old = upgrade(yaml.safe_load(config_path.read_text()) or {})
+    try:
+        old = upgrade(read_config(config_path, f"--out {out}"))
+    except PolicyError as exc:
+        raise TrainingError(f"{exc}; or choose another --out") from None
     recorded = {k: old[k] for k in (identity if keys is None else keys) if k in old}
     if "scenario" in recorded and same_scenario(recorded["scenario"], identity.get("scenario")):
         recorded["scenario"] = identity["scenario"]  # the same scenario, spelt as now

@@ -20,10 +20,16 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike
 
+from ssa_marl.errors import exception_line
+from ssa_marl.experiments.training_runs import (
+    check_record,
+    is_mapping_with,
+    unreadable,
+)
 from ssa_marl.policies.base import Policy, PolicyError, masked_choice, observed_scenario
 from ssa_marl.policies.registry import PICKLE_NOTE
 from ssa_marl.scenario import Observation
-from ssa_marl.types import agent_name
+from ssa_marl.types import SCHEMES, agent_name
 
 MODULE_DIR = Path("learner_group") / "learner" / "rl_module"
 """Where a checkpoint of an RLlib algorithm keeps its RL modules."""
@@ -37,7 +43,11 @@ def _load_modules(path: Path) -> Any:
     folder = path / MODULE_DIR
     key = (str(folder.resolve()), folder.stat().st_mtime)
     if key not in _MODULES:
-        _MODULES[key] = RLModule.from_checkpoint(folder)
+        try:
+            _MODULES[key] = RLModule.from_checkpoint(folder)
+        except Exception as exc:  # whatever a damaged checkpoint raises: one line, not a trace
+            raise PolicyError(f"rllib:{path}: {folder} cannot be loaded ({exception_line(exc)}); "
+                              "the checkpoint is damaged: save it again") from None  # fmt: skip
     return _MODULES[key]
 
 
@@ -111,8 +121,24 @@ class RLlibPolicy(Policy):
                 f"{META_FILE} and {MODULE_DIR} in it)"
             )
         self.path, self.deterministic = path, deterministic
-        self.meta = yaml.safe_load((folder / META_FILE).read_text())
-        self.observation_settings = Observation.model_validate(self.meta["scenario"]["observation"])
+        meta = folder / META_FILE
+        try:
+            self.meta = yaml.safe_load(meta.read_bytes().decode("utf-8"))
+        except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+            raise unreadable(f"rllib:{path}", meta, exc) from None
+        check_record(self.meta, meta, f"rllib:{path}", {
+            "scenario": is_mapping_with("observation", "sensors.sites", "targets"),
+            "scheme": lambda v: v in SCHEMES,
+            "policies": lambda v: isinstance(v, str),
+        })  # fmt: skip
+        try:
+            self.observation_settings = Observation.model_validate(
+                self.meta["scenario"]["observation"]
+            )
+        except ValueError as exc:  # pydantic's ValidationError
+            raise PolicyError(f"rllib:{path}: {meta}: the observation settings are not valid "
+                              f"({exception_line(exc)}); the file is damaged: save the "
+                              "checkpoint again") from None  # fmt: skip
         self.modules = _load_modules(folder)
 
     @property

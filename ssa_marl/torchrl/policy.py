@@ -20,6 +20,7 @@ a scenario of another number of targets or sensors is refused with the reason an
 
 from __future__ import annotations
 
+import io
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,13 +29,27 @@ from typing import Any
 import numpy as np
 import torch
 
-from ssa_marl.errors import PolicyError
-from ssa_marl.experiments.training_runs import CHECKPOINT_DIR, CONFIG_FILE, read_config
+from ssa_marl.errors import PolicyError, SSAMarlError, exception_line
+from ssa_marl.experiments.training_runs import (
+    CHECKPOINT_DIR,
+    CONFIG_FILE,
+    check_record,
+    is_mapping_with,
+    read_config,
+    read_model_file,
+    run_folder,
+    unreadable,
+)
 from ssa_marl.policies.base import Policy, masked_choice, observed_scenario
 from ssa_marl.policies.registry import BENCHMARL_PREFIX
 from ssa_marl.scenario import Observation
 from ssa_marl.torchrl.env import GROUP
-from ssa_marl.torchrl.train import CHECKPOINT_SUFFIX, FRAMEWORK, WEIGHTS_FILE, build_experiment
+from ssa_marl.torchrl.train import (
+    CHECKPOINT_SUFFIX,
+    FRAMEWORK,
+    WEIGHTS_FILE,
+    build_experiment,
+)
 
 PREFIX = BENCHMARL_PREFIX
 VALUE_BASED = ("qmix", "vdn", "iql")
@@ -66,7 +81,9 @@ class BenchmarlRun:
 
         Raises:
             PolicyError: ``path`` is missing, a directory without weights (an unfinished run),
-                without ``train.yaml``, or a run of another framework.
+                without ``train.yaml``, a run of another framework, or its ``train.yaml`` is
+                damaged (:func:`~ssa_marl.experiments.training_runs.read_config`) or lacks
+                what rebuilding the policy needs.
         """
         path = Path(path)
         if path.is_dir():
@@ -87,16 +104,22 @@ class BenchmarlRun:
         config_path = folder / CONFIG_FILE
         if not config_path.exists():
             raise PolicyError(f"{PREFIX}{path}: no {CONFIG_FILE} in {folder}")
-        config = read_config(config_path)
+        config = read_config(config_path, f"{PREFIX}{path}")
         if config.get("framework") != FRAMEWORK:
             raise PolicyError(
                 f"{PREFIX}{path}: a run of {config.get('framework', 'sb3')}, not of BenchMARL "
                 f"(use sb3:{folder})"
             )
+        check_record(config, config_path, f"{PREFIX}{path}", {
+            "scenario": is_mapping_with("observation", "sensors.sites"),
+            "algo": lambda v: isinstance(v, str),
+            "hyper": is_mapping_with("experiment"),
+            "seed": lambda v: isinstance(v, int),
+        })  # fmt: skip
         return cls(weights, config)
 
 
-_MODULES: dict[tuple[str, float], Any] = {}
+_MODULES: dict[tuple[str, int, int], Any] = {}
 
 
 def _load_module(run: BenchmarlRun, threads: int = 1) -> Any:
@@ -105,24 +128,44 @@ def _load_module(run: BenchmarlRun, threads: int = 1) -> Any:
     on the CPU, once per process (the same file, path and modification time, gives the same
     module); a :class:`PolicyError` if the weights do not fit the network of ``train.yaml``."""
     torch.set_num_threads(threads)
-    key = (str(run.weights_path.resolve()), run.weights_path.stat().st_mtime)
+    stat = run.weights_path.stat()
+    key = (str(run.weights_path.resolve()), stat.st_mtime_ns, stat.st_size)
     if key in _MODULES:
         return _MODULES[key]
-    hyper = {section: dict(values) for section, values in run.config["hyper"].items()}
-    for kind in ("on_policy", "off_policy"):  # one copy: the network does not depend on it
-        hyper["experiment"][f"{kind}_n_envs_per_worker"] = 1
-        hyper["experiment"][f"{kind}_collected_frames_per_batch"] = 1
-    with tempfile.TemporaryDirectory(prefix="benchmarl-") as folder:
-        experiment = build_experiment(run.config["scenario"], run.config["algo"], hyper,
-                                      int(run.config["seed"]), folder=Path(folder))  # fmt: skip
+    what = f"{PREFIX}{run_folder(run.weights_path)}"
+    data, _ = read_model_file(run.weights_path, what)
+    try:  # tensors and plain containers only: nothing in either format runs code
+        if run.weights_path.suffix == CHECKPOINT_SUFFIX:
+            checkpoint = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+        else:
+            from safetensors.torch import load
+
+            weights = load(data)
+    except Exception as exc:  # whatever a damaged file raises: one line, not a trace
+        raise unreadable(what, run.weights_path, exc) from None
+    try:  # what train.yaml describes: a damaged (or hand-made) record fails here, not later
+        hyper = {section: dict(values) for section, values in run.config["hyper"].items()}
+        for kind in ("on_policy", "off_policy"):  # one copy: the network does not depend on it
+            hyper["experiment"][f"{kind}_n_envs_per_worker"] = 1
+            hyper["experiment"][f"{kind}_collected_frames_per_batch"] = 1
+        with tempfile.TemporaryDirectory(prefix="benchmarl-") as folder:
+            experiment = build_experiment(run.config["scenario"], run.config["algo"], hyper,
+                                          int(run.config["seed"]), folder=Path(folder))  # fmt: skip
+    except (SSAMarlError, KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise PolicyError(
+            f"{what}: {CONFIG_FILE} describes no policy this version builds "
+            f"({exception_line(exc)}); copy the run again or retrain it"
+        ) from None
     module = experiment.policy
     if run.weights_path.suffix == CHECKPOINT_SUFFIX:
-        experiment.load_state_dict(torch.load(run.weights_path, map_location="cpu",
-                                              weights_only=True))  # fmt: skip
+        try:
+            experiment.load_state_dict(checkpoint)
+        except (RuntimeError, KeyError, TypeError, ValueError) as exc:
+            raise PolicyError(
+                f"{what}: the checkpoint does not fit the experiment of "
+                f"{CONFIG_FILE} ({exception_line(exc)})"
+            ) from None
     else:
-        from safetensors.torch import load_file
-
-        weights = load_file(str(run.weights_path))
         state = module.state_dict()
         expected = {k for k, v in state.items() if isinstance(v, torch.Tensor)}
         if set(weights) != expected:
@@ -132,7 +175,13 @@ def _load_module(run: BenchmarlRun, threads: int = 1) -> Any:
                 f"{sorted(set(weights) - expected)[:3]})"
             )
         state.update(weights)
-        module.load_state_dict(state)
+        try:
+            module.load_state_dict(state)
+        except RuntimeError as exc:  # torch's: a tensor's shape is not the network's
+            raise PolicyError(
+                f"{what}: the weights do not fit the network of {CONFIG_FILE} "
+                f"({exception_line(exc)})"
+            ) from None
     module.eval()
     _MODULES[key] = module
     return module

@@ -39,7 +39,7 @@ from tensordict import TensorDictBase
 from torchrl.data import Composite
 from torchrl.envs import EnvBase
 
-from ssa_marl.errors import ScenarioError
+from ssa_marl.errors import ScenarioError, exception_line
 from ssa_marl.torchrl.env import GROUP, SSAEnv
 
 CONFIGS = Path(__file__).parent / "conf" / "task" / "ssa_marl"
@@ -207,7 +207,13 @@ class SSATask(Task):
             The :class:`SSATaskClass`.
 
         Raises:
-            ScenarioError: the file is not ``{scenario: ..., overrides: {...}}``.
+            ScenarioError: the file cannot be read, is not YAML, or is not ``{scenario: ...,
+                overrides: {...}}``.
         """
         file = Path(path) if path is not None else CONFIGS / f"{self.name.lower()}.yaml"
-        return self.get_task(config=_check_config(yaml.safe_load(file.read_text())))
+        try:
+            config = yaml.safe_load(file.read_bytes().decode("utf-8"))
+        except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+            raise ScenarioError(f"BenchMARL task {file}: cannot be read "
+                                f"({exception_line(exc)})") from None  # fmt: skip
+        return self.get_task(config=_check_config(config))

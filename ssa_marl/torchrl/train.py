@@ -20,6 +20,7 @@ continues the latest checkpoint of the same run up to ``timesteps``.
 from __future__ import annotations
 
 import dataclasses
+import io
 import math
 import tempfile
 import time
@@ -35,7 +36,7 @@ from benchmarl.models import MlpConfig
 from tensordict import TensorDictBase
 
 from ssa_marl.envs.infos import EPISODE_KEYS
-from ssa_marl.errors import TrainingError
+from ssa_marl.errors import TrainingError, exception_line
 from ssa_marl.experiments.training_runs import (
     CHECKPOINT_DIR,
     PROGRESS_FILE,
@@ -45,6 +46,7 @@ from ssa_marl.experiments.training_runs import (
     TrainResult,
     checkpoints,
     prepare_run_dir,
+    read_model_file,
     read_progress,
     write_learning_curve,
     write_rows_csv,
@@ -337,16 +339,24 @@ class _Run(Experiment):
         path = self.out / CHECKPOINT_DIR / f"step_{self.total_frames:09d}{CHECKPOINT_SUFFIX}"
         path.parent.mkdir(exist_ok=True)
         torch.save(self.state_dict(), path)
-        self.on_save(self.total_frames)
+        self.on_save(self.total_frames, wrote=[path])
         return path
 
     def _save_experiment(self) -> None:  # BenchMARL's hook: every checkpoint_interval frames
         self.save_checkpoint()
 
     def _load_experiment(self) -> Experiment:  # BenchMARL's restore, tensors only (no code)
-        state = torch.load(self.config.restore_file, map_location=self.config.restore_map_location,
-                           weights_only=True)  # fmt: skip
-        self.load_state_dict(state)
+        checkpoint = Path(self.config.restore_file)
+        what = f"--resume from {checkpoint.name}"
+        data, _ = read_model_file(checkpoint, what, TrainingError)
+        try:
+            state = torch.load(io.BytesIO(data), map_location=self.config.restore_map_location,
+                               weights_only=True)  # fmt: skip
+            self.load_state_dict(state)
+        except Exception as exc:  # whatever a damaged checkpoint raises: one line, not a trace
+            raise TrainingError(f"{what}: {checkpoint}: cannot be read ({exception_line(exc)}); "
+                                "the checkpoint is damaged: delete it to resume from the one "
+                                "before") from None  # fmt: skip
         return self
 
 
@@ -486,6 +496,6 @@ def train(
             experiment.finish()
             if progress.writer is not None:
                 progress.writer.close()
-    save_record(env_steps, "finished")
+    save_record(env_steps, "finished", wrote=[out / WEIGHTS_FILE])
     write_learning_curve(out)
     return TrainResult(out, out / WEIGHTS_FILE, env_steps, time.perf_counter() - t0, checkpoint)

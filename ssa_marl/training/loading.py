@@ -17,14 +17,21 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ssa_marl.errors import SSAMarlError, exception_line
 from ssa_marl.experiments.training_runs import (
     CHECKPOINT_DIR,
     CONFIG_FILE,
+    check_record,
+    is_mapping_with,
     read_config,
+    read_model_file,
+    run_folder,
+    unreadable,
     write_weights,
 )
 from ssa_marl.policies.base import PolicyError
 from ssa_marl.policies.registry import PICKLE_NOTE
+from ssa_marl.types import SCHEMES
 
 if TYPE_CHECKING:  # Stable-Baselines3 is imported when a model is loaded, not with this module
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
@@ -110,7 +117,9 @@ class TrainedRun:
 
         Raises:
             PolicyError: ``path`` is missing, a directory without a model (an unfinished run),
-                a pickle without ``trust``, or has no ``train.yaml`` beside it.
+                a pickle without ``trust``, has no ``train.yaml`` beside it, or its
+                ``train.yaml`` is damaged (:func:`~ssa_marl.experiments.training_runs.read_config`)
+                or is not the record of an ``ssa-marl train`` run.
         """
         path = Path(path)
         if not path.exists() and path.parts[:1] == ("zoo",) and (ZOO.parent / path).exists():
@@ -134,16 +143,20 @@ class TrainedRun:
         if model.suffix == ".zip" and not trust:
             raise PolicyError(f"sb3:{path}: {model.name} has no weights file beside it; it is "
                               + PICKLE_NOTE)  # fmt: skip
-        folder = model.parent
-        if folder.name == CHECKPOINT_DIR and not (folder / CONFIG_FILE).exists():
-            folder = folder.parent
-        config_path = folder / CONFIG_FILE
+        config_path = run_folder(model) / CONFIG_FILE
         if not config_path.exists():
             raise PolicyError(
                 f"sb3:{path}: no {CONFIG_FILE} beside the model; sb3: loads models trained by "
                 "ssa-marl train (train.yaml holds the observation settings the model needs)"
             )
-        return cls(model, read_config(config_path))
+        config = read_config(config_path, f"sb3:{path}")
+        check_record(config, config_path, f"sb3:{path}", {
+            "scenario": is_mapping_with("observation"),
+            "scheme": lambda v: v in SCHEMES,
+            "algo": lambda v: v in ALGORITHMS,
+            "hyper": lambda v: isinstance(v, dict),
+        })  # fmt: skip
+        return cls(model, config)
 
     @property
     def scheme(self) -> str:
@@ -156,7 +169,7 @@ class TrainedRun:
         return bool(self.config.get("agent_id", False))
 
 
-_MODELS: dict[tuple[str, float], Any] = {}
+_MODELS: dict[tuple[str, int, int], Any] = {}
 
 
 def load_model(run: TrainedRun, threads: int = 1):
@@ -181,12 +194,19 @@ def load_model(run: TrainedRun, threads: int = 1):
     import torch
 
     torch.set_num_threads(threads)
-    key = (str(run.model_path.resolve()), run.model_path.stat().st_mtime)
+    stat = run.model_path.stat()
+    key = (str(run.model_path.resolve()), stat.st_mtime_ns, stat.st_size)
     if key not in _MODELS:
         if run.model_path.suffix == ".safetensors":
             _MODELS[key] = rebuild_model(run.config, run.model_path)
-        else:
-            _MODELS[key] = algorithm_class(run.config["algo"]).load(run.model_path, device="cpu")
+        else:  # a trusted pickle (TrainedRun.from_path refuses one otherwise)
+            what = f"sb3:{run_folder(run.model_path)}"
+            read_model_file(run.model_path, what)  # checked; SB3 reads it again, by name
+            try:
+                model = algorithm_class(run.config["algo"]).load(run.model_path, device="cpu")
+            except Exception as exc:  # whatever a damaged pickle raises: one line, not a trace
+                raise unreadable(what, run.model_path, exc) from None
+            _MODELS[key] = model
     return _MODELS[key]
 
 
@@ -202,7 +222,8 @@ def rebuild_model(config: dict[str, Any], weights: Path):
         The model (its policy has the weights; no optimiser state: for acting).
 
     Raises:
-        PolicyError: the weights do not fit the network ``train.yaml`` describes.
+        PolicyError: the weights are damaged or do not fit the network ``train.yaml`` describes,
+            or ``train.yaml`` describes none this version builds.
 
     Example:
         >>> run = TrainedRun.from_path("zoo/encoding10_ts")
@@ -210,29 +231,44 @@ def rebuild_model(config: dict[str, Any], weights: Path):
         >>> type(model.policy).__name__
         'TargetScoringPolicy'
     """
-    from safetensors.torch import load_file
+    from safetensors.torch import load
 
     from ssa_marl.scenario import load_scenario
     from ssa_marl.training.config import TrainConfig
     from ssa_marl.training.train import build_model
     from ssa_marl.training.vec_env import make_vec_env
 
-    scenario = load_scenario(config["scenario"])
-    run = TrainConfig(scenario=scenario.name, scheme=config["scheme"], algo=config["algo"],
-                      net=config.get("net", "mlp"), critic=config.get("critic", "local"),
-                      agent_id=bool(config.get("agent_id", False)),
-                      hyper=dict(config["hyper"]))  # fmt: skip
-    vec = make_vec_env(scenario, scheme=run.scheme, num_envs=1, agent_id=run.agent_id,
-                       critic=run.critic)  # fmt: skip
+    what = f"sb3:{run_folder(weights)}"
+    data, _ = read_model_file(weights, what)
     try:
+        state = load(data)
+    except Exception as exc:  # safetensors' errors of a damaged file: one line, not a trace
+        raise unreadable(what, weights, exc) from None
+    vec = None
+    try:  # what train.yaml describes: a damaged (or hand-made) record fails here, not later
+        scenario = load_scenario(config["scenario"])
+        run = TrainConfig(scenario=scenario.name, scheme=config["scheme"], algo=config["algo"],
+                          net=config.get("net", "mlp"), critic=config.get("critic", "local"),
+                          agent_id=bool(config.get("agent_id", False)),
+                          hyper=dict(config["hyper"]))  # fmt: skip
+        vec = make_vec_env(scenario, scheme=run.scheme, num_envs=1, agent_id=run.agent_id,
+                           critic=run.critic)  # fmt: skip
         model = build_model(run, vec, 0, scenario)
-        try:
-            model.policy.load_state_dict(load_file(str(weights)))
-        except RuntimeError as exc:
-            raise PolicyError(f"sb3:{weights}: the weights do not fit the network of "
-                              f"{CONFIG_FILE}: {str(exc)[:300]}") from None  # fmt: skip
+        model.policy.load_state_dict(state)
+    except RuntimeError as exc:  # torch's: the weights' names or shapes are not the network's
+        raise PolicyError(
+            f"{what}: the weights do not fit the network of {CONFIG_FILE}: "
+            f"{exception_line(exc, 300)}"
+        ) from None
+    except (SSAMarlError, KeyError, TypeError, ValueError) as exc:
+        path = run_folder(weights) / CONFIG_FILE
+        raise PolicyError(
+            f"{what}: {path} describes no model this version builds "
+            f"({exception_line(exc)}); copy the run again or retrain it"
+        ) from None
     finally:
-        vec.close()
+        if vec is not None:
+            vec.close()
     return model
 
 

@@ -52,7 +52,7 @@ from typing import Any
 
 import yaml
 
-from ssa_marl.errors import SweepError
+from ssa_marl.errors import SweepError, exception_line
 from ssa_marl.scenario.files import bundled_sweeps_folder  # noqa: F401 (re-exported)
 from ssa_marl.training.config import (  # noqa: F401 (re-exported)
     RENAMED_KEYS,
@@ -204,12 +204,21 @@ def sweep(
 def _write_spec(out: Path, spec: dict[str, Any]) -> None:
     path = out / SWEEP_FILE
     text = yaml.safe_dump(spec, sort_keys=False)
-    if path.exists() and yaml.safe_load(path.read_text()) != yaml.safe_load(text):
+    if path.exists() and _read_spec(path) != yaml.safe_load(text):
         raise SweepError(
             f"{out} holds another sweep ({SWEEP_FILE} differs); resume only with the same sweep "
             "file, or choose another --out"
         )
     path.write_text(text)
+
+
+def _read_spec(path: Path) -> Any:
+    """A sweep directory's ``sweep.yaml``; a damaged one is one line naming it."""
+    try:
+        return yaml.safe_load(path.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise SweepError(f"{path}: cannot be read ({exception_line(exc)}); the sweep directory "
+                         "is damaged: choose another --out") from None  # fmt: skip
 
 
 def best_trials(

@@ -11,8 +11,6 @@ import csv
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from ssa_marl.errors import SweepError
 from ssa_marl.training.config import TrainConfig
 from ssa_marl.training.sweep_spec import METRICS, Trial, _text
@@ -57,10 +55,10 @@ def run_trial(fields: dict[str, Any], out: str) -> dict[str, Any]:
 
 
 def _read_record(out: Path) -> dict[str, Any] | None:
-    from ssa_marl.training.loading import CONFIG_FILE
+    from ssa_marl.experiments.training_runs import CONFIG_FILE, read_config
 
-    path = out / CONFIG_FILE
-    return yaml.safe_load(path.read_text()) if path.exists() else None
+    path = out / CONFIG_FILE  # a damaged one is one line naming it (read_config)
+    return read_config(path, f"sweep trial {out}") if path.exists() else None
 
 
 def _finished(out: Path) -> bool:

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ssa_marl.errors import SweepError
+from ssa_marl.errors import SweepError, exception_line
 from ssa_marl.scenario.files import bundled_sweeps_folder
 from ssa_marl.training.config import RENAMED_KEYS, TrainConfig, upgrade_keys
 
@@ -112,9 +112,9 @@ def read_sweep(path_or_name: str | Path) -> dict[str, Any]:
             f"sweep {str(path_or_name)!r}: no such file; bundled: {', '.join(bundled)}"
         )
     try:
-        spec = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise SweepError(f"sweep {str(path)!r}: invalid YAML: {exc}") from None
+        spec = yaml.safe_load(path.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise SweepError(f"sweep {str(path)!r}: invalid YAML ({exception_line(exc)})") from None
     return check_sweep(spec, str(path))
 
 

@@ -36,6 +36,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import KVWriter, Logger, TensorBoardOutputFormat
 
 from ssa_marl.envs.observations import ObservationBuilder
+from ssa_marl.errors import exception_line
 from ssa_marl.experiments.training_runs import (
     CHECKPOINT_DIR,
     CONFIG_FILE,
@@ -47,6 +48,7 @@ from ssa_marl.experiments.training_runs import (
     TrainResult,
     checkpoints,
     prepare_run_dir,
+    read_model_file,
     read_progress,
     write_learning_curve,
     write_rows_csv,
@@ -177,7 +179,7 @@ class _RunCallback(BaseCallback):
         path.parent.mkdir(exist_ok=True)
         self.model.save(path)  # for --resume; the weights for sb3: (no pickle)
         save_weights(self.model, path.with_suffix(".safetensors"))
-        self.on_save(self.env_steps)
+        self.on_save(self.env_steps, wrote=[path, path.with_suffix(".safetensors")])
         return path
 
     def _on_step(self) -> bool:
@@ -302,8 +304,15 @@ def resume_from(model, checkpoint: Path, entries: int) -> None:
     """
     from stable_baselines3.common.save_util import load_from_zip_file
 
-    _, params, _ = load_from_zip_file(checkpoint, device="cpu", load_data=False)
-    model.set_parameters(params, exact_match=True, device="cpu")
+    what = f"--resume from {checkpoint.name}"
+    read_model_file(checkpoint, what, TrainingError)  # checked; SB3 reads it again, by name
+    try:
+        _, params, _ = load_from_zip_file(checkpoint, device="cpu", load_data=False)
+        model.set_parameters(params, exact_match=True, device="cpu")
+    except Exception as exc:  # whatever a damaged checkpoint raises: one line, not a trace
+        raise TrainingError(f"{what}: {checkpoint}: cannot be read ({exception_line(exc)}); "
+                            "the checkpoint is damaged: delete it to resume from the one "
+                            "before") from None  # fmt: skip
     model.num_timesteps = int(checkpoint.stem.removeprefix("step_")) * entries
     rollout = model.n_steps * model.n_envs
     model._n_updates = model.num_timesteps // rollout * model.n_epochs
@@ -455,17 +464,20 @@ def train(
         batched=config.batched,
     )
     model = build_model(config, vec, config.seed, scenario)
+    wrote: list[Path] = []
     if checkpoint is not None:
         resume_from(model, checkpoint, entries)
         vec.seed(config.seed + model.num_timesteps)  # fresh episodes, not the first ones again
-    else:
-        if config.pretrain is not None:  # kept as checkpoint 0: the clone before PPO
-            record.data["pretrain_result"] = pretrain(config, model, scenario, progress)
-            (out / CHECKPOINT_DIR).mkdir(exist_ok=True)
-            model.save(out / CHECKPOINT_DIR / f"step_{0:09d}.zip")
-            save_weights(model, out / CHECKPOINT_DIR / f"step_{0:09d}.safetensors")
+    elif config.pretrain is not None:  # kept as checkpoint 0: the clone before PPO
+        record.data["pretrain_result"] = pretrain(config, model, scenario, progress)
+        (out / CHECKPOINT_DIR).mkdir(exist_ok=True)
+        wrote = [
+            out / CHECKPOINT_DIR / f"step_{0:09d}{suffix}" for suffix in (".zip", ".safetensors")
+        ]
+        model.save(wrote[0])
+        save_weights(model, wrote[1])
     start_steps = model.num_timesteps // entries
-    save_record(start_steps)
+    save_record(start_steps, wrote=wrote)
     model.set_logger(
         Logger(
             str(out),
@@ -507,6 +519,6 @@ def train(
         callback.save_checkpoint()
     model.save(out / MODEL_FILE)
     save_weights(model, out / WEIGHTS_FILE)
-    save_record(env_steps, "finished")
+    save_record(env_steps, "finished", wrote=[out / MODEL_FILE, out / WEIGHTS_FILE])
     write_learning_curve(out)
     return TrainResult(out, out / MODEL_FILE, env_steps, time.perf_counter() - t0, checkpoint)

@@ -86,3 +86,22 @@ def test_a_scenario_spelled_by_version_0_2_is_the_same_run(tmp_path: Path):
     changed["reward"]["components"][0]["x0"] = 1.0
     with pytest.raises(rundir.RunDirError, match="different scenario"):
         rundir.write_config(tmp_path, {"scenario": changed, "seed": 0, "policies": ["greedy"]})
+
+
+@pytest.mark.parametrize(
+    "damage", [b"\xff\xfe", b"scenario: [unclosed\n", b"- a list\n", b"just text"]
+)
+def test_a_damaged_config_is_one_error_naming_it(tmp_path: Path, damage: bytes):
+    """Resuming into a directory whose config.yaml is damaged: one line naming the file."""
+    from ssa_marl.cli import main
+    from ssa_marl.errors import RunDirError
+
+    run = {"scenario": {"name": "x"}, "seed": 0, "policies": ["random"]}
+    rundir.write_config(tmp_path, run)
+    (tmp_path / "config.yaml").write_bytes(damage)
+    with pytest.raises(RunDirError, match=r"config\.yaml: cannot be read \(.*\); the run"):
+        rundir.write_config(tmp_path, run)
+    args = ["compare", "action_masking_study_corrected", "--set", "targets.count=3", "--set",
+            "horizon_steps=2", "--policies", "random", "--episodes", "1", "--workers", "1",
+            "--quiet", "--out", str(tmp_path)]  # fmt: skip
+    assert main(args) == 2

@@ -129,6 +129,19 @@ def test_the_cli_runs_a_sweep_file(tmp_path, capsys):
                  "--no-validation"]) == 0  # fmt: skip
     assert "trained 1 trials (0 already finished, 1 in all)" in capsys.readouterr().out
     assert main(["sweep", "no_such_sweep", "--out", str(tmp_path / "p")]) == 2
+    # every file a sweep reads, damaged: one line naming it, exit 2
+    args = ["sweep", str(path), "--out", str(tmp_path / "o"), "--quiet", "--no-validation"]
+    record = next((tmp_path / "o" / "trials").glob("*/train.yaml"))
+    for damaged, name in ((path, "s.yaml"), (tmp_path / "o" / "sweep.yaml", "sweep.yaml"),
+                          (record, "train.yaml")):  # fmt: skip
+        original = damaged.read_bytes()
+        damaged.write_bytes(b"\xff" + original[1:])
+        capsys.readouterr()
+        assert main(args) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and name in err and "Traceback" not in err, err
+        damaged.write_bytes(original)
+    assert main(args) == 0
 
 
 @pytest.mark.xdist_group("ray")
