@@ -49,6 +49,7 @@ from ssa_marl.torchrl.train import (
     FRAMEWORK,
     WEIGHTS_FILE,
     build_experiment,
+    quiet,
 )
 
 PREFIX = BENCHMARL_PREFIX
@@ -296,7 +297,8 @@ class BenchmarlPolicy(Policy):
             batch_size=(b, m),
         )  # fmt: skip
         td = TensorDict({GROUP: group}, batch_size=(b,))
-        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        # quiet: torchrl's masked categorical warns of torch's deprecations
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC), quiet():
             return self.module(td)
 
     def _decide(self, observations: np.ndarray, masks: np.ndarray, rng) -> np.ndarray:

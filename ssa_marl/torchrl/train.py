@@ -19,12 +19,15 @@ continues the latest checkpoint of the same run up to ``timesteps``.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import io
+import logging
 import math
 import tempfile
 import time
-from collections.abc import Mapping
+import warnings
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -259,6 +262,38 @@ def _frames_per_batch(hyper: Mapping[str, Mapping[str, Any]], on_policy: bool) -
     return int(hyper["experiment"][f"{kind}_collected_frames_per_batch"])
 
 
+@contextlib.contextmanager
+def quiet() -> Iterator[None]:
+    """Silence, for the call, what torchrl and torch print that a user of ours cannot act on:
+    the deprecation of the collector BenchMARL 1.5 builds (``SyncDataCollector``), torch's
+    ``size_average`` deprecation inside torchrl's masked categorical, and torchrl's INFO lines
+    (restored afterwards; every other warning is left as it is).
+
+    Yields:
+        Nothing: the silenced block runs inside it.
+
+    Example:
+        >>> import warnings
+        >>> with warnings.catch_warnings(record=True) as seen, quiet():
+        ...     warnings.warn("SyncDataCollector has been deprecated", DeprecationWarning)
+        ...     warnings.warn("something of yours", UserWarning)
+        >>> [str(w.message) for w in seen]
+        ['something of yours']
+    """
+    logger = logging.getLogger("torchrl")
+    level = logger.level
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "SyncDataCollector has been deprecated",
+                                DeprecationWarning)  # fmt: skip
+        warnings.filterwarnings("ignore", "size_average and reduce args will be deprecated",
+                                UserWarning)  # fmt: skip
+        logger.setLevel(max(level, logging.WARNING))
+        try:
+            yield
+        finally:
+            logger.setLevel(level)
+
+
 def build_experiment(
     scenario: Scenario | Mapping,
     algo: str,
@@ -308,16 +343,17 @@ def build_experiment(
     config = ExperimentConfig(**fields)
     algorithm = algorithm_config_registry[algo](**hyper["algorithm"])
     task = task_class("ssa_marl", {"scenario": mapping, "overrides": {}})
-    return experiment_class(
-        task=task,
-        algorithm_config=algorithm,
-        model_config=_model_config(hyper["model"]),
-        critic_model_config=_model_config(hyper["critic_model"]),
-        seed=seed,
-        config=config,
-        callbacks=callbacks,
-        **kwargs,
-    )
+    with quiet():
+        return experiment_class(
+            task=task,
+            algorithm_config=algorithm,
+            model_config=_model_config(hyper["model"]),
+            critic_model_config=_model_config(hyper["critic_model"]),
+            seed=seed,
+            config=config,
+            callbacks=callbacks,
+            **kwargs,
+        )
 
 
 class _Run(Experiment):
@@ -481,7 +517,8 @@ def train(
         t0 = time.perf_counter()
         try:
             if experiment.n_iters_performed < iterations:
-                experiment.run()
+                with quiet():
+                    experiment.run()
             env_steps = experiment.total_frames
             found = checkpoints(out, CHECKPOINT_SUFFIX)
             if not found or found[-1][0] < env_steps:

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import csv
 import json
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -252,6 +254,25 @@ def test_the_command_line(run, tmp_path, capsys):
         == 2
     )  # N = 100 here: refused
     assert "cannot run this scenario" in capsys.readouterr().err
+
+
+def test_the_command_line_says_nothing_the_user_cannot_act_on(run, tmp_path):
+    """torchrl's collector deprecation, torch's size_average warning and torchrl's INFO lines
+    are not ours to show: a fresh process of train and of a benchmarl: policy prints none."""
+    out = tmp_path / "quiet"
+    cli = [sys.executable, "-m", "ssa_marl.cli"]
+    tiny = [f"--set={k}={v}" for k, v in TINY.items()]
+    train = subprocess.run([*cli, "train", SCENARIO, "--framework", "benchmarl", "--timesteps",
+                            "40", "--num-envs", "2", "--quiet", "--out", str(out), *tiny,
+                            *[f"--hyper={k}={v}" for k, v in SMALL.items()]],
+                           capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert train.returncode == 0, train.stderr
+    played = subprocess.run([*cli, "run", SCENARIO, *tiny, "--policy", f"benchmarl:{out}"],
+                            capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert played.returncode == 0, played.stderr
+    for done in (train, played):
+        for noise in ("SyncDataCollector", "size_average", "[torchrl][INFO]", "Warning"):
+            assert noise not in done.stdout + done.stderr, noise
 
 
 def test_the_example_runs_benchmarl_s_own_experiment(tmp_path):
