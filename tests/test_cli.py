@@ -187,3 +187,52 @@ def test_help_states_every_default():
         if not flag_off and not action.required and "default" not in block:
             missing.append(f"{name} {action.option_strings[0]}")
     assert not missing, missing
+
+
+@pytest.mark.parametrize(
+    ("args", "phrase"),
+    [
+        (["compare", "action_masking_study", "--episodes", "-5", "--out", "x"],
+         "argument --episodes: expected a whole number >= 1, got '-5'"),
+        (["compare", "action_masking_study", "--episodes", "0", "--out", "x"],
+         "argument --episodes: expected a whole number >= 1, got '0'"),
+        (["run", "action_masking_study", "--every", "-1"],
+         "argument --every: expected a whole number >= 0, got '-1'"),
+        (["compare", "action_masking_study"], "the following arguments are required: --out"),
+        (["nosuch"], "invalid choice: 'nosuch'"),
+    ],
+)  # fmt: skip
+def test_an_argument_error_is_one_line_saying_what_is_allowed(args, phrase, capsys):
+    """argparse's errors too: one line (no usage block) with the bound the check applies."""
+    with pytest.raises(SystemExit) as exit:
+        main(args)
+    assert exit.value.code == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and phrase in err, err
+    assert err.rstrip().endswith("--help lists the options)")
+
+
+def test_help_texts_show_percent_signs_as_written():
+    """argparse %-formats help strings, not descriptions: no '%%' reaches a reader."""
+    from ssa_marl.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if hasattr(a, "choices") and isinstance(a.choices, dict))
+    for name, command in sub.choices.items():
+        text = command.format_help()
+        assert "%%" not in text, name
+    assert "bootstrap 95 % intervals" in " ".join(sub.choices["benchmark"].format_help().split())
+
+
+@pytest.mark.parametrize(
+    ("scenario", "tracked"),
+    [("action_masking_study_corrected", False), ("environment_encoding_study_corrected", True)],
+)
+def test_run_prints_custody_only_where_the_scenario_tracks_it(scenario, tracked, capsys):
+    args = ["run", scenario, "--set", "targets.count=4", "--set", "horizon_steps=3"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    steps = [line for line in out.splitlines() if line.startswith("step ")]
+    assert len(steps) == 3 and all(("custody=" in line) is tracked for line in steps)
+    custody = next(line for line in out.splitlines() if "custody_fraction_final" in line)
+    assert (custody.split()[-1] != "None") is tracked  # the metrics say the same

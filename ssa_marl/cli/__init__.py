@@ -23,7 +23,7 @@ import sys
 from collections.abc import Sequence
 
 from ssa_marl.cli import benchmark, calibrate, compare, run, simulate, sweep, train
-from ssa_marl.cli.arguments import Help
+from ssa_marl.cli.arguments import Help, Parser
 from ssa_marl.cli.benchmark import cmd_benchmark
 from ssa_marl.cli.calibrate import cmd_calibrate_reward
 from ssa_marl.cli.compare import cmd_compare
@@ -65,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
         >>> args.policies
         'random,greedy,coordinated_greedy,forecast_greedy'
     """
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="ssa-marl",
         description="Multi-agent RL environments for SSA sensor tasking.",
         formatter_class=Help,

@@ -4,6 +4,7 @@ to the commands taking a SCENARIO, the argument types and the readings of their 
 from __future__ import annotations
 
 import argparse
+from typing import NoReturn
 
 from ssa_marl.errors import UsageError
 from ssa_marl.scenario import load_scenario, parse_override
@@ -29,6 +30,31 @@ class Help(argparse.HelpFormatter):
         ):
             return text
         return f"{text} (default: %(default)s)" if text else "default: %(default)s"
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line, as every other bad input's: ``PROG: error:
+    MESSAGE (PROG --help lists the options)`` on stderr and exit status 2, without the usage
+    block argparse prints first. Its subcommands' parsers are of the same class.
+
+    Example:
+        >>> import contextlib, io
+        >>> parser = Parser(prog="demo")
+        >>> _ = parser.add_argument("--episodes", type=positive_int)
+        >>> err = io.StringIO()
+        >>> with contextlib.redirect_stderr(err):
+        ...     try:
+        ...         parser.parse_args(["--episodes", "-5"])
+        ...     except SystemExit as exit:
+        ...         print(exit.code)
+        2
+        >>> print(err.getvalue(), end="")
+        demo: error: argument --episodes: expected a whole number >= 1, got '-5' (demo --help lists the options)
+    """  # noqa: E501
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``message`` as one line and exit with status 2 (argparse's hook)."""
+        self.exit(2, f"{self.prog}: error: {message} ({self.prog} --help lists the options)\n")
 
 
 def common(p: argparse.ArgumentParser) -> None:
@@ -121,12 +147,16 @@ def non_negative_int(text: str) -> int:
         ...
         argparse.ArgumentTypeError: expected a whole number >= 0, got '-1'
     """
+    return _whole_number(text, 0)
+
+
+def _whole_number(text: str, minimum: int) -> int:
     try:
         value = int(text)
     except ValueError:
-        value = -1
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+        value = minimum - 1
+    if value < minimum:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= {minimum}, got {text!r}")
     return value
 
 
@@ -150,10 +180,7 @@ def positive_int(text: str) -> int:
         ...
         argparse.ArgumentTypeError: expected a whole number >= 1, got '0'
     """
-    value = non_negative_int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
-    return value
+    return _whole_number(text, 1)
 
 
 def scenario_from_args(args: argparse.Namespace):

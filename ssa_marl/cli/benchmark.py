@@ -103,7 +103,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Run every task of --tasks (with --splits its held-out variants too) as a "
         "paired comparison of --policies in both schemes into DIR/<task>/ (the reports of "
         "compare), then DIR/leaderboard.md, .csv and .png: a normalised score per task (0 "
-        "random, 1 the best planner) and paired differences with bootstrap 95 %% intervals. "
+        "random, 1 the best planner) and paired differences with bootstrap 95 % intervals. "
         "Re-running resumes. Tasks: docs/benchmark.md.",
     )
     p.add_argument("--tasks", default="all", help="comma-separated task names, or all")

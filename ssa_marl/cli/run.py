@@ -19,7 +19,8 @@ from ssa_marl.types import SCHEMES
 def cmd_run(args: argparse.Namespace) -> int:
     """``ssa-marl run``: play one episode of ``--policy`` in ``--scheme``
     (:func:`ssa_marl.experiments.run_episode`), printing a trace line every ``--every``
-    steps (the actions, measurements, traces, custody and reward) and then every metric;
+    steps (the actions, measurements, traces, custody where the scenario tracks it, and the
+    reward) and then every metric;
     ``--render OUT`` also saves the frames as ``OUT.gif`` or a folder of PNGs.
 
     Args:
@@ -49,16 +50,17 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     scenario = scenario_from_args(args)
     frames: list[np.ndarray] = []
+    tracked = scenario.custody_threshold_km2 is not None  # custody only where the scenario has it
 
     def trace(env, actions) -> None:
         w, ev = env.world, env.last_events
         tr = w.trace_pos_km2
         if args.every and (w.step % args.every == 0 or w.done):
+            custody = f"custody={w.custody.mean():.2f}  " if tracked else ""
             print(
                 f"step {w.step:4d}  actions={actions.tolist()}  measured={int(ev.measured.sum())} "
                 f"failed={int(ev.failed.sum())}  mean tr={tr.mean():.4g}  median tr="
-                f"{np.median(tr):.4g} km^2  custody={w.custody.mean():.2f}  "
-                f"reward={env.last_team_reward:+.4f}"
+                f"{np.median(tr):.4g} km^2  {custody}reward={env.last_team_reward:+.4f}"
             )
         if args.render:
             frames.append(env.render())

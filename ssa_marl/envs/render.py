@@ -1,8 +1,9 @@
 """Longitude-latitude map of the world for ``render_mode="rgb_array"`` / ``"human"``.
 
 Sensor sites (triangles), estimated target positions coloured by ``log10 tr(P_pos)`` (hollow
-when out of custody), lines from each sensor to the target it tasked in the last step (green:
-measured, red: failed), and the time. matplotlib is imported only when rendering.
+when out of custody, where the scenario tracks custody), lines from each sensor to the target it
+tasked in the last step (green: measured, red: failed), and the time (and the custody fraction,
+where tracked). matplotlib is imported only when rendering.
 """
 
 from __future__ import annotations
@@ -56,6 +57,7 @@ class Renderer:
         self.sites = np.array([[s.lon_deg, s.lat_deg] for s in scenario.sensors.sites])
         self.sites[:, 0] = (self.sites[:, 0] + 180.0) % 360.0 - 180.0
         self._colorbar: Colorbar | None = None
+        self.custody = scenario.custody_threshold_km2 is not None  # tracked: drawn and titled
 
     def draw(self, state: WorldState, events: StepEvents | None) -> np.ndarray | None:
         """Draw a world on the figure (replacing what was drawn before).
@@ -75,7 +77,7 @@ class Renderer:
         angle = cfg.earth.rotation_angle_rad(state.time_s)  # the Earth model's rotation
         lonlat = eci_to_lon_lat_deg(state.bank.x[:, :3], 0.0, angle)
         log_tr = np.log10(np.maximum(state.trace_pos_km2, 1e-12))
-        in_custody = state.custody
+        in_custody = state.custody if self.custody else np.ones(len(log_tr), dtype=bool)
         scatter = ax.scatter(
             lonlat[in_custody, 0],
             lonlat[in_custody, 1],
@@ -113,9 +115,10 @@ class Renderer:
         ax.set_ylim(-90, 90)
         ax.set_xlabel("longitude [deg]")
         ax.set_ylabel("latitude [deg]")
+        custody = f"  custody {state.custody.mean():.2f}" if self.custody else ""
         ax.set_title(
             f"{self.scenario.name}  step {state.step}/{cfg.horizon_steps}  "
-            f"t = {state.time_s:.0f} s  custody {state.custody.mean():.2f}"
+            f"t = {state.time_s:.0f} s{custody}"
         )
         ax.legend(loc="lower left", fontsize=7)
         ax.grid(alpha=0.3)

@@ -409,3 +409,16 @@ def test_overrides_as_keywords_still_work_with_a_warning():
     with pytest.warns(DeprecationWarning, match="centralised_tasker"):
         tasker = centralised_tasker(overrides={"targets.count": 5}, **{"horizon_steps": 9})
     assert (tasker.scenario.num_targets, tasker.scenario.horizon_steps) == (5, 9)
+
+
+@pytest.mark.parametrize(
+    ("scenario", "tracked"),
+    [("action_masking_study", False), ("environment_encoding_study_corrected", True)],
+)
+def test_the_map_shows_custody_only_where_the_scenario_tracks_it(scenario, tracked):
+    env = make(scenario, render_mode="rgb_array")
+    observations, _ = env.reset(seed=0)
+    env.step(masked_random_actions(env, observations, np.random.default_rng(0)))
+    env.render()
+    assert ("custody" in env._renderer.ax.get_title()) is tracked
+    env.close()
