@@ -294,9 +294,20 @@ def test_report_contents(written: tuple[Path, str]) -> None:
     # censored median of [10, 30, 40, never, never] is 40, not the 30 of the reached ones
     assert "Custody is kept longest by greedy (decentralised): median t_0.9 = 40 steps" in reading
     assert "against 7 steps for the next, greedy (centralised)" in reading
-    assert "greedy (decentralised) beat greedy (centralised) in 4 of 5 paired episodes" in reading
-    assert "greedy (decentralised) beat random (decentralised) in 3 of 5 paired episodes" in reading
-    assert "greedy (decentralised) beat random (centralised) in 5 of 5 paired episodes" in reading
+    # each group's paired record against the best, and against greedy in its own scheme
+    assert (
+        "greedy (centralised) beat greedy (decentralised) in 1 of 5 paired episodes and lost 4"
+        in reading
+    )
+    assert (
+        "random (decentralised) beat greedy (decentralised) in 2 of 5 paired episodes and lost 3"
+        in reading
+    )
+    assert (
+        "random (centralised) beat greedy (decentralised) in 0 of 5 paired episodes and lost 5; "
+        "it beat greedy (centralised) in 0 of 5 paired episodes and lost 5."
+    ) in reading
+    assert "despite the higher median" not in reading  # nobody wins most episodes off the best
 
 
 def test_no_custody_scenario(tmp_path: Path) -> None:
@@ -322,7 +333,13 @@ def test_paired_counts_ignore_unshared_and_mismatched_episodes(
     out = _write_run(tmp_path, records, timeseries=False)
     text = report.write_report(out).read_text(encoding="utf-8")
     # shared and same seed: episodes 1, 3, 4 -> greedy wins only in 3
-    assert "greedy (decentralised) beat random (decentralised) in 1 of 3 paired episodes" in text
+    assert (
+        "random (decentralised) beat greedy (decentralised) in 2 of 3 paired episodes and lost 1"
+        in text
+    )
+    assert (
+        "it wins most paired episodes against greedy (decentralised) despite the higher median"
+    ) in text
     assert "1 episode(s) with different seeds were not paired" in text
     assert "| random | centralised | 0 of 5 |" in text
 
@@ -355,8 +372,11 @@ def test_degenerate_groups_do_not_crash(tmp_path: Path) -> None:
     assert "random (decentralised) has the lowest median P̄(T), 0 km²" in text
     assert "Ratios are undefined because the lowest median is 0" in text
     assert "No P̄(T) values for greedy (centralised)." in text
-    assert "random (decentralised) beat random (centralised) in 1 of 1 paired episodes" in text
-    assert "random (decentralised) and greedy (centralised) have no paired episodes" in text
+    assert (
+        "random (centralised) beat random (decentralised) in 0 of 1 paired episodes and lost 1"
+        in text
+    )
+    assert "greedy (centralised) and random (decentralised) have no paired episodes" in text
 
 
 def test_single_episode_reading(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -381,7 +401,10 @@ def test_all_equal_reading(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> N
     out = _write_run(tmp_path, _set_all(_records(), 1.0), timeseries=False)
     text = report.write_report(out).read_text(encoding="utf-8")
     assert "All 4 policy x scheme combinations have the same median P̄(T), 1 km²" in text
-    assert "beat random (centralised) in 0 of 5 paired episodes (tied in 5)" in text
+    assert (
+        "random (centralised) beat greedy (decentralised) in 0 of 5 paired episodes and lost 0 "
+        "(tied in 5)" in text
+    )
     assert "All policy x scheme combinations have the same median t_0.9, 1 steps" in text
 
 
@@ -408,3 +431,50 @@ def test_the_report_describes_every_episode_metric() -> None:
 
     assert set(report.METRICS) - set(RECORDED) == {"wall_time_s"}  # added by compare
     assert set(RECORDED) <= set(report.METRICS)
+
+
+def test_ties_read_as_ties_and_a_policy_s_wins_over_greedy_are_named(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A tie is never "1.00 times ... higher"; a policy behind on the median that beats greedy
+    in most paired episodes is reported so (its wins against the best and against greedy)."""
+    monkeypatch.setattr(report, "make_figures", lambda *args, **kwargs: [])  # text only
+    values = {
+        ("greedy", "decentralised"): [61.20, 61.20, 61.20, 50.0, 70.0],  # median 61.2
+        ("greedy", "centralised"): [61.21, 61.21, 61.21, 50.0, 70.0],  # 61.21: the same to 3 s.f.
+        ("ppo", "decentralised"): [61.0, 61.0, 61.0, 90.0, 90.0],  # median 61, wins 3 of 5
+        ("ppo", "centralised"): [61.0, 61.0, 61.0, 90.0, 90.0],  # exactly decentralised's
+        ("slow", "decentralised"): [40.0, 40.0, 80.0, 80.0, 80.0],  # median 80, wins 2 of 5
+    }
+    records = []
+    for (policy, scheme), finals in values.items():
+        for k, final in enumerate(finals):
+            record = _record("greedy", scheme, k)
+            record.update(policy=policy, mean_trace_pos_final_km2=final)
+            records.append(record)
+    text = report.write_report(_write_run(tmp_path, records, timeseries=False)).read_text()
+    reading = " ".join(text.split("## Reading", 1)[1].split("## Paired wins")[0].split())
+    assert (
+        "For greedy, the two schemes tie to three significant figures: median P̄(T) 61.2 km² "
+        "in both."
+    ) in reading
+    assert "For ppo, the two schemes tie: median P̄(T) 61 km² in both." in reading
+    assert "1.00 times" not in reading
+    # the ppo rows tie exactly, and are the best
+    assert "ppo (decentralised) and ppo (centralised) share the lowest median P̄(T), 61" in reading
+    # 61.2 is not 61, nor "1.00 times" it
+    assert "the next lowest, greedy (decentralised), has 1.003 times as much (61.2 km²)" in reading
+    # slow loses on the median but wins most episodes against the best: named as such
+    assert (
+        "slow (decentralised) beat ppo (decentralised) in 4 of 5 paired episodes and lost 1; "
+        "it wins most paired episodes against ppo (decentralised) despite the higher median; "
+        "it beat greedy (decentralised) in 2 of 5 paired episodes and lost 3."
+    ) in reading
+    # the best's own wins against greedy are there too
+    assert (
+        "ppo (decentralised) beat greedy (decentralised) in 3 of 5 paired episodes and lost 2"
+    ) in reading
+    assert (
+        "greedy (decentralised) beat ppo (decentralised) in 2 of 5 paired episodes and lost 3"
+        in reading
+    )

@@ -194,8 +194,18 @@ def _metric_link(metric: str) -> str:
 
 
 def _times(ratio: float) -> str:
-    """A ratio to 3 significant figures, trailing zeros kept: ``"1.00 times"``."""
-    return f"{ratio:#.3g}".rstrip(".") + " times"
+    """A ratio to 3 significant figures, trailing zeros kept (``"1.17 times"``); one more
+    where three would read 1.00 for a ratio that is not 1 (``"1.003 times"``)."""
+    text = f"{ratio:#.3g}".rstrip(".")
+    if text == "1.00" and ratio != 1.0:
+        text = f"{ratio:#.4g}"
+    return text + " times"
+
+
+def _tied(a: float, b: float) -> bool:
+    """Whether two medians read the same as the report writes them (three significant
+    figures): a tie, said as one."""
+    return format_number(a) == format_number(b)
 
 
 DIVERGED_KM2 = 1.0e10
@@ -241,6 +251,10 @@ def _reading_section(
 
         def compare(group: Group, role: str) -> str:
             value = f"{format_number(medians[group])} {unit}"
+            if _tied(medians[group], best_value):
+                return (
+                    f"{role}, {_label(group)}, ties with it to three significant figures ({value})"
+                )
             if best_value <= 0:
                 return f"{role}, {_label(group)}, has {value}"
             ratio = _times(medians[group] / best_value)
@@ -260,8 +274,14 @@ def _reading_section(
         dec, cen = medians.get((policy, "decentralised")), medians.get((policy, "centralised"))
         if dec is None or cen is None:
             continue
-        if dec > 0:
-            word = "lower" if cen < dec else ("higher" if cen > dec else "the same")
+        if _tied(cen, dec):
+            exactly = "" if cen == dec else " to three significant figures"
+            sentences.append(
+                f"For {policy}, the two schemes tie{exactly}: median P̄(T) "
+                f"{format_number(cen)} {unit} in both."
+            )
+        elif dec > 0:
+            word = "lower" if cen < dec else "higher"
             sentences.append(
                 f"For {policy}, the centralised median P̄(T) is {_times(cen / dec)} the "
                 f"decentralised one ({format_number(cen)} vs {format_number(dec)} {unit}; "
@@ -294,7 +314,8 @@ def _reading_section(
         lines += [
             "",
             "Paired by episode (episode k of every policy starts from the same initial "
-            f"conditions), comparing P̄(T) with {_label(ranked[0])}, the lowest median:",
+            f"conditions), each policy x scheme against {_label(ranked[0])}, the lowest median, "
+            "and against greedy in its scheme (a lower P̄(T) wins):",
             "",
             *[f"- {s}" for s in paired],
         ]
@@ -382,34 +403,55 @@ def _wins_section(by_group: dict[Group, list[dict[str, Any]]]) -> list[str]:
     return [*lines, ""]
 
 
-def _paired_sentences(best: Group, by_group: dict[Group, list[dict[str, Any]]]) -> list[str]:
-    """How often ``best`` had the lower P̄(T) than each other group in the same episode."""
-    keyed = _keyed
+def _paired(ours: dict[int, tuple[float, Any]], theirs: dict[int, tuple[float, Any]]):
+    """``(wins, losses, ties, mismatched)`` of ``ours`` against ``theirs`` over the episodes both
+    finished from the same seed (a lower P̄(T) wins); ``mismatched``: shared episodes of
+    different seeds, not paired."""
+    shared = sorted(set(ours) & set(theirs))
+    mismatched = [k for k in shared if ours[k][1] is not None and theirs[k][1] is not None
+                  and ours[k][1] != theirs[k][1]]  # fmt: skip
+    paired = [k for k in shared if k not in mismatched]
+    wins = sum(ours[k][0] < theirs[k][0] for k in paired)
+    ties = sum(ours[k][0] == theirs[k][0] for k in paired)
+    return wins, len(paired) - wins - ties, ties, len(mismatched)
 
-    ours = keyed(by_group[best])
+
+def _pair_text(group: Group, other: Group, counts: tuple[int, int, int, int]) -> str:
+    wins, losses, ties, mismatched = counts
+    if wins + losses + ties == 0:
+        text = f"{_label(group)} and {_label(other)} have no paired episodes with P̄(T)"
+    else:
+        text = (f"{_label(group)} beat {_label(other)} in {wins} of {wins + losses + ties} paired "
+                f"episodes and lost {losses}")  # fmt: skip
+        if ties:
+            text += f" (tied in {ties})"
+    if mismatched:
+        text += f"; {mismatched} episode(s) with different seeds were not paired"
+    return text
+
+
+def _paired_sentences(best: Group, by_group: dict[Group, list[dict[str, Any]]]) -> list[str]:
+    """Each group's paired record against ``best`` and against greedy in its scheme: the wins
+    of a policy that loses on the median but wins most episodes are named, not hidden."""
+    keyed = {g: _keyed(records) for g, records in by_group.items()}
     sentences = []
-    for group, records in by_group.items():
-        if group == best:
-            continue
-        theirs = keyed(records)
-        shared = sorted(set(ours) & set(theirs))
-        mismatched = [
-            k
-            for k in shared
-            if ours[k][1] is not None and theirs[k][1] is not None and ours[k][1] != theirs[k][1]
-        ]
-        shared = [k for k in shared if k not in mismatched]
-        if not shared:
-            text = f"{_label(best)} and {_label(group)} have no paired episodes with P̄(T)"
-        else:
-            wins = sum(ours[k][0] < theirs[k][0] for k in shared)
-            ties = sum(ours[k][0] == theirs[k][0] for k in shared)
-            text = f"{_label(best)} beat {_label(group)} in {wins} of {len(shared)} paired episodes"
-            if ties:
-                text += f" (tied in {ties})"
-        if mismatched:
-            text += f"; {len(mismatched)} episode(s) with different seeds were not paired"
-        sentences.append(text + ".")
+    for group in [best, *[g for g in by_group if g != best]]:
+        parts = []
+        if group != best:
+            counts = _paired(keyed[group], keyed[best])
+            parts.append(_pair_text(group, best, counts))
+            if counts[0] > counts[1]:
+                parts.append(f"it wins most paired episodes against {_label(best)} despite "
+                             "the higher median")  # fmt: skip
+        greedy = ("greedy", group[1])
+        if greedy in by_group and greedy not in (group, best):
+            counts = _paired(keyed[group], keyed[greedy])
+            text = _pair_text(group, greedy, counts)
+            parts.append(
+                text if group == best else text.replace(f"{_label(group)} beat", "it beat", 1)
+            )
+        if parts:
+            sentences.append("; ".join(parts) + ".")
     return sentences
 
 
