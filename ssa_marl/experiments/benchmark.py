@@ -360,34 +360,45 @@ def write_leaderboard(
         writer.writeheader()
         writer.writerows([{k: r.get(k) for k in LEADERBOARD_COLUMNS} for r in rows])
     lines = ["# Benchmark leaderboard", "",
-             "Score: 0 = random, 1 = the best planner of the run (of "
-             f"{', '.join(PLANNERS)}). Against the best planner: the mean paired difference "
-             "(positive = better; the metric's units) with its bootstrap 95 % interval, and the "
-             "paired episodes won.", ""]  # fmt: skip
+             "Score: the median's place between random's (0) and the best planner's of the run "
+             f"(1; the planners: {', '.join(PLANNERS)}): a negative score is worse than random, "
+             "above 1 better than every planner. Against the best planner: the mean paired "
+             "difference (positive = better; the metric's units) with its bootstrap 95 % "
+             "interval, and the paired episodes won.", ""]  # fmt: skip
     gaps = {(g["task"], g["split"]): g for g in scheme_gaps(out, entries)}
     for task, split in entries:
         title = task.name + (f" / {split}" if split else "")
         info = METRICS.get(task.metric)
-        label = info.symbol if info else task.metric
         better = "higher" if task.higher_is_better else "lower"
-        what = task.description + (
-            f"; held out, zero-shot: {task.split(split).description}" if split else ""
-        )
-        lines += [f"## {title}", "", f"{what}. Metric: {label} "
-                  f"(`{task.metric}`, {better} is better).", "",
-                  f"| policy (scheme) | episodes | median {label} | score | vs best planner "
+        metric = (f"{info.description} ({info.symbol}" + (f", {info.unit}" if info.unit else "")
+                  + f", `{task.metric}`)") if info else f"`{task.metric}`"  # fmt: skip
+        what = (f"Held out, zero-shot: {task.name} with {task.split(split).description}, the "
+                "policies run unchanged" if split else task.description)  # fmt: skip
+        unit = f" ({info.unit})" if info and info.unit else ""
+        lines += [f"## {title}", "", f"{what}. Metric: the {metric}; {better} is better.", "",
+                  f"| policy (scheme) | episodes | median{unit} | score | vs best planner "
                   "[95 % CI] | wins vs best planner |", "|---|---|---|---|---|---|"]  # fmt: skip
-        for r in rows:
-            if (r["task"], r["split"]) != (task.name, split or ""):
-                continue
+        mine = [r for r in rows if (r["task"], r["split"]) == (task.name, split or "")]
+        for r in mine:
             vs = ("n/a" if r["vs_best_planner"] is None else
                   f"{format_number(r['vs_best_planner'])} [{format_number(r['vs_best_low'])}, "
                   f"{format_number(r['vs_best_high'])}]")  # fmt: skip
             lines.append(f"| {r['policy']} ({r['scheme']}) | {r['episodes']} | "
                          f"{format_number(r['median'])} | {format_number(r['score'])} | {vs} | "
                          f"{r['wins_vs_best_planner'] or 'n/a'} |")  # fmt: skip
+        schemes = {
+            p: {r["scheme"] for r in mine if r["policy"] == p} for p in (r["policy"] for r in mine)
+        }
+        central = [p for p, found in schemes.items() if found == {"centralised"}]
+        if central:
+            lines += ["", f"Centralised only, so no decentralised row: {', '.join(central)} (each "
+                      "decides every sensor's target at once, from all the sensors' options; a "
+                      "sensor alone has no such decision)."]  # fmt: skip
         g = gaps.get((task.name, split or ""))
-        if g and g["gain"] is not None:
+        if g and g["gain"] is not None and g["centralised"] == g["decentralised"]:
+            lines += ["", f"{g['centralised']} is the best policy in both schemes: the schemes' "
+                      "best are the same policy, so they are not compared here."]  # fmt: skip
+        elif g and g["gain"] is not None:
             verdict = ("centralised is better" if g["low"] > 0 else
                        "decentralised is better" if g["high"] < 0 else
                        "no difference outside the interval")  # fmt: skip

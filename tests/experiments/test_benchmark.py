@@ -14,7 +14,7 @@ import pytest
 
 from ssa_marl.cli import main
 from ssa_marl.experiments import run_episode
-from ssa_marl.experiments.benchmark import benchmark
+from ssa_marl.experiments.benchmark import benchmark, entry_dir, leaderboard_rows, write_leaderboard
 from ssa_marl.experiments.metrics import METRICS
 from ssa_marl.experiments.report.statistics import paired_bootstrap
 from ssa_marl.experiments.tasks import TASKS, BenchmarkTask, Split
@@ -102,9 +102,17 @@ def test_a_tiny_benchmark_runs_resumes_and_ranks_against_an_independent_count(
     assert [float(r["score"]) for r in base] == sorted((float(r["score"]) for r in base),
                                                       reverse=True)  # fmt: skip
     board = (tmp_path / "leaderboard.md").read_text()
-    assert "## tiny-v1 / n5" in board and "Best centralised (" in board
-    split_section = board.split("## tiny-v1 / n5")[1]  # says what the split holds out
-    assert split_section.lstrip().startswith(f"{TINY.description}; held out, zero-shot: five")
+    assert "## tiny-v1 / n5" in board
+    assert "a negative score is worse than random" in board
+    task_section, split_section = board.split("## tiny-v1\n")[1].split("## tiny-v1 / n5")
+    # the metric spelt out, with its symbol, unit and column; the split says what it changes
+    assert (
+        "Metric: the mean over targets of tr(P_pos) at the final step (P̄(T) mean, km², "
+        "`mean_trace_pos_final_km2`); lower is better."
+    ) in task_section
+    assert split_section.lstrip().startswith("Held out, zero-shot: tiny-v1 with five targets,")
+    assert TINY.description not in split_section  # not the task's N beside the split's
+    assert "Centralised only, so no decentralised row: coordinated_greedy" in task_section
     assert "n/a (centralised only)" in (tmp_path / "tiny-v1" / "report.md").read_text()
 
 
@@ -180,3 +188,37 @@ def test_a_custody_task_shows_the_upper_bound_and_who_reaches_it(tmp_path, monke
     monkeypatch.setitem(TASKS, "keep-v1", trace)
     benchmark(["keep-v1"], ["random"], 1, tmp_path / "trace", progress=False)
     assert "Upper bound" not in (tmp_path / "trace" / "leaderboard.md").read_text()
+
+
+def _board(out, runs: dict[tuple[str, str], list[float]]) -> str:
+    task = TASKS["masking-v1"]
+    entry_dir(out, task.name).mkdir(parents=True)
+    with open(entry_dir(out, task.name) / "episodes.jsonl", "w") as f:
+        for (policy, scheme), values in runs.items():
+            for k, v in enumerate(values):
+                print(json.dumps({"policy": policy, "scheme": scheme, "episode": k,
+                                  task.metric: v}), file=f)  # fmt: skip
+    entries = [(task, None)]
+    return write_leaderboard(out, leaderboard_rows(out, entries), entries).read_text()
+
+
+def test_the_leaderboard_never_compares_a_policy_with_itself(tmp_path):
+    """Where one policy is best in both schemes (greedy decides the same either way), there is
+    no "best centralised against best decentralised" line; where they differ, there is."""
+    runs = {
+        ("greedy", "decentralised"): [10.0, 11.0],
+        ("greedy", "centralised"): [10.0, 11.0],
+        ("random", "decentralised"): [50.0, 60.0],
+        ("random", "centralised"): [55.0, 58.0],
+    }
+    board = _board(tmp_path / "same", runs)
+    assert "Best centralised" not in board
+    assert "greedy is the best policy in both schemes" in board
+    assert "Centralised only" not in board  # every policy has both rows
+    runs[("assignment", "centralised")] = [5.0, 6.0]
+    board = _board(tmp_path / "other", runs)
+    assert (
+        "Best centralised (assignment) against best decentralised (greedy): 5 [5, 5], "
+        "centralised better in 2/2 paired episodes: centralised is better."
+    ) in board
+    assert "Centralised only, so no decentralised row: assignment" in board
