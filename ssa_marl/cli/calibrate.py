@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ssa_marl.cli.arguments import Help, common, policy_list, positive_int, scenario_from_args
 from ssa_marl.errors import UsageError
@@ -44,6 +45,9 @@ def cmd_calibrate_reward(args: argparse.Namespace) -> int:
 
     scenario = scenario_from_args(args)
     policies = policy_list(args.policies)
+    out = None if args.write is None else Path(args.write)
+    if out is not None and out.exists() and not args.force:  # before the episodes, not after
+        raise UsageError(f"{out} exists; use --force to overwrite")
     coefficients = calibrate_reward(scenario, policies, args.episodes, args.seed)
     print(
         f"reward coefficients of {scenario.name} from {args.episodes} episode(s) each of "
@@ -52,13 +56,9 @@ def cmd_calibrate_reward(args: argparse.Namespace) -> int:
     print(f"  {'component':24s} {'mean m_i':>12s} {'std s_i':>12s} {'samples':>8s}")
     for name, c in coefficients.items():
         print(f"  {name:24s} {c['mean']:12.4g} {c['std']:12.4g} {c['samples']:8d}")
-    if args.write:
-        from pathlib import Path
-
-        out = Path(args.write)
-        if out.exists() and not args.force:
-            raise UsageError(f"{out} exists; use --force to overwrite")
+    if out is not None:
         data = calibrated_scenario(scenario, coefficients)
+        out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(
             f"# {scenario.name} with reward coefficients from ssa-marl calibrate-reward\n"
             + yaml.safe_dump(data, sort_keys=False)
