@@ -97,6 +97,34 @@ def test_target_scoring_zoo_models_run_at_another_catalogue_size(model):
     assert metrics["steps"] == 20
 
 
+@pytest.mark.parametrize("model", MODELS, ids=lambda p: p.name)
+def test_a_zoo_model_carries_the_checksums_of_its_files_and_a_damaged_copy_is_refused(
+    model, tmp_path
+):
+    """``SHA256SUMS`` lists what ``sb3:zoo/NAME`` reads, right; a copy with one weight's byte
+    flipped (which loads without it) is refused with one line naming the file."""
+    import hashlib
+    import shutil
+
+    sums = dict(
+        reversed(line.split("  ")) for line in (model / "SHA256SUMS").read_text().splitlines()
+    )
+    assert set(sums) == {"train.yaml", "policy.safetensors"}
+    for name, digest in sums.items():
+        assert hashlib.sha256((model / name).read_bytes()).hexdigest() == digest
+    copy = tmp_path / model.name
+    shutil.copytree(model, copy)
+    weights = bytearray((copy / "policy.safetensors").read_bytes())
+    weights[-3] ^= 0x01  # the low bits of the last weight: a model that still loads
+    (copy / "policy.safetensors").write_bytes(bytes(weights))
+    with pytest.raises(
+        PolicyError, match=r"policy\.safetensors: damaged or changed since training"
+    ):
+        make_policy(f"sb3:{copy}")
+    (copy / "SHA256SUMS").unlink()  # as a run of 0.5: loads unchecked
+    assert make_policy(f"sb3:{copy}").run.config == record(model)
+
+
 def test_a_misspelt_argument_names_the_arguments_the_model_takes():
     with pytest.raises(PolicyError) as info:
         make_policy("sb3:zoo/masking100_bc?determinstic=false")
