@@ -44,6 +44,75 @@ MOVED = {
 """Old module name -> its module now."""
 
 
+RENAMED: dict[str, dict[str, str]] = {
+    "ssa_marl.physics.kepler": {
+        "kepler_numpy": "ssa_marl.physics.vectorised:kepler",
+        "stumpff": "ssa_marl.physics.vectorised:stumpff",
+        "KERNELS": "ssa_marl.physics.kernels:KERNELS",
+        "set_kernel": "ssa_marl.physics.kernels:set_kernel",
+    },
+    "ssa_marl.physics.propagators": {
+        "j2_rk4_numpy": "ssa_marl.physics.vectorised:j2_rk4",
+    },
+    "ssa_marl.physics.visibility": {
+        "sphere_visibility": "ssa_marl.physics.vectorised:sphere_visibility",
+    },
+    "ssa_marl.physics.earth": {
+        "elevation_margin": "ssa_marl.physics.vectorised:elevation_margin",
+    },
+    "ssa_marl.estimation.ukf": {
+        "sigma_points_numpy": "ssa_marl.estimation.vectorised:sigma_points",
+        "unscented_moments_numpy": "ssa_marl.estimation.vectorised:unscented_moments",
+        "linear_posterior": "ssa_marl.estimation.vectorised:linear_update",
+        "information_gain_numpy": "ssa_marl.estimation.vectorised:information_gain",
+        "CholeskyRoot": "ssa_marl.estimation.roots:CholeskyRoot",
+        "DissertationRoot": "ssa_marl.estimation.roots:DissertationRoot",
+    },
+    "ssa_marl.estimation.roots": {
+        "square_roots_numpy": "ssa_marl.estimation.vectorised:square_roots",
+        "eigen_square_root": "ssa_marl.estimation.vectorised:eigen_square_root",
+        "symmetrise": "ssa_marl.estimation.linalg:symmetrise",
+    },
+}
+"""The names of 0.5 that moved or were renamed in 0.6 (one home per name): module -> {name then:
+``"module:name"`` now}. Each still works from its old module for one release, with a
+``DeprecationWarning`` (:func:`moved_names`); they go in 0.7."""
+
+
+def moved_names(module: str):
+    """The module ``__getattr__`` (PEP 562) that serves ``module``'s names of 0.5 from their
+    homes now (:data:`RENAMED`), with a ``DeprecationWarning``; an old module sets
+    ``__getattr__ = moved_names(__name__)``.
+
+    Args:
+        module: the old module's name.
+
+    Returns:
+        The ``__getattr__`` function.
+
+    Example:
+        >>> import warnings
+        >>> getter = moved_names("ssa_marl.physics.kepler")
+        >>> with warnings.catch_warnings(record=True) as seen:
+        ...     warnings.simplefilter("always")
+        ...     getter("stumpff").__module__
+        'ssa_marl.physics.vectorised'
+        >>> str(seen[0].message)
+        'ssa_marl.physics.kepler.stumpff is deprecated since ssa_marl 0.6 and goes in 0.7: use ssa_marl.physics.vectorised.stumpff'
+    """  # noqa: E501
+    table = RENAMED.get(module, {})
+
+    def __getattr__(name: str):
+        if name not in table:
+            raise AttributeError(f"module {module!r} has no attribute {name!r}")
+        home, _, attr = table[name].partition(":")
+        warnings.warn(f"{module}.{name} is deprecated since ssa_marl 0.6 and goes in 0.7: use "
+                      f"{home}.{attr}", DeprecationWarning, stacklevel=2)  # fmt: skip
+        return getattr(importlib.import_module(home), attr)
+
+    return __getattr__
+
+
 def new_name(old: str) -> str | None:
     """Where a module of ssa_marl 0.4 is now.
 

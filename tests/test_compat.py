@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from ssa_marl._compat import MOVED, new_name
+from ssa_marl._compat import MOVED, RENAMED, new_name
 
 V04 = Path(__file__).parent / "data" / "v0_4"
 REPO = Path(__file__).resolve().parents[1]
@@ -178,3 +178,20 @@ def test_a_0_4_pickle_runs_only_with_trust_models(v04_model, capsys):
     assert main(argv) == 2
     assert "runs whatever code the file carries" in capsys.readouterr().err
     assert main([*argv, "--trust-models"]) == 0
+
+
+@pytest.mark.parametrize(
+    ("module", "name"), [(m, n) for m, names in sorted(RENAMED.items()) for n in sorted(names)]
+)
+def test_a_0_5_name_that_moved_still_imports_from_its_old_module_with_a_warning(module, name):
+    """One home per name, and the old spelling for one release: ``from OLD import NAME`` is the
+    very object at its new home, with a DeprecationWarning naming it."""
+    home, _, attr = RENAMED[module][name].partition(":")
+    old = importlib.import_module(module)
+    with pytest.warns(DeprecationWarning, match=rf"{module}\.{name} is deprecated since "
+                      rf"ssa_marl 0\.6 and goes in 0\.7: use {home}\.{attr}"):  # fmt: skip
+        value = getattr(old, name)
+    assert value is getattr(importlib.import_module(home), attr)
+    with pytest.raises(AttributeError, match="has no attribute 'no_such_name'"):
+        old.no_such_name  # noqa: B018
+    assert name not in vars(old)  # served by the module's __getattr__, not a second binding

@@ -17,12 +17,11 @@ import math
 import numpy as np
 from numba import njit
 
-from ssa_marl.estimation.roots import eigen_square_root
-from ssa_marl.estimation.ukf import linear_posterior
+from ssa_marl.estimation import vectorised
 
 
 @njit(cache=True, error_model="numpy")
-def sigma_points(x: np.ndarray, S: np.ndarray, gamma: float, columns: bool) -> np.ndarray:
+def _sigma_points(x: np.ndarray, S: np.ndarray, gamma: float, columns: bool) -> np.ndarray:
     """``[K, 2n+1, n]``: ``x``, then ``x + gamma s_k``, then ``x - gamma s_k``, where ``s_k``
     is column ``k`` of ``S`` (``columns``) or row ``k``."""
     count, n = x.shape
@@ -39,7 +38,7 @@ def sigma_points(x: np.ndarray, S: np.ndarray, gamma: float, columns: bool) -> n
 
 
 @njit(cache=True, error_model="numpy")
-def unscented_moments(
+def _unscented_moments(
     moved: np.ndarray, wm: np.ndarray, wc: np.ndarray, Q: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Mean ``[K, n]`` and symmetrised covariance ``[K, n, n]`` (plus ``Q``, ``[1, n, n]`` or
@@ -267,9 +266,9 @@ def _log_determinant(A: np.ndarray, no_rhs: np.ndarray) -> tuple[float, float]:
 # path for what they hand back
 
 
-def sigma_points_rows(x: np.ndarray, S: np.ndarray, gamma: float, columns: bool) -> np.ndarray:
-    """The numba kernel of the sigma points (:attr:`~ssa_marl.estimation.kernels.FilterKernels.
-    sigma_points`): the compiled loop on a C-contiguous ``S``.
+def sigma_points(x: np.ndarray, S: np.ndarray, gamma: float, columns: bool) -> np.ndarray:
+    """The numba twin of :func:`ssa_marl.estimation.vectorised.sigma_points`: the compiled loop
+    on a C-contiguous ``S``.
 
     Args:
         x: ``[K, n]`` means.
@@ -280,13 +279,14 @@ def sigma_points_rows(x: np.ndarray, S: np.ndarray, gamma: float, columns: bool)
     Returns:
         ``[K, 2n + 1, n]``: ``x``, then ``x + gamma s_k``, then ``x - gamma s_k``.
     """
-    return sigma_points(x, np.ascontiguousarray(S), gamma, columns)
+    return _sigma_points(x, np.ascontiguousarray(S), gamma, columns)
 
 
-def unscented_moments_rows(
+def unscented_moments(
     moved: np.ndarray, wm: np.ndarray, wc: np.ndarray, Q: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The numba kernel of the unscented moments (about the propagated central point).
+    """The numba twin of :func:`ssa_marl.estimation.vectorised.unscented_moments` (about the
+    propagated central point).
 
     Args:
         moved: ``[K, 2n + 1, n]`` propagated sigma points, the central one first.
@@ -297,15 +297,15 @@ def unscented_moments_rows(
     Returns:
         ``(mean [K, n], P [K, n, n])``, ``P`` symmetrised and including ``Q``.
     """
-    return unscented_moments(moved, wm, wc, Q if Q.ndim == 3 else Q[None])
+    return _unscented_moments(moved, wm, wc, Q if Q.ndim == 3 else Q[None])
 
 
-def square_roots_rows(
+def square_roots(
     P: np.ndarray, positive_definite: bool
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The numba kernel of :func:`~ssa_marl.estimation.ukf.psd_square_root`: Cholesky row by
+    """The numba twin of :func:`ssa_marl.estimation.vectorised.square_roots`: Cholesky row by
     row; the rows it fails on go to the eigendecomposition fallback
-    (:func:`~ssa_marl.estimation.ukf.eigen_square_root`).
+    (:func:`~ssa_marl.estimation.vectorised.eigen_square_root`).
 
     Args:
         P: ``[N, n, n]`` symmetric matrices.
@@ -322,18 +322,21 @@ def square_roots_rows(
         return S, P, no, no
     bad = np.flatnonzero(~ok)
     P_used, fallback, repaired = P.copy(), no.copy(), no.copy()
-    S[bad], P_used[bad], fallback[bad], repaired[bad] = eigen_square_root(P[bad], positive_definite)
+    S[bad], P_used[bad], fallback[bad], repaired[bad] = vectorised.eigen_square_root(
+        P[bad], positive_definite
+    )
     return S, P_used, fallback, repaired
 
 
-def linear_update_rows(mode, prior_x, prior_P, root, z, R):
-    """The numba kernel of the full-state update (:func:`full_state_update`); the rows of a
+def linear_update(mode, prior_x, prior_P, root, z, R):
+    """The numba twin of :func:`ssa_marl.estimation.vectorised.linear_update`
+    (:func:`full_state_update`); the rows of a
     singular innovation covariance go to the numpy path's pseudo-inverse
-    (:func:`~ssa_marl.estimation.ukf.linear_posterior`).
+    (:func:`~ssa_marl.estimation.vectorised.linear_update`).
 
     Args:
-        mode: :class:`~ssa_marl.estimation.ukf.CholeskyRoot` or
-            :class:`~ssa_marl.estimation.ukf.DissertationRoot` (its ``joseph`` and
+        mode: :class:`~ssa_marl.estimation.roots.CholeskyRoot` or
+            :class:`~ssa_marl.estimation.roots.DissertationRoot` (its ``joseph`` and
             ``guard_trace`` flags).
         prior_x: ``[k, n]`` prior means.
         prior_P: ``[k, n, n]`` prior covariances.
@@ -349,6 +352,7 @@ def linear_update_rows(mode, prior_x, prior_P, root, z, R):
                                                       mode.guard_trace)  # fmt: skip
     if singular.any():
         s = np.flatnonzero(singular)
-        x_post[s], P_post[s], bad[s] = linear_posterior(mode, prior_x[s], prior_P[s], root[s], z[s],
-                                                        R[s])  # fmt: skip
+        x_post[s], P_post[s], bad[s] = vectorised.linear_update(
+            mode, prior_x[s], prior_P[s], root[s], z[s], R[s]
+        )
     return x_post, P_post, bad

@@ -1,9 +1,10 @@
 """The UKF bank's hot loops as a strategy object (:class:`FilterKernels`), one per kernel
 choice (:func:`ssa_marl.physics.kernels.set_kernel`); a bank keeps the one it was built with.
 
-``numpy`` is the reference (:mod:`ssa_marl.estimation.ukf`'s vectorised expressions);
-``numba`` runs :mod:`ssa_marl.estimation.compiled`'s loops and hands what they cannot do (a
-failed Cholesky factorisation, a singular innovation covariance) to the numpy path, row by row.
+``numpy`` is the reference (:mod:`ssa_marl.estimation.vectorised`); ``numba`` runs its
+compiled twins of the same names (:mod:`ssa_marl.estimation.compiled`), which hand what they
+cannot do (a failed Cholesky factorisation, a singular innovation covariance) to the numpy path,
+row by row. The filter imports only this chooser.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ class FilterKernels:
     about the propagated central point, ``P`` symmetrised."""
     square_roots: Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
     """``(P [K, n, n], positive_definite) -> (S, P_used, fallback [K], repaired [K])``
-    (:func:`~ssa_marl.estimation.ukf.psd_square_root`)."""
+    (:func:`~ssa_marl.estimation.roots.psd_square_root`)."""
     linear_update: Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]
     """``(mode, x [K, n], P, root, z [K, n], R [K, n, n]) -> (x+, P+, failed [K])`` of the
     full-state update (:meth:`~ssa_marl.estimation.ukf.UKFBank.update`)."""
@@ -40,29 +41,17 @@ class FilterKernels:
 
 
 def _numpy() -> FilterKernels:
-    from ssa_marl.estimation import roots, ukf
+    from ssa_marl.estimation import vectorised as v
 
-    return FilterKernels(
-        "numpy",
-        ukf.sigma_points_numpy,
-        ukf.unscented_moments_numpy,
-        roots.square_roots_numpy,
-        ukf.linear_posterior,
-        ukf.information_gain_numpy,
-    )
+    return FilterKernels("numpy", v.sigma_points, v.unscented_moments, v.square_roots,
+                         v.linear_update, v.information_gain)  # fmt: skip
 
 
 def _numba() -> FilterKernels:
-    from ssa_marl.estimation import compiled
+    from ssa_marl.estimation import compiled as c  # numba: imported when first chosen
 
-    return FilterKernels(
-        "numba",
-        compiled.sigma_points_rows,
-        compiled.unscented_moments_rows,
-        compiled.square_roots_rows,
-        compiled.linear_update_rows,
-        compiled.information_gain,
-    )
+    return FilterKernels("numba", c.sigma_points, c.unscented_moments, c.square_roots,
+                         c.linear_update, c.information_gain)  # fmt: skip
 
 
 filter_kernels = KernelChoice({"numpy": _numpy, "numba": _numba})

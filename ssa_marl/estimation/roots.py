@@ -6,8 +6,8 @@
   every difference between the two (the sigma offsets, the point estimate, the update's cross
   covariance and posterior, the trace guard);
 * :func:`psd_square_root`: batched square roots of symmetric positive semi-definite matrices,
-  with the counted eigenvalue fallback when Cholesky fails (its numpy kernel
-  :func:`square_roots_numpy`; both kernels' fallback :func:`eigen_square_root`).
+  with the counted eigenvalue fallback when Cholesky fails (its kernels:
+  :func:`ssa_marl.estimation.vectorised.square_roots` and its compiled twin).
 """
 
 from __future__ import annotations
@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ssa_marl._compat import moved_names
 from ssa_marl.estimation.kernels import FilterKernels, filter_kernels
 
-_PSD_RTOL = 1e-9  # eigenvalues above -_PSD_RTOL * max|eig| count as round-off, not indefiniteness
-_PD_FLOOR_RTOL = 1e-12  # eigenvalue floor (relative) when a positive definite matrix is required
+__getattr__ = moved_names(__name__)  # the names of 0.5 that live elsewhere now, deprecated
 
 
 @dataclass(frozen=True)
@@ -174,23 +174,6 @@ SQUARE_ROOT_MODES = {mode.name: mode for mode in (CholeskyRoot, DissertationRoot
 SQUARE_ROOTS = tuple(SQUARE_ROOT_MODES)
 
 
-def symmetrise(P: np.ndarray) -> np.ndarray:
-    """The symmetric part ``(P + P^T) / 2`` of matrices, which removes round-off asymmetry.
-
-    Args:
-        P: ``[..., n, n]`` matrices.
-
-    Returns:
-        ``[..., n, n]`` symmetric matrices.
-
-    Example:
-        >>> import numpy as np
-        >>> symmetrise(np.array([[1.0, 2.0], [0.0, 1.0]])).tolist()
-        [[1.0, 1.0], [1.0, 1.0]]
-    """
-    return 0.5 * (P + np.swapaxes(P, -1, -2))
-
-
 def psd_square_root(
     P: np.ndarray, *, positive_definite: bool = False, kernels: FilterKernels | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -218,84 +201,3 @@ def psd_square_root(
         ([True], [False], 0.0)
     """
     return (kernels or filter_kernels()).square_roots(P, positive_definite)
-
-
-def square_roots_numpy(
-    P: np.ndarray, positive_definite: bool
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The numpy kernel of :func:`psd_square_root`: one batched Cholesky, and when any matrix
-    fails it, the eigendecomposition path for the batch (:func:`eigen_square_root`).
-
-    Args:
-        P: ``[N, n, n]`` symmetric matrices.
-        positive_definite: floor the eigenvalues at a tiny positive value on the fallback.
-
-    Returns:
-        ``(S, P_used, fallback [N], repaired [N])`` as :func:`psd_square_root`.
-
-    Example:
-        >>> import numpy as np
-        >>> S, P_used, fallback, repaired = square_roots_numpy(np.array([[[4.0, 2.0], [2.0, 3.0]]]),
-        ...                                                    False)
-        >>> S.round(6).tolist(), fallback.tolist()
-        ([[[2.0, 0.0], [1.0, 1.414214]]], [False])
-    """
-    no = np.zeros(P.shape[0], dtype=bool)
-    try:
-        return np.linalg.cholesky(P), P, no, no
-    except np.linalg.LinAlgError:
-        pass
-    return eigen_square_root(P, positive_definite)
-
-
-def eigen_square_root(
-    P: np.ndarray, positive_definite: bool
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`psd_square_root` of matrices some of which Cholesky failed on (both kernels'
-    fallback): matrices whose smallest eigenvalue is comfortably positive keep their Cholesky
-    factor; the others get ``V sqrt(w)`` from their eigendecomposition with negative
-    eigenvalues clipped to zero (or, ``positive_definite``, floored at a tiny positive value
-    and then factored by Cholesky).
-
-    Args:
-        P: ``[N, n, n]`` symmetric matrices.
-        positive_definite: floor the eigenvalues at a tiny positive value instead of 0.
-
-    Returns:
-        ``(S, P_used, fallback [N], repaired [N])``: ``S S^T = P_used``; ``P_used`` equals
-        ``P`` except where eigenvalues were clipped; ``fallback`` marks the eigendecomposition
-        path, ``repaired`` the matrices whose negative eigenvalues were beyond round-off.
-
-    Example:
-        >>> import numpy as np
-        >>> S, P_used, fallback, repaired = eigen_square_root(np.array([[[1.0, 0], [0, -1.0]]]),
-        ...                                                   False)
-        >>> P_used.tolist(), (S @ S.swapaxes(1, 2)).round(9).tolist()
-        ([[[1.0, 0.0], [0.0, 0.0]]], [[[1.0, 0.0], [0.0, 0.0]]])
-        >>> fallback.tolist(), repaired.tolist()
-        ([True], [True])
-    """
-    w, V = np.linalg.eigh(P)
-    scale = np.maximum(np.abs(w).max(axis=-1), np.finfo(float).tiny)
-    # Matrices whose smallest eigenvalue is comfortably positive keep their Cholesky factor.
-    fallback = w[:, 0] <= 1e3 * _PD_FLOOR_RTOL * scale
-    S = np.empty_like(P)
-    good = ~fallback
-    if good.any():
-        try:
-            S[good] = np.linalg.cholesky(P[good])
-        except np.linalg.LinAlgError:
-            fallback[:] = True
-            good[:] = False
-    repaired = fallback & (w[:, 0] < -_PSD_RTOL * scale)
-    P_used = P.copy()
-    if fallback.any():
-        wf, Vf = w[fallback], V[fallback]
-        floor = _PD_FLOOR_RTOL * scale[fallback, None] if positive_definite else 0.0
-        wf = np.maximum(wf, floor)
-        P_used[fallback] = symmetrise((Vf * wf[:, None, :]) @ np.swapaxes(Vf, -1, -2))
-        if positive_definite:
-            S[fallback] = np.linalg.cholesky(P_used[fallback])
-        else:
-            S[fallback] = Vf * np.sqrt(wf)[:, None, :]
-    return S, P_used, fallback, repaired

@@ -5,7 +5,8 @@ on all targets at once: the sigma points of the whole catalogue are one ``[N, 2n
 pushed through the vectorised propagator (two-body by default; ``dynamics=``, e.g. J2).
 
 Two square-root conventions (``square_root=``), each a small strategy class
-(:class:`CholeskyRoot`, :class:`DissertationRoot`):
+(:class:`~ssa_marl.estimation.roots.CholeskyRoot`,
+:class:`~ssa_marl.estimation.roots.DissertationRoot`):
 
 ``"cholesky"`` (default, correct)
     Merwe scaled sigma points ``x +- gamma * L[:, k]`` from the *columns* of the lower Cholesky
@@ -48,18 +49,13 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from ssa_marl._compat import moved_names
 from ssa_marl.estimation.kernels import FilterKernels, filter_kernels
-from ssa_marl.estimation.roots import (  # noqa: F401 (SQUARE_ROOT_MODES, CholeskyRoot: re-exported)
-    _PSD_RTOL,
-    SQUARE_ROOT_MODES,
-    SQUARE_ROOTS,
-    CholeskyRoot,
-    DissertationRoot,
-    SigmaWeights,
-    psd_square_root,
-    symmetrise,
-)
+from ssa_marl.estimation.linalg import PSD_RTOL, solve_symmetric, symmetrise
+from ssa_marl.estimation.roots import SQUARE_ROOT_MODES, SQUARE_ROOTS, SigmaWeights
 from ssa_marl.physics.kepler import propagate_counted
+
+__getattr__ = moved_names(__name__)  # the names of 0.5 that live elsewhere now, deprecated
 
 SquareRoot = str  # "cholesky" | "dissertation"
 Dynamics = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
@@ -95,8 +91,10 @@ class UKFBank:
         alpha: Merwe sigma-point spread (:class:`SigmaWeights`).
         beta: Merwe prior-distribution parameter (2 for a Gaussian).
         kappa: Merwe secondary scaling.
-        square_root: ``"cholesky"`` (correct, default; :class:`CholeskyRoot`) or
-            ``"dissertation"`` (the dissertation's filter; :class:`DissertationRoot`).
+        square_root: ``"cholesky"`` (correct, default;
+            :class:`~ssa_marl.estimation.roots.CholeskyRoot`) or
+            ``"dissertation"`` (the dissertation's filter;
+            :class:`~ssa_marl.estimation.roots.DissertationRoot`).
         dynamics: ``f(states [..., 6], dt_s) -> (states, degenerate [...])``; two-body by
             default (:func:`~ssa_marl.physics.kepler.propagate_counted`).
         kernels: the implementation of the hot loops (default: the current choice).
@@ -329,7 +327,7 @@ class UKFBank:
         dx = sigmas - prior_x[:, None, :]
         innov_cov = symmetrise((np.swapaxes(dz, 1, 2) * w.wc) @ dz + model.R)
         cross = (np.swapaxes(dx, 1, 2) * w.wc) @ dz  # Pxz [k, n, p]
-        (gain_t,) = _solve_symmetric(innov_cov, np.swapaxes(cross, 1, 2))
+        (gain_t,) = solve_symmetric(innov_cov, np.swapaxes(cross, 1, 2))
         gain = np.swapaxes(gain_t, -1, -2)  # K = Pxz Pzz^-1
         x_post = prior_x + np.einsum("kij,kj->ki", gain, model.residual(z, z_mean))
         P_post = symmetrise(prior_P - gain @ innov_cov @ np.swapaxes(gain, -1, -2))
@@ -337,7 +335,7 @@ class UKFBank:
         ok = np.flatnonzero(~bad)
         eig_min = np.linalg.eigvalsh(P_post[ok]).min(axis=1)
         scale = np.abs(np.linalg.eigvalsh(prior_P[ok])).max(axis=1)
-        bad[ok] = eig_min < -_PSD_RTOL * scale  # a negative variance: the update failed
+        bad[ok] = eig_min < -PSD_RTOL * scale  # a negative variance: the update failed
         if bad.any():
             rebuilt = model.reinitialise(z[bad], prior_x[bad], prior_P[bad], site)
             if rebuilt is None:
@@ -349,123 +347,11 @@ class UKFBank:
         self._store(idx, x_post, P_post)
 
 
-def linear_posterior(
-    mode: type[CholeskyRoot] | type[DissertationRoot],
-    prior_x: np.ndarray,
-    prior_P: np.ndarray,
-    root: np.ndarray,
-    z: np.ndarray,
-    R: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The numpy kernel of the full-state update (:meth:`UKFBank.update`) in the square-root
-    convention ``mode``.
-
-    Args:
-        mode: :class:`CholeskyRoot` or :class:`DissertationRoot`.
-        prior_x: ``[k, n]`` prior means.
-        prior_P: ``[k, n, n]`` prior covariances.
-        root: ``[k, n, n]`` their square roots (used by the dissertation's ``U U^T``).
-        z: ``[k, n]`` measured states.
-        R: ``[k, n, n]`` measurement noise covariances (may be singular).
-
-    Returns:
-        ``(x+ [k, n], P+ [k, n, n], failed [k])``; ``failed``: a non-finite posterior or
-        (``guard_trace``) a trace of ``P+`` above the prior's.
-
-    Example:
-        >>> import numpy as np
-        >>> P = np.eye(2)[None] * 4.0
-        >>> x, P_post, failed = linear_posterior(CholeskyRoot, np.zeros((1, 2)), P,
-        ...                                      np.sqrt(P), np.ones((1, 2)), np.eye(2)[None])
-        >>> x.round(6).tolist(), np.diagonal(P_post, axis1=1, axis2=2).round(6).tolist()
-        ([[0.8, 0.8]], [[0.8, 0.8]])
-        >>> failed.tolist()
-        [False]
-    """
-    cross = mode.cross_covariance(prior_P, root)
-    innov_cov = symmetrise(cross + R)
-    gain_t, resid_t = _solve_symmetric(innov_cov, cross, R)  # S^-1 P~, S^-1 R
-    gain = np.swapaxes(gain_t, -1, -2)  # K = P~ S^-1
-    x_post = prior_x + np.einsum("kij,kj->ki", gain, z - prior_x)
-    P_post = symmetrise(mode.posterior(prior_P, gain, innov_cov, resid_t, R))
-    bad = ~(np.isfinite(x_post).all(axis=1) & np.isfinite(P_post).all(axis=(1, 2)))
-    if mode.guard_trace:
-        tr_prior = np.trace(prior_P, axis1=1, axis2=2)
-        bad |= np.trace(P_post, axis1=1, axis2=2) > tr_prior * (1 + 1e-9) + 1e-12
-    return x_post, P_post, bad
-
-
 def _distinct(indices) -> np.ndarray:
     idx = np.asarray(indices, dtype=np.intp).reshape(-1)
     if len(set(idx.tolist())) != idx.size:
         raise ValueError("update indices must be distinct")
     return idx
-
-
-def _solve_symmetric(S: np.ndarray, *rhs: np.ndarray) -> list[np.ndarray]:
-    """``S^-1 B`` for each ``B`` in ``rhs`` (batched); pseudo-inverse where ``S`` is singular."""
-    stacked = np.concatenate(rhs, axis=-1)
-    try:
-        sol = np.linalg.solve(S, stacked)
-    except np.linalg.LinAlgError:
-        sol = np.linalg.pinv(S, hermitian=True) @ stacked
-    widths = np.cumsum([b.shape[-1] for b in rhs])[:-1]
-    return np.split(sol, widths, axis=-1)
-
-
-def sigma_points_numpy(x: np.ndarray, S: np.ndarray, gamma: float, columns: bool) -> np.ndarray:
-    """The numpy kernel of the sigma points (:attr:`FilterKernels.sigma_points`).
-
-    Args:
-        x: ``[K, n]`` means.
-        S: ``[K, n, n]`` square roots of their covariances.
-        gamma: the offset scale (:attr:`SigmaWeights.gamma`).
-        columns: offsets along the columns of ``S`` (the correct filter), else its rows.
-
-    Returns:
-        ``[K, 2n + 1, n]``: ``x``, then ``x + gamma s_k``, then ``x - gamma s_k``.
-
-    Example:
-        >>> import numpy as np
-        >>> points = sigma_points_numpy(np.zeros((1, 2)), np.eye(2)[None], 2.0, True)
-        >>> points.shape, points[0, 1].tolist(), points[0, 4].tolist()
-        ((1, 5, 2), [2.0, 0.0], [0.0, -2.0])
-    """
-    offsets = gamma * (np.swapaxes(S, -1, -2) if columns else S)  # offset k along axis 1
-    centre = x[:, None, :]
-    return np.concatenate([centre, centre + offsets, centre - offsets], axis=1)
-
-
-def unscented_moments_numpy(
-    moved: np.ndarray, wm: np.ndarray, wc: np.ndarray, Q: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """The numpy kernel of the unscented moments (:attr:`FilterKernels.unscented_moments`):
-    about the propagated central point (mathematically the usual weighted mean and covariance;
-    far less round-off when W0 ~ -1e6).
-
-    Args:
-        moved: ``[K, 2n + 1, n]`` propagated sigma points, the central one first.
-        wm: ``[2n + 1]`` mean weights.
-        wc: ``[2n + 1]`` covariance weights.
-        Q: ``[n, n]`` or ``[K, n, n]`` process noise added to the covariance.
-
-    Returns:
-        ``(mean [K, n], P [K, n, n])``, ``P`` symmetrised.
-
-    Example:
-        >>> import numpy as np
-        >>> w = SigmaWeights(2, 1.0, 2.0, 1.0)
-        >>> P = np.array([[[4.0, 2.0], [2.0, 3.0]]])
-        >>> points = sigma_points_numpy(np.zeros((1, 2)), np.linalg.cholesky(P), w.gamma, True)
-        >>> mean, P_back = unscented_moments_numpy(points, w.wm, w.wc, np.zeros((2, 2)))
-        >>> bool(np.allclose(mean, 0.0)), bool(np.allclose(P_back, P))
-        (True, True)
-    """
-    centre = moved[:, 0, :]
-    dev = moved - centre[:, None, :]
-    shift = np.einsum("s,nsj->nj", wm, dev)
-    err = dev - shift[:, None, :]
-    return centre + shift, symmetrise((np.swapaxes(err, 1, 2) * wc) @ err + Q)
 
 
 def information_gain_nats(
@@ -490,28 +376,3 @@ def information_gain_nats(
         4.158883
     """
     return (kernels or filter_kernels()).information_gain(prior, posterior)
-
-
-def information_gain_numpy(prior: np.ndarray, posterior: np.ndarray) -> np.ndarray:
-    """The numpy kernel of :func:`information_gain_nats` (``slogdet``).
-
-    Args:
-        prior: ``[K, n, n]`` covariances before the update.
-        posterior: ``[K, n, n]`` after it.
-
-    Returns:
-        ``[K]`` gains (nats); ``inf`` where the posterior is singular.
-
-    Example:
-        >>> import numpy as np
-        >>> prior = np.eye(2)[None] * 4.0
-        >>> information_gain_numpy(prior, np.eye(2)[None]).round(6).tolist()  # ln 4
-        [1.386294]
-        >>> information_gain_numpy(prior, np.zeros((1, 2, 2))).tolist()
-        [inf]
-    """
-    _, logdet_a = np.linalg.slogdet(prior)
-    sign_b, logdet_b = np.linalg.slogdet(posterior)
-    with np.errstate(invalid="ignore"):  # -inf - -inf when both are singular: inf below
-        gain = 0.5 * (logdet_a - logdet_b)
-    return np.where(sign_b > 0, gain, np.inf)

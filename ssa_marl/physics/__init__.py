@@ -11,8 +11,9 @@
 * :mod:`~ssa_marl.physics.tle`: TLE files and their SGP4 ephemerides (the ``sgp4`` package);
 * :mod:`~ssa_marl.physics.sun`: the Sun's position (a low-precision ephemeris), its elevation
   over a site, and the Earth's shadow (cylindrical or conical);
-* :mod:`~ssa_marl.physics.kernels`: numpy (default) or compiled numba implementations of the
-  hot loops (:mod:`~ssa_marl.physics.compiled`, the ``fast`` extra).
+* :mod:`~ssa_marl.physics.kernels`: the choice of the hot loops' implementation, the numpy
+  reference (:mod:`~ssa_marl.physics.vectorised`, the default) or its compiled numba twins
+  (:mod:`~ssa_marl.physics.compiled`, the ``fast`` extra).
 
 >>> import numpy as np
 >>> from ssa_marl.physics import elements_to_state, propagate
@@ -33,7 +34,8 @@ from ssa_marl.physics.frames import (
     elements_to_state,
     geodetic_to_ecef,
 )
-from ssa_marl.physics.kepler import propagate, propagate_counted, stumpff
+from ssa_marl.physics.kepler import propagate, propagate_counted
+from ssa_marl.physics.vectorised import stumpff
 from ssa_marl.physics.visibility import visibility_map
 
 __all__ = [

@@ -1,14 +1,14 @@
-"""Compiled (numba; the ``fast`` extra) kernels of the physics layer, chosen with
+"""Compiled (numba; the ``fast`` extra) twins of the numpy kernels of
+:mod:`ssa_marl.physics.vectorised`, with the same names, chosen with
 :func:`ssa_marl.physics.kernels.set_kernel`, as loops without numpy's temporaries: the
-universal-variable Kepler solver of :mod:`ssa_marl.physics.kepler`; the visibility of Eq. 5.3
-(the line of sight clears the spherical Earth; :func:`~ssa_marl.physics.visibility.
-visibility_map`) with the Earth's rotation; the topocentric elevation above the mask
-(:func:`~ssa_marl.physics.earth.elevation_margin`); and the RK4 integration of a point mass plus
-J2 (:func:`~ssa_marl.physics.propagators.j2_rk4_numpy`, in the same operations). The solver has
-the numpy solver's guess, Laguerre-Conway iteration, tolerance, Stumpff functions and
-degenerate-state rule; it steps all states in lockstep, coordinate by coordinate and
-branch-free, so that the compiler vectorises the loops. Results agree with the numpy path to
-1e-12 relative (tested), not bit for bit.
+universal-variable Kepler solve (:func:`kepler`); the visibility of Eq. 5.3 with the Earth's
+rotation (:func:`sphere_visibility`); the topocentric elevation above the mask
+(:func:`elevation_margin`); and the RK4 integration of a point mass plus J2 (:func:`j2_rk4`, in
+the same operations). The solver has the numpy solver's guess, Laguerre-Conway iteration,
+tolerance, Stumpff functions and degenerate-state rule (its constants are
+:mod:`~ssa_marl.physics.vectorised`'s); it steps all states in lockstep, coordinate by
+coordinate and branch-free, so that the compiler vectorises the loops. Results agree with the
+numpy path to 1e-12 relative (tested), not bit for bit.
 """
 
 from __future__ import annotations
@@ -19,33 +19,34 @@ import numpy as np
 from numba import njit
 
 from ssa_marl.physics.constants import EARTH_MU_KM3_S2, EARTH_RADIUS_KM
-from ssa_marl.physics.kepler import (
-    _C_SERIES,
-    _LAGUERRE_N,
-    _MAX_ITERATIONS,
-    _S_SERIES,
-    _SERIES_LIMIT,
-    _TOLERANCE,
-    _Z_FLOOR,
+from ssa_marl.physics.vectorised import (
+    C_SERIES,
+    J2_C,
+    LAGUERRE_N,
+    MAX_ITERATIONS,
+    S_SERIES,
+    SERIES_LIMIT,
+    TOLERANCE,
+    Z_FLOOR,
 )
 
-_TERMS = _C_SERIES.size
+_TERMS = C_SERIES.size
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _series(z: float) -> tuple[float, float]:
     """The Stumpff functions' Taylor series (a fixed number of terms: the compiler unrolls it)."""
-    c = _C_SERIES[_TERMS - 1]
-    s = _S_SERIES[_TERMS - 1]
+    c = C_SERIES[_TERMS - 1]
+    s = S_SERIES[_TERMS - 1]
     for k in range(_TERMS - 2, -1, -1):
-        c = c * z + _C_SERIES[k]
-        s = s * z + _S_SERIES[k]
+        c = c * z + C_SERIES[k]
+        s = s * z + S_SERIES[k]
     return c, s
 
 
 @njit(cache=True, error_model="numpy")
 def _stumpff(z: float) -> tuple[float, float]:
-    if abs(z) < _SERIES_LIMIT:
+    if abs(z) < SERIES_LIMIT:
         return _series(z)
     sq = math.sqrt(abs(z))
     if z > 0:
@@ -57,7 +58,7 @@ def _stumpff(z: float) -> tuple[float, float]:
 def _laguerre(x, z, c, s, sigma0, k0, r0, target):
     """One Laguerre-Conway step from ``x`` (``z = max(alpha x^2, floor)``, ``C(z), S(z)``)."""
     x2 = x * x
-    lag = _LAGUERRE_N
+    lag = LAGUERRE_N
     f = sigma0 * x2 * c + k0 * x2 * x * s + r0 * x - target
     fp = sigma0 * x * (1.0 - z * s) + k0 * x2 * c + r0  # = r(chi)
     fpp = sigma0 * (1.0 - z * c) + k0 * x * (1.0 - z * s)
@@ -81,13 +82,13 @@ def _lagrange(cols, i, chi, z, c, s, r0, dt, sqrt_mu, converged):
     gdot = 1.0 - chi2 * c / rn
     wx, wy, wz = fdot * rx + gdot * vx, fdot * ry + gdot * vy, fdot * rz + gdot * vz
     finite = abs(nx + ny + nz + wx + wy + wz) < np.inf
-    d = (not converged) | (z < _Z_FLOOR) | (not finite)
+    d = (not converged) | (z < Z_FLOOR) | (not finite)
     return (d, rx + dt * vx if d else nx, ry + dt * vy if d else ny, rz + dt * vz if d else nz,
             vx if d else wx, vy if d else wy, vz if d else wz)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
-def propagate_rows(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarray, np.ndarray]:
+def _kepler_rows(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarray, np.ndarray]:
     """``[K, 6]`` states -> (``[K, 6]`` states after ``dt``, ``[K]`` degenerate flags).
 
     All rows iterate in lockstep (branch-free loops the compiler vectorises; a row that has
@@ -116,16 +117,16 @@ def propagate_rows(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarray, 
         # Initial guess: exact for circular orbits; the short-step guess otherwise.
         chi[i] = target * a if a > 0 else target / r
         live[i] = math.isfinite(chi[i]) and r > 0
-    for _ in range(_MAX_ITERATIONS):
+    for _ in range(MAX_ITERATIONS):
         remaining = 0
         for i in range(count):
             x = chi[i]
-            z = max(alpha[i] * x * x, _Z_FLOOR)
+            z = max(alpha[i] * x * x, Z_FLOOR)
             c, s = _series(z)
             step = _laguerre(x, z, c, s, sigma0[i], k0[i], r0[i], target)
-            in_series = abs(z) < _SERIES_LIMIT
+            in_series = abs(z) < SERIES_LIMIT
             moving = live[i] and in_series
-            done = abs(step) <= _TOLERANCE * max(1.0, abs(x))
+            done = abs(step) <= TOLERANCE * max(1.0, abs(x))
             chi[i] = x - step if moving else x
             converged[i] = converged[i] or (moving and done)
             alone[i] = alone[i] or (live[i] and not in_series)
@@ -136,38 +137,38 @@ def propagate_rows(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarray, 
     moved = np.empty((6, count))
     for i in range(count):
         z = alpha[i] * chi[i] * chi[i]
-        zc = max(z, _Z_FLOOR)
+        zc = max(z, Z_FLOOR)
         c, s = _series(zc)
         d, x, y, zz, vx, vy, vz = _lagrange(cols, i, chi[i], z, c, s, r0[i], dt, sqrt_mu,
                                             converged[i])  # fmt: skip
         degenerate[i] = d
         moved[0, i], moved[1, i], moved[2, i] = x, y, zz
         moved[3, i], moved[4, i], moved[5, i] = vx, vy, vz
-        alone[i] = alone[i] | (converged[i] & (abs(zc) >= _SERIES_LIMIT))
+        alone[i] = alone[i] | (converged[i] & (abs(zc) >= SERIES_LIMIT))
     out = np.ascontiguousarray(moved.T)
     for row in np.flatnonzero(alone):
         x = target * alpha[row] if alpha[row] > 0 else target / r0[row]
         done = False
-        for _ in range(_MAX_ITERATIONS):
-            z = max(alpha[row] * x * x, _Z_FLOOR)
+        for _ in range(MAX_ITERATIONS):
+            z = max(alpha[row] * x * x, Z_FLOOR)
             c, s = _stumpff(z)
             step = _laguerre(x, z, c, s, sigma0[row], k0[row], r0[row], target)
             previous, x = x, x - step
-            if abs(step) <= _TOLERANCE * max(1.0, abs(previous)):
+            if abs(step) <= TOLERANCE * max(1.0, abs(previous)):
                 done = True
                 break
             if not math.isfinite(step):
                 break
         z = alpha[row] * x * x
-        c, s = _stumpff(max(z, _Z_FLOOR))
+        c, s = _stumpff(max(z, Z_FLOOR))
         (degenerate[row], out[row, 0], out[row, 1], out[row, 2], out[row, 3], out[row, 4],
          out[row, 5]) = _lagrange(cols, row, x, z, c, s, r0[row], dt, sqrt_mu, done)  # fmt: skip
     return out, degenerate
 
 
-def propagate_compiled(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarray, np.ndarray]:
-    """The numba kernel of :func:`~ssa_marl.physics.kepler.propagate_counted`: the compiled
-    Kepler solve (:func:`propagate_rows`) of a C-contiguous copy of ``flat`` if needed.
+def kepler(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarray, np.ndarray]:
+    """The numba twin of :func:`ssa_marl.physics.vectorised.kepler`: the compiled Kepler solve
+    of a C-contiguous copy of ``flat`` if needed.
 
     Args:
         flat: ``[K, 6]`` finite ECI states (km, km/s).
@@ -178,14 +179,15 @@ def propagate_compiled(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarr
         ``(states [K, 6], degenerate [K])``: the states after ``dt``; degenerate ones moved on
         the straight line ``r + v dt``.
     """
-    return propagate_rows(np.ascontiguousarray(flat), dt, mu)
+    return _kepler_rows(np.ascontiguousarray(flat), dt, mu)
 
 
 @njit(cache=True, error_model="numpy")
-def visibility_rows(
+def sphere_visibility(
     targets: np.ndarray, sites_ecef: np.ndarray, angle: float, min_elevation: float
 ) -> np.ndarray:
-    """:func:`ssa_marl.physics.visibility.visibility_map` of ``[N, 3]`` ECI targets from the
+    """The numba twin of :func:`ssa_marl.physics.vectorised.sphere_visibility`:
+    :func:`ssa_marl.physics.visibility.visibility_map` of ``[N, 3]`` ECI targets from the
     ``[M, 3]`` ECEF sites of an Earth turned by ``angle`` about z
     (:func:`~ssa_marl.physics.frames.rotate_z`), as one loop."""
     count, num_sites = targets.shape[0], sites_ecef.shape[0]
@@ -258,7 +260,7 @@ def _j2_rows(states: np.ndarray, h: float, substeps: int, mu: float, c: float) -
 
 
 def j2_rk4(states: np.ndarray, h: float, substeps: int) -> np.ndarray:
-    """The numba kernel of :func:`~ssa_marl.physics.propagators.j2_rk4_numpy`: the same RK4
+    """The numba twin of :func:`ssa_marl.physics.vectorised.j2_rk4`: the same RK4
     steps and operations, each substep one vectorised loop over the states (no temporaries).
 
     Args:
@@ -269,9 +271,7 @@ def j2_rk4(states: np.ndarray, h: float, substeps: int) -> np.ndarray:
     Returns:
         ``[K, 6]`` the states after ``substeps * h`` seconds.
     """
-    from ssa_marl.physics.propagators import _J2_C
-
-    return _j2_rows(np.ascontiguousarray(states, dtype=float), h, substeps, EARTH_MU_KM3_S2, _J2_C)
+    return _j2_rows(np.ascontiguousarray(states, dtype=float), h, substeps, EARTH_MU_KM3_S2, J2_C)
 
 
 @njit(cache=True, error_model="numpy")
@@ -293,10 +293,10 @@ def _elevation_rows(
     return out.T.copy()
 
 
-def elevation_rows(
+def elevation_margin(
     pos: np.ndarray, sites: np.ndarray, up: np.ndarray, min_elevation: float
 ) -> np.ndarray:
-    """The numba kernel of :func:`~ssa_marl.physics.earth.elevation_margin`: the topocentric
+    """The numba twin of :func:`ssa_marl.physics.vectorised.elevation_margin`: the topocentric
     elevation of targets above sites' horizons minus the mask, as one loop.
 
     Args:

@@ -17,4 +17,7 @@ github.com/dylan906/clockpunch), about 2 pi / 86400 s. The sidereal rate is 7.29
 (Vallado 4th ed.); the 0.3 % difference moves a site by about 0.4 deg of longitude over an 8 h
 episode. Kept for comparability with the published results."""
 
+EARTH_J2 = 1.08262668e-3
+"""The Earth's zonal harmonic J2 (unnormalised; EGM96 / WGS-84)."""
+
 TWO_PI = 2.0 * math.pi

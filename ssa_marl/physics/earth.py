@@ -24,9 +24,12 @@ from typing import ClassVar
 
 import numpy as np
 
+from ssa_marl._compat import moved_names
 from ssa_marl.physics.constants import EARTH_RADIUS_KM, EARTH_ROTATION_RATE_RAD_S
 from ssa_marl.physics.frames import geodetic_to_ecef, rotate_z
 from ssa_marl.physics.kernels import PhysicsKernels, physics_kernels
+
+__getattr__ = moved_names(__name__)  # the names of 0.5 that live elsewhere now, deprecated
 
 WGS84_A_KM = 6378.137
 WGS84_F = 1.0 / 298.257223563
@@ -126,34 +129,6 @@ def geodetic_up(lat_rad: np.ndarray, lon_rad: np.ndarray) -> np.ndarray:
     """
     lat, lon = np.broadcast_arrays(np.asarray(lat_rad, float), np.asarray(lon_rad, float))
     return np.stack([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)], axis=-1)
-
-
-def elevation_margin(
-    pos_km: np.ndarray, sites_km: np.ndarray, up: np.ndarray, min_elevation_rad: float
-) -> np.ndarray:
-    """The true topocentric elevation of targets above sites' horizons, minus the elevation
-    mask: ``[N, M]`` (rad, > 0 visible).
-
-    Args:
-        pos_km: ``[N, 3]`` target positions (km).
-        sites_km: ``[M, 3]`` site positions (km), in the targets' frame.
-        up: ``[M, 3]`` the sites' unit verticals.
-        min_elevation_rad: the elevation mask (rad).
-
-    Returns:
-        ``[N, M]`` elevation minus the mask (rad).
-
-    Example:
-        >>> import numpy as np
-        >>> site, up = np.array([[6378.0, 0, 0]]), np.array([[1.0, 0, 0]])
-        >>> targets = np.array([[6478.0, 0, 0], [6378.0, 100.0, 0]])  # overhead; on the horizon
-        >>> np.degrees(elevation_margin(targets, site, up, np.radians(10.0))).round(6).tolist()
-        [[80.0], [-10.0]]
-    """
-    los = pos_km[:, None, :] - sites_km[None, :, :]
-    dist = np.maximum(np.linalg.norm(los, axis=-1), 1e-12)
-    sin_el = np.einsum("nmi,mi->nm", los, up) / dist
-    return np.arcsin(np.clip(sin_el, -1.0, 1.0)) - min_elevation_rad
 
 
 @dataclass(frozen=True)
@@ -326,8 +301,9 @@ class SphericalEarth(EarthModel):
         the sphere with the elevation mask (:func:`~ssa_marl.physics.visibility.
         visibility_map`), positive exactly when the target is above the mask. From a site
         above the ground, the true topocentric elevation minus the mask
-        (:func:`elevation_margin`): Eq. 5.3 would apply the mask from the site's geometric
-        horizon, below its local horizontal, and see targets under the mask."""
+        (:func:`ssa_marl.physics.vectorised.elevation_margin`): Eq. 5.3 would apply the mask
+        from the site's geometric horizon, below its local horizontal, and see targets under
+        the mask."""
         pos = np.ascontiguousarray(pos_km)
         values = self.kernels.sphere_visibility(pos, self.site_ecef_km,
                                                 self.rotation_angle_rad(time_s),

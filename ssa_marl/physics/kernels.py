@@ -8,10 +8,12 @@ object is :class:`PhysicsKernels` (the Kepler solve, the spherical Earth's visib
 J2 integration);
 the estimation layer has its own (:class:`ssa_marl.estimation.kernels.FilterKernels`).
 
-The compiled kernels (:mod:`ssa_marl.physics.compiled`, :mod:`ssa_marl.estimation.compiled`)
-follow the numpy path's algorithms and safeguards and agree with it to 1e-12 relative
-(tested), not bit for bit (summation order, libm and SIMD differ), so they are chosen
-explicitly and the dissertation scenarios' stored reference episodes stay numpy's.
+The numpy kernels (:mod:`ssa_marl.physics.vectorised`) and the compiled ones
+(:mod:`ssa_marl.physics.compiled`; the estimation layer's pair likewise) have the same names.
+The compiled ones follow the numpy path's algorithms and safeguards and agree with it to 1e-12
+relative (tested), not bit for bit (summation order, libm and SIMD differ), so they are chosen
+explicitly and the dissertation scenarios' stored reference episodes stay numpy's. The modules
+that use the kernels import only this chooser.
 """
 
 from __future__ import annotations
@@ -126,24 +128,17 @@ class PhysicsKernels:
 
 
 def _numpy() -> PhysicsKernels:
-    from ssa_marl.physics.earth import elevation_margin
-    from ssa_marl.physics.kepler import kepler_numpy
-    from ssa_marl.physics.propagators import j2_rk4_numpy
-    from ssa_marl.physics.visibility import sphere_visibility
+    from ssa_marl.physics import vectorised
 
-    return PhysicsKernels("numpy", kepler_numpy, sphere_visibility, j2_rk4_numpy, elevation_margin)
+    return PhysicsKernels("numpy", vectorised.kepler, vectorised.sphere_visibility,
+                          vectorised.j2_rk4, vectorised.elevation_margin)  # fmt: skip
 
 
 def _numba() -> PhysicsKernels:
-    from ssa_marl.physics import compiled
+    from ssa_marl.physics import compiled  # numba: imported when first chosen
 
-    return PhysicsKernels(
-        "numba",
-        compiled.propagate_compiled,
-        compiled.visibility_rows,
-        compiled.j2_rk4,
-        compiled.elevation_rows,
-    )
+    return PhysicsKernels("numba", compiled.kepler, compiled.sphere_visibility, compiled.j2_rk4,
+                          compiled.elevation_margin)  # fmt: skip
 
 
 class KernelChoice(Generic[T]):

@@ -22,16 +22,17 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ssa_marl.physics.constants import EARTH_MU_KM3_S2, EARTH_RADIUS_KM
+from ssa_marl._compat import moved_names
+from ssa_marl.physics.constants import EARTH_J2, EARTH_MU_KM3_S2, EARTH_RADIUS_KM
 from ssa_marl.physics.kepler import propagate_counted
 from ssa_marl.physics.kernels import PhysicsKernels, physics_kernels
 
 Propagator = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
 """``(states [..., 6] km and km/s ECI, dt_s) -> (states [..., 6], degenerate [...])``."""
 
-EARTH_J2 = 1.08262668e-3  # EGM96 / WGS84 zonal coefficient (unnormalised)
 J2_MAX_SUBSTEP_S = 10.0
 _MIN_RADIUS_KM = 1.0  # below this the accelerations are meaningless: degenerate
+__getattr__ = moved_names(__name__)  # the names of 0.5 that live elsewhere now, deprecated
 
 
 def j2_acceleration(pos_km: np.ndarray) -> np.ndarray:
@@ -60,58 +61,6 @@ def j2_acceleration(pos_km: np.ndarray) -> np.ndarray:
     return -np.stack([radial * x, radial * y, k * (1.0 - j * (zz - 3.0)) * z], axis=-1)
 
 
-_J2_C = 1.5 * EARTH_J2 * EARTH_RADIUS_KM**2  # the factor of j2_acceleration, as it computes it
-
-
-def _j2_acceleration_rows(r: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """:func:`j2_acceleration` of positions ``r [3, K]`` (one row per coordinate) into
-    ``out [3, K]``, in the same operations."""
-    x, y, z = r[0], r[1], r[2]
-    r2 = x * x + y * y + z * z
-    k = EARTH_MU_KM3_S2 / (r2 * np.sqrt(r2))
-    j = _J2_C / r2
-    zz = 5.0 * z * z / r2
-    radial = k * (1.0 - j * (zz - 1.0))
-    np.negative(np.multiply(radial, x, out=out[0]), out=out[0])
-    np.negative(np.multiply(radial, y, out=out[1]), out=out[1])
-    np.negative(np.multiply(k * (1.0 - j * (zz - 3.0)), z, out=out[2]), out=out[2])
-    return out
-
-
-def j2_rk4_numpy(states: np.ndarray, h: float, substeps: int) -> np.ndarray:
-    """The numpy kernel of :func:`j2`'s integration: ``substeps`` classical Runge-Kutta (RK4)
-    steps of ``h`` seconds under :func:`j2_acceleration`, on one row per coordinate (the
-    arithmetic of RK4 on the stacked state, element by element).
-
-    Args:
-        states: ``[K, 6]`` ECI states (km, km/s), away from the Earth's centre.
-        h: the substep (s).
-        substeps: how many.
-
-    Returns:
-        ``[K, 6]`` the states after ``substeps * h`` seconds.
-
-    Example:
-        >>> import numpy as np
-        >>> x = j2_rk4_numpy(np.array([[7000.0, 0, 0, 0, 7.546053, 0]]), 10.0, 10)
-        >>> x.shape, bool(abs(np.linalg.norm(x[0, :3]) - 7000.0) < 1.0)
-        ((1, 6), True)
-    """
-    r, v = np.ascontiguousarray(states[:, :3].T), np.ascontiguousarray(states[:, 3:].T)
-    a1, a2, a3, a4 = (np.empty_like(r) for _ in range(4))
-    for _ in range(substeps):
-        _j2_acceleration_rows(r, a1)
-        r2, v2 = r + 0.5 * h * v, v + 0.5 * h * a1
-        _j2_acceleration_rows(r2, a2)
-        r3, v3 = r + 0.5 * h * v2, v + 0.5 * h * a2
-        _j2_acceleration_rows(r3, a3)
-        r4, v4 = r + h * v3, v + h * a3
-        _j2_acceleration_rows(r4, a4)
-        r = r + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
-        v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-    return np.concatenate([r.T, v.T], axis=1)
-
-
 def j2(
     states: np.ndarray, dt_s: float, kernels: PhysicsKernels | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -121,7 +70,8 @@ def j2(
     Args:
         states: ``[..., 6]`` finite ECI states (km, km/s).
         dt_s: the time step (s); negative steps propagate backwards, 0 returns a copy.
-        kernels: the implementation of the integration (default: the current choice).
+        kernels: the implementation of the integration (default: the current choice;
+            :func:`ssa_marl.physics.vectorised.j2_rk4` or its compiled twin).
 
     Returns:
         ``(states [..., 6], degenerate [...])``: the states after ``dt_s``; a state within

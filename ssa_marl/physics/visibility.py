@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ssa_marl._compat import moved_names
 from ssa_marl.physics.constants import EARTH_RADIUS_KM
-from ssa_marl.physics.frames import rotate_z
+
+__getattr__ = moved_names(__name__)  # the names of 0.5 that live elsewhere now, deprecated
 
 
 def visibility_map(
@@ -55,28 +57,3 @@ def visibility_map(
     # A position inside the Earth sees nothing: v <= 0 whatever the geometry.
     v = np.where((nt < EARTH_RADIUS_KM)[:, None], -separation - min_elevation_rad, v)
     return v
-
-
-def sphere_visibility(
-    target_pos_km: np.ndarray, site_ecef_km: np.ndarray, angle_rad: float, min_elevation_rad: float
-) -> np.ndarray:
-    """The numpy kernel of the spherical Earth's visibility: :func:`visibility_map` of ECI
-    targets from Earth-fixed sites of an Earth turned by ``angle_rad``.
-
-    Args:
-        target_pos_km: ``[N, 3]`` ECI target positions (km).
-        site_ecef_km: ``[M, 3]`` ECEF site positions (km).
-        angle_rad: the Earth's rotation angle now (rad): the sites are turned by it about z.
-        min_elevation_rad: the elevation mask (rad).
-
-    Returns:
-        ``[N, M]`` visibility values (rad, > 0 visible).
-
-    Example:
-        >>> import numpy as np
-        >>> targets = np.array([[7000.0, 0, 0], [0, 7000.0, 0]])
-        >>> site = np.array([[6378.1363, 0, 0]])
-        >>> sphere_visibility(targets, site, np.pi / 2, 0.0).round(6).tolist()  # turned 90 deg
-        [[-1.146096], [0.4247]]
-    """
-    return visibility_map(target_pos_km, rotate_z(site_ecef_km, angle_rad), min_elevation_rad)

@@ -61,6 +61,7 @@ from ssa_marl.scenario.reading import (  # noqa: F401 (re-exported)
     read_key_value,
     read_value,
 )
+from ssa_marl.scenario.schema import _LOADER as _schema_loader
 from ssa_marl.scenario.schema import (  # noqa: F401 (re-exported)
     CUSTOM_ERROR_TYPE,
     Scenario,
@@ -256,3 +257,6 @@ def load_scenario(
         raise _translate(exc, label, override_paths) from None
     scenario._source = source
     return scenario
+
+
+_schema_loader.append(load_scenario)  # Scenario.with_overrides loads through it (no cycle)

@@ -17,7 +17,8 @@ from typing import Any
 from pydantic import ValidationError
 
 from ssa_marl.errors import Problem, ScenarioError
-from ssa_marl.scenario.schema import CUSTOM_ERROR_TYPE, TaggedUnion, describe
+from ssa_marl.scenario.kinds import TaggedUnion
+from ssa_marl.scenario.numeric import CUSTOM_ERROR_TYPE, describe
 from ssa_marl.scenario.walk import allowed_keys, leaf_field, required_keys, schema_at, user_path
 
 OVERRIDES = "overrides"

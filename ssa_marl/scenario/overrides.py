@@ -16,9 +16,11 @@ from collections.abc import Mapping
 from typing import Any
 
 from ssa_marl.errors import Problem, ScenarioError
+from ssa_marl.scenario.kinds import TaggedUnion
 from ssa_marl.scenario.messages import OVERRIDES, _unknown_key_message, format_path
+from ssa_marl.scenario.numeric import describe
 from ssa_marl.scenario.reading import read_key_value
-from ssa_marl.scenario.schema import Scenario, TaggedUnion, describe
+from ssa_marl.scenario.schema import Scenario
 from ssa_marl.scenario.walk import allowed_keys, child_schema
 
 

@@ -586,10 +586,21 @@ class Scenario(Section):
 
         Raises:
             ScenarioError: an invalid override.
-        """
-        from ssa_marl.scenario.loader import load_scenario
 
-        return load_scenario(self, overrides)
+        Example:
+            >>> from ssa_marl.scenario import load_scenario
+            >>> scenario = load_scenario("action_masking_study")
+            >>> scenario.with_overrides({"targets.count": 7}).num_targets
+            7
+        """
+        return _LOADER[0](self, overrides)
+
+
+_LOADER: list[typing.Callable[..., Scenario]] = []
+"""The loader behind :meth:`Scenario.with_overrides`,
+:func:`ssa_marl.scenario.loader.load_scenario`: the loader imports this module, so it puts
+itself here when it is imported (which importing any module of ``ssa_marl.scenario`` does, the
+package importing the loader first) instead of this module importing it."""
 
 
 __all__ = [

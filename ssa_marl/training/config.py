@@ -30,8 +30,14 @@ from typing import Any
 
 from ssa_marl.errors import TrainingError
 from ssa_marl.training.layouts import CRITICS, appends_state
-from ssa_marl.training.loading import ALGORITHMS
 from ssa_marl.types import check_scheme
+
+ALGORITHMS = {
+    "ppo": "stable_baselines3:PPO",
+    "maskable_ppo": "sb3_contrib:MaskablePPO",
+    "maskable_recurrent_ppo": "ssa_marl.training.recurrent:MaskableRecurrentPPO",
+}
+"""``ssa-marl train --algo`` names and the classes that implement (and load) them."""
 
 NETWORKS = ("mlp", "target_scoring", "autoregressive")
 """Policy networks: ``mlp`` is SB3's ``MlpPolicy`` over the flat observation;
@@ -195,7 +201,7 @@ def resolve_hyper(
         preset: a name of :data:`PRESETS` (``"dissertation_ch3"``, ``"dissertation_ch5"``) or
             ``None``.
         hyper: the ``--hyper`` values, which override everything else.
-        algo: the algorithm (a name of :data:`~ssa_marl.training.loading.ALGORITHMS`);
+        algo: the algorithm (a name of :data:`ALGORITHMS`);
             ``lstm_hidden_size`` applies to the recurrent ones (:data:`RECURRENT`) only.
         net: the policy network (:data:`NETWORKS`).
 
@@ -257,7 +263,7 @@ class TrainConfig:
         scheme: ``"centralised"`` (one joint action) or ``"decentralised"`` (one policy shared
             by the sensor agents).
         algo: ``"ppo"``, ``"maskable_ppo"`` or ``"maskable_recurrent_ppo"``
-            (:data:`~ssa_marl.training.loading.ALGORITHMS`).
+            (:data:`ALGORITHMS`).
         timesteps: the budget in environment steps (world transitions), in both schemes.
         seed: the seed of the model and of the copies (copy ``i`` gets ``seed + i``).
         num_envs: copies of the world stepped together.

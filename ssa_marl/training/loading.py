@@ -12,10 +12,9 @@ it. The policy of these models (``sb3:PATH``) is :class:`~ssa_marl.training.poli
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from ssa_marl.errors import SSAMarlError, exception_line
 from ssa_marl.experiments.training_runs import (
@@ -31,10 +30,9 @@ from ssa_marl.experiments.training_runs import (
 )
 from ssa_marl.policies.base import PolicyError
 from ssa_marl.policies.registry import PICKLE_NOTE
+from ssa_marl.training.config import ALGORITHMS
+from ssa_marl.training.models import algorithm_class
 from ssa_marl.types import SCHEMES
-
-if TYPE_CHECKING:  # Stable-Baselines3 is imported when a model is loaded, not with this module
-    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
 ZOO = Path(__file__).resolve().parent / "zoo"
 """The bundled trained models (``sb3:zoo/NAME``), package data."""
@@ -45,40 +43,6 @@ WEIGHTS_FILE = "policy.safetensors"
 """The final policy's weights (safetensors: loading them runs no code), beside ``train.yaml``,
 which rebuilds the network; what ``sb3:DIR`` loads. Each checkpoint ``step_<N>.zip`` has its
 ``step_<N>.safetensors``."""
-
-ALGORITHMS = {
-    "ppo": "stable_baselines3:PPO",
-    "maskable_ppo": "sb3_contrib:MaskablePPO",
-    "maskable_recurrent_ppo": "ssa_marl.training.recurrent:MaskableRecurrentPPO",
-}
-"""``ssa-marl train --algo`` names and the classes that implement (and load) them."""
-
-
-def algorithm_class(name: str) -> type[OnPolicyAlgorithm]:
-    """The Stable-Baselines3 class that trains and loads an algorithm (imported on demand).
-
-    Args:
-        name: an ``ssa-marl train --algo`` name of :data:`ALGORITHMS`.
-
-    Returns:
-        The algorithm class: SB3's ``PPO``, sb3-contrib's ``MaskablePPO`` or
-        :class:`~ssa_marl.training.recurrent.MaskableRecurrentPPO`.
-
-    Raises:
-        PolicyError: an unknown name.
-
-    Example:
-        >>> algorithm_class("maskable_ppo").__name__
-        'MaskablePPO'
-        >>> algorithm_class("dqn")
-        Traceback (most recent call last):
-        ...
-        ssa_marl.errors.PolicyError: unknown algorithm 'dqn'; allowed: ppo, maskable_ppo, ...
-    """
-    if name not in ALGORITHMS:
-        raise PolicyError(f"unknown algorithm {name!r}; allowed: {', '.join(ALGORITHMS)}")
-    module, _, attr = ALGORITHMS[name].partition(":")
-    return getattr(importlib.import_module(module), attr)
 
 
 @dataclass(frozen=True)
@@ -235,7 +199,7 @@ def rebuild_model(config: dict[str, Any], weights: Path):
 
     from ssa_marl.scenario import load_scenario
     from ssa_marl.training.config import TrainConfig
-    from ssa_marl.training.train import build_model
+    from ssa_marl.training.models import build_model
     from ssa_marl.training.vec_env import make_vec_env
 
     what = f"sb3:{run_folder(weights)}"

@@ -35,7 +35,6 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import KVWriter, Logger, TensorBoardOutputFormat
 
-from ssa_marl.envs.observations import ObservationBuilder
 from ssa_marl.errors import exception_line
 from ssa_marl.experiments.training_runs import (
     CHECKPOINT_DIR,
@@ -56,7 +55,8 @@ from ssa_marl.experiments.training_runs import (
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.training.config import IDENTITY_KEYS, TrainConfig, TrainingError, upgrade_keys
 from ssa_marl.training.layouts import appends_state
-from ssa_marl.training.loading import MODEL_FILE, WEIGHTS_FILE, algorithm_class, save_weights
+from ssa_marl.training.loading import MODEL_FILE, WEIGHTS_FILE, save_weights
+from ssa_marl.training.models import build_model
 from ssa_marl.training.vec_env import EPISODE_KEYS, make_vec_env
 
 __all__ = [  # the run directory's names are re-exported from experiments.training_runs
@@ -316,80 +316,6 @@ def resume_from(model, checkpoint: Path, entries: int) -> None:
     model.num_timesteps = int(checkpoint.stem.removeprefix("step_")) * entries
     rollout = model.n_steps * model.n_envs
     model._n_updates = model.num_timesteps // rollout * model.n_epochs
-
-
-def build_model(config: TrainConfig, vec, seed: int, scenario: Scenario):
-    """A new model of ``config`` on ``vec`` with the resolved hyper-parameters: the policy
-    ``MlpPolicy`` (an MLP of ``net_arch``), the FC -> LSTM network ``MlpLstmPolicy`` of the
-    recurrent algorithm, :class:`~ssa_marl.training.networks.TargetScoringPolicy`
-    (``net="target_scoring"``), :class:`~ssa_marl.training.autoregressive.ConflictFreePolicy`
-    (``net="autoregressive"``) or :class:`~ssa_marl.training.networks.StateCriticPolicy`
-    (``critic="state"``), on the CPU.
-
-    Args:
-        config: the run's configuration.
-        vec: the VecEnv of the run (:func:`~ssa_marl.training.vec_env.make_vec_env`).
-        seed: the model's seed.
-        scenario: the resolved scenario (for the observation layout).
-
-    Returns:
-        The model, an instance of ``algorithm_class(config.algo)``, not trained.
-
-    Example:
-        >>> from ssa_marl.training.vec_env import make_vec_env
-        >>> config = TrainConfig("action_masking_study_corrected", "decentralised",
-        ...                      overrides={"targets.count": 4, "horizon_steps": 5},
-        ...                      net="target_scoring", hyper={"net_arch": [8]})
-        >>> scenario = load_scenario(config.scenario, config.overrides)
-        >>> model = build_model(config, make_vec_env(scenario, scheme="decentralised"), 0,
-        ...                     scenario)
-        >>> type(model).__name__, type(model.policy).__name__, model.n_steps
-        ('MaskablePPO', 'TargetScoringPolicy', 1024)
-    """
-    hyper = dict(config.resolved_hyper)
-    activation = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[hyper.pop("activation")]
-    policy_kwargs = {"net_arch": hyper.pop("net_arch"), "activation_fn": activation}
-    hyper.pop("rollout_steps")
-    hyper["n_steps"] = config.n_steps()
-    policy: str | type = "MlpPolicy"
-    masked = config.algo != "ppo"
-    if "lstm_hidden_size" in hyper:  # the recurrent algorithm: FC -> LSTM -> mask (Fig. 5.2)
-        from ssa_marl.training.recurrent import FCFeatures
-
-        policy = "MlpLstmPolicy"
-        policy_kwargs = {
-            "features_extractor_class": FCFeatures,
-            "features_extractor_kwargs": {"layers": policy_kwargs["net_arch"],
-                                          "activation": activation},
-            "net_arch": [],
-            "lstm_hidden_size": hyper.pop("lstm_hidden_size"),
-        }  # fmt: skip
-    elif config.net == "autoregressive":  # the conflict-free joint action (centralised)
-        from ssa_marl.training import autoregressive, networks
-
-        policy = autoregressive.ConflictFreePolicy
-        policy_kwargs["layout"] = networks.layout_spec(
-            scenario.observation, scenario.num_sensors, "state", False
-        )
-    elif config.net == "target_scoring":
-        from ssa_marl.training import networks
-
-        policy = networks.TargetScoringPolicy if masked else networks.TargetScoringPPOPolicy
-        view = "state" if config.scheme == "centralised" else "agent"
-        policy_kwargs["layout"] = networks.layout_spec(
-            scenario.observation, scenario.num_sensors, view, config.agent_id, config.critic
-        )
-    elif config.critic == "state":
-        from ssa_marl.training import networks
-
-        policy = networks.StateCriticPolicy if masked else networks.StateCriticPPOPolicy
-        state_size = ObservationBuilder(
-            scenario.observation, scenario.num_targets, scenario.num_sensors
-        ).state_size
-        policy_kwargs["actor_size"] = vec.observation_space.shape[0] - state_size
-    return algorithm_class(config.algo)(
-        policy, vec, policy_kwargs=policy_kwargs, seed=seed, device="cpu", verbose=0, **hyper
-    )
 
 
 def train(

@@ -129,7 +129,7 @@ def test_failed_updates_reinitialise_from_range_but_never_from_angles(monkeypatc
     np.testing.assert_array_equal(rebuilt[0][0, 3:], truth[0, 3:] + 5.0)  # velocity: prior
     assert OPTICAL.reinitialise(OPTICAL.h(truth, site), truth, P, site) is None
     # a failed update (non-finite gain) takes those paths and is counted
-    monkeypatch.setattr(ukf, "_solve_symmetric", lambda S, *rhs: [b * np.nan for b in rhs])
+    monkeypatch.setattr(ukf, "solve_symmetric", lambda S, *rhs: [b * np.nan for b in rhs])
     for model, reinitialised in ((RADAR, True), (OPTICAL, False)):
         bank = UKFBank(truth + 5.0, P, np.zeros((6, 6)), alpha=1e-3, beta=2, kappa=-3)
         bank.update_nonlinear([0], model.h(truth, site), model, site)

@@ -270,8 +270,8 @@ def test_a_world_keeps_the_kernels_it_was_built_with():
 
 
 def test_the_j2_integration_and_the_topocentric_elevation_are_the_numpy_ones():
-    from ssa_marl.physics.earth import elevation_margin
     from ssa_marl.physics.propagators import j2
+    from ssa_marl.physics.vectorised import elevation_margin
 
     rng = np.random.default_rng(7)
     radius = rng.uniform(6600.0, 42_500.0, (500, 1))

@@ -334,7 +334,7 @@ def test_propagators_flag_degenerate_states_and_keep_batch_shape():
 
 def test_the_compiled_kepler_kernel_agrees_with_numpy_to_1e_12():
     pytest.importorskip("numba")
-    from ssa_marl.physics import kepler
+    from ssa_marl.physics import kepler, kernels
 
     rng = np.random.default_rng(3)
     radius = rng.uniform(6500.0, 45000.0, 4000)
@@ -348,17 +348,17 @@ def test_the_compiled_kepler_kernel_agrees_with_numpy_to_1e_12():
     states[5:10, 3:] *= 1e4  # far hyperbolic: degenerate on long steps
     results = {}
     for name in ("numpy", "numba"):
-        previous = kepler.set_kernel(name)
+        previous = kernels.set_kernel(name)
         try:
             results[name] = [
                 kepler.propagate_counted(states, dt) for dt in (100.0, -3000.0, 86400.0)
             ]
         finally:
-            kepler.set_kernel(previous)
+            kernels.set_kernel(previous)
     for (a, flags_a), (b, flags_b) in zip(results["numpy"], results["numba"], strict=True):
         assert np.array_equal(flags_a, flags_b) and flags_a[:5].all() and flags_a.mean() < 0.1
         scale = np.linalg.norm(a[:, :3], axis=1)[:, None], np.linalg.norm(a[:, 3:], axis=1)[:, None]
         assert (np.abs(a[:, :3] - b[:, :3]) <= 1e-12 * scale[0]).all()
         assert (np.abs(a[:, 3:] - b[:, 3:]) <= 1e-12 * scale[1]).all()
     with pytest.raises(ValueError, match="kernel must be one of numpy, numba"):
-        kepler.set_kernel("fortran")
+        kernels.set_kernel("fortran")
