@@ -31,7 +31,7 @@ import numpy as np
 import torch
 
 import ssa_marl
-from ssa_marl.envs.vector import BatchedTaskers
+from ssa_marl.envs.engine import BatchedTaskers
 from ssa_marl.physics import kepler, kernels
 
 CASES = [("environment_encoding_study_corrected", n) for n in (5, 10, 20, 40)] + [
@@ -109,7 +109,7 @@ def _has_numba() -> bool:
 def training_rate(batched: bool, copies: int, steps: int) -> float:
     from ssa_marl.training import make_vec_env
     from ssa_marl.training.config import TrainConfig
-    from ssa_marl.training.train import build_model
+    from ssa_marl.training.models import build_model
 
     name = "environment_encoding_study_corrected"
     overrides = {"targets.count": 10}
@@ -125,7 +125,8 @@ def training_rate(batched: bool, copies: int, steps: int) -> float:
 
 
 def chapter6_slice(batched: bool, copies: int, steps: int) -> float:
-    from ssa_marl.training.sweep import read_sweep, run_trial, trials
+    from ssa_marl.training.sweep_runner import run_trial
+    from ssa_marl.training.sweep_spec import read_sweep, trials
 
     spec = read_sweep("dissertation_ch6")
     trial = next(t for t in trials(spec) if t.params["set.targets.count"] == 10

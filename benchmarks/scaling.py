@@ -28,7 +28,9 @@ import torch
 from ssa_marl.experiments import compare
 from ssa_marl.experiments.backends import ray_session, run_jobs
 from ssa_marl.scenario import load_scenario
-from ssa_marl.training.sweep import read_sweep, run_trial, sweep, trials
+from ssa_marl.training.sweep import sweep
+from ssa_marl.training.sweep_runner import run_trial
+from ssa_marl.training.sweep_spec import read_sweep, trials
 
 
 def _nothing(x: int) -> int:

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ssa_marl.envs.vector import BatchedTaskers
+from ssa_marl.envs.engine import BatchedTaskers
 from ssa_marl.torchrl import SSAEnv
 
 SCENARIO = "action_masking_study_corrected"

@@ -19,8 +19,7 @@ import ssa_marl
 from ssa_marl.scenario import load_scenario
 from ssa_marl.training import make_vec_env
 from ssa_marl.training.config import TrainConfig
-from ssa_marl.training.policy import algorithm_class
-from ssa_marl.training.train import build_model
+from ssa_marl.training.models import algorithm_class, build_model
 
 SCENARIO = "action_masking_study_corrected"
 

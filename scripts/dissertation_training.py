@@ -32,9 +32,10 @@ import yaml
 
 from ssa_marl.experiments import compare
 from ssa_marl.experiments.rundir import read_episodes
+from ssa_marl.experiments.training_runs import PROGRESS_FILE
 from ssa_marl.scenario import load_scenario
 from ssa_marl.training.config import PRESET_TIMESTEPS, TrainConfig
-from ssa_marl.training.train import PROGRESS_FILE, train
+from ssa_marl.training.train import train
 
 REPO = Path(__file__).resolve().parents[1]
 TABLES = yaml.safe_load((REPO / "scripts" / "data" / "dissertation_training.yaml").read_text())

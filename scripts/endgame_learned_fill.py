@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from ssa_marl.envs.view import CatalogueView
 from ssa_marl.policies import make_policy
-from ssa_marl.policies.base import CatalogueView
 from ssa_marl.policies.endgame import EndgamePlan, EndgamePolicy
 
 

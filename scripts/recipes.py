@@ -24,9 +24,10 @@ import numpy as np
 
 from ssa_marl.experiments import compare
 from ssa_marl.experiments.rundir import read_episodes
+from ssa_marl.experiments.training_runs import CURVE_FILE
 from ssa_marl.scenario import load_scenario
 from ssa_marl.training.config import TrainConfig
-from ssa_marl.training.train import CURVE_FILE, train
+from ssa_marl.training.train import train
 
 REPO = Path(__file__).resolve().parents[1]
 MASKING, ENCODING = "action_masking_study_corrected", "environment_encoding_study_corrected"

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ssa_marl.experiments.rundir import read_config, read_episodes
+from ssa_marl.experiments.rundir import read_episodes, read_run_config
 from ssa_marl.experiments.training_runs import record_files
 from ssa_marl.training.config import upgrade_keys
 
@@ -91,7 +91,7 @@ def main() -> None:
     if args.model is not None:
         shutil.copy(args.model.with_suffix(".safetensors"), target / "policy.safetensors")
     record = yaml.safe_load((args.run / "train.yaml").read_text())
-    config = read_config(args.compare)
+    config = read_run_config(args.compare)
     table = paired_table(args.compare, model.resolve(), args.metric, not args.higher_is_better)
     command = train_command(record)
     readme = f"""# {args.name}

@@ -170,3 +170,25 @@ def test_the_cycle_check_finds_a_planted_cycle(tmp_path):
     )
     (package / "sub" / "e.py").write_text("from pkg.sub import d\n")
     assert cycles(import_graph(package)) == [["pkg.sub.a", "pkg.sub.b", "pkg.sub.c"]]
+
+
+def test_no_package_binds_a_submodule_s_name_to_something_else():
+    """``from ssa_marl.experiments import compare`` is the function, so the module may not be
+    called ``compare`` too (the module would be hidden, and importing it would rebind the
+    name)."""
+    wrong = []
+    for init in PACKAGE.rglob("__init__.py"):
+        package = _module_name(PACKAGE, init)
+        submodules = {p.stem for p in init.parent.glob("*.py")} | {
+            p.name for p in init.parent.iterdir() if (p / "__init__.py").exists()
+        }
+        for node in ast.parse(init.read_text()).body:
+            if isinstance(node, ast.ImportFrom) and node.module:
+                for alias in node.names:
+                    bound = alias.asname or alias.name
+                    if (
+                        bound in submodules
+                        and f"{node.module}.{alias.name}" != f"{package}.{bound}"
+                    ):
+                        wrong.append(f"{package}.{bound} is {node.module}.{alias.name}")
+    assert not wrong, wrong

@@ -236,3 +236,29 @@ def test_run_prints_custody_only_where_the_scenario_tracks_it(scenario, tracked,
     assert len(steps) == 3 and all(("custody=" in line) is tracked for line in steps)
     custody = next(line for line in out.splitlines() if "custody_fraction_final" in line)
     assert (custody.split()[-1] != "None") is tracked  # the metrics say the same
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["simulate", "action_masking_study"], {"every": 1}),
+        (["compare", "action_masking_study", "--out", "a"],
+         {"scheme": "both", "episodes": 100, "workers": 2, "backend": "local", "batch": 1}),
+        (["run", "action_masking_study"],
+         {"policy": "greedy", "scheme": "decentralised", "every": 1, "render": None}),
+        (["calibrate-reward", "action_masking_study"],
+         {"policies": "greedy,random", "episodes": 1, "write": None, "force": False}),
+        (["train", "action_masking_study", "--out", "run"],
+         {"framework": "sb3", "threads": 1, "pretrain_steps": 20000, "resume": False}),
+        (["sweep", "tiny", "--out", "sweep"],
+         {"sweep": "tiny", "workers": 1, "backend": "local", "no_validation": False}),
+        (["benchmark", "--out", "b"], {"tasks": "all", "episodes": 100, "splits": False}),
+    ],
+)  # fmt: skip
+def test_every_command_parses_its_fewest_arguments_with_these_defaults(argv, expected):
+    """The defaults a user gets from each command's fewest arguments (the contract of the docs'
+    tables; each command's ``add_parser`` wires them)."""
+    from ssa_marl.cli import build_parser
+
+    args = vars(build_parser().parse_args(argv))
+    assert {key: args[key] for key in expected} == expected

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from ssa_marl._compat import MOVED, RENAMED, new_name
+from ssa_marl._compat import MOVED, RENAMED, SHADOWED, new_name
 
 V04 = Path(__file__).parent / "data" / "v0_4"
 REPO = Path(__file__).resolve().parents[1]
@@ -195,3 +195,19 @@ def test_a_0_5_name_that_moved_still_imports_from_its_old_module_with_a_warning(
     with pytest.raises(AttributeError, match="has no attribute 'no_such_name'"):
         old.no_such_name  # noqa: B018
     assert name not in vars(old)  # served by the module's __getattr__, not a second binding
+
+
+@pytest.mark.parametrize("old", sorted(SHADOWED))
+def test_a_0_5_module_whose_name_its_package_took_still_imports(old):
+    """``from ssa_marl.experiments.compare import plan`` (the module of 0.5, renamed
+    ``comparison`` because the package's ``compare`` is the function) works with a warning, and
+    leaves the function where it was."""
+    package, _, name = old.rpartition(".")
+    before = getattr(importlib.import_module(package), name)
+    module = importlib.import_module(old)
+    with pytest.warns(DeprecationWarning, match=rf"{old} is deprecated since ssa_marl 0\.6"):
+        plan = module.plan
+    assert plan is importlib.import_module(SHADOWED[old]).plan
+    with pytest.warns(DeprecationWarning):  # the import statement itself
+        exec(f"from {old} import plan as again", {})
+    assert getattr(importlib.import_module(package), name) is before and callable(before)

@@ -20,7 +20,11 @@ DEFERRING = ("(module docstring)", "see the module docstring", "(see the module 
 EXTRAS = {"ssa_marl.training": "stable_baselines3", "ssa_marl.rllib": "ray"}
 NO_EXAMPLE = ("ssa_marl.physics.compiled", "ssa_marl.estimation.compiled", "ssa_marl._compat")
 """Modules whose callables need no example: numba loops (tested against the numpy kernels) and
-the import machinery of the 0.4 names."""
+the import machinery of the old names."""
+WIRING = "add_parser"
+"""The argparse wiring of each ``ssa_marl.cli`` command: no example (its defaults are tested
+together, ``tests/test_cli.py``), where eight near-identical ones said nothing a reader
+needs."""
 
 
 def _modules() -> list[str]:
@@ -85,7 +89,8 @@ def _problems(qualname: str, obj, module_name: str, method: bool = False) -> lis
             "Returns:" in doc or "Yields:" in doc
         ):
             problems.append(f"{qualname}: no Returns:")
-    if module_name not in NO_EXAMPLE and ">>>" not in doc and not _is_record(obj):
+    wiring = module_name.startswith("ssa_marl.cli.") and qualname.endswith(f".{WIRING}")
+    if module_name not in NO_EXAMPLE and ">>>" not in doc and not _is_record(obj) and not wiring:
         problems.append(f"{qualname}: no Example (doctest)")
     return problems
 

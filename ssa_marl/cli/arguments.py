@@ -269,7 +269,7 @@ def key_values(items: list[str] | None, flag: str) -> dict:
         >>> key_values(["learning_rate=1e-4", "net_arch=[64,64]"], "--hyper")
         {'learning_rate': 0.0001, 'net_arch': [64, 64]}
     """
-    from ssa_marl.scenario.loader import read_key_value
+    from ssa_marl.scenario.reading import read_key_value
 
     out = {}
     for text in items or []:

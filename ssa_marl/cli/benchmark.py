@@ -87,14 +87,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
     Args:
         sub: the subcommands of the ``ssa-marl`` parser.
-
-    Example:
-        >>> import argparse
-        >>> sub = argparse.ArgumentParser(prog="ssa-marl").add_subparsers(dest="command")
-        >>> add_parser(sub)
-        >>> args = sub.choices["benchmark"].parse_args(["--out", "b"])
-        >>> args.tasks, args.episodes, args.splits
-        ('all', 100, False)
     """
     p = sub.add_parser(
         "benchmark",

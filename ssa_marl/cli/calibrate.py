@@ -72,14 +72,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
     Args:
         sub: the subcommands of the ``ssa-marl`` parser.
-
-    Example:
-        >>> import argparse
-        >>> sub = argparse.ArgumentParser(prog="ssa-marl").add_subparsers(dest="command")
-        >>> add_parser(sub)
-        >>> args = sub.choices["calibrate-reward"].parse_args(["action_masking_study"])
-        >>> args.policies, args.episodes, args.write, args.force
-        ('greedy,random', 1, None, False)
     """
     cal = sub.add_parser(
         "calibrate-reward",

@@ -91,14 +91,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
     Args:
         sub: the subcommands of the ``ssa-marl`` parser.
-
-    Example:
-        >>> import argparse
-        >>> sub = argparse.ArgumentParser(prog="ssa-marl").add_subparsers(dest="command")
-        >>> add_parser(sub)
-        >>> args = sub.choices["compare"].parse_args(["action_masking_study", "--out", "a"])
-        >>> args.scheme, args.episodes, args.workers, args.backend, args.batch
-        ('both', 100, 2, 'local', 1)
     """
     cmp_ = sub.add_parser(
         "compare",

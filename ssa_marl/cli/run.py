@@ -103,14 +103,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
     Args:
         sub: the subcommands of the ``ssa-marl`` parser.
-
-    Example:
-        >>> import argparse
-        >>> sub = argparse.ArgumentParser(prog="ssa-marl").add_subparsers(dest="command")
-        >>> add_parser(sub)
-        >>> args = sub.choices["run"].parse_args(["action_masking_study"])
-        >>> args.policy, args.scheme, args.every, args.render
-        ('greedy', 'decentralised', 1, None)
     """
     run = sub.add_parser(
         "run",

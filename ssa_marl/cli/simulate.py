@@ -113,13 +113,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
     Args:
         sub: the subcommands of the ``ssa-marl`` parser.
-
-    Example:
-        >>> import argparse
-        >>> sub = argparse.ArgumentParser(prog="ssa-marl").add_subparsers(dest="command")
-        >>> add_parser(sub)
-        >>> sub.choices["simulate"].parse_args(["action_masking_study"]).every
-        1
     """
     sim = sub.add_parser(
         "simulate",

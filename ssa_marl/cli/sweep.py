@@ -69,14 +69,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
     Args:
         sub: the subcommands of the ``ssa-marl`` parser.
-
-    Example:
-        >>> import argparse
-        >>> sub = argparse.ArgumentParser(prog="ssa-marl").add_subparsers(dest="command")
-        >>> add_parser(sub)
-        >>> args = sub.choices["sweep"].parse_args(["tiny", "--out", "sweep"])
-        >>> args.sweep, args.workers, args.backend, args.no_validation
-        ('tiny', 1, 'local', False)
     """
     sw = sub.add_parser(
         "sweep",

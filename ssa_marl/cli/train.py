@@ -148,14 +148,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
     Args:
         sub: the subcommands of the ``ssa-marl`` parser.
-
-    Example:
-        >>> import argparse
-        >>> sub = argparse.ArgumentParser(prog="ssa-marl").add_subparsers(dest="command")
-        >>> add_parser(sub)
-        >>> args = sub.choices["train"].parse_args(["action_masking_study", "--out", "run"])
-        >>> args.framework, args.threads, args.pretrain_steps, args.resume
-        ('sb3', 1, 20000, False)
     """
     tr = sub.add_parser(
         "train",

@@ -34,7 +34,7 @@ from gymnasium.utils import seeding
 
 from ssa_marl.envs.arguments import DEFAULT_SCENARIO
 from ssa_marl.envs.infos import EPISODE_KEYS, StepInfo, sensor_infos, tasker_info
-from ssa_marl.envs.masks import action_masks, refuse_masked
+from ssa_marl.envs.masks import allowed_actions_batch, refuse_masked
 from ssa_marl.envs.observations import ObservationBuilder
 from ssa_marl.envs.rewards import StepOutcome, batch_rewards
 from ssa_marl.scenario import Scenario, load_scenario
@@ -209,7 +209,7 @@ class BatchedTaskers:
 
     def _observe(self, batch: WorldBatch, copies: np.ndarray) -> None:
         state, episodes = batch.state, batch.episodes
-        masks = action_masks(state, self.scenario.masks, episodes)
+        masks = allowed_actions_batch(state, self.scenario.masks, episodes)
         obs, global_states = self.builder.build_batch(state, masks)
         self.masks[copies] = masks
         self.agent_observations[copies] = obs

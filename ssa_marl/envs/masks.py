@@ -18,23 +18,28 @@ Example:
     >>> from ssa_marl.sim.world import initial_world
     >>> scenario = load_scenario("environment_encoding_study", {"targets.count": 4})
     >>> state = initial_world(scenario, np.random.default_rng(0))
-    >>> action_mask(state, scenario.masks).T.astype(int).tolist()  # all 4 visible: null masked
+    >>> allowed_actions(state, scenario.masks).T.astype(int).tolist()  # all 4 visible: null masked
     [[0, 1, 1, 1, 1]]
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ssa_marl._compat import moved_names
 from ssa_marl.errors import ActionError
 from ssa_marl.scenario import Masks
 from ssa_marl.sim.state import WorldState
 from ssa_marl.types import agent_name
 
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
-def action_mask(state: WorldState, masks: Masks) -> np.ndarray:
+
+def allowed_actions(state: WorldState, masks: Masks) -> np.ndarray:
     """The allowed actions of every sensor in a single world.
 
     Args:
@@ -51,14 +56,14 @@ def action_mask(state: WorldState, masks: Masks) -> np.ndarray:
         >>> from ssa_marl.sim.world import initial_world
         >>> scenario = load_scenario("action_masking_study", {"targets.count": 4})
         >>> state = initial_world(scenario, np.random.default_rng(0))
-        >>> mask = action_mask(state, scenario.masks)  # no target is visible yet
+        >>> mask = allowed_actions(state, scenario.masks)  # no target is visible yet
         >>> mask.shape, mask[0].tolist(), bool(mask[1:].any())
         ((5, 3), [True, True, True], False)
     """
-    return action_masks(state, masks, 1)[0]
+    return allowed_actions_batch(state, masks, 1)[0]
 
 
-def action_masks(state: WorldState, masks: Masks, episodes: int) -> np.ndarray:
+def allowed_actions_batch(state: WorldState, masks: Masks, episodes: int) -> np.ndarray:
     """The allowed actions of every sensor in each of ``E`` stacked worlds.
 
     Args:
@@ -77,7 +82,7 @@ def action_masks(state: WorldState, masks: Masks, episodes: int) -> np.ndarray:
         >>> from ssa_marl.sim.batch import initial_batch
         >>> scenario = load_scenario("environment_encoding_study", {"targets.count": 4})
         >>> batch = initial_batch(scenario, [np.random.default_rng(s) for s in (0, 1)])
-        >>> action_masks(batch.state, scenario.masks, batch.episodes).shape
+        >>> allowed_actions_batch(batch.state, scenario.masks, batch.episodes).shape
         (2, 5, 1)
     """
     num_sensors = state.config.num_sensors
@@ -126,7 +131,7 @@ def refuse_masked(
         >>> from ssa_marl.sim.world import initial_world
         >>> scenario = load_scenario("action_masking_study", {"targets.count": 4})
         >>> state = initial_world(scenario, np.random.default_rng(0))  # no target visible
-        >>> masks = action_mask(state, scenario.masks)[None]
+        >>> masks = allowed_actions(state, scenario.masks)[None]
         >>> executed, invalid = refuse_masked(np.array([[1, 0, 2]]), masks, scenario.masks,
         ...                                   lambda i: state)
         >>> executed.tolist(), invalid.tolist()

@@ -17,7 +17,7 @@ float32, so an observation is always finite even when a covariance diverges to 1
 
 Example:
     >>> import numpy as np
-    >>> from ssa_marl.envs.masks import action_mask
+    >>> from ssa_marl.envs.masks import allowed_actions
     >>> from ssa_marl.scenario import load_scenario
     >>> from ssa_marl.sim.world import initial_world
     >>> scenario = load_scenario("action_masking_study", {"targets.count": 4})
@@ -231,7 +231,7 @@ class ObservationBuilder:
 
     Example:
         >>> import numpy as np
-        >>> from ssa_marl.envs.masks import action_mask
+        >>> from ssa_marl.envs.masks import allowed_actions
         >>> from ssa_marl.scenario import load_scenario
         >>> from ssa_marl.sim.world import initial_world
         >>> scenario = load_scenario("action_masking_study", {"targets.count": 4})
@@ -239,7 +239,8 @@ class ObservationBuilder:
         >>> builder.agent_size, builder.state_size  # 4 * 6 diagonals + 4 (+ 2 * 4) visibility
         (28, 36)
         >>> state = initial_world(scenario, np.random.default_rng(0))
-        >>> observations, global_state = builder.build(state, action_mask(state, scenario.masks))
+        >>> mask = allowed_actions(state, scenario.masks)
+        >>> observations, global_state = builder.build(state, mask)
         >>> observations.shape, global_state.shape, observations.dtype
         ((3, 28), (36,), dtype('float32'))
     """
@@ -278,7 +279,7 @@ class ObservationBuilder:
 
         Args:
             state: the world now.
-            mask: ``[N + 1, M]`` its action mask (:func:`~ssa_marl.envs.masks.action_mask`).
+            mask: ``[N + 1, M]`` its action mask (:func:`~ssa_marl.envs.masks.allowed_actions`).
 
         Returns:
             ``(observations [M, agent_size], global_state [state_size])``, float32.

@@ -92,7 +92,6 @@ Example:
 
 from __future__ import annotations
 
-import warnings  # noqa: F401 (re-exported)
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -104,7 +103,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 
 from ssa_marl.envs.arguments import DEFAULT_SCENARIO, merged_overrides
 from ssa_marl.envs.infos import StepInfo, sensor_infos
-from ssa_marl.envs.masks import action_mask, refuse_masked
+from ssa_marl.envs.masks import allowed_actions, refuse_masked
 from ssa_marl.envs.observations import ObservationBuilder, ObservationLayout
 from ssa_marl.envs.rewards import StepOutcome, step_rewards
 from ssa_marl.envs.spaces import agent_action_space, agent_observation_space, observation_box
@@ -375,7 +374,7 @@ class SSAParallelEnv(ParallelEnv):
     def _observe(self, step: StepInfo, truncated: bool):
         world = self.world
         assert world is not None  # reset() and step() set it first
-        self.mask = action_mask(world, self.scenario.masks)
+        self.mask = allowed_actions(world, self.scenario.masks)
         obs, self._global_state = self._builder.build(world, self.mask)
         self._agent_observations = obs
         mask_int = self.mask.T.astype(np.int8)  # [M, N+1]

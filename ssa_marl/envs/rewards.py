@@ -46,7 +46,8 @@ import numpy as np
 from scipy.special import expit
 
 from ssa_marl.scenario import Reward
-from ssa_marl.scenario.schema import PER_SENSOR_COMPONENTS, RewardComponent
+from ssa_marl.scenario.kinds import RewardComponent
+from ssa_marl.scenario.names import PER_SENSOR_COMPONENTS
 from ssa_marl.sim.state import StepEvents, WorldState, median
 
 
@@ -187,7 +188,7 @@ COMPONENTS: dict[str, Component] = {
     "information_gain": _information_gain,  # Eq. 5.23
 }
 """The reward components by name: ``(component, outcome) -> [E]`` (a catalogue component) or
-``[E, M]`` (a per-sensor one, :data:`~ssa_marl.scenario.schema.PER_SENSOR_COMPONENTS`). A new
+``[E, M]`` (a per-sensor one, :data:`~ssa_marl.scenario.names.PER_SENSOR_COMPONENTS`). A new
 component is one function here and its pydantic model in :mod:`ssa_marl.scenario.kinds`."""
 
 

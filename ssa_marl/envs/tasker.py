@@ -30,8 +30,9 @@ from typing import Any, ClassVar
 import gymnasium
 import numpy as np
 
+from ssa_marl.envs.arguments import DEFAULT_SCENARIO, merged_overrides
 from ssa_marl.envs.infos import tasker_info
-from ssa_marl.envs.parallel import DEFAULT_SCENARIO, SSAParallelEnv, merged_overrides
+from ssa_marl.envs.parallel import SSAParallelEnv
 from ssa_marl.scenario import Scenario
 
 

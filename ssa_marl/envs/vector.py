@@ -15,40 +15,21 @@ in :mod:`ssa_marl.envs.engine`; every name this module held is re-exported here,
 
 from __future__ import annotations
 
-import dataclasses  # noqa: F401 (re-exported)
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass  # noqa: F401 (re-exported)
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import gymnasium
 import numpy as np
-from gymnasium.utils import seeding  # noqa: F401 (re-exported)
 
+from ssa_marl._compat import moved_names
 from ssa_marl.envs.arguments import DEFAULT_SCENARIO, merged_overrides
-from ssa_marl.envs.engine import (  # noqa: F401 (re-exported)
-    BatchedTaskers,
-    StepResult,
-    episode_events,
-)
-from ssa_marl.envs.infos import (  # noqa: F401 (re-exported)
-    EPISODE_KEYS,
-    StepInfo,
-    sensor_infos,
-    tasker_info,
-)
-from ssa_marl.envs.masks import action_masks, refuse_masked  # noqa: F401 (re-exported)
-from ssa_marl.envs.observations import ObservationBuilder  # noqa: F401 (re-exported)
-from ssa_marl.envs.rewards import StepOutcome, batch_rewards  # noqa: F401 (re-exported)
+from ssa_marl.envs.engine import BatchedTaskers
+from ssa_marl.envs.infos import EPISODE_KEYS
 from ssa_marl.envs.spaces import joint_action_space, observation_box
-from ssa_marl.scenario import Scenario, load_scenario  # noqa: F401 (re-exported)
-from ssa_marl.sim.actions import validate_assignment  # noqa: F401 (re-exported)
-from ssa_marl.sim.batch import (  # noqa: F401 (re-exported)
-    WorldBatch,
-    initial_batch,
-    stack,
-    transition_batch,
-)
-from ssa_marl.sim.state import StepEvents, WorldState, median  # noqa: F401 (re-exported)
+from ssa_marl.scenario import Scenario
+
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 
 class TaskerVectorEnv(gymnasium.vector.VectorEnv):

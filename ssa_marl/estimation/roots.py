@@ -13,13 +13,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ssa_marl._compat import moved_names
 from ssa_marl.estimation.kernels import FilterKernels, filter_kernels
 
-__getattr__ = moved_names(__name__)  # the names of 0.5 that live elsewhere now, deprecated
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 
 @dataclass(frozen=True)

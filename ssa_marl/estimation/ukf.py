@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -55,7 +56,8 @@ from ssa_marl.estimation.linalg import PSD_RTOL, solve_symmetric, symmetrise
 from ssa_marl.estimation.roots import SQUARE_ROOT_MODES, SQUARE_ROOTS, SigmaWeights
 from ssa_marl.physics.kepler import propagate_counted
 
-__getattr__ = moved_names(__name__)  # the names of 0.5 that live elsewhere now, deprecated
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 SquareRoot = str  # "cholesky" | "dissertation"
 Dynamics = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]

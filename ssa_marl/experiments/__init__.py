@@ -4,7 +4,7 @@ and the report, and the reward calibration (Sec. 5.5.5: the z-score coefficients
 components, measured over greedy and random episodes).
 
 * :mod:`~ssa_marl.experiments.episodes`: :func:`run_episode`, :func:`run_episodes`;
-* :mod:`~ssa_marl.experiments.compare`: :func:`compare` (``ssa-marl compare``);
+* :mod:`~ssa_marl.experiments.comparison`: :func:`compare` (``ssa-marl compare``);
 * :mod:`~ssa_marl.experiments.calibration`: :func:`calibrate_reward`,
   :func:`calibrated_scenario` (``ssa-marl calibrate-reward``);
 * :mod:`~ssa_marl.experiments.metrics`: the episode metrics;
@@ -23,10 +23,13 @@ components, measured over greedy and random episodes).
 (5, 0.0)
 """
 
+from ssa_marl._compat import install_shadowed
 from ssa_marl.errors import EpisodeError, ExperimentError
 from ssa_marl.experiments.calibration import calibrate_reward, calibrated_scenario
-from ssa_marl.experiments.compare import compare
+from ssa_marl.experiments.comparison import compare
 from ssa_marl.experiments.episodes import run_episode, run_episodes
+
+install_shadowed(__name__)  # the module of 0.5 named ``compare`` is ``comparison`` now
 
 __all__ = [
     "EpisodeError",

@@ -15,29 +15,30 @@ from __future__ import annotations
 import csv
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
 
+from ssa_marl._compat import moved_names
 from ssa_marl.errors import ExperimentError
 from ssa_marl.experiments import rundir
 from ssa_marl.experiments.bounds import custody_upper_bound
-from ssa_marl.experiments.compare import compare, plan
+from ssa_marl.experiments.comparison import compare, plan
 from ssa_marl.experiments.report.statistics import (
     METRICS,
     _number,
     format_number,
     paired_bootstrap,
 )
-from ssa_marl.experiments.tasks import (  # noqa: F401 (re-exported: the tasks' old path)
-    TASKS,
+from ssa_marl.experiments.tasks import (
     BenchmarkTask,
-    Split,
     task_entries,
-    task_table,
 )
 from ssa_marl.types import SCHEMES
+
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 PLANNERS = ("greedy", "coordinated_greedy", "forecast_greedy", "assignment", "rollout", "endgame")
 """The non-learned planners a normalised score of 1 refers to (the best of them in the run)."""
@@ -154,6 +155,7 @@ def servable(scenario, policies: Sequence[str]) -> tuple[list[str], dict[str, st
         ``(runnable specs in order, {left-out spec: the reason}``).
 
     Example:
+        >>> from ssa_marl.experiments.tasks import TASKS
         >>> scenario = TASKS["coordination-v1"].load("six_sites")
         >>> servable(scenario, ["greedy", "assignment"])
         (['greedy', 'assignment'], {})
@@ -223,6 +225,7 @@ def leaderboard_rows(
         The rows, with the keys of :data:`LEADERBOARD_COLUMNS`, best score first per task.
 
     Example:
+        >>> from ssa_marl.experiments.tasks import TASKS
         >>> import json, tempfile
         >>> out = tempfile.mkdtemp()
         >>> task = TASKS["custody-v1"]
@@ -282,6 +285,7 @@ def scheme_gaps(
         and ``wins`` (``"k/n"``); ``None`` values where a scheme has no episodes.
 
     Example:
+        >>> from ssa_marl.experiments.tasks import TASKS
         >>> import json, tempfile
         >>> out = tempfile.mkdtemp()
         >>> task = TASKS["coordination-v1"]
@@ -341,6 +345,7 @@ def write_leaderboard(
         The path of ``leaderboard.md``.
 
     Example:
+        >>> from ssa_marl.experiments.tasks import TASKS
         >>> import json, tempfile
         >>> out = tempfile.mkdtemp()
         >>> task = TASKS["custody-v1"]
@@ -433,6 +438,7 @@ def bound_lines(
         Markdown lines (a blank one first), or ``[]``.
 
     Example:
+        >>> from ssa_marl.experiments.tasks import TASKS
         >>> values = {("random", "centralised"): {0: 0.4}, ("greedy", "decentralised"): {0: 0.55}}
         >>> line = bound_lines(TASKS["custody-v1"], None, values)[1]
         >>> line[line.index("median"):]

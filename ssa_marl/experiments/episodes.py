@@ -306,7 +306,7 @@ def run_episodes(
         >>> [m["measurements"] for m, _ in batch] == [m["measurements"] for m in one]
         True
     """
-    from ssa_marl.envs.vector import BatchedTaskers
+    from ssa_marl.envs.engine import BatchedTaskers
 
     check_scheme(scheme, ExperimentError)
     team = Team(policy, scenario, scheme, seeds)

@@ -29,18 +29,22 @@ import warnings
 import zlib
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
 
+from ssa_marl._compat import moved_names
 from ssa_marl.errors import RunDirError, exception_line
 
-CONFIG_FILE = "config.yaml"
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
+
+RUN_CONFIG_FILE = "config.yaml"
 EPISODES_FILE = "episodes.jsonl"
 TIMESERIES_DIR = "timeseries"
 TIMESERIES_KEYS = ("mean_trace_pos_km2", "median_trace_pos_km2", "custody_fraction", "reward")
-IDENTITY_KEYS = ("scenario", "seed")  # what a resumed run must share with the first one
+RUN_IDENTITY_KEYS = ("scenario", "seed")  # what a resumed run must share with the first one
 
 EpisodeKey = tuple[str, str, int]  # (policy, scheme, episode)
 
@@ -49,7 +53,7 @@ EpisodeKey = tuple[str, str, int]  # (policy, scheme, episode)
 # config.yaml
 
 
-def read_config(out_dir: str | Path) -> dict[str, Any]:
+def read_run_config(out_dir: str | Path) -> dict[str, Any]:
     """Read a run directory's ``config.yaml``.
 
     Args:
@@ -63,10 +67,10 @@ def read_config(out_dir: str | Path) -> dict[str, Any]:
         >>> import tempfile
         >>> out = tempfile.mkdtemp()
         >>> _ = write_config(out, {"scenario": {"name": "x"}, "seed": 0, "policies": ["greedy"]})
-        >>> sorted(read_config(out))
+        >>> sorted(read_run_config(out))
         ['policies', 'scenario', 'seed']
     """
-    path = Path(out_dir) / CONFIG_FILE
+    path = Path(out_dir) / RUN_CONFIG_FILE
     try:
         with path.open(encoding="utf-8") as f:
             config = yaml.safe_load(f)
@@ -119,7 +123,7 @@ def write_config(out_dir: str | Path, config: Mapping[str, Any]) -> dict[str, An
     """Write a run's configuration to ``DIR/config.yaml`` (atomically: a temporary file
     renamed over it).
 
-    A directory already holding a run must share its :data:`IDENTITY_KEYS` (the scenario,
+    A directory already holding a run must share its :data:`RUN_IDENTITY_KEYS` (the scenario,
     compared by meaning, and the seed), so that a resumed run is the same run; the policies
     of the earlier run are kept before the new ones.
 
@@ -148,7 +152,7 @@ def write_config(out_dir: str | Path, config: Mapping[str, Any]) -> dict[str, An
         ssa_marl.errors.RunDirError: ... holds a run with a different seed; resume only with the
         same scenario, overrides and --seed, or choose another --out
     """
-    path = Path(out_dir) / CONFIG_FILE
+    path = Path(out_dir) / RUN_CONFIG_FILE
     config = dict(config)
     if path.exists():
         try:
@@ -159,7 +163,7 @@ def write_config(out_dir: str | Path, config: Mapping[str, Any]) -> dict[str, An
             reason = exception_line(old) if isinstance(old, Exception) else type(old).__name__
             raise RunDirError(f"{path}: cannot be read ({reason}); the run directory is damaged: "
                               "choose another --out")  # fmt: skip
-        for key in IDENTITY_KEYS:
+        for key in RUN_IDENTITY_KEYS:
             if not _same(key, old.get(key), config[key]):
                 raise RunDirError(
                     f"{out_dir} holds a run with a different {key}; resume only with the same "

@@ -28,14 +28,18 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
+from ssa_marl._compat import moved_names
 from ssa_marl.errors import PolicyError, SSAMarlError, TrainingError, exception_line
 from ssa_marl.experiments.rundir import same_scenario
 
-CONFIG_FILE = "train.yaml"
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
+
+TRAIN_RECORD_FILE = "train.yaml"
 """The run's record, in the run directory."""
 CHECKPOINT_DIR = "checkpoints"
 """The checkpoints' folder, in the run directory."""
@@ -147,7 +151,7 @@ class RunRecord:
         data = {**identity, "timesteps": timesteps, "scenario_source": source,
                 "overrides": dict(overrides), "command": list(command),
                 "versions": versions(packages), "status": "running", "env_steps": 0}  # fmt: skip
-        return cls(out / CONFIG_FILE, data)
+        return cls(out / TRAIN_RECORD_FILE, data)
 
     def save(self, env_steps: int, status: str = "running", wrote: Iterable[Path] = ()) -> None:
         """Write the record with ``env_steps`` done and ``status``, and record the SHA-256 of
@@ -261,7 +265,7 @@ def record_files(out: Path, written: Iterable[Path] | None = None) -> Path:
     target = out / MANIFEST_FILE
     if written is None or not target.exists():
         found = [*sorted(out.glob("*")), *sorted((out / CHECKPOINT_DIR).glob("*"))]
-        written = [out / CONFIG_FILE] if (out / CONFIG_FILE).is_file() else []
+        written = [out / TRAIN_RECORD_FILE] if (out / TRAIN_RECORD_FILE).is_file() else []
         written += [path for path in found if path.is_file() and path.suffix in MODEL_SUFFIXES]
         sums: dict[str, str] = {}
     else:  # the lines that are still right; a damaged one is dropped (its file then unlisted)
@@ -291,7 +295,7 @@ def run_folder(path: Path) -> Path:
         'runs/a'
     """
     folder = path.parent
-    if folder.name == CHECKPOINT_DIR and not (folder / CONFIG_FILE).exists():
+    if folder.name == CHECKPOINT_DIR and not (folder / TRAIN_RECORD_FILE).exists():
         return folder.parent
     return folder
 
@@ -401,7 +405,7 @@ def check_record(
     """Refuse a ``train.yaml`` that lacks what rebuilding its model needs, naming the key.
 
     Args:
-        config: the record as read (:func:`read_config`).
+        config: the record as read (:func:`read_train_record`).
         path: its file, for the message.
         what: who reads it (``"sb3:runs/a"``).
         checks: ``{key: test of its value}``; a missing key or a value failing its test is an
@@ -456,7 +460,7 @@ def is_mapping_with(*keys: str) -> Callable[[Any], bool]:
 _CONFIGS: dict[str, dict[str, Any]] = {}
 
 
-def read_config(path: Path, what: str | None = None) -> dict[str, Any]:
+def read_train_record(path: Path, what: str | None = None) -> dict[str, Any]:
     """A run's ``train.yaml`` read safely (plain YAML) and checked against ``SHA256SUMS``
     (:func:`read_model_file`), parsed once per process: later reads of the same content return
     a copy of the same data, so the policy instances of a batch of episodes (one per sensor and
@@ -477,12 +481,12 @@ def read_config(path: Path, what: str | None = None) -> dict[str, Any]:
         >>> import tempfile
         >>> path = Path(tempfile.mkdtemp()) / "train.yaml"
         >>> write_yaml(path, {"algo": "mappo", "hyper": {"lr": 0.1}})
-        >>> first = read_config(path)
+        >>> first = read_train_record(path)
         >>> first["hyper"]["lr"] = 1.0
-        >>> read_config(path)
+        >>> read_train_record(path)
         {'algo': 'mappo', 'hyper': {'lr': 0.1}}
         >>> _ = path.write_text("algo: [mappo")
-        >>> read_config(path, "benchmarl:run")
+        >>> read_train_record(path, "benchmarl:run")
         Traceback (most recent call last):
         ...
         ssa_marl.errors.PolicyError: benchmarl:run: .../train.yaml: cannot be read (ParserError: ...
@@ -556,7 +560,7 @@ def prepare_run_dir(
         ...
         ssa_marl.errors.TrainingError: ... is not a training directory; choose another --out
     """
-    config_path = out / CONFIG_FILE
+    config_path = out / TRAIN_RECORD_FILE
     if not config_path.exists():
         if out.exists() and any(out.iterdir()):
             raise TrainingError(
@@ -564,7 +568,7 @@ def prepare_run_dir(
             )
         return None, None
     try:
-        old = upgrade(read_config(config_path, f"--out {out}"))
+        old = upgrade(read_train_record(config_path, f"--out {out}"))
     except PolicyError as exc:
         raise TrainingError(f"{exc}; or choose another --out") from None
     recorded = {k: old[k] for k in (identity if keys is None else keys) if k in old}

@@ -26,9 +26,11 @@ Example:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ssa_marl._compat import moved_names
 from ssa_marl.physics.earth import EarthModel, gmst_rad
 from ssa_marl.physics.frames import rotate_z
 from ssa_marl.physics.sun import (
@@ -37,6 +39,9 @@ from ssa_marl.physics.sun import (
     illumination,
     sun_position_km,
 )
+
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 
 @dataclass(frozen=True)
@@ -98,7 +103,7 @@ class RadarSites:
                 object.__setattr__(self, name, np.full((count, width), np.nan))
 
 
-def enu_axes(up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def east_north(up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The east and north unit vectors of sites with unit verticals ``up [..., 3]`` (east is
     ``z x up``; at a pole, where that vanishes, east is the x axis turned with ``up``).
 
@@ -110,7 +115,7 @@ def enu_axes(up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     Example:
         >>> import numpy as np
-        >>> east, north = enu_axes(np.array([1.0, 0.0, 0.0]))
+        >>> east, north = east_north(np.array([1.0, 0.0, 0.0]))
         >>> east.tolist(), north.tolist()
         ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0])
     """
@@ -121,9 +126,9 @@ def enu_axes(up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return east, np.cross(up, east)
 
 
-def enu_basis(up: np.ndarray) -> np.ndarray:
+def enu_rotation(up: np.ndarray) -> np.ndarray:
     """The east-north-up axes of sites with unit verticals ``up [..., 3]`` as rows:
-    ``[..., 3 (e n u), 3]`` (:func:`enu_axes`, then the vertical).
+    ``[..., 3 (e n u), 3]`` (:func:`east_north`, then the vertical).
 
     Args:
         up: ``[..., 3]`` unit verticals.
@@ -133,11 +138,11 @@ def enu_basis(up: np.ndarray) -> np.ndarray:
 
     Example:
         >>> import numpy as np
-        >>> (enu_basis(np.array([1.0, 0.0, 0.0])) @ np.array([0.0, 0.0, 2.0])).tolist()
+        >>> (enu_rotation(np.array([1.0, 0.0, 0.0])) @ np.array([0.0, 0.0, 2.0])).tolist()
         [0.0, 2.0, 0.0]
     """
     up = np.asarray(up, dtype=float)
-    east, north = enu_axes(up)
+    east, north = east_north(up)
     return np.stack([east, north, up], axis=-2)
 
 
@@ -147,7 +152,7 @@ def _topocentric(
     """The lines of sight ``[N, M, 3]`` in each site's east-north-up axes, and their lengths
     ``[N, M]`` (km)."""
     line = np.asarray(points_km, dtype=float)[:, None, :] - np.asarray(site_km)[None]
-    enu = np.einsum("nmj,mcj->nmc", line, enu_basis(up))
+    enu = np.einsum("nmj,mcj->nmc", line, enu_rotation(up))
     return enu, np.linalg.norm(enu, axis=-1)
 
 
@@ -204,7 +209,7 @@ def _pairs(where: np.ndarray | None, sites: np.ndarray, count: int) -> tuple[np.
 def _radar_allows(r: RadarSites, k: np.ndarray, line: np.ndarray, up: np.ndarray) -> np.ndarray:
     """``[P]`` whether radar ``k [P]`` (an index into ``r.sites``) may observe along the ECI
     line of sight ``line [P, 3]``; ``up [K, 3]`` the radars' verticals."""
-    enu = np.einsum("pj,pcj->pc", line, enu_basis(up)[k])
+    enu = np.einsum("pj,pcj->pc", line, enu_rotation(up)[k])
     distance = np.linalg.norm(enu, axis=-1)
     azimuth, elevation = _azimuth_elevation(enu, distance)
     ok = (distance >= r.min_range_km[k]) & (distance <= r.max_range_km[k])

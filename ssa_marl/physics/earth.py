@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from functools import cached_property
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
@@ -29,7 +29,8 @@ from ssa_marl.physics.constants import EARTH_RADIUS_KM, EARTH_ROTATION_RATE_RAD_
 from ssa_marl.physics.frames import geodetic_to_ecef, rotate_z
 from ssa_marl.physics.kernels import PhysicsKernels, physics_kernels
 
-__getattr__ = moved_names(__name__)  # the names of 0.5 that live elsewhere now, deprecated
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 WGS84_A_KM = 6378.137
 WGS84_F = 1.0 / 298.257223563

@@ -21,6 +21,8 @@ line ``r + v dt`` (what two-body motion tends to far from the attractor) and rep
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ssa_marl._compat import moved_names
@@ -28,7 +30,8 @@ from ssa_marl.physics.constants import EARTH_MU_KM3_S2
 from ssa_marl.physics.kernels import PhysicsKernels, physics_kernels
 
 __all__ = ["propagate", "propagate_counted"]
-__getattr__ = moved_names(__name__)  # the names of 0.5 that live elsewhere now, deprecated
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 
 def propagate_counted(

@@ -18,6 +18,7 @@ that use the kernels import only this chooser.
 
 from __future__ import annotations
 
+import importlib
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -59,7 +60,7 @@ def set_kernel(name: str) -> str:
         raise ValueError(f"kernel must be one of {', '.join(KERNELS)}, got {name!r}")
     if name == "numba":
         try:
-            import numba  # noqa: F401
+            importlib.import_module("numba")
         except ImportError:
             raise ImportError("the numba kernels need numba: pip install -e '.[fast]'") from None
     previous, _CURRENT[0] = _CURRENT[0], name

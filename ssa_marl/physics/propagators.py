@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -32,7 +33,8 @@ Propagator = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
 
 J2_MAX_SUBSTEP_S = 10.0
 _MIN_RADIUS_KM = 1.0  # below this the accelerations are meaningless: degenerate
-__getattr__ = moved_names(__name__)  # the names of 0.5 that live elsewhere now, deprecated
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 
 def j2_acceleration(pos_km: np.ndarray) -> np.ndarray:

@@ -14,8 +14,14 @@ import gzip
 import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from ssa_marl._compat import moved_names
+
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 SECONDS_PER_DAY = 86400.0
 REGIMES = ("leo", "meo", "geo", "heo")
@@ -140,7 +146,7 @@ def check_lines(tle: TLE, where: str) -> None:
                              "number") from None  # fmt: skip
 
 
-def epoch_julian_date(tle: TLE) -> float:
+def tle_epoch_jd(tle: TLE) -> float:
     """The Julian date (UTC) of an element set's epoch (line 1, columns 19-32: two-digit year,
     57-99 the 1900s, and day of the year with its fraction).
 
@@ -152,7 +158,7 @@ def epoch_julian_date(tle: TLE) -> float:
 
     Example:
         >>> line1 = "1 25544U 98067A   08264.51782528 -.00002182  00000-0 -11606-4 0  2927"
-        >>> round(epoch_julian_date(TLE("ISS", line1, "")), 8)  # 2008-09-20 12:25:40 UTC
+        >>> round(tle_epoch_jd(TLE("ISS", line1, "")), 8)  # 2008-09-20 12:25:40 UTC
         2454730.01782528
     """
     year = int(tle.line1[18:20])

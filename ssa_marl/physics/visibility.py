@@ -4,12 +4,15 @@ from a site when the straight line between them clears the Earth), the visibilit
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ssa_marl._compat import moved_names
 from ssa_marl.physics.constants import EARTH_RADIUS_KM
 
-__getattr__ = moved_names(__name__)  # the names of 0.5 that live elsewhere now, deprecated
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 
 def visibility_map(

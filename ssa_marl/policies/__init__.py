@@ -28,14 +28,9 @@ from ssa_marl._compat import redirect_policies
 
 redirect_policies(__name__)  # the 0.4 top-level name ``policies``: deprecated, this module
 
-from ssa_marl.policies.base import (  # noqa: E402
-    CatalogueView,
-    Policy,
-    PolicyError,
-    argmax_random_tie,
-    distinct_choice,
-    masked_choice,
-)
+from ssa_marl.envs.view import CatalogueView  # noqa: E402
+from ssa_marl.errors import PolicyError  # noqa: E402
+from ssa_marl.policies.base import Policy, argmax_random_tie, distinct_choice, masked_choice  # noqa: E402
 from ssa_marl.policies.endgame import EndgamePolicy  # noqa: E402
 from ssa_marl.policies.heuristics import (  # noqa: E402
     AssignmentPolicy,

@@ -27,18 +27,19 @@ world with those settings, whatever the scenario's.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ssa_marl.envs.view import CatalogueView
+from ssa_marl._compat import moved_names
 from ssa_marl.errors import PolicyError, ScenarioError
 from ssa_marl.scenario import Observation, Scenario, load_scenario
 
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
+
 __all__ = [
-    "CatalogueView",
     "Policy",
-    "PolicyError",
     "argmax_random_tie",
     "distinct_choice",
     "masked_choice",

@@ -14,6 +14,8 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.special import ndtr
 
+from ssa_marl.envs.view import CatalogueView
+from ssa_marl.errors import PolicyError
 from ssa_marl.estimation.linearised import (
     full_state_posterior,
     horizon_maps,
@@ -23,7 +25,7 @@ from ssa_marl.estimation.linearised import (
     trace_at_horizon,
     transition_matrices,
 )
-from ssa_marl.policies.base import CatalogueView, Policy, PolicyError
+from ssa_marl.policies.base import Policy
 from ssa_marl.policies.heuristics import ForecastGreedyPolicy, distinct_assignment, reachable
 from ssa_marl.policies.planners import estimated_model
 from ssa_marl.sim.state import WorldState, trace_pos

@@ -25,8 +25,9 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from ssa_marl.envs.view import CatalogueView
 from ssa_marl.errors import PolicyError
-from ssa_marl.policies.base import CatalogueView, Policy, argmax_random_tie
+from ssa_marl.policies.base import Policy, argmax_random_tie
 from ssa_marl.sim.forecast import pass_structure
 
 NULL_ACTION_SUBSIDY = np.nextafter(0.0, 1.0)

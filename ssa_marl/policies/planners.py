@@ -30,8 +30,10 @@ from typing import Any
 
 import numpy as np
 
-from ssa_marl.envs.masks import action_masks
-from ssa_marl.policies.base import CatalogueView, Policy, PolicyError
+from ssa_marl.envs.masks import allowed_actions_batch
+from ssa_marl.envs.view import CatalogueView
+from ssa_marl.errors import PolicyError
+from ssa_marl.policies.base import Policy
 from ssa_marl.policies.heuristics import catalogue_view, distinct_assignment
 from ssa_marl.scenario import Masks
 from ssa_marl.sim.batch import stack, transition_batch
@@ -185,7 +187,7 @@ class RolloutPolicy(Policy):
                 break
             if k:
                 actions = base_actions(
-                    batch.state, action_masks(batch.state, self.masks, episodes), self.base
+                    batch.state, allowed_actions_batch(batch.state, self.masks, episodes), self.base
                 )
             batch, _ = transition_batch(batch, actions, rngs)
             cost += trace_pos(batch.state.bank.P).reshape(episodes, -1).mean(axis=1)

@@ -8,7 +8,8 @@ import importlib
 import inspect
 from typing import Any
 
-from ssa_marl.policies.base import Policy, PolicyError, observed_scenario
+from ssa_marl.errors import PolicyError
+from ssa_marl.policies.base import Policy, observed_scenario
 from ssa_marl.policies.endgame import EndgamePolicy
 from ssa_marl.policies.heuristics import (
     AssignmentPolicy,
@@ -19,7 +20,7 @@ from ssa_marl.policies.heuristics import (
     RandomPolicy,
 )
 from ssa_marl.policies.planners import RolloutPolicy
-from ssa_marl.scenario.loader import read_key_value
+from ssa_marl.scenario.reading import read_key_value
 
 POLICIES: dict[str, type[Policy]] = {
     p.name: p

@@ -61,7 +61,8 @@ from ray.rllib.utils.torch_utils import FLOAT_MIN
 from ray.rllib.utils.typing import AgentID
 from ray.tune.registry import register_env
 
-from ssa_marl.envs.parallel import DEFAULT_SCENARIO, SSAParallelEnv
+from ssa_marl.envs.arguments import DEFAULT_SCENARIO
+from ssa_marl.envs.parallel import SSAParallelEnv
 from ssa_marl.envs.tasker import CentralisedTasker
 from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.types import agent_names, check_scheme

@@ -20,62 +20,30 @@ The parts it is made of live beside it, and every name they hold is re-exported 
 from __future__ import annotations
 
 import copy
-import difflib  # noqa: F401 (re-exported)
 import os
-import re  # noqa: F401 (re-exported)
-import typing  # noqa: F401 (re-exported)
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import yaml  # noqa: F401 (re-exported)
 from pydantic import ValidationError
 
+from ssa_marl._compat import moved_names
 from ssa_marl.errors import Problem, ScenarioError
 from ssa_marl.scenario.files import bundled_folder
-from ssa_marl.scenario.messages import (  # noqa: F401 (re-exported)
-    OVERRIDES,
+from ssa_marl.scenario.messages import (
     _attribute,
     _check_keys,
-    _choices,
-    _got,
     _keys_text,
-    _leaf_message,
-    _lower_bound,
     _translate,
-    _union_problem,
-    _unknown_key_message,
-    format_path,
 )
-from ssa_marl.scenario.overrides import (  # noqa: F401 (re-exported)
-    _plain,
-    _set_path,
-    apply_overrides,
-    parse_override,
-    split_override_path,
-)
-from ssa_marl.scenario.reading import (  # noqa: F401 (re-exported)
-    _Loader,
-    _parse_yaml,
-    _yaml_problem,
-    read_key_value,
-    read_value,
-)
+from ssa_marl.scenario.numeric import describe
+from ssa_marl.scenario.overrides import apply_overrides
+from ssa_marl.scenario.reading import _parse_yaml
 from ssa_marl.scenario.schema import _LOADER as _schema_loader
-from ssa_marl.scenario.schema import (  # noqa: F401 (re-exported)
-    CUSTOM_ERROR_TYPE,
-    Scenario,
-    TaggedUnion,
-    describe,
-)
-from ssa_marl.scenario.walk import (  # noqa: F401 (re-exported)
-    allowed_keys,
-    child_schema,
-    leaf_field,
-    required_keys,
-    schema_at,
-    user_path,
-)
+from ssa_marl.scenario.schema import Scenario
+
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 YAML_SUFFIXES = (".yaml", ".yml")
 

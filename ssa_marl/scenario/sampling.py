@@ -21,14 +21,21 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ssa_marl._compat import moved_names
 from ssa_marl.physics.earth import julian_date
 from ssa_marl.physics.frames import elements_to_state
 from ssa_marl.physics.tle import TLE, ephemeris, read_tle_file
 from ssa_marl.scenario.files import resolve_data_file
-from ssa_marl.scenario.schema import ELEMENT_KEYS, ElementSpec, Scenario, Uniform, parse_epoch
+from ssa_marl.scenario.names import parse_epoch
+from ssa_marl.scenario.schema import ELEMENT_KEYS, Scenario
+from ssa_marl.scenario.specs import ElementSpec, Uniform
+
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 _RADIAN_KEYS = {
     "inc_deg": "inc_rad",
@@ -130,7 +137,7 @@ def sample_initial_conditions(scenario: Scenario, rng: np.random.Generator) -> I
         elements: dict[str, np.ndarray] = {}
         pool, _ = catalogue_pool(scenario)
         catalogue = draw_catalogue(pool, n, rng)
-        states, errors = ephemeris(list(catalogue), epoch_julian_date(scenario), np.zeros(1))
+        states, errors = ephemeris(list(catalogue), scenario_epoch_jd(scenario), np.zeros(1))
         check_propagated(catalogue, errors, scenario.targets.tle_file)
         true_states = states[:, 0]
     else:
@@ -167,7 +174,7 @@ def sample_initial_conditions(scenario: Scenario, rng: np.random.Generator) -> I
     )
 
 
-def epoch_julian_date(scenario: Scenario) -> float:
+def scenario_epoch_jd(scenario: Scenario) -> float:
     """Julian date of the scenario's ``epoch`` (UTC).
 
     Args:
@@ -181,7 +188,7 @@ def epoch_julian_date(scenario: Scenario) -> float:
 
     Example:
         >>> from ssa_marl.scenario import load_scenario
-        >>> epoch_julian_date(load_scenario("tle_catalogue_study"))  # 2006-06-26T00:00:00Z
+        >>> scenario_epoch_jd(load_scenario("tle_catalogue_study"))  # 2006-06-26T00:00:00Z
         2453912.5
     """
     return julian_date(parse_epoch(scenario.epoch))
@@ -232,7 +239,7 @@ def catalogue_pool(scenario: Scenario) -> tuple[tuple[TLE, ...], tuple[TLE, ...]
                 if targets.regimes is None or t.regime in targets.regimes]  # fmt: skip
         steps = np.unique(np.r_[np.arange(0, scenario.horizon_steps + 1, CHECK_EVERY_STEPS),
                                 scenario.horizon_steps])  # fmt: skip
-        _, errors = ephemeris(tles, epoch_julian_date(scenario), steps * scenario.time_step_s)
+        _, errors = ephemeris(tles, scenario_epoch_jd(scenario), steps * scenario.time_step_s)
         pool = tuple(t for t, e in zip(tles, errors, strict=True) if e == 0)
         left_out = tuple(t for t, e in zip(tles, errors, strict=True) if e != 0)
         _POOLS[key] = (pool, left_out)

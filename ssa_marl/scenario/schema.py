@@ -20,7 +20,7 @@ ellipsoid with geodetic sites (which needs the top-level ``epoch``). The orbit c
 from __future__ import annotations
 
 import typing
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pydantic import (
     Field,
@@ -28,37 +28,21 @@ from pydantic import (
     model_validator,
 )
 
-from ssa_marl.errors import Problem, ScenarioError
+from ssa_marl._compat import moved_names
 from ssa_marl.physics.constants import EARTH_RADIUS_KM
-from ssa_marl.scenario.kinds import (  # noqa: F401 (re-exported)
-    CONSTRAINTS,
-    MEASURED_COMPONENTS,
-    MEASUREMENTS,
-    REWARD_COMPONENTS,
-    REWARD_MEMBERS,
-    REWARD_PARAMETERS,
+from ssa_marl.scenario.kinds import (
     ActiveActionSubsidy,
     ConstraintSpec,
     FullStateMeasurement,
     MeanTraceSigmoid,
     MeasurementSpec,
     NoConstraints,
-    OpticalConstraints,
-    RadarConstraints,
-    RaDecMeasurement,
-    RangeAzElMeasurement,
-    RewardComponent,
     RewardComponentSpec,
     Section,
-    TaggedUnion,
 )
 from ssa_marl.scenario.names import (
-    CATALOGUE_FEATURES,
     CUSTODY_FEATURES,
     DISSERTATION_SCALE,
-    FEATURE_NAMES,
-    PER_SENSOR_COMPONENTS,
-    SENSOR_FEATURES,
     Combine,
     Credit,
     EarthName,
@@ -79,8 +63,7 @@ from ssa_marl.scenario.names import (
     Unpropagatable,
     parse_epoch,
 )
-from ssa_marl.scenario.numeric import (  # noqa: F401 (re-exported)
-    CUSTOM_ERROR_TYPE,
+from ssa_marl.scenario.numeric import (
     STATE_DIM,
     Altitude,
     AnyNumber,
@@ -95,17 +78,17 @@ from ssa_marl.scenario.numeric import (  # noqa: F401 (re-exported)
     PositiveNumber,
     _fail,
     _fmt_num,
-    describe,
 )
-from ssa_marl.scenario.specs import (  # noqa: F401 (re-exported)
+from ssa_marl.scenario.specs import (
     AngleSpec,
     EccSpec,
-    ElementSpec,
     ScaleSpec,
     SmaSpec,
-    Uniform,
     spec_bounds,
 )
+
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 # --------------------------------------------------------------------------------------------
 # Sections
@@ -455,14 +438,14 @@ class Scenario(Section):
         ``targets.max_epoch_age_days`` from the scenario's epoch (SGP4 drifts with the age of
         the elements), the first of them named with its file line."""
         from ssa_marl.physics.earth import julian_date
-        from ssa_marl.physics.tle import epoch_julian_date, read_tle_file
+        from ssa_marl.physics.tle import read_tle_file, tle_epoch_jd
         from ssa_marl.scenario.files import resolve_data_file
 
         limit, file = self.targets.max_epoch_age_days, self.targets.tle_file
         assert limit is not None and file is not None and self.epoch is not None
         epoch = julian_date(parse_epoch(self.epoch))
         path = resolve_data_file(file)
-        ages = [(abs(epoch_julian_date(t) - epoch), t) for t in read_tle_file(path)]
+        ages = [(abs(tle_epoch_jd(t) - epoch), t) for t in read_tle_file(path)]
         stale = [(age, t) for age, t in ages if age > limit]
         if not stale:
             return []
@@ -604,29 +587,15 @@ package importing the loader first) instead of this module importing it."""
 
 
 __all__ = [
-    "CATALOGUE_FEATURES",
-    "DISSERTATION_SCALE",
     "ELEMENT_KEYS",
-    "FEATURE_NAMES",
-    "PER_SENSOR_COMPONENTS",
-    "REWARD_COMPONENTS",
-    "REWARD_PARAMETERS",
-    "SENSOR_FEATURES",
     "Elements",
     "Filter",
     "Masks",
     "Observation",
-    "Problem",
     "Reward",
-    "RewardComponent",
     "Scenario",
-    "ScenarioError",
-    "Section",
     "Sensors",
     "SigmaPoints",
     "Site",
-    "TaggedUnion",
     "Targets",
-    "Uniform",
-    "spec_bounds",
 ]

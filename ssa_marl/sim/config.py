@@ -24,8 +24,8 @@ from ssa_marl.physics.earth import EarthModel
 from ssa_marl.physics.kernels import physics_kernels
 from ssa_marl.physics.propagators import Propagator, propagator
 from ssa_marl.scenario import Scenario
-from ssa_marl.scenario.sampling import epoch_julian_date
-from ssa_marl.scenario.schema import parse_epoch
+from ssa_marl.scenario.names import parse_epoch
+from ssa_marl.scenario.sampling import scenario_epoch_jd
 from ssa_marl.sim.forecast import (
     forecast_visibility,
     freeze,
@@ -266,7 +266,7 @@ def sensor_constraints(scenario: Scenario) -> SensorConstraints | None:
                                     c.face.elevation_deg, c.face.half_angle_deg), 3)
                               for c in r]).reshape(-1, 3),
         ) if radar else None,
-        epoch_jd=None if scenario.epoch is None else epoch_julian_date(scenario),
+        epoch_jd=None if scenario.epoch is None else scenario_epoch_jd(scenario),
     )  # fmt: skip
 
 

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from ssa_marl.physics.constraints import enu_basis
+from ssa_marl.physics.constraints import enu_rotation
 from ssa_marl.physics.slew import slew_time_s, turn_towards
 from ssa_marl.scenario import Scenario
 
@@ -67,10 +67,10 @@ class SlewLimits:
         return cls(np.array(rate), np.array([float(s.settle_s) for s in sites]))
 
 
-def _enu_axes(config: WorldConfig, time_s: float) -> tuple[np.ndarray, np.ndarray]:
+def _sites_and_enu(config: WorldConfig, time_s: float) -> tuple[np.ndarray, np.ndarray]:
     """The sites' ECI positions ``[M, 3]`` and east-north-up axes ``[M, 3 (e n u), 3]``."""
     sites, up = config.earth.sites_eci(time_s)
-    return sites, enu_basis(up)
+    return sites, enu_rotation(up)
 
 
 def initial_pointing(episodes: int, num_sensors: int) -> tuple[np.ndarray, np.ndarray]:
@@ -132,7 +132,7 @@ def plan_slews(state: WorldState, assignments: np.ndarray) -> Slews:
     active = assignments > 0
     local = np.where(active, assignments - 1, -1)
     rows = np.where(active, local + (np.arange(episodes) * count)[:, None], 0)
-    sites, axes = _enu_axes(cfg, state.time_s)
+    sites, axes = _sites_and_enu(cfg, state.time_s)
     line = state.bank.x[rows, :3] - sites[None]  # [E, M, 3] ECI
     enu = np.einsum("emj,mcj->emc", line, axes)
     stays = active & (local == on_target)
@@ -173,7 +173,7 @@ def slew_times_s(state: WorldState, episodes: int = 1) -> np.ndarray:
     if cfg.slew is None:
         return np.zeros((state.num_targets, num_sensors))
     count = state.num_targets // episodes
-    sites, axes = _enu_axes(cfg, state.time_s)
+    sites, axes = _sites_and_enu(cfg, state.time_s)
     line = state.bank.x[:, None, :3] - sites[None]  # [E * N, M, 3]
     enu = np.einsum("nmj,mcj->nmc", line, axes).reshape(episodes, count, num_sensors, 3)
     pointing = state.pointing.reshape(episodes, 1, num_sensors, 3)

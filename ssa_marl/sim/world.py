@@ -46,29 +46,31 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from ssa_marl._compat import moved_names
 from ssa_marl.estimation.ukf import UKFBank, information_gain_nats
 from ssa_marl.physics.tle import ephemeris
 from ssa_marl.scenario import Scenario, sample_initial_conditions
-from ssa_marl.scenario.sampling import check_propagated, epoch_julian_date
-from ssa_marl.sim.actions import (  # noqa: F401 (re-exported)
-    action_problem,
+from ssa_marl.scenario.sampling import check_propagated, scenario_epoch_jd
+from ssa_marl.sim.actions import (
     duplicate_taskings,
     validate_assignment,
 )
-from ssa_marl.sim.config import WorldConfig, sticky_custody  # noqa: F401 (re-exported)
+from ssa_marl.sim.config import WorldConfig
 from ssa_marl.sim.forecast import freeze
 from ssa_marl.sim.slew import Slews, initial_pointing, plan_slews
-from ssa_marl.sim.state import (  # noqa: F401 (re-exported)
+from ssa_marl.sim.state import (
     StepEvents,
     WorldState,
-    median,
     trace_pos,
 )
 from ssa_marl.types import IntArray
+
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 
 def initial_world(scenario: Scenario, rng: np.random.Generator) -> WorldState:
@@ -145,7 +147,7 @@ def initial_worlds(scenario: Scenario, rngs: Sequence[np.random.Generator]) -> W
         tle_file = scenario.targets.tle_file
         assert tle_file is not None  # the scenario schema requires it with sgp4 truth
         for ic in ics:
-            table, errors = ephemeris(list(ic.catalogue), epoch_julian_date(scenario), times)
+            table, errors = ephemeris(list(ic.catalogue), scenario_epoch_jd(scenario), times)
             check_propagated(ic.catalogue, errors, tle_file)
             tables.append(table)
         config = dataclasses.replace(config, truth_ephemeris=np.concatenate(tables))

@@ -42,9 +42,9 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from ssa_marl.envs.arguments import DEFAULT_SCENARIO
+from ssa_marl.envs.engine import BatchedTaskers, StepResult
 from ssa_marl.envs.infos import EPISODE_KEYS
-from ssa_marl.envs.parallel import DEFAULT_SCENARIO
-from ssa_marl.envs.vector import BatchedTaskers, StepResult
 from ssa_marl.scenario import Scenario
 from ssa_marl.types import agent_name
 

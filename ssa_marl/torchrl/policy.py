@@ -32,11 +32,11 @@ import torch
 from ssa_marl.errors import PolicyError, SSAMarlError, exception_line
 from ssa_marl.experiments.training_runs import (
     CHECKPOINT_DIR,
-    CONFIG_FILE,
+    TRAIN_RECORD_FILE,
     check_record,
     is_mapping_with,
-    read_config,
     read_model_file,
+    read_train_record,
     run_folder,
     unreadable,
 )
@@ -83,7 +83,7 @@ class BenchmarlRun:
         Raises:
             PolicyError: ``path`` is missing, a directory without weights (an unfinished run),
                 without ``train.yaml``, a run of another framework, or its ``train.yaml`` is
-                damaged (:func:`~ssa_marl.experiments.training_runs.read_config`) or lacks
+                damaged (:func:`~ssa_marl.experiments.training_runs.read_train_record`) or lacks
                 what rebuilding the policy needs.
         """
         path = Path(path)
@@ -102,10 +102,10 @@ class BenchmarlRun:
                 f"{PREFIX}{path}: not found (expected a run directory of ssa-marl train "
                 f"--framework benchmarl, or a checkpoint {CHECKPOINT_SUFFIX})"
             )
-        config_path = folder / CONFIG_FILE
+        config_path = folder / TRAIN_RECORD_FILE
         if not config_path.exists():
-            raise PolicyError(f"{PREFIX}{path}: no {CONFIG_FILE} in {folder}")
-        config = read_config(config_path, f"{PREFIX}{path}")
+            raise PolicyError(f"{PREFIX}{path}: no {TRAIN_RECORD_FILE} in {folder}")
+        config = read_train_record(config_path, f"{PREFIX}{path}")
         if config.get("framework") != FRAMEWORK:
             raise PolicyError(
                 f"{PREFIX}{path}: a run of {config.get('framework', 'sb3')}, not of BenchMARL "
@@ -154,7 +154,7 @@ def _load_module(run: BenchmarlRun, threads: int = 1) -> Any:
                                           int(run.config["seed"]), folder=Path(folder))  # fmt: skip
     except (SSAMarlError, KeyError, TypeError, ValueError, AttributeError) as exc:
         raise PolicyError(
-            f"{what}: {CONFIG_FILE} describes no policy this version builds "
+            f"{what}: {TRAIN_RECORD_FILE} describes no policy this version builds "
             f"({exception_line(exc)}); copy the run again or retrain it"
         ) from None
     module = experiment.policy
@@ -164,7 +164,7 @@ def _load_module(run: BenchmarlRun, threads: int = 1) -> Any:
         except (RuntimeError, KeyError, TypeError, ValueError) as exc:
             raise PolicyError(
                 f"{what}: the checkpoint does not fit the experiment of "
-                f"{CONFIG_FILE} ({exception_line(exc)})"
+                f"{TRAIN_RECORD_FILE} ({exception_line(exc)})"
             ) from None
     else:
         state = module.state_dict()
@@ -172,7 +172,7 @@ def _load_module(run: BenchmarlRun, threads: int = 1) -> Any:
         if set(weights) != expected:
             raise PolicyError(
                 f"{PREFIX}{run.weights_path}: the weights do not fit the network of "
-                f"{CONFIG_FILE} (missing {sorted(expected - set(weights))[:3]}, unexpected "
+                f"{TRAIN_RECORD_FILE} (missing {sorted(expected - set(weights))[:3]}, unexpected "
                 f"{sorted(set(weights) - expected)[:3]})"
             )
         state.update(weights)
@@ -180,7 +180,7 @@ def _load_module(run: BenchmarlRun, threads: int = 1) -> Any:
             module.load_state_dict(state)
         except RuntimeError as exc:  # torch's: a tensor's shape is not the network's
             raise PolicyError(
-                f"{what}: the weights do not fit the network of {CONFIG_FILE} "
+                f"{what}: the weights do not fit the network of {TRAIN_RECORD_FILE} "
                 f"({exception_line(exc)})"
             ) from None
     module.eval()

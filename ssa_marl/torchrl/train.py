@@ -30,7 +30,7 @@ import warnings
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 from benchmarl.algorithms import algorithm_config_registry
@@ -38,6 +38,7 @@ from benchmarl.experiment import Callback, Experiment, ExperimentConfig
 from benchmarl.models import MlpConfig
 from tensordict import TensorDictBase
 
+from ssa_marl._compat import moved_names
 from ssa_marl.envs.infos import EPISODE_KEYS
 from ssa_marl.errors import TrainingError, exception_line
 from ssa_marl.experiments.training_runs import (
@@ -59,6 +60,9 @@ from ssa_marl.scenario import Scenario, load_scenario
 from ssa_marl.torchrl.env import GROUP
 from ssa_marl.torchrl.tasks import SSATaskClass
 
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
+
 FRAMEWORK = "benchmarl"
 """``train.yaml``'s ``framework`` of a BenchMARL run."""
 ALGORITHMS = ("mappo", "ippo", "masac", "isac", "qmix", "vdn", "iql")
@@ -68,7 +72,7 @@ WEIGHTS_FILE = "policy.safetensors"
 """The trained policy's weights, in the run directory."""
 CHECKPOINT_SUFFIX = ".pt"
 """BenchMARL checkpoints: ``checkpoints/step_<env steps>.pt``."""
-IDENTITY_KEYS = ("scenario", "framework", "algo", "seed", "num_envs", "hyper")
+BENCHMARL_IDENTITY_KEYS = ("scenario", "framework", "algo", "seed", "num_envs", "hyper")
 """``train.yaml`` keys that define a BenchMARL run (compared on ``--resume``)."""
 VERSIONED = ("ssa-marl", "numpy", "torch", "torchrl", "tensordict", "benchmarl")
 """The packages whose versions ``train.yaml`` records."""
@@ -242,7 +246,7 @@ class BenchmarlConfig:
         """What defines the run, for ``train.yaml`` and ``--resume`` (the scenario aside).
 
         Returns:
-            The :data:`IDENTITY_KEYS` values but the scenario, ``hyper`` resolved.
+            The :data:`BENCHMARL_IDENTITY_KEYS` values but the scenario, ``hyper`` resolved.
         """
         return {"framework": FRAMEWORK, "algo": self.algo, "seed": self.seed,
                 "num_envs": self.num_envs, "hyper": self.resolved_hyper}  # fmt: skip
@@ -488,7 +492,7 @@ def train(
     torch.set_num_threads(config.threads)
     scenario = load_scenario(config.scenario, dict(config.overrides) or None)
     identity = {"scenario": scenario.to_dict(), **config.identity()}
-    checkpoint, old = prepare_run_dir(out, identity, resume, keys=IDENTITY_KEYS,
+    checkpoint, old = prepare_run_dir(out, identity, resume, keys=BENCHMARL_IDENTITY_KEYS,
                                       suffix=CHECKPOINT_SUFFIX)  # fmt: skip
     if old is not None and old.get("status") == "finished" and not resume:
         return TrainResult(out, out / WEIGHTS_FILE, int(old["env_steps"]), 0.0, None, True)

@@ -11,7 +11,7 @@ well, and so on:
     ``pi(a) = prod_m softmax(logit[m] | allowed[m] and not taken by a[0..m-1])[a[m]]``
 
 so no target is tasked twice (the null action is never taken away, and a sensor whose allowed
-targets are all taken keeps the null action, as :func:`~ssa_marl.envs.masks.action_masks`
+targets are all taken keeps the null action, as :func:`~ssa_marl.envs.masks.allowed_actions_batch`
 does). Its log-probability of a given joint action is computed for every sensor at once
 (teacher forcing); sampling goes sensor by sensor. Its entropy is the sum of the sensors'
 conditional entropies given the actions last sampled or evaluated, whose expectation is the

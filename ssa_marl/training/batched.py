@@ -29,8 +29,8 @@ import numpy as np
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import VecEnv
 
+from ssa_marl.envs.engine import BatchedTaskers
 from ssa_marl.envs.infos import EPISODE_KEYS
-from ssa_marl.envs.vector import BatchedTaskers
 from ssa_marl.scenario import Scenario
 from ssa_marl.training.agents import shared_policy_observations, shared_policy_space
 

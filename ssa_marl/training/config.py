@@ -26,11 +26,15 @@ import difflib
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from ssa_marl._compat import moved_names
 from ssa_marl.errors import TrainingError
 from ssa_marl.training.layouts import CRITICS, appends_state
 from ssa_marl.types import check_scheme
+
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 ALGORITHMS = {
     "ppo": "stable_baselines3:PPO",
@@ -405,11 +409,11 @@ class TrainConfig:
         original: not the budget, the checkpoint interval, threads or processes.
 
         Returns:
-            The :data:`IDENTITY_KEYS` values but the scenario, ``hyper`` resolved; ``pretrain``
-            as ``{"teacher", "steps", "epochs"}``, left out when there is no teacher (so runs
-            from before ``--pretrain`` stay resumable).
+            The :data:`TRAIN_IDENTITY_KEYS` values but the scenario, ``hyper`` resolved;
+            ``pretrain`` as ``{"teacher", "steps", "epochs"}``, left out when there is no
+            teacher (so runs from before ``--pretrain`` stay resumable).
         """
-        data = {key: getattr(self, key) for key in IDENTITY_KEYS if key != "scenario"}
+        data = {key: getattr(self, key) for key in TRAIN_IDENTITY_KEYS if key != "scenario"}
         if self.pretrain is None:
             del data["pretrain"]  # runs from before --pretrain existed stay resumable
         else:
@@ -441,6 +445,6 @@ def upgrade_keys(mapping: Mapping[str, Any]) -> dict[str, Any]:
     return {RENAMED_KEYS.get(key, key): value for key, value in mapping.items()}
 
 
-IDENTITY_KEYS = ("scenario", "scheme", "algo", "net", "critic", "hyper", "preset", "agent_id",
+TRAIN_IDENTITY_KEYS = ("scenario", "scheme", "algo", "net", "critic", "hyper", "preset", "agent_id",
                  "seed", "num_envs", "pretrain")  # fmt: skip
 """``train.yaml`` keys that define a run (compared on ``--resume``)."""

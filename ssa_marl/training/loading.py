@@ -16,19 +16,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ssa_marl.errors import SSAMarlError, exception_line
+from ssa_marl.errors import PolicyError, SSAMarlError, exception_line
 from ssa_marl.experiments.training_runs import (
     CHECKPOINT_DIR,
-    CONFIG_FILE,
+    TRAIN_RECORD_FILE,
     check_record,
     is_mapping_with,
-    read_config,
     read_model_file,
+    read_train_record,
     run_folder,
     unreadable,
     write_weights,
 )
-from ssa_marl.policies.base import PolicyError
 from ssa_marl.policies.registry import PICKLE_NOTE
 from ssa_marl.training.config import ALGORITHMS
 from ssa_marl.training.models import algorithm_class
@@ -82,8 +81,9 @@ class TrainedRun:
         Raises:
             PolicyError: ``path`` is missing, a directory without a model (an unfinished run),
                 a pickle without ``trust``, has no ``train.yaml`` beside it, or its
-                ``train.yaml`` is damaged (:func:`~ssa_marl.experiments.training_runs.read_config`)
-                or is not the record of an ``ssa-marl train`` run.
+                ``train.yaml`` is damaged
+                (:func:`~ssa_marl.experiments.training_runs.read_train_record`) or is not the
+                record of an ``ssa-marl train`` run.
         """
         path = Path(path)
         if not path.exists() and path.parts[:1] == ("zoo",) and (ZOO.parent / path).exists():
@@ -107,13 +107,13 @@ class TrainedRun:
         if model.suffix == ".zip" and not trust:
             raise PolicyError(f"sb3:{path}: {model.name} has no weights file beside it; it is "
                               + PICKLE_NOTE)  # fmt: skip
-        config_path = run_folder(model) / CONFIG_FILE
+        config_path = run_folder(model) / TRAIN_RECORD_FILE
         if not config_path.exists():
             raise PolicyError(
-                f"sb3:{path}: no {CONFIG_FILE} beside the model; sb3: loads models trained by "
-                "ssa-marl train (train.yaml holds the observation settings the model needs)"
+                f"sb3:{path}: no {TRAIN_RECORD_FILE} beside the model; sb3: loads models trained "
+                "by ssa-marl train (train.yaml holds the observation settings the model needs)"
             )
-        config = read_config(config_path, f"sb3:{path}")
+        config = read_train_record(config_path, f"sb3:{path}")
         check_record(config, config_path, f"sb3:{path}", {
             "scenario": is_mapping_with("observation"),
             "scheme": lambda v: v in SCHEMES,
@@ -221,11 +221,11 @@ def rebuild_model(config: dict[str, Any], weights: Path):
         model.policy.load_state_dict(state)
     except RuntimeError as exc:  # torch's: the weights' names or shapes are not the network's
         raise PolicyError(
-            f"{what}: the weights do not fit the network of {CONFIG_FILE}: "
+            f"{what}: the weights do not fit the network of {TRAIN_RECORD_FILE}: "
             f"{exception_line(exc, 300)}"
         ) from None
     except (SSAMarlError, KeyError, TypeError, ValueError) as exc:
-        path = run_folder(weights) / CONFIG_FILE
+        path = run_folder(weights) / TRAIN_RECORD_FILE
         raise PolicyError(
             f"{what}: {path} describes no model this version builds "
             f"({exception_line(exc)}); copy the run again or retrain it"

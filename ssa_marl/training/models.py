@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import torch
 
 from ssa_marl.envs.observations import ObservationBuilder
-from ssa_marl.policies.base import PolicyError
+from ssa_marl.errors import PolicyError
 from ssa_marl.scenario import Scenario
 from ssa_marl.training.config import ALGORITHMS, TrainConfig
 
@@ -86,7 +86,7 @@ def build_model(config: TrainConfig, vec, seed: int, scenario: Scenario):
     policy: str | type = "MlpPolicy"
     masked = config.algo != "ppo"
     if "lstm_hidden_size" in hyper:  # the recurrent algorithm: FC -> LSTM -> mask (Fig. 5.2)
-        from ssa_marl.training.recurrent import FCFeatures
+        from ssa_marl.training.recurrent_policy import FCFeatures
 
         policy = "MlpLstmPolicy"
         policy_kwargs = {
@@ -97,18 +97,18 @@ def build_model(config: TrainConfig, vec, seed: int, scenario: Scenario):
             "lstm_hidden_size": hyper.pop("lstm_hidden_size"),
         }  # fmt: skip
     elif config.net == "autoregressive":  # the conflict-free joint action (centralised)
-        from ssa_marl.training import autoregressive, networks
+        from ssa_marl.training import autoregressive, layouts
 
         policy = autoregressive.ConflictFreePolicy
-        policy_kwargs["layout"] = networks.layout_spec(
+        policy_kwargs["layout"] = layouts.layout_spec(
             scenario.observation, scenario.num_sensors, "state", False
         )
     elif config.net == "target_scoring":
-        from ssa_marl.training import networks
+        from ssa_marl.training import layouts, networks
 
         policy = networks.TargetScoringPolicy if masked else networks.TargetScoringPPOPolicy
         view = "state" if config.scheme == "centralised" else "agent"
-        policy_kwargs["layout"] = networks.layout_spec(
+        policy_kwargs["layout"] = layouts.layout_spec(
             scenario.observation, scenario.num_sensors, view, config.agent_id, config.critic
         )
     elif config.critic == "state":

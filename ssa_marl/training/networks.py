@@ -23,12 +23,13 @@ it (MAPPO-style centralised training, decentralised execution).
 
 This module holds the SB3 policy classes; the networks they put in SB3's ``mlp_extractor``
 slot are in :mod:`ssa_marl.training.extractors`, the observation layouts in
-:mod:`ssa_marl.training.layouts` (both re-exported here).
+:mod:`ssa_marl.training.layouts`.
 
 >>> import numpy as np
 >>> from sb3_contrib import MaskablePPO
 >>> from ssa_marl.scenario import load_scenario
 >>> from ssa_marl.training import make_vec_env
+>>> from ssa_marl.training.layouts import layout_spec
 >>> scenario = load_scenario("action_masking_study_corrected",
 ...                          overrides={"targets.count": 4, "horizon_steps": 5})
 >>> layout = layout_spec(scenario.observation, scenario.num_sensors, "agent", agent_id=False)
@@ -48,18 +49,14 @@ from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
 from stable_baselines3.common.policies import ActorCriticPolicy
 from torch import nn
 
-from ssa_marl.envs.observations import (  # noqa: F401 (re-exported)
-    ObservationBuilder,
-    ObservationLayout,
-)
-from ssa_marl.scenario import Observation  # noqa: F401 (re-exported)
-from ssa_marl.training.extractors import (  # noqa: F401 (re-exported)
-    SENSOR_EMBEDDING,
+from ssa_marl._compat import moved_names
+from ssa_marl.training.extractors import (
     StateCriticExtractor,
     TargetScoringExtractor,
-    _mlp,
 )
-from ssa_marl.training.layouts import _Layouts, layout_spec  # noqa: F401 (re-exported)
+
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 if TYPE_CHECKING:
     from stable_baselines3.common.policies import BasePolicy
@@ -136,6 +133,7 @@ class TargetScoringPolicy(_TargetScoring, MaskableActorCriticPolicy):  # type: i
         >>> from sb3_contrib import MaskablePPO
         >>> from ssa_marl.scenario import load_scenario
         >>> from ssa_marl.training import make_vec_env
+        >>> from ssa_marl.training.layouts import layout_spec
         >>> scenario = load_scenario("action_masking_study_corrected",
         ...                          overrides={"targets.count": 4, "horizon_steps": 5})
         >>> vec = make_vec_env(scenario, scheme="centralised")
@@ -162,6 +160,7 @@ class TargetScoringPPOPolicy(_TargetScoring, ActorCriticPolicy):  # type: ignore
         >>> from stable_baselines3 import PPO
         >>> from ssa_marl.scenario import load_scenario
         >>> from ssa_marl.training import make_vec_env
+        >>> from ssa_marl.training.layouts import layout_spec
         >>> scenario = load_scenario("action_masking_study_corrected",
         ...                          overrides={"targets.count": 4, "horizon_steps": 5})
         >>> layout = layout_spec(scenario.observation, scenario.num_sensors, "agent", False)
@@ -216,6 +215,7 @@ class StateCriticPolicy(_StateCritic, MaskableActorCriticPolicy):  # type: ignor
         >>> import numpy as np
         >>> from sb3_contrib import MaskablePPO
         >>> from ssa_marl.training import make_vec_env
+        >>> from ssa_marl.training.layouts import layout_spec
         >>> vec = make_vec_env("action_masking_study_corrected", scheme="decentralised",
         ...                    critic="state", overrides={"targets.count": 4, "horizon_steps": 5})
         >>> vec.observation_space.shape  # the agent's 28 values, then the state's 36
@@ -241,6 +241,7 @@ class StateCriticPPOPolicy(_StateCritic, ActorCriticPolicy):  # type: ignore[mis
         >>> import numpy as np
         >>> from stable_baselines3 import PPO
         >>> from ssa_marl.training import make_vec_env
+        >>> from ssa_marl.training.layouts import layout_spec
         >>> vec = make_vec_env("action_masking_study_corrected", scheme="decentralised",
         ...                    critic="state", overrides={"targets.count": 4, "horizon_steps": 5})
         >>> model = PPO(StateCriticPPOPolicy, vec, n_steps=8, batch_size=8,

@@ -40,41 +40,22 @@ the CPU with ``threads`` threads (default 1).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ssa_marl.experiments.training_runs import (  # noqa: F401 (re-exported)
-    CHECKPOINT_DIR,
-    CONFIG_FILE,
-    read_config,
-    write_weights,
-)
-from ssa_marl.policies.base import (
-    Policy,
-    PolicyError,
-    distinct_choice,
-    masked_choice,
-    observed_scenario,
-)
-from ssa_marl.policies.registry import PICKLE_NOTE  # noqa: F401 (re-exported)
+from ssa_marl._compat import moved_names
+from ssa_marl.errors import PolicyError
+from ssa_marl.policies.base import Policy, distinct_choice, masked_choice, observed_scenario
 from ssa_marl.scenario import Observation
 from ssa_marl.training.config import SIZE_FREE_NETWORKS
 from ssa_marl.training.layouts import appends_state
-from ssa_marl.training.loading import (  # noqa: F401 (re-exported)
-    _MODELS,
-    ALGORITHMS,
-    MODEL_FILE,
-    WEIGHTS_FILE,
-    ZOO,
-    TrainedRun,
-    algorithm_class,
-    load_model,
-    rebuild_model,
-    save_weights,
-)
+from ssa_marl.training.loading import TrainedRun, load_model
 from ssa_marl.training.logits import policy_logits, recurrent_logits
 from ssa_marl.training.numpy_actor import NumpyActor
+
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 
 class SB3Policy(Policy):

@@ -34,40 +34,28 @@ in :mod:`ssa_marl.training.recurrent_policy` (both re-exported here).
 from __future__ import annotations
 
 from copy import deepcopy
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 import torch as th
 from gymnasium import spaces
 from sb3_contrib import RecurrentPPO
-from sb3_contrib.common.maskable.distributions import (  # noqa: F401 (re-exported)
-    make_masked_proba_distribution,
-)
 from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_supported
-from sb3_contrib.common.recurrent.buffers import RecurrentRolloutBuffer  # noqa: F401 (re-exported)
-from sb3_contrib.common.recurrent.policies import (  # noqa: F401 (re-exported)
-    RecurrentActorCriticPolicy,
-)
 from sb3_contrib.common.recurrent.type_aliases import RNNStates
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.torch_layers import (  # noqa: F401 (re-exported)
-    BaseFeaturesExtractor,
-)
 from stable_baselines3.common.utils import explained_variance, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv
-from torch import nn  # noqa: F401 (re-exported)
 
-from ssa_marl.training.recurrent_buffer import (  # noqa: F401 (re-exported)
-    MaskableRecurrentRolloutBuffer,
-    MaskableRecurrentRolloutBufferSamples,
-    mask_dims,
-)
-from ssa_marl.training.recurrent_policy import (  # noqa: F401 (re-exported)
-    FCFeatures,
+from ssa_marl._compat import moved_names
+from ssa_marl.training.recurrent_buffer import MaskableRecurrentRolloutBuffer
+from ssa_marl.training.recurrent_policy import (
     MaskableRecurrentActorCriticPolicy,
     _pair,
 )
+
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 
 class MaskableRecurrentPPO(RecurrentPPO):

@@ -48,52 +48,31 @@ from __future__ import annotations
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
+from ssa_marl._compat import moved_names
 from ssa_marl.errors import SweepError, exception_line
-from ssa_marl.scenario.files import bundled_sweeps_folder  # noqa: F401 (re-exported)
-from ssa_marl.training.config import (  # noqa: F401 (re-exported)
-    RENAMED_KEYS,
-    TrainConfig,
-    upgrade_keys,
-)
-from ssa_marl.training.sweep_report import (  # noqa: F401 (re-exported)
-    _STAT_COLUMNS,
-    _quartiles,
-    write_sweep_report,
-)
-from ssa_marl.training.sweep_runner import (  # noqa: F401 (re-exported)
+from ssa_marl.training.config import TrainConfig
+from ssa_marl.training.sweep_report import write_sweep_report
+from ssa_marl.training.sweep_runner import (
     _finished,
-    _read_record,
     _run_tune,
     _trial_rows,
     run_trial,
-    training_stats,
 )
-from ssa_marl.training.sweep_spec import (  # noqa: F401 (re-exported)
-    DISTRIBUTIONS,
-    METRICS,
-    REPORT_FILE,
-    SECTIONS,
+from ssa_marl.training.sweep_spec import (
     SWEEP_FILE,
-    TRAIN_FIELDS,
     TRIALS_FILE,
-    VALIDATION_DEFAULTS,
     Trial,
-    _check_distribution,
-    _check_key,
-    _draw,
-    _fields,
-    _random_section,
-    _spelt_as_in_0_4,
-    _text,
-    bundled_sweeps,
     check_sweep,
     read_sweep,
     trials,
 )
+
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
 
 # -- the sweep ----------------------------------------------------------------------------------
 
@@ -150,8 +129,9 @@ def sweep(
         1
         >>> shutil.rmtree(out)
     """
-    from ssa_marl.experiments.backends import BackendError, check_backend, run_jobs
-    from ssa_marl.experiments.compare import progress_bar
+    from ssa_marl.errors import BackendError
+    from ssa_marl.experiments.backends import check_backend, run_jobs
+    from ssa_marl.experiments.comparison import progress_bar
 
     spec = (
         check_sweep(dict(path_or_spec))
@@ -181,7 +161,7 @@ def sweep(
         finally:
             bar.close()
     rows = _trial_rows(every, folder)
-    from ssa_marl.training.train import write_rows_csv
+    from ssa_marl.experiments.training_runs import write_rows_csv
 
     write_rows_csv(rows, out / TRIALS_FILE)
     best = best_trials(every, rows, spec["select"])

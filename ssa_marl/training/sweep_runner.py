@@ -55,10 +55,10 @@ def run_trial(fields: dict[str, Any], out: str) -> dict[str, Any]:
 
 
 def _read_record(out: Path) -> dict[str, Any] | None:
-    from ssa_marl.experiments.training_runs import CONFIG_FILE, read_config
+    from ssa_marl.experiments.training_runs import TRAIN_RECORD_FILE, read_train_record
 
-    path = out / CONFIG_FILE  # a damaged one is one line naming it (read_config)
-    return read_config(path, f"sweep trial {out}") if path.exists() else None
+    path = out / TRAIN_RECORD_FILE  # a damaged one is one line naming it (read_train_record)
+    return read_train_record(path, f"sweep trial {out}") if path.exists() else None
 
 
 def _finished(out: Path) -> bool:
@@ -117,7 +117,7 @@ def training_stats(out: Path) -> dict[str, float | None]:
         >>> training_stats(out)
         {'return': 3.5, 'return_change': 2.5, 'custody': 0.8}
     """
-    from ssa_marl.training.train import PROGRESS_FILE
+    from ssa_marl.experiments.training_runs import PROGRESS_FILE
 
     path = out / PROGRESS_FILE
     rows = []

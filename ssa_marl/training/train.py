@@ -28,18 +28,18 @@ import signal
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import KVWriter, Logger, TensorBoardOutputFormat
 
-from ssa_marl.errors import exception_line
+from ssa_marl._compat import moved_names
+from ssa_marl.envs.infos import EPISODE_KEYS
+from ssa_marl.errors import TrainingError, exception_line
 from ssa_marl.experiments.training_runs import (
     CHECKPOINT_DIR,
-    CONFIG_FILE,
-    CURVE_FILE,
     PROGRESS_FILE,
     TENSORBOARD_DIR,
     RunRecord,
@@ -53,28 +53,20 @@ from ssa_marl.experiments.training_runs import (
     write_rows_csv,
 )
 from ssa_marl.scenario import Scenario, load_scenario
-from ssa_marl.training.config import IDENTITY_KEYS, TrainConfig, TrainingError, upgrade_keys
+from ssa_marl.training.config import TRAIN_IDENTITY_KEYS, TrainConfig, upgrade_keys
 from ssa_marl.training.layouts import appends_state
 from ssa_marl.training.loading import MODEL_FILE, WEIGHTS_FILE, save_weights
 from ssa_marl.training.models import build_model
-from ssa_marl.training.vec_env import EPISODE_KEYS, make_vec_env
+from ssa_marl.training.vec_env import make_vec_env
 
-__all__ = [  # the run directory's names are re-exported from experiments.training_runs
-    "CHECKPOINT_DIR",
-    "CONFIG_FILE",
-    "CURVE_FILE",
-    "PROGRESS_FILE",
-    "TENSORBOARD_DIR",
+if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
+    __getattr__ = moved_names(__name__)
+
+__all__ = [
     "VERSIONED",
     "ProgressCSV",
-    "TrainResult",
-    "TrainingInterrupted",
-    "build_model",
-    "checkpoints",
     "pretrain",
     "train",
-    "write_learning_curve",
-    "write_rows_csv",
 ]
 
 VERSIONED = (
@@ -368,7 +360,7 @@ def train(
     torch.set_num_threads(config.threads)
     scenario = load_scenario(config.scenario, config.overrides or None)
     identity = {"scenario": scenario.to_dict(), **config.identity()}
-    checkpoint, old = prepare_run_dir(out, identity, resume, keys=IDENTITY_KEYS,
+    checkpoint, old = prepare_run_dir(out, identity, resume, keys=TRAIN_IDENTITY_KEYS,
                                       upgrade=upgrade_keys)  # fmt: skip
     if old is not None and old.get("status") == "finished" and not resume:
         return TrainResult(out, out / MODEL_FILE, int(old["env_steps"]), 0.0, None, True)

@@ -13,12 +13,8 @@ from ssa_marl.envs.observations import FEATURES
 from ssa_marl.envs.rewards import credited_information_gain
 from ssa_marl.experiments import run_episode
 from ssa_marl.scenario import bundled_scenarios, load_scenario
-from ssa_marl.scenario.schema import (
-    CATALOGUE_FEATURES,
-    DISSERTATION_SCALE,
-    REWARD_COMPONENTS,
-    SENSOR_FEATURES,
-)
+from ssa_marl.scenario.kinds import REWARD_COMPONENTS
+from ssa_marl.scenario.names import CATALOGUE_FEATURES, DISSERTATION_SCALE, SENSOR_FEATURES
 from tests.helpers.forecast import walk_pass
 
 CUSTOM = str(Path(__file__).parents[1] / "data" / "small_custom.yaml")

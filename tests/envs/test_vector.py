@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import ssa_marl
+from ssa_marl.envs.engine import BatchedTaskers
 from ssa_marl.envs.tasker import CentralisedTasker
-from ssa_marl.envs.vector import BatchedTaskers
 
 pytest.importorskip("stable_baselines3")
 
@@ -158,7 +158,7 @@ def test_maskable_ppo_learns_on_the_batched_env(scheme):
 def test_training_on_the_batched_env_is_training_on_the_copies(tmp_path):
     torch = pytest.importorskip("torch")
     from ssa_marl.cli import main
-    from ssa_marl.training.train import PROGRESS_FILE
+    from ssa_marl.experiments.training_runs import PROGRESS_FILE
 
     torch.set_num_threads(1)
     args = ["train", MASKING[0], "--scheme", "decentralised", "--timesteps", "96", "--num-envs",
@@ -167,7 +167,7 @@ def test_training_on_the_batched_env_is_training_on_the_copies(tmp_path):
             "--quiet"]  # fmt: skip
     assert main([*args, "--out", str(tmp_path / "plain")]) == 0
     assert main([*args, "--batched", "--out", str(tmp_path / "batched")]) == 0
-    from ssa_marl.training.policy import TrainedRun, load_model
+    from ssa_marl.training.loading import TrainedRun, load_model
 
     models = [load_model(TrainedRun.from_path(tmp_path / k)) for k in ("plain", "batched")]
     for a, b in zip(models[0].policy.parameters(), models[1].policy.parameters(), strict=True):

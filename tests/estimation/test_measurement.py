@@ -176,7 +176,7 @@ def test_a_mixed_radar_optical_full_state_network_tracks_and_fuses():
 
 def test_the_schema_offers_exactly_the_implemented_models():
     from ssa_marl.estimation.measurement import MODELS
-    from ssa_marl.scenario.schema import MEASURED_COMPONENTS
+    from ssa_marl.scenario.kinds import MEASURED_COMPONENTS
 
     assert tuple(MEASURED_COMPONENTS) == MODELS
     for name, size in MEASURED_COMPONENTS.items():

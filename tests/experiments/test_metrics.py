@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ssa_marl.experiments.metrics import METRICS, EpisodeRecorder, custody_threshold_time
-from ssa_marl.sim.world import StepEvents
+from ssa_marl.sim.state import StepEvents
 
 N, M = 3, 2
 

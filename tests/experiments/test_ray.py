@@ -14,8 +14,9 @@ import pytest
 ray = pytest.importorskip("ray")
 
 from ssa_marl.cli import main  # noqa: E402
+from ssa_marl.errors import BackendError  # noqa: E402
 from ssa_marl.experiments import EpisodeError, ExperimentError, compare  # noqa: E402
-from ssa_marl.experiments.backends import BackendError, run_jobs  # noqa: E402
+from ssa_marl.experiments.backends import run_jobs  # noqa: E402
 from ssa_marl.scenario import load_scenario  # noqa: E402
 
 pytestmark = pytest.mark.xdist_group("ray")

@@ -64,7 +64,7 @@ def test_a_directory_of_another_run_is_refused_and_policies_accumulate(tmp_path:
     rundir.write_config(tmp_path, config)
     merged = rundir.write_config(tmp_path, {**config, "policies": ["random", "greedy"]})
     assert merged["policies"] == ["greedy", "random"]
-    assert rundir.read_config(tmp_path)["policies"] == ["greedy", "random"]
+    assert rundir.read_run_config(tmp_path)["policies"] == ["greedy", "random"]
     for key, value in (("seed", 1), ("scenario", {"name": "y"})):
         with pytest.raises(rundir.RunDirError, match=f"different {key}"):
             rundir.write_config(tmp_path, {**config, key: value})

@@ -13,7 +13,7 @@ from ssa_marl.physics.constraints import (
     RadarSites,
     SensorConstraints,
     azimuth_elevation_rad,
-    enu_axes,
+    east_north,
 )
 from ssa_marl.physics.earth import EarthModel
 from ssa_marl.physics.sun import AU_KM
@@ -29,7 +29,7 @@ def earth(lat=(40.0,), lon=(-100.0,)):
 def looking(model, azimuth_deg, elevation_deg, range_km, site=0):
     """ECI points at the given azimuths, elevations and ranges from a site, at t = 0."""
     position, up = (v[site] for v in model.sites_eci(0.0))
-    east, north = enu_axes(up)
+    east, north = east_north(up)
     az, el = np.radians(azimuth_deg), np.radians(elevation_deg)
     direction = (np.cos(el)[:, None] * (np.sin(az)[:, None] * east + np.cos(az)[:, None] * north)
                  + np.sin(el)[:, None] * up)  # fmt: skip
@@ -84,7 +84,7 @@ def test_a_phased_array_face_is_a_cone_about_its_boresight():
     # 89 deg up is 59 deg from the boresight; 60 deg of azimuth at 30 deg elevation is less
     # than 60 deg of arc, so a point a little beyond it is still inside: check with the angle
     site, up = (v[0] for v in model.sites_eci(0.0))
-    east, north = enu_axes(up)
+    east, north = east_north(up)
     boresight = np.cos(face[0, 1]) * (np.sin(face[0, 0]) * east + np.cos(face[0, 0]) * north)
     boresight += np.sin(face[0, 1]) * up
     lines = looking(model, az, el, np.full(6, 1000.0)) - site

@@ -8,7 +8,8 @@ import datetime
 import numpy as np
 import pytest
 
-from ssa_marl.physics.earth import EarthModel, gmst_rad, julian_date, rotate_z, wgs84_to_ecef
+from ssa_marl.physics.earth import EarthModel, gmst_rad, julian_date, wgs84_to_ecef
+from ssa_marl.physics.frames import rotate_z
 from ssa_marl.scenario import ScenarioError, load_scenario
 from ssa_marl.sim.world import initial_world
 

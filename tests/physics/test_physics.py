@@ -11,9 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from ssa_marl.physics import (
-    EARTH_MU_KM3_S2 as MU,
-)
+from ssa_marl.physics import EARTH_MU_KM3_S2 as MU
 from ssa_marl.physics import (
     EARTH_RADIUS_KM,
     EARTH_ROTATION_RATE_RAD_S,
@@ -26,7 +24,8 @@ from ssa_marl.physics import (
     stumpff,
     visibility_map,
 )
-from ssa_marl.physics.propagators import EARTH_J2, PROPAGATORS, j2, j2_acceleration, propagator
+from ssa_marl.physics.constants import EARTH_J2
+from ssa_marl.physics.propagators import PROPAGATORS, j2, j2_acceleration, propagator
 
 
 def two_body_rhs(_t: float, y: np.ndarray) -> np.ndarray:

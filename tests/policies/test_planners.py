@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ssa_marl.envs.masks import action_mask, action_masks
+from ssa_marl.envs.masks import allowed_actions, allowed_actions_batch
 from ssa_marl.envs.view import CatalogueView
 from ssa_marl.experiments import run_episode
 from ssa_marl.policies import CoordinatedGreedyPolicy, GreedyPolicy, PolicyError, make_policy
@@ -22,7 +22,7 @@ SMALL = {"targets.count": 12, "horizon_steps": 24}
 
 
 def _decide(policy, world, scenario):
-    masks = action_mask(world, scenario.masks).T  # [M, N + 1]
+    masks = allowed_actions(world, scenario.masks).T  # [M, N + 1]
     return policy.act_joint(None, masks, {"view": CatalogueView.from_world(world)}), masks
 
 
@@ -52,7 +52,7 @@ def test_the_base_policies_are_the_heuristics_without_random_ties(base, heuristi
     world = initial_world(scenario, np.random.default_rng(2))
     for _ in range(40):
         world, _ = transition(world, np.array([1, 2, 3]), np.random.default_rng(3))
-    masks = action_masks(world, scenario.masks, 1)
+    masks = allowed_actions_batch(world, scenario.masks, 1)
     got = base_actions(world, masks, base)[0]
     view = {"view": CatalogueView.from_world(world)}
     policy = heuristic()
@@ -168,7 +168,7 @@ def test_the_endgame_plan_gives_each_target_one_forecast_slot_and_fixes_only_hel
     policy = make_policy("endgame")
     policy.reset(seed=0)
     model = CatalogueView.from_world(world).model
-    masks = action_mask(world, scenario.masks).T
+    masks = allowed_actions(world, scenario.masks).T
     plan = policy.plan(model, masks)
     planned = np.flatnonzero(plan.planned >= 0)
     assert planned.size > 10
@@ -249,7 +249,7 @@ def test_bad_endgame_arguments_and_the_decentralised_scheme_are_refused():
     scenario = load_scenario("action_masking_study_corrected", MASKING_SMALL)
     world = initial_world(scenario, np.random.default_rng(0))
     blind = {"view": dataclasses.replace(CatalogueView.from_world(world), model=None)}
-    masks = action_mask(world, scenario.masks).T
+    masks = allowed_actions(world, scenario.masks).T
     for name in ("endgame", "rollout"):
         with pytest.raises(PolicyError, match=f"{name} looks ahead on the estimated world"):
             make_policy(name).act_joint(None, masks, blind)
@@ -267,7 +267,7 @@ def test_the_endgame_weighs_each_forecast_sighting_by_the_odds_it_holds():
     policy = make_policy("endgame")
     policy.reset(seed=0)
     model = CatalogueView.from_world(world).model
-    plan = policy.plan(model, action_mask(world, scenario.masks).T)
+    plan = policy.plan(model, allowed_actions(world, scenario.masks).T)
     steps = plan.odds.shape[1]
     bank = world.bank.copy()
     sigma = [np.sqrt(trace_pos(bank.P))]

@@ -11,7 +11,8 @@ import pytest
 from ssa_marl.estimation.ukf import _STATE_ARRAYS as BANK_ARRAYS
 from ssa_marl.scenario import load_scenario
 from ssa_marl.sim.batch import WorldBatch, initial_batch, stack, transition_batch
-from ssa_marl.sim.world import StepEvents, WorldState, initial_world, transition
+from ssa_marl.sim.state import StepEvents, WorldState
+from ssa_marl.sim.world import initial_world, transition
 
 CASES = {
     "full state, two-body (masking corrected)": ("action_masking_study_corrected",

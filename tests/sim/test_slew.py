@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ssa_marl.errors import ScenarioError
-from ssa_marl.physics.constraints import azimuth_elevation_rad, enu_axes
+from ssa_marl.physics.constraints import azimuth_elevation_rad, east_north
 from ssa_marl.physics.slew import slew_time_s, turn_towards
 from ssa_marl.policies.heuristics import ForecastGreedyPolicy, GreedyPolicy
 from ssa_marl.scenario import load_scenario
@@ -98,7 +98,7 @@ def test_a_sensor_measures_only_when_the_slew_and_settling_fit_in_the_step(settl
 def test_a_sensor_on_its_target_tracks_it_without_slewing():
     state = _world(0.01, 50.0)  # 0.01 deg/s: any new target costs the step
     site, up = state.config.earth.sites_eci(0.0)
-    east, north = enu_axes(up[0])
+    east, north = east_north(up[0])
     line = state.bank.x[2, :3] - site[0]
     on_two = np.array([line @ east, line @ north, line @ up[0]])
     on_two /= np.linalg.norm(on_two)

@@ -8,7 +8,10 @@ import numpy as np
 import pytest
 
 import ssa_marl
+from ssa_marl.estimation.ukf import information_gain_nats
 from ssa_marl.scenario import load_scenario
+from ssa_marl.sim.actions import validate_assignment
+from ssa_marl.sim.config import WorldConfig
 from ssa_marl.sim.forecast import (
     forecast_visibility,
     freeze,
@@ -17,15 +20,8 @@ from ssa_marl.sim.forecast import (
     time_to_next_window_s,
     windows_remaining,
 )
-from ssa_marl.sim.world import (
-    WorldConfig,
-    information_gain_nats,
-    initial_world,
-    median,
-    trace_pos,
-    transition,
-    validate_assignment,
-)
+from ssa_marl.sim.state import median, trace_pos
+from ssa_marl.sim.world import initial_world, transition
 from tests.helpers.forecast import walk_pass
 
 SMALL = {"targets.count": 12, "horizon_steps": 30}

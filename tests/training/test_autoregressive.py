@@ -16,10 +16,11 @@ pytest.importorskip("sb3_contrib")
 import torch
 
 from ssa_marl.cli import main
+from ssa_marl.errors import TrainingError
 from ssa_marl.experiments import run_episodes
 from ssa_marl.policies import distinct_choice, make_policy
 from ssa_marl.training.autoregressive import ConflictFreeDistribution
-from ssa_marl.training.config import TrainConfig, TrainingError
+from ssa_marl.training.config import TrainConfig
 
 MASKING = "action_masking_study_corrected"
 COORDINATION = "coordination_study"

@@ -10,11 +10,12 @@ import yaml
 pytest.importorskip("sb3_contrib")
 
 from ssa_marl.cli import main
+from ssa_marl.experiments.training_runs import checkpoints
 from ssa_marl.scenario import load_scenario
 from ssa_marl.training import make_vec_env
 from ssa_marl.training.config import TrainConfig
 from ssa_marl.training.imitation import clone, demonstrations
-from ssa_marl.training.train import build_model, checkpoints
+from ssa_marl.training.models import build_model
 
 MASKING = "action_masking_study_corrected"
 SMALL = {"targets.count": 10, "horizon_steps": 40}

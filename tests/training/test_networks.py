@@ -104,7 +104,8 @@ def extractor(name, overrides, view, agent_id=False, seed=0):
     import torch
 
     from ssa_marl.scenario import load_scenario
-    from ssa_marl.training.networks import TargetScoringExtractor, layout_spec
+    from ssa_marl.training.extractors import TargetScoringExtractor
+    from ssa_marl.training.layouts import layout_spec
 
     torch.manual_seed(seed)
     scenario = load_scenario(name, overrides)
@@ -157,7 +158,8 @@ def test_the_pooled_state_critic_reads_the_state_pooled_over_the_sensors(torch):
     state are permuted (a state critic's embedding tells them apart, so its does), and does
     change with the state."""
     from ssa_marl.scenario import load_scenario
-    from ssa_marl.training.networks import TargetScoringExtractor, layout_spec
+    from ssa_marl.training.extractors import TargetScoringExtractor
+    from ssa_marl.training.layouts import layout_spec
 
     features = ["covariance_diagonals", "visibility_discrete", "action_mask"]
     overrides = {"targets.count": 6, "observation.features": features}
@@ -221,7 +223,8 @@ def test_the_numpy_actor_computes_the_torch_networks_logits(view, activation, ag
     the near-uniform start: the logits of every view agree with torch's to float32 round-off;
     with a mask, the allowed ones do and the rest are -inf."""
     from ssa_marl.scenario import load_scenario
-    from ssa_marl.training.networks import TargetScoringExtractor, layout_spec
+    from ssa_marl.training.extractors import TargetScoringExtractor
+    from ssa_marl.training.layouts import layout_spec
 
     features = ["covariance_diagonals", "visibility_discrete", "pass_steps_remaining",
                 "gap_after_pass", "time_to_next_window"]  # fmt: skip
@@ -258,8 +261,8 @@ def test_networks_without_a_numpy_actor_are_left_to_torch(torch):
     """A flat MLP actor, an activation the numpy actor does not compute: no numpy actor (the
     sb3: policy then acts with torch)."""
     from ssa_marl.scenario import load_scenario
-    from ssa_marl.training.extractors import StateCriticExtractor
-    from ssa_marl.training.networks import TargetScoringExtractor, layout_spec
+    from ssa_marl.training.extractors import StateCriticExtractor, TargetScoringExtractor
+    from ssa_marl.training.layouts import layout_spec
 
     scenario = load_scenario(MASKING, {"targets.count": 4})
     spec = layout_spec(scenario.observation, scenario.num_sensors, "agent", False)

@@ -16,13 +16,9 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from ssa_marl.cli import main
-from ssa_marl.training.sweep import (
-    SweepError,
-    check_sweep,
-    read_sweep,
-    sweep,
-    trials,
-)
+from ssa_marl.errors import SweepError
+from ssa_marl.training.sweep import sweep
+from ssa_marl.training.sweep_spec import check_sweep, read_sweep, trials
 
 TINY = {
     "name": "test",
@@ -84,7 +80,7 @@ def test_the_bundled_chapter_6_grid_is_table_5_9():
         ({"select": {"metric": "loss"}}, "return | custody"),
         ({"random": {"hyper.ent_coef": {"normal": [0, 1]}}}, "loguniform"),
         ({"validation": {"episodez": 3}}, "unknown keys ['episodez']"),
-        ({"trian": {}}, "unknown keys ['trian']"),
+        ({"trian": {}}, "unknown keys ['trian']"),  # codespell:ignore trian
     ],
 )
 def test_bad_sweeps_are_refused(change, phrase):

@@ -17,14 +17,17 @@ from stable_baselines3 import PPO
 import ssa_marl
 from ssa_marl.cli import main
 from ssa_marl.envs import centralised_tasker
+from ssa_marl.errors import TrainingError
 from ssa_marl.experiments import run_episode, run_episodes
+from ssa_marl.experiments.training_runs import checkpoints
 from ssa_marl.policies import make_policy
+from ssa_marl.policies.base import masked_choice
 from ssa_marl.scenario import load_scenario
 from ssa_marl.training import make_vec_env
 from ssa_marl.training.agents import with_agent_ids
-from ssa_marl.training.config import TrainConfig, TrainingError
-from ssa_marl.training.policy import SB3Policy, masked_choice
-from ssa_marl.training.train import checkpoints, train
+from ssa_marl.training.config import TrainConfig
+from ssa_marl.training.policy import SB3Policy
+from ssa_marl.training.train import train
 
 MASKING = "action_masking_study_corrected"
 SMALL = {"targets.count": 10, "horizon_steps": 20}
@@ -233,7 +236,7 @@ def test_interrupted_training_leaves_a_checkpoint_that_resumes(tmp_path, monkeyp
         return original(self)
 
     monkeypatch.setattr(MaskablePPO, "train", interrupt_on_second_update)
-    from ssa_marl.training.train import TrainingInterrupted
+    from ssa_marl.experiments.training_runs import TrainingInterrupted
 
     with pytest.raises(TrainingInterrupted) as caught:
         train(small_config(timesteps=640, checkpoint_every=10_000), out, progress=False)

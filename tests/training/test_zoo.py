@@ -127,7 +127,7 @@ def test_a_zoo_model_carries_the_checksums_of_its_files_and_a_damaged_copy_is_re
 
 def test_a_misspelt_argument_names_the_arguments_the_model_takes():
     with pytest.raises(PolicyError) as info:
-        make_policy("sb3:zoo/masking100_bc?determinstic=false")
+        make_policy("sb3:zoo/masking100_bc?determinstic=false")  # codespell:ignore
     message = str(info.value)
     assert "unknown argument 'determinstic' (did you mean 'deterministic'?)" in message
     assert message.endswith("allowed: deterministic, masked, threads, trust, numpy")
@@ -137,7 +137,7 @@ def test_a_misspelt_argument_names_the_arguments_the_model_takes():
 def test_a_pickle_loads_only_when_trusted(tmp_path):
     from stable_baselines3.common.save_util import save_to_zip_file
 
-    from ssa_marl.training.policy import TrainedRun, load_model
+    from ssa_marl.training.loading import TrainedRun, load_model
 
     run = TrainedRun.from_path("zoo/encoding10_ts")
     assert run.model_path.name == "policy.safetensors"

@@ -47,7 +47,6 @@ from ssa_marl.experiments.report.statistics import (
     KEY_METRICS,
     METRICS,
     PRIMARY,
-    SCHEMES,
     SUMMARY_COLUMNS,
     MetricInfo,
     format_number,
@@ -56,10 +55,11 @@ from ssa_marl.experiments.report.statistics import (
 )
 from ssa_marl.experiments.rundir import (
     load_timeseries,
-    read_config,
     read_episodes,
+    read_run_config,
     timeseries_folder,
 )
+from ssa_marl.types import SCHEMES
 
 
 def load_config(out_dir: str | Path) -> dict[str, Any]:
@@ -70,7 +70,7 @@ def load_config(out_dir: str | Path) -> dict[str, Any]:
 
     Returns:
         ``DIR/config.yaml`` as a mapping; ``{}``, with a warning, when it is missing or
-        unreadable (:func:`ssa_marl.experiments.rundir.read_config`).
+        unreadable (:func:`ssa_marl.experiments.rundir.read_run_config`).
 
     Example:
         >>> import tempfile
@@ -80,7 +80,7 @@ def load_config(out_dir: str | Path) -> dict[str, Any]:
         >>> load_config(out)["seed"]
         3
     """
-    return read_config(out_dir)
+    return read_run_config(out_dir)
 
 
 def load_episodes(out_dir: str | Path) -> list[dict]:

@@ -7,6 +7,7 @@ custody fraction against time). matplotlib (the ``plot`` extra) is imported insi
 
 from __future__ import annotations
 
+import importlib
 import warnings
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -24,7 +25,7 @@ from ssa_marl.experiments.report.statistics import (
     _values,
     format_number,
 )
-from ssa_marl.experiments.rundir import load_timeseries, read_config
+from ssa_marl.experiments.rundir import load_timeseries, read_run_config
 
 _DPI = 110
 # tab10, so colours stay put whatever matplotlib's style
@@ -403,13 +404,13 @@ def make_figures(
          'custody_timeseries.png', 'custody_time_box.png']
     """
     try:
-        import matplotlib  # noqa: F401
+        importlib.import_module("matplotlib")
     except ImportError as exc:  # pragma: no cover - depends on the installed extras
         raise ImportError("report figures need matplotlib: pip install 'ssa-marl[plot]'") from exc
 
     out_dir = Path(out_dir)
     if config is None:
-        config = read_config(out_dir)
+        config = read_run_config(out_dir)
     fig_dir = out_dir / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
     by_group = _by_group(episodes)

@@ -17,7 +17,6 @@ from ssa_marl.experiments.report.statistics import (
     KEY_METRICS,
     METRICS,
     PRIMARY,
-    SCHEMES,
     Group,
     _by_group,
     _label,
@@ -28,7 +27,8 @@ from ssa_marl.experiments.report.statistics import (
     summarise,
     write_summary_csv,
 )
-from ssa_marl.experiments.rundir import read_config, read_episodes
+from ssa_marl.experiments.rundir import read_episodes, read_run_config
+from ssa_marl.types import SCHEMES
 
 # --------------------------------------------------------------------------------------------
 # Report
@@ -511,7 +511,7 @@ def write_report(out_dir: str | Path) -> Path:
         ['config.yaml', 'episodes.jsonl', 'figures', 'report.md', 'summary.csv', 'timeseries']
     """
     out_dir = Path(out_dir)
-    config = read_config(out_dir)
+    config = read_run_config(out_dir)
     episodes, skipped = read_episodes(out_dir)
     rows = summarise(episodes)
     write_summary_csv(rows, out_dir / "summary.csv")

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ssa_marl.errors import EpisodeError, ExperimentError
+from ssa_marl.errors import BackendError, EpisodeError, ExperimentError
 from ssa_marl.experiments import rundir
-from ssa_marl.experiments.backends import BackendError, check_backend, run_jobs
+from ssa_marl.experiments.backends import check_backend, run_jobs
 from ssa_marl.experiments.episodes import run_episode, run_episodes
 from ssa_marl.policies import PolicyError, check_policy, make_policy
 from ssa_marl.scenario import Scenario, load_scenario
