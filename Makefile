@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test docs-check check-docs-figures lint types docs bench reproduce clean
+.PHONY: demo test test-fast test-core test-core-quick docs-check check-docs-figures lint format types docs bench reproduce clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -41,6 +41,7 @@ demo: $(VENV)/.installed-demo
 test: $(VENV)/.installed-dev
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/codespell
 	$(BIN)/mypy
 	$(MAKE) --no-print-directory docs-check
 	$(BIN)/python -m pytest -n 2 -q --durations=15
@@ -67,8 +68,51 @@ types: $(VENV)/.installed-dev
 docs: $(VENV)/.installed-dev
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site
 
-lint: $(VENV)/.installed-dev
-	$(BIN)/ruff check . && $(BIN)/ruff format --check .
+# The style checks need ruff and codespell only, in a venv of their own (seconds, not the
+# minutes of torch and Ray): the versions of the dev extra.
+LINT := .venv-lint
+LINT_TOOLS := ruff==0.17.8 codespell==2.4.3
+$(LINT)/.installed:
+	$(PYTHON) -m venv $(LINT)
+	$(LINT)/bin/pip install --quiet $(LINT_TOOLS)
+	touch $@
+
+lint: $(LINT)/.installed
+	$(LINT)/bin/ruff check . && $(LINT)/bin/ruff format --check . && $(LINT)/bin/codespell
+
+format: $(LINT)/.installed
+	$(LINT)/bin/ruff check --fix . && $(LINT)/bin/ruff format .
+
+# The core install: the package with the test tools only (the dev extra), none of the optional
+# extras (no torch, Stable-Baselines3, Ray, torchrl, BenchMARL, numba): what `pip install
+# ssa_marl` gives a user. test-core runs the whole suite there (the extras' tests skip as one,
+# a docs block or docstring example that needs an extra skips saying which; about 5 minutes);
+# test-core-quick, which CI runs beside make test, collects everything and runs the tests of
+# what the extras change (the extras' folders, the front door, the docstrings, the old paths,
+# the command line).
+CORE := .venv-core
+$(CORE)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(CORE)
+	$(CORE)/bin/pip install --quiet --upgrade pip
+	$(CORE)/bin/pip install --quiet -e '.[dev]'
+	touch $@
+
+CORE_QUICK := tests --ignore=tests/physics --ignore=tests/estimation --ignore=tests/sim \
+	--ignore=tests/scenario --ignore=tests/envs --ignore=tests/policies \
+	--ignore=tests/experiments --ignore=tests/test_docs.py --ignore=tests/test_docs_figures.py \
+	--ignore=tests/test_release.py --ignore=tests/test_examples.py
+
+test-core: $(CORE)/.installed
+	$(CORE)/bin/python -m pytest -n 2 -q --durations=15 tests ssa_marl
+
+test-core-quick: $(CORE)/.installed
+	$(CORE)/bin/python -m pytest -q --collect-only tests ssa_marl > /dev/null
+	$(CORE)/bin/python -m pytest -n 2 -q $(CORE_QUICK)
+
+# The suite without the slow tests (training, Ray, the installed wheel): the quick loop while
+# working; make test runs everything.
+test-fast: $(VENV)/.installed-dev
+	$(BIN)/python -m pytest -n 2 -q -m "not slow" --durations=15
 
 bench: $(VENV)/.installed-dev
 	$(BIN)/python benchmarks/step_cost.py
@@ -79,4 +123,4 @@ reproduce: $(VENV)/.installed-dev
 	$(BIN)/python scripts/reproduce.py
 
 clean:
-	rm -rf $(VENV) build site *.egg-info
+	rm -rf $(VENV) $(LINT) $(CORE) build site *.egg-info

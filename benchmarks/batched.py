@@ -114,8 +114,9 @@ def training_rate(batched: bool, copies: int, steps: int) -> float:
     name = "environment_encoding_study_corrected"
     overrides = {"targets.count": 10}
     config = TrainConfig(name, "centralised", num_envs=copies, timesteps=steps, overrides=overrides)
-    vec = make_vec_env(name, scheme="centralised", num_envs=copies, overrides=overrides,
-                       batched=batched)  # fmt: skip
+    vec = make_vec_env(
+        name, scheme="centralised", num_envs=copies, overrides=overrides, batched=batched
+    )
     model = build_model(config, vec, 0, ssa_marl.load_scenario(name, overrides))
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps)

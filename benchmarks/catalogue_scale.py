@@ -35,8 +35,9 @@ def one(n: int, kernel: str, steps: int) -> dict:
     rng = np.random.default_rng(0)
     t0 = time.perf_counter()
     for _ in range(steps):
-        actions = {a: int(rng.choice(np.flatnonzero(o["action_mask"])))
-                   for a, o in observations.items()}  # fmt: skip
+        actions = {
+            a: int(rng.choice(np.flatnonzero(o["action_mask"]))) for a, o in observations.items()
+        }
         observations, *_ = env.step(actions)
     step = (time.perf_counter() - t0) / steps
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # KiB -> GiB

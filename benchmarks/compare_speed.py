@@ -32,18 +32,21 @@ from ssa_marl.training.policy import SB3Policy
 MODEL = "sb3:zoo/masking100_bc"
 
 
-ONE_PASS = {name: SB3Policy.__dict__[name]
-            for name in ("act_each", "act_joint_each", "act", "act_joint")}  # fmt: skip
+ONE_PASS = {
+    name: SB3Policy.__dict__[name] for name in ("act_each", "act_joint_each", "act", "act_joint")
+}
 
 
 def _act(self, observation, mask, info):  # one instance, one row: its own forward pass
-    return int(ONE_PASS["act_each"].__func__(SB3Policy, [self], observation[None], mask[None],
-                                             [info])[0])  # fmt: skip
+    return int(
+        ONE_PASS["act_each"].__func__(SB3Policy, [self], observation[None], mask[None], [info])[0]
+    )
 
 
 def _act_joint(self, observations, masks, info):
-    return ONE_PASS["act_joint_each"].__func__(SB3Policy, [self], observations[None],
-                                               masks[None], [info])[0]  # fmt: skip
+    return ONE_PASS["act_joint_each"].__func__(
+        SB3Policy, [self], observations[None], masks[None], [info]
+    )[0]
 
 
 def per_instance(enabled: bool) -> None:

@@ -75,8 +75,9 @@ def main() -> None:
     print("|---|---:|---:|---:|")
     for policy, times in results.items():
         median = float(np.median(times))
-        print(f"| {policy} | {median * 1e3:.3g} | {times.mean() * 1e3:.3g} | "
-              f"{slowest / median:.3g} |")  # fmt: skip
+        print(
+            f"| {policy} | {median * 1e3:.3g} | {times.mean() * 1e3:.3g} | {slowest / median:.3g} |"
+        )
 
 
 if __name__ == "__main__":

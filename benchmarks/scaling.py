@@ -59,8 +59,9 @@ def compare_rate(scenario, episodes: int, workers: int, backend: str) -> float:
 def sweep_rate(workers: int, backend: str) -> float:
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
-        result = sweep("tiny", out, backend=backend, workers=workers, validate=False,
-                       progress=False)  # fmt: skip
+        result = sweep(
+            "tiny", out, backend=backend, workers=workers, validate=False, progress=False
+        )
         return result["trials"] / (time.perf_counter() - t0) * 3600
 
 
@@ -90,13 +91,15 @@ def main() -> None:
         "masking N=100 M=3": load_scenario("action_masking_study_corrected"),
         "encoding N=10 M=1": load_scenario("environment_encoding_study_corrected"),
     }
-    local = {name: compare_rate(s, args.episodes, args.workers, "local") for name, s in
-             cases.items()}  # fmt: skip
+    local = {
+        name: compare_rate(s, args.episodes, args.workers, "local") for name, s in cases.items()
+    }
     local_sweep = sweep_rate(args.workers, "local")
     start, task_ms = ray_overheads(args.workers)
     with ray_session():  # the instance started above serves every Ray timing
-        distributed = {name: compare_rate(s, args.episodes, args.workers, "ray")
-                       for name, s in cases.items()}  # fmt: skip
+        distributed = {
+            name: compare_rate(s, args.episodes, args.workers, "ray") for name, s in cases.items()
+        }
         ray_sweep = sweep_rate(args.workers, "ray")
     ray.shutdown()
     print(f"Ray: local instance started in {start:.1f} s; an empty task costs {task_ms:.2f} ms")

@@ -64,8 +64,9 @@ def mappo_rate(frames: int) -> float:
         "on_policy_minibatch_size": 400,
         "on_policy_n_minibatch_iters": 45,
     }
-    config = BenchmarlConfig(SCENARIO, "mappo", timesteps=frames, overrides=OVERRIDES,
-                             hyper=benchmarl_own)  # fmt: skip
+    config = BenchmarlConfig(
+        SCENARIO, "mappo", timesteps=frames, overrides=OVERRIDES, hyper=benchmarl_own
+    )
     with tempfile.TemporaryDirectory() as out:
         result = train(config, Path(out) / "run")
     return result.env_steps / result.wall_time_s

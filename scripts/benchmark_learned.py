@@ -112,8 +112,9 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=30)
     parser.add_argument("--splits", action="store_true", help="also the held-out splits")
     parser.add_argument("--extra-policies", default="", help="more specs for the benchmark")
-    parser.add_argument("--jobs", type=int, default=1,
-                        help="recipes trained at once, each in its own process")  # fmt: skip
+    parser.add_argument(
+        "--jobs", type=int, default=1, help="recipes trained at once, each in its own process"
+    )
     parser.add_argument("--out", type=Path, default=REPO / "runs" / "benchmark_learned")
     args = parser.parse_args()
     tasks = list(TASKS) if args.tasks == "all" else args.tasks.split(",")
@@ -124,8 +125,9 @@ def main() -> None:
     if args.jobs < 1:
         parser.error(f"--jobs must be >= 1, got {args.jobs}")
     for task in tasks:
-        jobs = [(task, r, args.timesteps, args.out / task / r, args.pretrain_steps)
-                for r in recipes]  # fmt: skip
+        jobs = [
+            (task, r, args.timesteps, args.out / task / r, args.pretrain_steps) for r in recipes
+        ]
         if args.jobs == 1:
             trained = [train_one(*job) for job in jobs]
         else:  # one process per run: each trains with its own torch and its own world

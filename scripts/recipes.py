@@ -130,8 +130,9 @@ def run(recipe: Recipe, out: Path, episodes: int, eval_seed: int, workers: int) 
     }
     for label, spec in (("deterministic", deterministic), ("stochastic", stochastic)):
         for rival in ("random", "greedy"):
-            summary[f"{label}_beats_{rival}"] = paired(rows, spec, rival, recipe.metric,
-                                                       recipe.better)  # fmt: skip
+            summary[f"{label}_beats_{rival}"] = paired(
+                rows, spec, rival, recipe.metric, recipe.better
+            )
     (out / recipe.name / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
 

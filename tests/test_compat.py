@@ -59,8 +59,9 @@ def test_the_0_4_policies_package_works_as_a_script_s_first_import(tmp_path):
         "print(sys.modules['policies'] is ssa_marl.policies, make_policy('greedy').name)\n"
     )
     for cwd in (REPO, tmp_path):
-        out = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True,
-                             text=True, check=True)  # fmt: skip
+        out = subprocess.run(
+            [sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True, check=True
+        )
         assert out.stdout.split() == ["True", "greedy"], (cwd, out.stderr)
         assert "policies is deprecated" in out.stderr
 
@@ -85,8 +86,9 @@ def test_a_0_4_compare_run_resumes_and_reports(tmp_path):
     scenario = load_scenario(
         "environment_encoding_study_corrected", {"targets.count": 4, "horizon_steps": 6}
     )
-    result = compare(scenario, ["greedy", "random"], ["decentralised", "centralised"], 3, 0, out,
-                     progress=False)  # fmt: skip
+    result = compare(
+        scenario, ["greedy", "random"], ["decentralised", "centralised"], 3, 0, out, progress=False
+    )
     assert (result["ran"], result["skipped_finished"]) == (4, 8)  # episode 2 of each group only
     assert (out / "episodes.jsonl").read_text().startswith(before)  # nothing rewritten
     assert len(finished_episodes(out)) == 12
@@ -187,7 +189,12 @@ def test_a_0_5_name_that_moved_still_imports_from_its_old_module_with_a_warning(
     """One home per name, and the old spelling for one release: ``from OLD import NAME`` is the
     very object at its new home, with a DeprecationWarning naming it."""
     home, _, attr = RENAMED[module][name].partition(":")
-    old = importlib.import_module(module)
+    try:
+        old = importlib.import_module(module)
+    except ImportError as exc:  # a module of an extra that is not installed
+        if exc.name is None or exc.name.startswith("ssa_marl"):
+            raise
+        pytest.skip(f"{module} needs {exc.name} (an extra)")
     with pytest.warns(DeprecationWarning, match=rf"{module}\.{name} is deprecated since "
                       rf"ssa_marl 0\.6 and goes in 0\.7: use {home}\.{attr}"):  # fmt: skip
         value = getattr(old, name)

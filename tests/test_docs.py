@@ -75,6 +75,26 @@ def scratch(tmp_path) -> Path:
     return tmp_path
 
 
+EXTRAS = {"train": "stable_baselines3", "ray": "ray", "torchrl": "torchrl",
+          "benchmarl": "benchmarl", "fast": "numba", "plot": "matplotlib"}  # fmt: skip
+"""The optional extras and a module each brings: a block that fails only for want of one that
+is not installed is skipped, as the extras' own tests are (the core-only job)."""
+
+
+def _skip_without_an_extra(block: Block, stderr: str) -> None:
+    """Skip ``block`` if ``stderr`` says it needed a module of an extra that is not installed
+    (Python's ``No module named`` or our ``pip install -e '.[extra]'``)."""
+    import importlib.util
+
+    modules = {*EXTRAS.values(), "torch", "sb3_contrib", "tensordict", "safetensors"}
+    for module in sorted(modules):
+        if importlib.util.find_spec(module) is None and f"No module named '{module}'" in stderr:
+            pytest.skip(f"{block.id}: needs {module} (an extra not installed)")
+    for extra, module in EXTRAS.items():
+        if importlib.util.find_spec(module) is None and f".[{extra}]" in stderr:
+            pytest.skip(f"{block.id}: needs the {extra} extra")
+
+
 def _environment() -> dict[str, str]:
     env = {**os.environ, "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1"}
     env.pop("PYTHONPATH", None)  # the installed package, as a user has it
@@ -87,6 +107,8 @@ def test_a_python_block_runs(block, scratch):
     code += _prepare(block)
     done = subprocess.run([sys.executable, "-c", code], cwd=scratch, capture_output=True,
                           text=True, timeout=600, env=_environment())  # fmt: skip
+    if done.returncode != 0:
+        _skip_without_an_extra(block, done.stderr)
     assert done.returncode == 0, f"{block.id}\n{done.stderr[-3000:]}"
 
 
@@ -133,8 +155,11 @@ def test_a_shell_block_runs(block, scratch):
         program = Path(words[0]).name
         if program == "ssa-marl":
             argv = [sys.executable, "-m", "ssa_marl.cli", *_smoke(words[1:])]
-            done = subprocess.run(argv, cwd=scratch, capture_output=True, text=True,
-                                  timeout=600, env=_environment())  # fmt: skip
+            done = subprocess.run(
+                argv, cwd=scratch, capture_output=True, text=True, timeout=600, env=_environment()
+            )
+            if done.returncode != 0:
+                _skip_without_an_extra(block, done.stderr)
             assert done.returncode == 0, f"{block.id}: {shlex.join(words)}\n{done.stderr[-3000:]}"
         elif program in ("python", "python3"):
             assert (REPO / words[1]).is_file(), f"{block.id}: {words[1]} does not exist"

@@ -17,7 +17,8 @@ import pytest
 import ssa_marl
 
 DEFERRING = ("(module docstring)", "see the module docstring", "(see the module docstring)")
-EXTRAS = {"ssa_marl.training": "stable_baselines3", "ssa_marl.rllib": "ray"}
+EXTRAS = {"ssa_marl.training": "stable_baselines3", "ssa_marl.rllib": "ray",
+          "ssa_marl.torchrl": "torchrl"}  # fmt: skip
 NO_EXAMPLE = ("ssa_marl.physics.compiled", "ssa_marl.estimation.compiled", "ssa_marl._compat")
 """Modules whose callables need no example: numba loops (tested against the numpy kernels) and
 the import machinery of the old names."""
@@ -46,7 +47,12 @@ def _public(module) -> list[tuple[str, object]]:
     names = getattr(module, "__all__", None) or [n for n in vars(module) if not n.startswith("_")]
     out = []
     for name in names:
-        obj = getattr(module, name, None)
+        try:
+            obj = getattr(module, name, None)
+        except ImportError as exc:  # a lazy name of an extra that is not installed
+            if exc.name is None or exc.name.startswith("ssa_marl"):
+                raise
+            continue
         if (inspect.isfunction(obj) or inspect.isclass(obj)) and getattr(
             obj, "__module__", None
         ) == module.__name__:
@@ -114,9 +120,10 @@ def test_every_public_callable_is_documented(module_name):
         problems += _problems(f"{module_name}.{name}", obj, module_name)
         if inspect.isclass(obj):
             for attr, member in vars(obj).items():
-                if attr.startswith("_") or not (inspect.isfunction(member) or
-                                                isinstance(member, (staticmethod, classmethod,
-                                                                    property))):  # fmt: skip
+                if attr.startswith("_") or not (
+                    inspect.isfunction(member)
+                    or isinstance(member, (staticmethod, classmethod, property))
+                ):
                     continue
                 member = getattr(member, "__func__", getattr(member, "fget", member))
                 problems += _problems(f"{module_name}.{name}.{attr}", member, module_name, True)

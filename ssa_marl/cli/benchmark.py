@@ -50,8 +50,9 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
 
     if args.list:
         for row in task_table():
-            print(f"{row['task']:34s} {row['scenario']:38s} {row['metric']:26s} "
-                  f"{row['description']}")  # fmt: skip
+            print(
+                f"{row['task']:34s} {row['scenario']:38s} {row['metric']:26s} {row['description']}"
+            )
         return 0
     if args.out is None:
         raise UsageError("--out DIR is required (or --list)")
@@ -99,14 +100,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "Re-running resumes. Tasks: docs/benchmark.md.",
     )
     p.add_argument("--tasks", default="all", help="comma-separated task names, or all")
-    p.add_argument("--policies", default=DEFAULT_POLICIES,
-                   help="comma-separated policy specs, as compare's")  # fmt: skip
+    p.add_argument(
+        "--policies", default=DEFAULT_POLICIES, help="comma-separated policy specs, as compare's"
+    )
     trust_argument(p)
     p.add_argument("--episodes", type=positive_int, default=100,
                    help="paired episodes per task, policy and scheme")  # fmt: skip
     p.add_argument("--splits", action="store_true", help="also the held-out splits")
-    p.add_argument("--workers", type=positive_int, default=2,
-                   help="processes (local) or Ray CPUs")  # fmt: skip
+    p.add_argument("--workers", type=positive_int, default=2, help="processes (local) or Ray CPUs")
     backend_arguments(p)
     p.add_argument("--batch", type=positive_int, default=1, metavar="E",
                    help="episodes of a policy stepped at once in one batched world")  # fmt: skip

@@ -51,8 +51,9 @@ def cmd_train(args: argparse.Namespace) -> int:
         (True, 'sb3', None, None, None)
     """
     if args.framework not in FRAMEWORKS:
-        raise UsageError(f"--framework must be one of {', '.join(FRAMEWORKS)}, "
-                         f"got {args.framework!r}")  # fmt: skip
+        raise UsageError(
+            f"--framework must be one of {', '.join(FRAMEWORKS)}, got {args.framework!r}"
+        )
     from ssa_marl.experiments.training_runs import TrainingInterrupted
 
     train = _train_benchmarl if args.framework == "benchmarl" else _train_sb3

@@ -358,11 +358,13 @@ class BatchedTaskers:
             ActionError: not one integer in ``0..N`` per copy and sensor, or (with
                 ``on_invalid_action: raise``) a masked action (naming the copy).
         """
-        requested = validate_assignment(actions, self.num_sensors, self.num_targets,
-                                        self.num_envs, lead="copy")  # fmt: skip
+        requested = validate_assignment(
+            actions, self.num_sensors, self.num_targets, self.num_envs, lead="copy"
+        )
         requested = np.where(self.running[:, None], requested, 0)
-        executed, invalid = refuse_masked(requested, self.masks, self.scenario.masks, self.world,
-                                          "copy", self.running)  # fmt: skip
+        executed, invalid = refuse_masked(
+            requested, self.masks, self.scenario.masks, self.world, "copy", self.running
+        )
         shape = requested.shape
         self._worlds = {}
         self.invalid_actions += invalid.sum(axis=1)

@@ -302,8 +302,7 @@ class ObservationBuilder:
         parts = [f.compute(state, masks).reshape(episodes, -1) * s for f, s in self.catalogue]
         catalogue = np.concatenate(parts, axis=1) if parts else np.zeros((episodes, 0))
         columns = [f.compute(state, masks).reshape(episodes, -1, m) * s for f, s in self.sensor]
-        sensor = (np.concatenate(columns, axis=1) if columns
-                  else np.zeros((episodes, 0, m)))  # fmt: skip
+        sensor = np.concatenate(columns, axis=1) if columns else np.zeros((episodes, 0, m))
         flat = sensor.transpose(0, 2, 1).reshape(episodes, -1)
         global_state = self._finish(np.concatenate([catalogue, flat], axis=1))
         cat = global_state[:, : self.catalogue_size]

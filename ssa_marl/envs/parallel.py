@@ -332,8 +332,9 @@ class SSAParallelEnv(ParallelEnv):
         """
         world, mask, rng = self._check_running()
         requested = validate_assignment(assignment, self.num_sensors, self.num_targets)
-        executed, invalid = refuse_masked(requested[None], mask[None], self.scenario.masks,
-                                          lambda _: world)  # fmt: skip
+        executed, invalid = refuse_masked(
+            requested[None], mask[None], self.scenario.masks, lambda _: world
+        )
         executed, invalid = executed[0], invalid[0]
         self.invalid_actions += int(invalid.sum())
         self.last_invalid = invalid
@@ -537,8 +538,9 @@ def parallel_env(
         (21,)
     """
     more = merged_overrides(None, more_overrides, "parallel_env") or {}
-    return SSAParallelEnv(scenario, render_mode, {**(overrides or {}), **more},
-                          catalogue_view=catalogue_view)  # fmt: skip
+    return SSAParallelEnv(
+        scenario, render_mode, {**(overrides or {}), **more}, catalogue_view=catalogue_view
+    )
 
 
 def env(
@@ -573,6 +575,7 @@ def env(
         'sensor_0'
     """
     more = merged_overrides(None, more_overrides, "env") or {}
-    penv = SSAParallelEnv(scenario, render_mode, {**(overrides or {}), **more},
-                          catalogue_view=catalogue_view)  # fmt: skip
+    penv = SSAParallelEnv(
+        scenario, render_mode, {**(overrides or {}), **more}, catalogue_view=catalogue_view
+    )
     return parallel_to_aec(penv)

@@ -222,6 +222,7 @@ def centralised_tasker(
         MultiDiscrete([11 11 11])
     """
     more = merged_overrides(None, more_overrides, "centralised_tasker") or {}
-    penv = SSAParallelEnv(scenario, render_mode, {**(overrides or {}), **more},
-                          catalogue_view=catalogue_view)  # fmt: skip
+    penv = SSAParallelEnv(
+        scenario, render_mode, {**(overrides or {}), **more}, catalogue_view=catalogue_view
+    )
     return CentralisedTasker(penv, dict_observation=dict_observation)

@@ -348,8 +348,9 @@ def linear_update(mode, prior_x, prior_P, root, z, R):
         ``(x+ [k, n], P+ [k, n, n], failed [k])``; ``failed``: a non-finite posterior or
         (``guard_trace``) a trace of ``P+`` above the prior's.
     """
-    x_post, P_post, singular, bad = full_state_update(prior_x, prior_P, root, z, R, mode.joseph,
-                                                      mode.guard_trace)  # fmt: skip
+    x_post, P_post, singular, bad = full_state_update(
+        prior_x, prior_P, root, z, R, mode.joseph, mode.guard_trace
+    )
     if singular.any():
         s = np.flatnonzero(singular)
         x_post[s], P_post[s], bad[s] = vectorised.linear_update(

@@ -74,13 +74,11 @@ def import_ray() -> Any:
 
     Example:
         >>> try:
-        ...     ray = import_ray()
-        ... except BackendError as exc:
-        ...     ray = None
-        ...     print(exc)
-        ... else:
-        ...     print(ray.__name__)
-        ray
+        ...     name = import_ray().__name__
+        ... except BackendError as exc:  # without the ray extra: the way to install it
+        ...     name = "ray" if "pip install -e '.[ray]'" in str(exc) else str(exc)
+        >>> name
+        'ray'
     """
     try:
         import ray

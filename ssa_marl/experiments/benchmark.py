@@ -450,8 +450,9 @@ def bound_lines(
     scenario = task.load(split)
     bound = {k: custody_upper_bound(scenario, task.seed + k).fraction for k in episodes}
     at = {g: sum(v[k] >= bound[k] for k in v) for g, v in values.items()}
-    reached = [f"{p} ({s}) in {at[p, s]}/{len(values[p, s])}"
-               for p, s in sorted(at, key=lambda g: -at[g])]  # fmt: skip
+    reached = [
+        f"{p} ({s}) in {at[p, s]}/{len(values[p, s])}" for p, s in sorted(at, key=lambda g: -at[g])
+    ]
     median = format_number(float(np.median(list(bound.values()))))
     return ["", "Upper bound on C(T) for any policy (the targets that can get a first fix while "
             f"in custody: ssa_marl.experiments.bounds): median {median}; at the bound: "

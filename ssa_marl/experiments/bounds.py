@@ -68,8 +68,9 @@ def first_fix_slots(scenario: Scenario, seed: int) -> tuple[np.ndarray, np.ndarr
         ((3, 30, 1), [0, 1, 2, 3], [True, True, True])
     """
     if scenario.custody_threshold_km2 is None:
-        raise ExperimentError(f"{scenario.name}: a custody bound needs custody tracking "
-                              "(set custody_threshold_km2)")  # fmt: skip
+        raise ExperimentError(
+            f"{scenario.name}: a custody bound needs custody tracking (set custody_threshold_km2)"
+        )
     rng = seeding.np_random(seed)[0]  # as the environments seed their world
     world = initial_world(scenario, rng)
     cfg, masks = world.config, scenario.masks

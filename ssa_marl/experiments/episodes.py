@@ -171,14 +171,17 @@ class Team:
         if self.scheme == "decentralised":
             policies = [p for i in episodes for p in self.instances[i]]
             rows = [info[agent] for info in infos for agent in self._agents]
-            actions = self._kind.act_each(policies, observations.reshape(count * m, -1),
-                                          masks.reshape(count * m, -1), rows)  # fmt: skip
+            actions = self._kind.act_each(
+                policies, observations.reshape(count * m, -1), masks.reshape(count * m, -1), rows
+            )
             return np.asarray(actions, np.int64).reshape(count, m)
         if self.builder is not None:  # the agents' vectors in the policy's own settings
-            infos = [{**info, "agent_observations": observations[k]}
-                     for k, info in enumerate(infos)]  # fmt: skip
-        joint = self._kind.act_joint_each([self.instances[i] for i in episodes], states, masks,
-                                          infos)  # fmt: skip
+            infos = [
+                {**info, "agent_observations": observations[k]} for k, info in enumerate(infos)
+            ]
+        joint = self._kind.act_joint_each(
+            [self.instances[i] for i in episodes], states, masks, infos
+        )
         return np.asarray(joint, np.int64).reshape(count, m)
 
 
@@ -250,16 +253,16 @@ def run_episode(
             vectors = (own if team.builder is not None
                        else np.stack([observations[a]["observation"] for a in agents]))  # fmt: skip
             joint = team.decide([0], vectors[None], np.zeros((1, 0)), mask.T[None], [infos])[0]
-            observations, _, _, _, infos = penv.step(dict(zip(agents, joint.tolist(),
-                                                              strict=True)))  # fmt: skip
+            observations, _, _, _, infos = penv.step(dict(zip(agents, joint.tolist(), strict=True)))
             invalid = np.array([infos[a]["invalid_action"] for a in agents])
         else:
             if team.builder is not None:
                 vectors, state = own, own_state
             else:
                 vectors = tinfo["agent_observations"]
-            joint = team.decide([0], vectors[None], np.asarray(state)[None], mask.T[None],
-                                [tinfo])[0]  # fmt: skip
+            joint = team.decide([0], vectors[None], np.asarray(state)[None], mask.T[None], [tinfo])[
+                0
+            ]
             state, _, _, _, tinfo = tasker.step(joint)
             invalid = tinfo["invalid_action"]
         assert penv.last_events is not None and penv.world is not None  # set by the step
@@ -327,8 +330,9 @@ def run_episodes(
         if scheme == "centralised":
             infos = [engine.tasker_info(i, info) for i, info in zip(live, infos, strict=True)]
         actions = np.zeros((len(seeds), engine.num_sensors), dtype=np.int64)
-        actions[live] = team.decide(live, vectors[live], states[live],
-                                    masks[live].transpose(0, 2, 1), infos)  # fmt: skip
+        actions[live] = team.decide(
+            live, vectors[live], states[live], masks[live].transpose(0, 2, 1), infos
+        )
         result = engine.step(actions)
         for i in live:
             recorders[i].record(masks[i], engine.events(i), result.invalid[i], engine.world(i),

@@ -107,8 +107,9 @@ class BenchmarkTask:
         """
         splits = {s.name: s for s in self.splits}
         if name not in splits:
-            raise ExperimentError(f"{self.name} has no split {name!r}; allowed: "
-                                  f"{', '.join(splits) or 'none'}")  # fmt: skip
+            raise ExperimentError(
+                f"{self.name} has no split {name!r}; allowed: {', '.join(splits) or 'none'}"
+            )
         return splits[name]
 
 
@@ -177,8 +178,9 @@ def task_entries(tasks: Sequence[str], splits: bool) -> list[tuple[BenchmarkTask
     """
     unknown = [t for t in tasks if t not in TASKS]
     if unknown:
-        raise ExperimentError(f"unknown task(s) {', '.join(map(repr, unknown))}; allowed: "
-                              f"{', '.join(TASKS)}")  # fmt: skip
+        raise ExperimentError(
+            f"unknown task(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(TASKS)}"
+        )
     if not tasks:
         raise ExperimentError("--tasks needs at least one task")
     out: list[tuple[BenchmarkTask, str | None]] = []

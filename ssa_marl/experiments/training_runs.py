@@ -314,8 +314,7 @@ def _sums(manifest: Path, what: str, error: type[SSAMarlError]) -> dict[str, str
     for k, line in enumerate(lines[:-1], start=1):
         match = re.fullmatch(r"([0-9a-f]{64})  (\S[^\n]*)", line)
         if match is None or match.group(2) in sums:
-            raise error(f"{what}: {manifest}: line {k} is not '<SHA-256>  <file>' (damaged); "
-                        f"{fix}")  # fmt: skip
+            raise error(f"{what}: {manifest}: line {k} is not '<SHA-256>  <file>' (damaged); {fix}")
         sums[match.group(2)] = match.group(1)
     return sums
 

@@ -139,8 +139,9 @@ def _kepler_rows(flat: np.ndarray, dt: float, mu: float) -> tuple[np.ndarray, np
         z = alpha[i] * chi[i] * chi[i]
         zc = max(z, Z_FLOOR)
         c, s = _series(zc)
-        d, x, y, zz, vx, vy, vz = _lagrange(cols, i, chi[i], z, c, s, r0[i], dt, sqrt_mu,
-                                            converged[i])  # fmt: skip
+        d, x, y, zz, vx, vy, vz = _lagrange(
+            cols, i, chi[i], z, c, s, r0[i], dt, sqrt_mu, converged[i]
+        )
         degenerate[i] = d
         moved[0, i], moved[1, i], moved[2, i] = x, y, zz
         moved[3, i], moved[4, i], moved[5, i] = vx, vy, vz
@@ -244,8 +245,7 @@ def _j2_rows(states: np.ndarray, h: float, substeps: int, mu: float, c: float) -
             v2x, v2y, v2z = u + half * a1x, v + half * a1y, w + half * a1z
             a2x, a2y, a2z = _j2_acceleration(x + half * u, y + half * v, z + half * w, mu, c)
             v3x, v3y, v3z = u + half * a2x, v + half * a2y, w + half * a2z
-            a3x, a3y, a3z = _j2_acceleration(x + half * v2x, y + half * v2y, z + half * v2z,
-                                             mu, c)  # fmt: skip
+            a3x, a3y, a3z = _j2_acceleration(x + half * v2x, y + half * v2y, z + half * v2z, mu, c)
             v4x, v4y, v4z = u + h * a3x, v + h * a3y, w + h * a3z
             a4x, a4y, a4z = _j2_acceleration(x + h * v3x, y + h * v3y, z + h * v3z, mu, c)
             rx[i] = x + sixth * (u + 2.0 * v2x + 2.0 * v3x + v4x)

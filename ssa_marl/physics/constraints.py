@@ -193,8 +193,9 @@ def _within_azimuth(azimuth: np.ndarray, limits: np.ndarray) -> np.ndarray:
     ``nan`` limits allow everything)."""
     low, high = np.mod(limits[..., 0], 2 * np.pi), np.mod(limits[..., 1], 2 * np.pi)
     full = np.isnan(limits[..., 0]) | (np.abs(limits[..., 1] - limits[..., 0]) >= 2 * np.pi)
-    inside = np.where(low <= high, (azimuth >= low) & (azimuth <= high),
-                      (azimuth >= low) | (azimuth <= high))  # fmt: skip
+    inside = np.where(
+        low <= high, (azimuth >= low) & (azimuth <= high), (azimuth >= low) | (azimuth <= high)
+    )
     return inside | full
 
 
@@ -297,8 +298,9 @@ class SensorConstraints:
             r = self.radar
             n, k = _pairs(where, r.sites, pos.shape[0])
             if n.size:
-                allowed[n, r.sites[k]] = _radar_allows(r, k, pos[n] - sites[r.sites][k],
-                                                       up[r.sites])  # fmt: skip
+                allowed[n, r.sites[k]] = _radar_allows(
+                    r, k, pos[n] - sites[r.sites][k], up[r.sites]
+                )
         return allowed
 
     def apply(

@@ -199,8 +199,9 @@ class EarthModel:
                                              kernels or physics_kernels())  # fmt: skip
 
     @classmethod
-    def from_sites(cls, lat_rad, lon_rad, alt_km, greenwich_angle_deg, epoch,
-                   min_elevation_rad, kernels) -> EarthModel:  # fmt: skip
+    def from_sites(
+        cls, lat_rad, lon_rad, alt_km, greenwich_angle_deg, epoch, min_elevation_rad, kernels
+    ) -> EarthModel:
         """The model with sites at the given coordinates (each subclass places them its way).
 
         Args:
@@ -269,8 +270,9 @@ class SphericalEarth(EarthModel):
     name: ClassVar[str] = "dissertation"
 
     @classmethod
-    def from_sites(cls, lat_rad, lon_rad, alt_km, greenwich_angle_deg, epoch,
-                   min_elevation_rad, kernels) -> SphericalEarth:  # fmt: skip
+    def from_sites(
+        cls, lat_rad, lon_rad, alt_km, greenwich_angle_deg, epoch, min_elevation_rad, kernels
+    ) -> SphericalEarth:
         """Sites on the sphere (radial local verticals), the Earth at ``greenwich_angle_deg``
         (deg) at t = 0 turning at 7.27e-5 rad/s; ``epoch`` is ignored.
 
@@ -306,9 +308,9 @@ class SphericalEarth(EarthModel):
         from the site's geometric horizon, below its local horizontal, and see targets under
         the mask."""
         pos = np.ascontiguousarray(pos_km)
-        values = self.kernels.sphere_visibility(pos, self.site_ecef_km,
-                                                self.rotation_angle_rad(time_s),
-                                                self.min_elevation_rad)  # fmt: skip
+        values = self.kernels.sphere_visibility(
+            pos, self.site_ecef_km, self.rotation_angle_rad(time_s), self.min_elevation_rad
+        )
         if self._elevated.any():
             sites, up = self.sites_eci(time_s)
             high = self._elevated
@@ -336,8 +338,9 @@ class WGS84Earth(EarthModel):
     name: ClassVar[str] = "wgs84"
 
     @classmethod
-    def from_sites(cls, lat_rad, lon_rad, alt_km, greenwich_angle_deg, epoch,
-                   min_elevation_rad, kernels) -> WGS84Earth:  # fmt: skip
+    def from_sites(
+        cls, lat_rad, lon_rad, alt_km, greenwich_angle_deg, epoch, min_elevation_rad, kernels
+    ) -> WGS84Earth:
         """Sites on the WGS84 ellipsoid (geodetic local verticals), the Earth at the Greenwich
         mean sidereal angle of ``epoch`` at t = 0, turning at the IERS rate 7.292115e-5 rad/s;
         ``greenwich_angle_deg`` is ignored.

@@ -125,8 +125,9 @@ def check_lines(tle: TLE, where: str) -> None:
     """
     for number, line in ((1, tle.line1), (2, tle.line2)):
         if len(line) != 69:
-            raise ValueError(f"{where}: {tle.name}: line {number} has {len(line)} characters; "
-                             "a TLE line has 69")  # fmt: skip
+            raise ValueError(
+                f"{where}: {tle.name}: line {number} has {len(line)} characters; a TLE line has 69"
+            )
         if not line[68].isdigit() or int(line[68]) != tle_checksum(line):
             raise ValueError(
                 f"{where}: {tle.name}: line {number}'s checksum is {tle_checksum(line)}, the "
@@ -142,8 +143,9 @@ def check_lines(tle: TLE, where: str) -> None:
         try:
             float(text)
         except ValueError:
-            raise ValueError(f"{where}: {tle.name}: the {what} {text.strip()!r} is not a "
-                             "number") from None  # fmt: skip
+            raise ValueError(
+                f"{where}: {tle.name}: the {what} {text.strip()!r} is not a number"
+            ) from None
 
 
 def tle_epoch_jd(tle: TLE) -> float:

@@ -102,11 +102,11 @@ class EndgamePolicy(Policy):
         if not (isinstance(confidence, int | float) and confidence > 0):
             raise PolicyError(f"endgame: confidence must be a number > 0, got {confidence!r}")
         if fill not in self.FILLS:
-            raise PolicyError(f"endgame: fill must be one of {', '.join(self.FILLS)}, got "
-                              f"{fill!r}")  # fmt: skip
+            raise PolicyError(f"endgame: fill must be one of {', '.join(self.FILLS)}, got {fill!r}")
         if slots not in self.SLOTS:
-            raise PolicyError(f"endgame: slots must be one of {', '.join(self.SLOTS)}, got "
-                              f"{slots!r}")  # fmt: skip
+            raise PolicyError(
+                f"endgame: slots must be one of {', '.join(self.SLOTS)}, got {slots!r}"
+            )
         self.confidence, self.fill, self.slots = float(confidence), fill, slots
         self._episode: _EndgameEpisode | None = None
 
@@ -128,8 +128,9 @@ class EndgamePolicy(Policy):
         """
         if self._episode is None or self._episode.start > model.step:
             self._episode = _EndgameEpisode(model)
-        return self._episode.plan(model, masks[:, 1:].T, self.confidence,
-                                  self.slots == "independent")  # fmt: skip
+        return self._episode.plan(
+            model, masks[:, 1:].T, self.confidence, self.slots == "independent"
+        )
 
     def act_joint(self, observations: Any, masks: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         """This step's slots of the plan, then the free sensors' fills.
@@ -279,8 +280,9 @@ class _EndgameEpisode:
         usable = margin > 0
         usable[:, 0] = allowed  # now: what the masks allow, at even odds on the edge
         sigma_km = np.sqrt(trace_pos(priors[:steps])).T  # [N, K]
-        odds = np.where(usable, ndtr(confidence * np.maximum(margin, 0.0) / sigma_km[..., None]),
-                        0.0)  # fmt: skip
+        odds = np.where(
+            usable, ndtr(confidence * np.maximum(margin, 0.0) / sigma_km[..., None]), 0.0
+        )
         final = trace_pos(priors[steps])  # [N] with no further fix
         fixed = np.full(odds.shape, np.nan)  # [N, K, M] the final trace each slot's fix leaves
         if self.H is None:  # a full-state fix leaves the same whichever sensor makes it

@@ -238,8 +238,9 @@ class AssignmentPolicy(Policy):
     def __init__(self, score: str = "forecast") -> None:
         super().__init__()
         if score not in self.SCORES:
-            raise PolicyError(f"{self.name}: score must be one of {', '.join(self.SCORES)}, "
-                              f"got {score!r}")  # fmt: skip
+            raise PolicyError(
+                f"{self.name}: score must be one of {', '.join(self.SCORES)}, got {score!r}"
+            )
         self.score = score
 
     def scores(self, view: CatalogueView) -> np.ndarray:

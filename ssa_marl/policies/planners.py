@@ -151,8 +151,9 @@ class RolloutPolicy(Policy):
         if base not in BASES:
             raise PolicyError(f"rollout: base must be one of {', '.join(BASES)}, got {base!r}")
         if objective not in OBJECTIVES:
-            raise PolicyError(f"rollout: objective must be one of {', '.join(OBJECTIVES)}, "
-                              f"got {objective!r}")  # fmt: skip
+            raise PolicyError(
+                f"rollout: objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}"
+            )
         self.horizon, self.candidates, self.base = horizon, candidates, base
         self.objective = objective
         self.masks = Masks()

@@ -130,15 +130,17 @@ class RLlibParallelEnv(MultiAgentEnv):
         self.possible_agents = list(self.env.possible_agents)
         self.agents = list(self.possible_agents)
         names = self.env.possible_agents  # the same names, as str
-        space = _masked_space(self.env.observation_space(names[0])["observation"],
-                              self.env.num_targets + 1)  # fmt: skip
+        space = _masked_space(
+            self.env.observation_space(names[0])["observation"], self.env.num_targets + 1
+        )
         self.observation_spaces = {agent: space for agent in self.possible_agents}
         self.action_spaces = {agent: self.env.action_space(agent) for agent in names}
 
     def _convert(self, observations: dict, infos: dict) -> tuple[dict, dict]:
         obs = {a: _masked(o["observation"], o["action_mask"]) for a, o in observations.items()}
-        small = {a: {"invalid_action": bool(i.get("invalid_action", False))}
-                 for a, i in infos.items()}  # fmt: skip
+        small = {
+            a: {"invalid_action": bool(i.get("invalid_action", False))} for a, i in infos.items()
+        }
         return obs, small
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):

@@ -108,7 +108,8 @@ def tagged_union(
     marker = TaggedUnion(key, tags, default)
     union: Any = typing.Union[tuple(Annotated[m, Tag(t)] for t, m in tags.items())]  # noqa: UP007
     validators = [BeforeValidator(shorthand)] if shorthand else []
-    return Annotated[(union, Discriminator(marker.tag), *validators, marker)]
+    metadata = (union, Discriminator(marker.tag), *validators, marker)
+    return Annotated[metadata]  # Annotated[union, discriminator, ...], built
 
 
 class Measurement(Section):

@@ -235,8 +235,9 @@ def catalogue_pool(scenario: Scenario) -> tuple[tuple[TLE, ...], tuple[TLE, ...]
     key = (str(path.resolve()), stat.st_mtime_ns, targets.regimes, scenario.epoch,
            scenario.time_step_s, scenario.horizon_steps)  # fmt: skip
     if key not in _POOLS:
-        tles = [t for t in read_tle_file(path)
-                if targets.regimes is None or t.regime in targets.regimes]  # fmt: skip
+        tles = [
+            t for t in read_tle_file(path) if targets.regimes is None or t.regime in targets.regimes
+        ]
         steps = np.unique(np.r_[np.arange(0, scenario.horizon_steps + 1, CHECK_EVERY_STEPS),
                                 scenario.horizon_steps])  # fmt: skip
         _, errors = ephemeris(tles, scenario_epoch_jd(scenario), steps * scenario.time_step_s)
@@ -286,8 +287,9 @@ def draw_catalogue(pool: tuple[TLE, ...], n: int, rng: np.random.Generator) -> t
         ['geo', 'geo', 'heo', 'heo', 'leo', 'meo']
     """
     if n > len(pool):
-        raise ValueError(f"{n} targets asked of a catalogue of {len(pool)} element sets that "
-                         "SGP4 can propagate")  # fmt: skip
+        raise ValueError(
+            f"{n} targets asked of a catalogue of {len(pool)} element sets that SGP4 can propagate"
+        )
     if n == len(pool):
         return tuple(pool)
     regimes = np.array([t.regime for t in pool])

@@ -103,8 +103,9 @@ def validate_assignment(
         return a.astype(np.int64)  # the common case: one vectorised check
     for index in np.ndindex(shape):
         value = a[index]
-        problem = action_problem(value.item() if isinstance(value, np.generic) else value,
-                                 num_targets)  # fmt: skip
+        problem = action_problem(
+            value.item() if isinstance(value, np.generic) else value, num_targets
+        )
         if problem is not None:
             where = agent_name(index[-1])
             if episodes is not None:

@@ -62,8 +62,9 @@ class SlewLimits:
         sites = scenario.sensors.sites
         if all(s.slew_rate_deg_s is None and s.settle_s == 0 for s in sites):
             return None
-        rate = [np.inf if s.slew_rate_deg_s is None else np.radians(s.slew_rate_deg_s)
-                for s in sites]  # fmt: skip
+        rate = [
+            np.inf if s.slew_rate_deg_s is None else np.radians(s.slew_rate_deg_s) for s in sites
+        ]
         return cls(np.array(rate), np.array([float(s.settle_s) for s in sites]))
 
 

@@ -466,10 +466,12 @@ def estimated_world(state: WorldState) -> WorldState:
         (True, True)
     """
     cfg = state.config
-    model_cfg = dataclasses.replace(cfg, truth_ephemeris=None, truth_propagator=cfg.filter_dynamics,
-                                    truth_noise_std=None)  # fmt: skip
-    return dataclasses.replace(state, config=model_cfg, truth=state.bank.x.copy(),
-                               true_visibility=state.est_visibility)  # fmt: skip
+    model_cfg = dataclasses.replace(
+        cfg, truth_ephemeris=None, truth_propagator=cfg.filter_dynamics, truth_noise_std=None
+    )
+    return dataclasses.replace(
+        state, config=model_cfg, truth=state.bank.x.copy(), true_visibility=state.est_visibility
+    )
 
 
 def transition(

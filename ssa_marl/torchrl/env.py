@@ -173,8 +173,9 @@ class SSAEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         actions = tensordict.get((GROUP, "action")).cpu().numpy()
         result = self.engine.step(actions)
-        td = self._tensordict(self._sensor_flags(result), result.terminated[:, None],
-                              result.truncated[:, None])  # fmt: skip
+        td = self._tensordict(
+            self._sensor_flags(result), result.terminated[:, None], result.truncated[:, None]
+        )
         rewards = torch.tensor(result.agent_rewards[..., None], dtype=torch.float32)
         td.get(GROUP).set("reward", rewards.to(self.device))
         return td
@@ -203,8 +204,9 @@ class SSAEnv(EnvBase):
 
         masks = tensor(engine.masks.transpose(0, 2, 1), torch.bool)  # [E, M, N + 1]
         self.full_action_spec[GROUP, "action"].update_mask(masks.clone())
-        flags = {key: tensor(sensor_flags[..., k], torch.bool)
-                 for k, key in enumerate(SENSOR_INFO_KEYS)}  # fmt: skip
+        flags = {
+            key: tensor(sensor_flags[..., k], torch.bool) for k, key in enumerate(SENSOR_INFO_KEYS)
+        }
         info = TensorDict(
             flags,
             batch_size=(e, m),

@@ -228,8 +228,9 @@ class BenchmarlPolicy(Policy):
     def __init__(self, path: str, deterministic: bool = True, threads: int = 1) -> None:
         super().__init__()
         if not isinstance(deterministic, bool):
-            raise PolicyError(f"{PREFIX}{path}: deterministic must be true or false, "
-                              f"got {deterministic!r}")  # fmt: skip
+            raise PolicyError(
+                f"{PREFIX}{path}: deterministic must be true or false, got {deterministic!r}"
+            )
         self.path = path
         self.run = BenchmarlRun.from_path(path)
         self.algo = self.run.config["algo"]
@@ -270,8 +271,9 @@ class BenchmarlPolicy(Policy):
                 + (f" (run it with --set targets.count={n})" if m == m2 else "")
             )
         if problems:
-            raise PolicyError(f"{PREFIX}{self.path} cannot run this scenario: "
-                              + "; ".join(problems))  # fmt: skip
+            raise PolicyError(
+                f"{PREFIX}{self.path} cannot run this scenario: " + "; ".join(problems)
+            )
 
     def decide(self, observations: np.ndarray, masks: np.ndarray) -> np.ndarray:
         """Every sensor's action of one or more steps, in one forward pass.

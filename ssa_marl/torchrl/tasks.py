@@ -74,7 +74,7 @@ class SSATaskClass(TaskClass):
         >>> task.group_map(env), task.max_steps(env)
         ({'sensor': ['sensor_0', 'sensor_1', 'sensor_2']}, 288)
         >>> [list(spec.keys(True, True)) for spec in (task.observation_spec(env),
-        ...  task.action_mask_spec(env), task.state_spec(env))]  # fmt: skip
+        ...  task.action_mask_spec(env), task.state_spec(env))]
         [[('sensor', 'observation')], [('sensor', 'action_mask')], ['state']]
     """
 
@@ -214,6 +214,7 @@ class SSATask(Task):
         try:
             config = yaml.safe_load(file.read_bytes().decode("utf-8"))
         except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-            raise ScenarioError(f"BenchMARL task {file}: cannot be read "
-                                f"({exception_line(exc)})") from None  # fmt: skip
+            raise ScenarioError(
+                f"BenchMARL task {file}: cannot be read ({exception_line(exc)})"
+            ) from None
         return self.get_task(config=_check_config(config))

@@ -287,10 +287,12 @@ def quiet() -> Iterator[None]:
     logger = logging.getLogger("torchrl")
     level = logger.level
     with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", "SyncDataCollector has been deprecated",
-                                DeprecationWarning)  # fmt: skip
-        warnings.filterwarnings("ignore", "size_average and reduce args will be deprecated",
-                                UserWarning)  # fmt: skip
+        warnings.filterwarnings(
+            "ignore", "SyncDataCollector has been deprecated", DeprecationWarning
+        )
+        warnings.filterwarnings(
+            "ignore", "size_average and reduce args will be deprecated", UserWarning
+        )
         logger.setLevel(max(level, logging.WARNING))
         try:
             yield
@@ -390,8 +392,9 @@ class _Run(Experiment):
         what = f"--resume from {checkpoint.name}"
         data, _ = read_model_file(checkpoint, what, TrainingError)
         try:
-            state = torch.load(io.BytesIO(data), map_location=self.config.restore_map_location,
-                               weights_only=True)  # fmt: skip
+            state = torch.load(
+                io.BytesIO(data), map_location=self.config.restore_map_location, weights_only=True
+            )
             self.load_state_dict(state)
         except Exception as exc:  # whatever a damaged checkpoint raises: one line, not a trace
             raise TrainingError(f"{what}: {checkpoint}: cannot be read ({exception_line(exc)}); "
@@ -492,8 +495,9 @@ def train(
     torch.set_num_threads(config.threads)
     scenario = load_scenario(config.scenario, dict(config.overrides) or None)
     identity = {"scenario": scenario.to_dict(), **config.identity()}
-    checkpoint, old = prepare_run_dir(out, identity, resume, keys=BENCHMARL_IDENTITY_KEYS,
-                                      suffix=CHECKPOINT_SUFFIX)  # fmt: skip
+    checkpoint, old = prepare_run_dir(
+        out, identity, resume, keys=BENCHMARL_IDENTITY_KEYS, suffix=CHECKPOINT_SUFFIX
+    )
     if old is not None and old.get("status") == "finished" and not resume:
         return TrainResult(out, out / WEIGHTS_FILE, int(old["env_steps"]), 0.0, None, True)
     out.mkdir(parents=True, exist_ok=True)

@@ -33,8 +33,9 @@ def with_agent_ids(observations: np.ndarray) -> np.ndarray:
         [0.0, 0.0, 0.0, 0.0, 1.0]
     """
     num_agents = observations.shape[-2]
-    ids = np.broadcast_to(np.eye(num_agents, dtype=observations.dtype),
-                          (*observations.shape[:-1], num_agents))  # fmt: skip
+    ids = np.broadcast_to(
+        np.eye(num_agents, dtype=observations.dtype), (*observations.shape[:-1], num_agents)
+    )
     return np.concatenate([observations, ids], axis=-1)
 
 

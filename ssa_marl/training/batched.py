@@ -192,8 +192,9 @@ class BatchedCopies(VecEnv):
         """``env_method("action_masks")``: the flat mask of each copy of ``indices``; other
         methods raise ``AttributeError`` (the copies are no environments of their own)."""
         if method_name != "action_masks" or method_args or method_kwargs:
-            raise AttributeError(f"batched copies answer env_method('action_masks') only, "
-                                 f"not {method_name!r}")  # fmt: skip
+            raise AttributeError(
+                f"batched copies answer env_method('action_masks') only, not {method_name!r}"
+            )
         masks = self.engine.flat_masks()
         return [masks[i] for i in self._get_indices(indices)]
 

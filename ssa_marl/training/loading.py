@@ -105,8 +105,9 @@ class TrainedRun:
                 f"sb3:{path}: not found (expected a training directory, a .safetensors or a .zip)"
             )
         if model.suffix == ".zip" and not trust:
-            raise PolicyError(f"sb3:{path}: {model.name} has no weights file beside it; it is "
-                              + PICKLE_NOTE)  # fmt: skip
+            raise PolicyError(
+                f"sb3:{path}: {model.name} has no weights file beside it; it is " + PICKLE_NOTE
+            )
         config_path = run_folder(model) / TRAIN_RECORD_FILE
         if not config_path.exists():
             raise PolicyError(
@@ -215,8 +216,9 @@ def rebuild_model(config: dict[str, Any], weights: Path):
                           net=config.get("net", "mlp"), critic=config.get("critic", "local"),
                           agent_id=bool(config.get("agent_id", False)),
                           hyper=dict(config["hyper"]))  # fmt: skip
-        vec = make_vec_env(scenario, scheme=run.scheme, num_envs=1, agent_id=run.agent_id,
-                           critic=run.critic)  # fmt: skip
+        vec = make_vec_env(
+            scenario, scheme=run.scheme, num_envs=1, agent_id=run.agent_id, critic=run.critic
+        )
         model = build_model(run, vec, 0, scenario)
         model.policy.load_state_dict(state)
     except RuntimeError as exc:  # torch's: the weights' names or shapes are not the network's

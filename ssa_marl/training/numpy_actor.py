@@ -147,8 +147,9 @@ class NumpyActor:
             targets = np.concatenate(
                 [targets, np.broadcast_to(emb[None, :, None], (b, c, n, emb.shape[1]))], axis=-1
             )
-            context = np.concatenate([context, np.broadcast_to(emb[None], (b, c, emb.shape[1]))],
-                                     axis=-1)  # fmt: skip
+            context = np.concatenate(
+                [context, np.broadcast_to(emb[None], (b, c, emb.shape[1]))], axis=-1
+            )
         h = _run(targets, self.encoder, self.act, last_activation=True)  # [B, C, N, h]
         both = np.concatenate([h.mean(axis=2), h.max(axis=2), context], axis=-1)  # [B, C, 2h+E]
         view = both @ self.score_view + self.score_bias  # [B, C, h]: once per view

@@ -308,8 +308,9 @@ class SB3Policy(Policy):
         """Every sensor's action ``[M]`` from the masks ``[M, N + 1]``: a centralised model
         reads the state ``observations``, a decentralised one each sensor's vector of
         ``info["agent_observations"]`` (in one batch)."""
-        return self.act_joint_each([self], np.asarray(observations)[None],
-                                   np.asarray(masks)[None], [info])[0]  # fmt: skip
+        return self.act_joint_each(
+            [self], np.asarray(observations)[None], np.asarray(masks)[None], [info]
+        )[0]
 
 
 def _forward(

@@ -135,8 +135,9 @@ class MaskableRecurrentPPO(RecurrentPPO):
             total_timesteps, callback, log_interval, tb_log_name, reset_num_timesteps, progress_bar
         )
 
-    def predict(self, observation, state=None, episode_start=None, deterministic=False,
-                action_masks=None):  # fmt: skip
+    def predict(
+        self, observation, state=None, episode_start=None, deterministic=False, action_masks=None
+    ):
         """The policy's :meth:`MaskableRecurrentActorCriticPolicy.predict`: ``(actions,
         state)`` for observations, LSTM states, episode starts and flat masks."""
         return self.policy.predict(observation, state, episode_start, deterministic, action_masks)

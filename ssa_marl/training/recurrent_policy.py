@@ -161,15 +161,17 @@ class MaskableRecurrentActorCriticPolicy(RecurrentActorCriticPolicy):
             distribution.apply_masking(action_masks)
         return distribution, states
 
-    def _predict(self, observation, lstm_states, episode_starts, deterministic=False,
-                 action_masks=None):  # fmt: skip
+    def _predict(
+        self, observation, lstm_states, episode_starts, deterministic=False, action_masks=None
+    ):
         distribution, states = self.get_distribution(
             observation, lstm_states, episode_starts, action_masks
         )
         return distribution.get_actions(deterministic=deterministic), states
 
-    def predict(self, observation, state=None, episode_start=None, deterministic=False,
-                action_masks=None):  # fmt: skip
+    def predict(
+        self, observation, state=None, episode_start=None, deterministic=False, action_masks=None
+    ):
         """Actions for observations, as ``RecurrentActorCriticPolicy.predict``, with the masks
         of ``MaskablePPO``.
 

@@ -169,8 +169,9 @@ def sweep(
     if validate:
         for group, trial in best.items():
             if all(trial.params.get(k) == v for k, v in spec["validation"]["only"].items()):
-                validations[group] = _validate(spec, trial, folder / trial.id, out, backend,
-                                               workers, address, progress)  # fmt: skip
+                validations[group] = _validate(
+                    spec, trial, folder / trial.id, out, backend, workers, address, progress
+                )
     report = write_sweep_report(out, spec, rows, best, validations, command)
     return {
         "trials": len(every),

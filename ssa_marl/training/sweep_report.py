@@ -73,10 +73,11 @@ def write_sweep_report(
     for r in rows:
         mark = " ★" if r["id"] in best_ids else ""
         lines.append(
-            f"| {r['id']}{mark} | " + " | ".join(str(r.get(k, "")) for k in keys)
+            f"| {r['id']}{mark} | "
+            + " | ".join(str(r.get(k, "")) for k in keys)
             + f" | {r['status']} | {r['env_steps']} | {format_number(r['return'])} | "
             f"{format_number(r['return_change'])} | {format_number(r['custody'])} |"
-        )  # fmt: skip
+        )
     lines += ["", "## Return by swept value", "", "| key | value | trials | mean R̄ | std R̄ |",
               "|---|---|---:|---:|---:|"]  # fmt: skip
     for key in keys:

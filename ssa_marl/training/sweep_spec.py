@@ -252,8 +252,9 @@ def trials(spec: Mapping[str, Any]) -> list[Trial]:
             params = dict(zip(grid, point, strict=True))
             params.update({key: _draw(dist, rng) for key, dist in random.items()})
             fields = _fields(spec["train"], params)
-            digest = zlib.crc32(json.dumps(_spelt_as_in_0_4(fields), sort_keys=True,
-                                           default=str).encode())  # fmt: skip
+            digest = zlib.crc32(
+                json.dumps(_spelt_as_in_0_4(fields), sort_keys=True, default=str).encode()
+            )
             out.append(Trial(f"{len(out):04d}_{digest:08x}", params, fields))
     return out
 

@@ -360,8 +360,9 @@ def train(
     torch.set_num_threads(config.threads)
     scenario = load_scenario(config.scenario, config.overrides or None)
     identity = {"scenario": scenario.to_dict(), **config.identity()}
-    checkpoint, old = prepare_run_dir(out, identity, resume, keys=TRAIN_IDENTITY_KEYS,
-                                      upgrade=upgrade_keys)  # fmt: skip
+    checkpoint, old = prepare_run_dir(
+        out, identity, resume, keys=TRAIN_IDENTITY_KEYS, upgrade=upgrade_keys
+    )
     if old is not None and old.get("status") == "finished" and not resume:
         return TrainResult(out, out / MODEL_FILE, int(old["env_steps"]), 0.0, None, True)
     out.mkdir(parents=True, exist_ok=True)

@@ -112,8 +112,9 @@ class CopyEnv(gymnasium.Wrapper):
     def _observation(self, state: np.ndarray) -> np.ndarray:
         if not self.agents_observation:
             return state
-        return shared_policy_observations(self.penv.agent_observations(), state, self.agent_id,
-                                          self.with_state)  # fmt: skip
+        return shared_policy_observations(
+            self.penv.agent_observations(), state, self.agent_id, self.with_state
+        )
 
     def _info(self, info: dict[str, Any], agent_rewards: np.ndarray) -> dict[str, Any]:
         return {"agent_rewards": agent_rewards, **{key: info[key] for key in EPISODE_KEYS}}

@@ -40,8 +40,9 @@ SMALL = {"on_policy_collected_frames_per_batch": 40, "on_policy_minibatch_size":
 
 
 def config(algo="mappo", timesteps=80, **kwargs):
-    return BenchmarlConfig(SCENARIO, algo, timesteps=timesteps, num_envs=2, overrides=TINY,
-                           hyper=SMALL, **kwargs)  # fmt: skip
+    return BenchmarlConfig(
+        SCENARIO, algo, timesteps=timesteps, num_envs=2, overrides=TINY, hyper=SMALL, **kwargs
+    )
 
 
 def progress(out: Path) -> list[dict]:
@@ -72,14 +73,16 @@ def test_the_tasks_are_the_bundled_scenarios():
 
 
 def test_a_task_builds_the_batched_env_with_its_overrides():
-    task = SSATask.ACTION_MASKING_STUDY_CORRECTED.get_task({"scenario": SCENARIO,
-                                                            "overrides": TINY})  # fmt: skip
+    task = SSATask.ACTION_MASKING_STUDY_CORRECTED.get_task(
+        {"scenario": SCENARIO, "overrides": TINY}
+    )
     env = task.get_env_fun(num_envs=3, continuous_actions=False, seed=4, device="cpu")()
     assert isinstance(env, SSAEnv) and env.batch_size == torch.Size([3])
     assert env.scenario.num_targets == 6 and task.max_steps(env) == 10
     observations, _ = ssa_marl.parallel_env(SCENARIO, overrides=TINY).reset(seed=6)
-    np.testing.assert_array_equal(env.reset()["sensor", "observation"][2, 0].numpy(),
-                                  observations["sensor_0"]["observation"])  # fmt: skip
+    np.testing.assert_array_equal(
+        env.reset()["sensor", "observation"][2, 0].numpy(), observations["sensor_0"]["observation"]
+    )
     keys = set(task.info_spec(env).keys(True, True))
     assert keys >= {("sensor", "info", "invalid_action"), ("info", "mean_trace_pos_km2")}
 
@@ -169,8 +172,9 @@ def test_weights_and_checkpoint_give_the_same_decisions(run):
 def test_a_run_in_compare_in_both_schemes_and_refused_elsewhere(run, tmp_path):
     spec = f"benchmarl:{run}"
     scenario = load_scenario(SCENARIO, TINY)
-    compare(scenario, [spec, "random"], ["decentralised", "centralised"], 2, 0, tmp_path,
-            progress=False)  # fmt: skip
+    compare(
+        scenario, [spec, "random"], ["decentralised", "centralised"], 2, 0, tmp_path, progress=False
+    )
     rows = [json.loads(line) for line in (tmp_path / "episodes.jsonl").read_text().splitlines()]
     ours = [r for r in rows if r["policy"] == spec]
     assert len(ours) == 4 and all(r["invalid_action_fraction"] == 0 for r in ours)
@@ -196,8 +200,9 @@ def test_a_run_observes_its_own_features_and_decides_a_batch_in_one_pass(run, de
     spec = f"benchmarl:{run}?deterministic={deterministic}"
     other = load_scenario(SCENARIO, {**TINY, "observation.features": ["covariance_trace"]})
     for scheme in ("decentralised", "centralised"):
-        alone = [run_episode(load_scenario(SCENARIO, TINY), spec, scheme, seed)[1]
-                 for seed in (5, 6)]  # fmt: skip
+        alone = [
+            run_episode(load_scenario(SCENARIO, TINY), spec, scheme, seed)[1] for seed in (5, 6)
+        ]
         batched = [series for _, series in run_episodes(other, spec, scheme, [5, 6])]
         for a, b in zip(alone, batched, strict=True):
             np.testing.assert_array_equal(a["mean_trace_pos_km2"], b["mean_trace_pos_km2"])
@@ -234,8 +239,7 @@ def test_the_command_line(run, tmp_path, capsys):
                            (["--scheme", "centralised"], "trains the decentralised scheme"),
                            (["--algo", "maddpg"], "acts continuously only"),
                            (["--hyper", "lrr=1"], "unknown BenchMARL setting")):  # fmt: skip
-        argv = ["train", SCENARIO, "--framework", "benchmarl", "--out", str(tmp_path / "x"),
-                *extra]  # fmt: skip
+        argv = ["train", SCENARIO, "--framework", "benchmarl", "--out", str(tmp_path / "x"), *extra]
         assert main(argv) == 2
         assert message in capsys.readouterr().err
     assert (
@@ -282,7 +286,8 @@ def test_the_example_runs_benchmarl_s_own_experiment(tmp_path):
     spec = importlib.util.spec_from_file_location("benchmarl_mappo", path)
     example = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(example)
-    done = example.main(frames=80, targets=5, horizon=10, copies=2, frames_per_batch=40,
-                        out=str(tmp_path))  # fmt: skip
+    done = example.main(
+        frames=80, targets=5, horizon=10, copies=2, frames_per_batch=40, out=str(tmp_path)
+    )
     assert done.total_frames == 80 and np.isfinite(done.mean_return)
     assert list(tmp_path.glob("mappo_*/*/scalars/collection_sensor_info_invalid_action.csv"))

@@ -65,14 +65,17 @@ def test_every_damaged_file_a_spec_reads_is_one_line_and_exit_2(run, form, tmp_p
 @given(form=st.sampled_from(["weights", "checkpoint"]), pick=st.integers(0, 1),
        kind=st.sampled_from(["flip", "cut"]), where=st.floats(0.0, 1.0),
        mask=st.integers(1, 255))  # fmt: skip
-def test_any_flipped_or_cut_byte_is_one_line_and_exit_2(run, form, pick, kind, where, mask,
-                                                        tmp_path_factory, capsys):  # fmt: skip
+def test_any_flipped_or_cut_byte_is_one_line_and_exit_2(
+    run, form, pick, kind, where, mask, tmp_path_factory, capsys
+):
     suffix, files = _read(run)[form]
     size = (run / files[pick]).stat().st_size
-    folder = damaged_copy(run, tmp_path_factory.mktemp("p"), files[pick], kind,
-                          int(where * size), mask)  # fmt: skip
-    assert_one_line(*run_spec(capsys, SCENARIO, f"benchmarl:{folder}{suffix}"),
-                    files[pick].split("/")[-1])  # fmt: skip
+    folder = damaged_copy(
+        run, tmp_path_factory.mktemp("p"), files[pick], kind, int(where * size), mask
+    )
+    assert_one_line(
+        *run_spec(capsys, SCENARIO, f"benchmarl:{folder}{suffix}"), files[pick].split("/")[-1]
+    )
 
 
 def test_resume_from_a_damaged_checkpoint_is_one_error_naming_it(run, tmp_path):

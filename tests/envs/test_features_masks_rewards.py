@@ -316,6 +316,7 @@ def test_pass_features_against_a_step_by_step_walk_of_the_forecast():
             assert obs[n] == run, (k, n)
             assert obs[25 + n] == pytest.approx(gap), (k, n)
             checked_in_view += run > 0
-        env.step({a: int(rng.choice(np.flatnonzero(env.mask[:, m]))) for m, a in
-                  enumerate(env.agents)})  # fmt: skip
+        env.step(
+            {a: int(rng.choice(np.flatnonzero(env.mask[:, m]))) for m, a in enumerate(env.agents)}
+        )
     assert checked_in_view > 20  # targets in view were among those checked

@@ -147,8 +147,9 @@ def test_maskable_ppo_learns_on_the_batched_env(scheme):
 
     torch.set_num_threads(1)
     vec = vector_env(MASKING[0], 8, scheme=scheme, overrides=MASKING[1])
-    model = MaskablePPO("MlpPolicy", vec, n_steps=16, batch_size=32, n_epochs=1, seed=0,
-                        device="cpu")  # fmt: skip
+    model = MaskablePPO(
+        "MlpPolicy", vec, n_steps=16, batch_size=32, n_epochs=1, seed=0, device="cpu"
+    )
     model.learn(total_timesteps=256)
     assert model.num_timesteps >= 256
     assert sum(vec.get_attr("invalid_actions") if scheme == "centralised"

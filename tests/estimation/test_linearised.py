@@ -93,13 +93,14 @@ def test_the_maps_to_the_horizon_equal_stepping_there():
     F = transition_matrices(cfg.filter_dynamics, world.bank.x, DT_S, 40)
     A, c = horizon_maps(F, cfg.Q)
     stepped = predict_covariances(F, world.bank.P, cfg.Q)
-    np.testing.assert_allclose(trace_at_horizon(A[0], c[0], world.bank.P),
-                               trace_pos(stepped[-1]), rtol=1e-10)  # fmt: skip
+    np.testing.assert_allclose(
+        trace_at_horizon(A[0], c[0], world.bank.P), trace_pos(stepped[-1]), rtol=1e-10
+    )
     later = predict_covariances(F[25:], stepped[25], cfg.Q)  # from step 25 on
-    np.testing.assert_allclose(trace_at_horizon(A[25], c[25], stepped[25]),
-                               trace_pos(later[-1]), rtol=1e-10)  # fmt: skip
-    np.testing.assert_allclose(trace_at_horizon(A[40], c[40], stepped[40]),
-                               trace_pos(stepped[40]))  # fmt: skip
+    np.testing.assert_allclose(
+        trace_at_horizon(A[25], c[25], stepped[25]), trace_pos(later[-1]), rtol=1e-10
+    )
+    np.testing.assert_allclose(trace_at_horizon(A[40], c[40], stepped[40]), trace_pos(stepped[40]))
 
 
 def test_the_full_state_posterior_is_the_banks_update():
@@ -146,9 +147,10 @@ def test_the_measurement_jacobians_are_the_analytic_ones():
 
 
 @pytest.mark.parametrize(
-    "name, noise", [("range_az_el", (0.02, 3e-4, 3e-4)), ("ra_dec", (1e-5, 1e-5))],
+    "name, noise",
+    [("range_az_el", (0.02, 3e-4, 3e-4)), ("ra_dec", (1e-5, 1e-5))],
     ids=["radar", "optical"],
-)  # fmt: skip
+)
 def test_a_linearised_fix_is_the_unscented_update_at_small_covariances(name, noise):
     """The unscented update of a radar or a telescope 1,500 km away, against its linearisation:
     equal to 1e-7 of the prior with 10 m covariances, and the difference (second order) grows

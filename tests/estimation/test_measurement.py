@@ -63,8 +63,9 @@ def test_right_ascension_declination_point_along_the_line_of_sight():
     ra, dec = OPTICAL.h(x, site).T
     direction = np.stack([np.cos(dec) * np.cos(ra), np.cos(dec) * np.sin(ra), np.sin(dec)], 1)
     los = x[:, :3] - site.position
-    np.testing.assert_allclose(direction, los / np.linalg.norm(los, axis=1, keepdims=True),
-                               atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(
+        direction, los / np.linalg.norm(los, axis=1, keepdims=True), atol=1e-12
+    )
     assert ((ra >= 0) & (ra < 2 * np.pi)).all()
 
 

@@ -99,8 +99,9 @@ def test_a_tiny_benchmark_runs_resumes_and_ranks_against_an_independent_count(
         assert float(r["vs_best_low"]) <= float(r["vs_best_planner"]) <= float(r["vs_best_high"])
         wins = sum(d > 0 for d in diffs)
         assert r["wins_vs_best_planner"] == f"{wins}/3"
-    assert [float(r["score"]) for r in base] == sorted((float(r["score"]) for r in base),
-                                                      reverse=True)  # fmt: skip
+    assert [float(r["score"]) for r in base] == sorted(
+        (float(r["score"]) for r in base), reverse=True
+    )
     board = (tmp_path / "leaderboard.md").read_text()
     assert "## tiny-v1 / n5" in board
     assert "a negative score is worse than random" in board

@@ -29,8 +29,9 @@ def marker(tmp_path_factory) -> Path:
     """A local Ray instance of 2 CPUs for the module; returns the crash marker its workers see."""
     path = tmp_path_factory.mktemp("ray") / "crashed"
     env = {"PYTHONPATH": str(HELPERS), "SSA_MARL_TEST_CRASH_MARKER": str(path)}
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
-             runtime_env={"env_vars": env})  # fmt: skip
+    ray.init(
+        num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": env}
+    )
     yield path
     ray.shutdown()
 
@@ -65,8 +66,9 @@ def test_ray_gives_the_local_rows_whatever_the_workers(marker, tmp_path):
     policies, schemes = ["random", "greedy", "coordinated_greedy"], ["decentralised", "centralised"]
     compare(scenario, policies, schemes, out_dir=tmp_path / "local", **kwargs)
     compare(scenario, policies, schemes, out_dir=tmp_path / "ray", backend="ray", **kwargs)
-    compare(scenario, policies, schemes, out_dir=tmp_path / "ray1", backend="ray", workers=1,
-            **kwargs)  # fmt: skip
+    compare(
+        scenario, policies, schemes, out_dir=tmp_path / "ray1", backend="ray", workers=1, **kwargs
+    )
     local = rows(tmp_path / "local")
     assert len(local) == 15  # coordinated_greedy is centralised only
     assert rows(tmp_path / "ray") == local == rows(tmp_path / "ray1")
@@ -79,8 +81,9 @@ def test_a_worker_killed_mid_episode_costs_one_retry(marker, tmp_path, monkeypat
     kwargs = dict(episodes=4, seed=3, progress=False)
     policies = ["crashing:CrashOnceGreedy", "greedy"]
     assert not marker.exists()
-    compare(scenario, policies, ["decentralised"], out_dir=tmp_path / "ray", backend="ray",
-            **kwargs)  # fmt: skip
+    compare(
+        scenario, policies, ["decentralised"], out_dir=tmp_path / "ray", backend="ray", **kwargs
+    )
     assert marker.exists()  # a worker did die
     monkeypatch.setenv("SSA_MARL_TEST_CRASH_MARKER", str(marker))  # exists: no crash here
     compare(scenario, policies, ["decentralised"], out_dir=tmp_path / "local", **kwargs)

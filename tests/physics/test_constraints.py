@@ -97,8 +97,9 @@ def test_an_optical_site_needs_darkness_a_sunlit_target_and_the_sun_away():
     model = earth(lat=(0.0, 0.0), lon=(0.0, 180.0))  # two sites, half a world apart
     sites, up = model.sites_eci(0.0)
     sun = AU_KM * up[0]  # noon at site 0, midnight at site 1
-    constraints = _with_sun(SensorConstraints(optical=OpticalSites.at(np.array([0, 1])),
-                                              epoch_jd=2460310.5), sun)  # fmt: skip
+    constraints = _with_sun(
+        SensorConstraints(optical=OpticalSites.at(np.array([0, 1])), epoch_jd=2460310.5), sun
+    )
     side = np.cross(up[1], [0.0, 0.0, 1.0])
     targets = np.stack([
         sites[1] + 1000.0 * up[1],  # straight up at midnight: in the Earth's shadow
@@ -205,8 +206,9 @@ def test_every_measurement_in_the_world_obeys_the_constraints_by_astropy_s_sun()
             else:
                 assert not (visible[:, m] & shadowed).any()  # never a target in the shadow
                 hidden += int((horizon[:, m] & shadowed).sum())
-        actions = {a: int(rng.choice(np.flatnonzero(o["action_mask"])))
-                   for a, o in observations.items()}  # fmt: skip
+        actions = {
+            a: int(rng.choice(np.flatnonzero(o["action_mask"]))) for a, o in observations.items()
+        }
         observations, *_ = env.step(actions)
         events = env.last_events
         for m in np.flatnonzero(events.active & ~events.failed):

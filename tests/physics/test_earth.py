@@ -92,8 +92,9 @@ def test_on_the_sphere_a_site_above_the_ground_masks_by_its_topocentric_elevatio
     east = np.cross([0.0, 0.0, 1.0], up[0])
     east /= np.linalg.norm(east)
     elevations = np.radians([9.7, 9.99, 10.01, 10.3, 45.0])
-    targets = sites[0] + 1500.0 * (np.cos(elevations)[:, None] * east
-                                   + np.sin(elevations)[:, None] * up[0])  # fmt: skip
+    targets = sites[0] + 1500.0 * (
+        np.cos(elevations)[:, None] * east + np.sin(elevations)[:, None] * up[0]
+    )
     values = earth.visibility(targets, 500.0)
     np.testing.assert_allclose(values[:, 0], elevations - np.radians(10.0), atol=1e-12)
     assert (values[:, 0] > 0).tolist() == [False, False, True, True, True]

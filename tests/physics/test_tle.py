@@ -81,8 +81,9 @@ def test_catalogue_errors_are_clear(tmp_path: Path):
     with pytest.raises(ScenarioError, match="tle_file"):
         catalogue(**{"targets.tle_file": str(tmp_path / "missing.tle")})
     with pytest.raises(ScenarioError, match="either elements"):
-        catalogue(**{"targets.elements": {"sma_km": 7000, "inc_deg": 0, "raan_deg": 0,
-                                           "arg_lat_deg": 0}})  # fmt: skip
+        catalogue(
+            **{"targets.elements": {"sma_km": 7000, "inc_deg": 0, "raan_deg": 0, "arg_lat_deg": 0}}
+        )
 
 
 def test_a_scenario_file_beside_its_tle_file_finds_it_from_anywhere(tmp_path: Path, monkeypatch):
@@ -100,8 +101,9 @@ def test_a_scenario_file_beside_its_tle_file_finds_it_from_anywhere(tmp_path: Pa
 
 def test_the_tle_catalogue_study_runs_in_compare(tmp_path: Path):
     scenario = catalogue()
-    result = compare(scenario, ["greedy", "random"], ["decentralised"], 2, 0, tmp_path,
-                     progress=False)  # fmt: skip
+    result = compare(
+        scenario, ["greedy", "random"], ["decentralised"], 2, 0, tmp_path, progress=False
+    )
     assert result["ran"] == 4 and (tmp_path / "report.md").exists()
     config = yaml.safe_load((tmp_path / "config.yaml").read_text())
     assert config["left_out_element_sets"] == []
@@ -139,8 +141,9 @@ def test_subsets_keep_the_catalogue_s_regime_mix_and_are_seeded(caplog):
         for regime in REGIMES:  # each regime's share of n, rounded one way or the other
             assert abs(sum(t.regime == regime for t in a) - n * share[regime]) < 1
     assert draw_catalogue(pool, len(pool), np.random.default_rng(0)) == pool
-    geo = load_scenario(PUBLIC, {"horizon_steps": 3, "targets.regimes": ["geo"],
-                                 "targets.count": 12})  # fmt: skip
+    geo = load_scenario(
+        PUBLIC, {"horizon_steps": 3, "targets.regimes": ["geo"], "targets.count": 12}
+    )
     drawn = sample_initial_conditions(geo, np.random.default_rng(0)).catalogue
     assert {t.regime for t in drawn} == {"geo"} and len(drawn) == 12
     radius = np.linalg.norm(initial_world(geo, np.random.default_rng(0)).truth[:, :3], axis=1)
@@ -149,8 +152,9 @@ def test_subsets_keep_the_catalogue_s_regime_mix_and_are_seeded(caplog):
 
 
 def test_unpropagatable_element_sets_refuse_the_run_when_asked():
-    refuse = load_scenario(PUBLIC, {"horizon_steps": 4, "targets.count": 5,
-                                    "targets.unpropagatable": "refuse"})  # fmt: skip
+    refuse = load_scenario(
+        PUBLIC, {"horizon_steps": 4, "targets.count": 5, "targets.unpropagatable": "refuse"}
+    )
     with pytest.raises(ValueError, match=r"AEROCUBE 7B \(OCSD B\) \(43042\)"):
         sample_initial_conditions(refuse, np.random.default_rng(0))
     with pytest.raises(ScenarioError, match=r"at most the 556 element sets \(geo\)"):
@@ -210,5 +214,6 @@ def test_bad_element_sets_are_refused_naming_the_file_the_line_and_the_field(tmp
     with pytest.raises(ScenarioError, match=r"cat\.tle:2: ISS \(ZARYA\): its epoch is 40\.5 days"):
         load_scenario(tmp_path / "cat.yaml", {"epoch": "2008-10-31T00:00:00Z",
                                               "targets.max_epoch_age_days": 30})  # fmt: skip
-    assert load_scenario(tmp_path / "cat.yaml", {"epoch": "2008-10-31T00:00:00Z",
-                                                 "targets.max_epoch_age_days": None})  # fmt: skip
+    assert load_scenario(
+        tmp_path / "cat.yaml", {"epoch": "2008-10-31T00:00:00Z", "targets.max_epoch_age_days": None}
+    )

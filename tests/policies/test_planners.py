@@ -31,8 +31,9 @@ def test_the_rollout_never_reads_the_truth():
     world = initial_world(scenario, np.random.default_rng(0))
     for _ in range(3):
         world, _ = transition(world, np.arange(1, 10) % 12, np.random.default_rng(1))
-    moved = dataclasses.replace(world, truth=world.truth + 300.0,
-                                true_visibility=-world.true_visibility)  # fmt: skip
+    moved = dataclasses.replace(
+        world, truth=world.truth + 300.0, true_visibility=-world.true_visibility
+    )
     policy = make_policy("rollout")
     policy.check(scenario, "centralised")
     a, masks = _decide(policy, world, scenario)
@@ -88,8 +89,9 @@ def test_the_custody_rollout_keeps_the_candidate_that_loses_fewest_targets():
     """objective=custody: every decision takes a candidate with the fewest targets out of
     custody at the end of its simulation, the summed mean trace deciding among those; the
     trace objective takes the lowest sum. (One sensor: its decision is the chosen candidate.)"""
-    scenario = load_scenario("environment_encoding_study_corrected",
-                             {"targets.count": 20, "horizon_steps": 125})  # fmt: skip
+    scenario = load_scenario(
+        "environment_encoding_study_corrected", {"targets.count": 20, "horizon_steps": 125}
+    )
     spread = 0
     for objective in ("custody", "trace"):
         policy = make_policy(f"rollout?horizon=60&candidates=20&objective={objective}")
@@ -137,8 +139,9 @@ def _played(scenario, seed, steps):
 def _endgame_ignores_the_truth(scenario, world, spec="endgame"):
     """``endgame``'s (``spec``'s) decision on ``world`` and on it with the truth moved: the
     same, allowed and distinct. Returns the masks and the policy."""
-    moved = dataclasses.replace(world, truth=world.truth + 300.0,
-                                true_visibility=-world.true_visibility)  # fmt: skip
+    moved = dataclasses.replace(
+        world, truth=world.truth + 300.0, true_visibility=-world.true_visibility
+    )
     decisions = []
     for state in (world, moved):
         policy = make_policy(spec)

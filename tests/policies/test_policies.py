@@ -193,10 +193,12 @@ def test_heuristics_decide_from_a_raw_parallel_env_step():
     with pytest.raises(PolicyError, match=r'info\["view"\]: create the env with catalogue_view'):
         GreedyPolicy().act(obs["observation"], obs["action_mask"] > 0, infos["sensor_0"])
     view_info = {**infos["sensor_0"], "view": plain.catalogue_view()}
-    assert obs["action_mask"][GreedyPolicy().act(obs["observation"], obs["action_mask"] > 0,
-                                                 view_info)]  # fmt: skip
-    env = ssa_marl.parallel_env("action_masking_study_corrected", overrides={"targets.count": 30},
-                                catalogue_view=True)  # fmt: skip
+    assert obs["action_mask"][
+        GreedyPolicy().act(obs["observation"], obs["action_mask"] > 0, view_info)
+    ]
+    env = ssa_marl.parallel_env(
+        "action_masking_study_corrected", overrides={"targets.count": 30}, catalogue_view=True
+    )
     observations, infos = env.reset(seed=2)
     for name in ("greedy", "forecast_greedy", "random", "null"):
         policy = make_policy(name)

@@ -107,8 +107,7 @@ def test_take_and_stack_reorder_episodes_and_refuse_other_steps():
     assert isinstance(swapped, WorldBatch) and swapped.episodes == 3
     same_state(swapped.episode(0), batch.episode(2))
     same_state(swapped.episode(2), batch.episode(1))
-    moved, _ = transition_batch(batch.take([0]), np.zeros((1, 3), int),
-                                [np.random.default_rng(0)])  # fmt: skip
+    moved, _ = transition_batch(batch.take([0]), np.zeros((1, 3), int), [np.random.default_rng(0)])
     with pytest.raises(ValueError, match="different steps"):
         stack([moved, batch])
 

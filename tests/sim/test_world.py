@@ -338,8 +338,9 @@ def test_truth_and_filter_propagators_are_chosen_apart():
         truth_fn, dyn_fn = (j2 if n == "j2" else two_body for n in (truth_name, dynamics_name))
         state = initial_world(scenario, np.random.default_rng(0))
         assert state.bank.dynamics is state.config.filter_dynamics
-        np.testing.assert_array_equal(state.bank.dynamics(state.truth, 100.0)[0],
-                                      dyn_fn(state.truth, 100.0)[0])  # fmt: skip
+        np.testing.assert_array_equal(
+            state.bank.dynamics(state.truth, 100.0)[0], dyn_fn(state.truth, 100.0)[0]
+        )
         assert (state.config.truth_propagator.name, state.bank.dynamics.name) == (
             truth_name,
             dynamics_name,
@@ -350,8 +351,9 @@ def test_truth_and_filter_propagators_are_chosen_apart():
         expected.predict(100.0)
         np.testing.assert_array_equal(new.bank.x, expected.x)
         c = state.config
-        visible = forecast_visibility(state.bank.x, 0, 5, 100.0, c.earth.visibility,
-                                      c.filter_dynamics)  # fmt: skip
+        visible = forecast_visibility(
+            state.bank.x, 0, 5, 100.0, c.earth.visibility, c.filter_dynamics
+        )
         np.testing.assert_array_equal(state.windows_remaining, windows_remaining(visible))
     default = load_scenario("action_masking_study")
     config = initial_world(default, np.random.default_rng(0)).config

@@ -62,8 +62,9 @@ def assert_copy_is_the_parallel_env(td, name, overrides, seed, i):
         )
         for k, agent in enumerate(agents):
             assert after[GROUP, "reward"][k, 0].item() == np.float32(rewards[agent])
-            np.testing.assert_array_equal(after[GROUP, "observation"][k].numpy(),
-                                          observations[agent]["observation"])  # fmt: skip
+            np.testing.assert_array_equal(
+                after[GROUP, "observation"][k].numpy(), observations[agent]["observation"]
+            )
             for key in SENSOR_INFO_KEYS:
                 assert after[GROUP, "info", key][k].item() == infos[agent][key], key
         for key in EPISODE_KEYS:
@@ -82,8 +83,9 @@ def assert_copy_is_the_parallel_env(td, name, overrides, seed, i):
 def test_copy_i_is_the_parallel_env_seeded_seed_plus_i(case, steps):
     name, overrides = case
     env = SSAEnv(name, num_envs=3, overrides=overrides, seed=11)
-    td = env.rollout(steps, policy=random_policy(np.random.default_rng(0)),
-                     break_when_any_done=False)  # fmt: skip
+    td = env.rollout(
+        steps, policy=random_policy(np.random.default_rng(0)), break_when_any_done=False
+    )
     assert td.batch_size == torch.Size([3, steps])
     ends = [assert_copy_is_the_parallel_env(td, name, overrides, 11, i) for i in range(3)]
     assert min(ends) >= 2  # every copy was reset inside the rollout
@@ -102,8 +104,9 @@ def test_set_seed_reseeds_the_next_reset_and_a_partial_reset_leaves_the_others()
     first = env.reset()
     for i in range(2):
         observations, _ = ssa_marl.parallel_env(name, overrides=overrides).reset(seed=5 + i)
-        np.testing.assert_array_equal(first[GROUP, "observation"][i, 0].numpy(),
-                                      observations["sensor_0"]["observation"])  # fmt: skip
+        np.testing.assert_array_equal(
+            first[GROUP, "observation"][i, 0].numpy(), observations["sensor_0"]["observation"]
+        )
     stepped = env.rand_step(first.clone())["next"]
     again = env.reset(stepped.set("_reset", torch.tensor([[True], [False]])))
     other = again[GROUP, "observation"][1]

@@ -63,8 +63,9 @@ def test_pettingzoo_wrapper_is_seeded():
     a, b, c = wrap(name, seed=3), wrap(name, seed=3), wrap(name, seed=4)
     probe = wrap(name, seed=3).reset()["sensor", "action_mask"]
     actions = probe.float().argmax(-1)  # a fixed allowed action
-    tds = [env.rollout(5, policy=lambda td: td.set(("sensor", "action"), actions))
-           for env in (a, b, c)]  # fmt: skip
+    tds = [
+        env.rollout(5, policy=lambda td: td.set(("sensor", "action"), actions)) for env in (a, b, c)
+    ]
     assert (tds[0] == tds[1]).all()
     assert not torch.equal(tds[0]["sensor", "observation", "observation"],
                            tds[2]["sensor", "observation", "observation"])  # fmt: skip

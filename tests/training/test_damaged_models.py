@@ -58,8 +58,9 @@ def test_the_run_records_the_sha256_of_every_model_file(run):
                              "checkpoints/step_000000064.safetensors"}  # fmt: skip
     for name, digest in recorded.items():
         assert hashlib.sha256((run / name).read_bytes()).hexdigest() == digest, name
-    check = subprocess.run(["sha256sum", "--check", "--quiet", MANIFEST_FILE], cwd=run,
-                           capture_output=True, text=True)  # fmt: skip
+    check = subprocess.run(
+        ["sha256sum", "--check", "--quiet", MANIFEST_FILE], cwd=run, capture_output=True, text=True
+    )
     assert check.returncode == 0, check.stdout + check.stderr
 
 
@@ -75,8 +76,7 @@ def test_the_undamaged_run_loads_in_every_form(run, form, tmp_path, capsys):
 
 @pytest.mark.parametrize("form", list(READ))
 @pytest.mark.parametrize("kind", ["flip", "cut"])
-def test_every_damaged_file_a_spec_reads_is_one_line_and_exit_2(run, form, kind, tmp_path,
-                                                               capsys):  # fmt: skip
+def test_every_damaged_file_a_spec_reads_is_one_line_and_exit_2(run, form, kind, tmp_path, capsys):
     for file in READ[form][2]:
         for offset in offsets((run / file).stat().st_size):
             folder = damaged_copy(run, tmp_path, file, kind, offset)
@@ -88,8 +88,9 @@ def test_every_damaged_file_a_spec_reads_is_one_line_and_exit_2(run, form, kind,
 
 @pytest.mark.parametrize("form", list(READ))
 @pytest.mark.parametrize("kind", ["flip", "cut"])
-def test_a_damaged_run_of_0_5_without_checksums_is_never_a_traceback(run, form, kind, tmp_path,
-                                                                    capsys):  # fmt: skip
+def test_a_damaged_run_of_0_5_without_checksums_is_never_a_traceback(
+    run, form, kind, tmp_path, capsys
+):
     """Without ``SHA256SUMS`` a flipped weight may load (nothing can tell); everything else is
     one line naming the spec."""
     for file in READ[form][2]:
@@ -105,8 +106,9 @@ def test_a_damaged_run_of_0_5_without_checksums_is_never_a_traceback(run, form, 
           suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
 @given(form=st.sampled_from(list(READ)), pick=st.integers(0, 1), kind=st.sampled_from(["flip",
        "cut"]), where=st.floats(0.0, 1.0), mask=st.integers(1, 255))  # fmt: skip
-def test_any_flipped_or_cut_byte_is_one_line_and_exit_2(run, form, pick, kind, where, mask,
-                                                        tmp_path_factory, capsys):  # fmt: skip
+def test_any_flipped_or_cut_byte_is_one_line_and_exit_2(
+    run, form, pick, kind, where, mask, tmp_path_factory, capsys
+):
     """The property: whichever file a spec reads, wherever a byte is flipped (by any mask) or
     the file cut, ``ssa-marl run`` says so in one line naming it and exits with 2."""
     file = READ[form][2][pick]

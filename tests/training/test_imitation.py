@@ -24,8 +24,9 @@ SMALL = {"targets.count": 10, "horizon_steps": 40}
 @pytest.mark.parametrize(("scheme", "agent_id"), [("decentralised", True), ("centralised", False)])
 def test_demonstrations_are_what_the_learner_sees(scheme, agent_id):
     scenario = load_scenario(MASKING, SMALL)
-    demos = demonstrations(scenario, "greedy", scheme=scheme, steps=80, gamma=0.9, seed=7,
-                           agent_id=agent_id)  # fmt: skip
+    demos = demonstrations(
+        scenario, "greedy", scheme=scheme, steps=80, gamma=0.9, seed=7, agent_id=agent_id
+    )
     vec = make_vec_env(scenario, scheme=scheme, seed=7, agent_id=agent_id)
     first = vec.reset()
     np.testing.assert_array_equal(demos.observations[: len(first)], first)  # episode 0 = seed 7
@@ -79,10 +80,10 @@ def test_a_cloned_policy_decides_as_its_teacher(net, tmp_path, monkeypatch):
     config = TrainConfig(MASKING, "decentralised", net=net, overrides=SMALL)
     vec = make_vec_env(scenario, scheme="decentralised")
     model = build_model(config, vec, 0, scenario)
-    demos = demonstrations(scenario, teacher, scheme="decentralised", steps=600, gamma=0.99,
-                           seed=3)  # fmt: skip
-    held_out = demonstrations(scenario, teacher, scheme="decentralised", steps=300, gamma=0.99,
-                              seed=99)  # fmt: skip
+    demos = demonstrations(scenario, teacher, scheme="decentralised", steps=600, gamma=0.99, seed=3)
+    held_out = demonstrations(
+        scenario, teacher, scheme="decentralised", steps=300, gamma=0.99, seed=99
+    )
     assert choice_agreement(model, demos) < 0.5  # among >= 2 targets: not the teacher's taste
     stats = clone(model, demos, epochs=8, batch_size=64, seed=0)
     assert stats["nontrivial_agreement"] > 0.9

@@ -65,11 +65,13 @@ def test_layout_positions_hold_each_targets_own_values():
             column = per_target[:, names.index(f"covariance_diagonals[{i}]")]
             np.testing.assert_allclose(column, expected.astype(np.float32), rtol=1e-6)
         others = [k for k in range(3) if k != m]
-        np.testing.assert_array_equal(per_target[:, names.index("visibility_discrete")],
-                                      visible[:, m])  # fmt: skip
+        np.testing.assert_array_equal(
+            per_target[:, names.index("visibility_discrete")], visible[:, m]
+        )
         for j, k in enumerate(others, start=1):
-            np.testing.assert_array_equal(per_target[:, names.index(f"visibility_discrete@{j}")],
-                                          visible[:, k])  # fmt: skip
+            np.testing.assert_array_equal(
+                per_target[:, names.index(f"visibility_discrete@{j}")], visible[:, k]
+            )
     state = env.state_layout()
     assert state.target_index.shape[:2] == (3, 9)
     for m in range(3):  # view m: the catalogue and sensor m's column
@@ -192,10 +194,12 @@ def test_the_pooled_state_critic_reads_the_state_pooled_over_the_sensors(torch):
     changed[:, agents.shape[1] : start] += 0.5  # another catalogue, the same columns
     with torch.no_grad():
         value = {k: net.forward_critic(torch.as_tensor(x)).numpy() for k, net in nets.items()}
-        for_swapped = {k: net.forward_critic(torch.as_tensor(swapped)).numpy()
-                       for k, net in nets.items()}  # fmt: skip
-        assert not np.allclose(nets["pooled_state"].forward_critic(torch.as_tensor(changed)),
-                               value["pooled_state"])  # fmt: skip
+        for_swapped = {
+            k: net.forward_critic(torch.as_tensor(swapped)).numpy() for k, net in nets.items()
+        }
+        assert not np.allclose(
+            nets["pooled_state"].forward_critic(torch.as_tensor(changed)), value["pooled_state"]
+        )
     np.testing.assert_allclose(for_swapped["pooled_state"], value["pooled_state"], rtol=1e-5)
     assert not np.allclose(for_swapped["state"], value["state"])
 
@@ -217,8 +221,9 @@ def numpy_actor_of(net):
      ("state", "Tanh", False, "local"), ("state", "ReLU", False, "local"),
      ("agent", "Tanh", False, "state"), ("agent", "Tanh", False, "pooled_state")],
 )  # fmt: skip
-def test_the_numpy_actor_computes_the_torch_networks_logits(view, activation, agent_id, critic,
-                                                            torch):  # fmt: skip
+def test_the_numpy_actor_computes_the_torch_networks_logits(
+    view, activation, agent_id, critic, torch
+):
     """Real observations (every feature of the masking study, N = 8 and 30), weights far from
     the near-uniform start: the logits of every view agree with torch's to float32 round-off;
     with a mask, the allowed ones do and the rest are -inf."""

@@ -121,8 +121,9 @@ def test_a_tiny_sweep_trains_selects_validates_and_resumes(tmp_path):
 def test_the_cli_runs_a_sweep_file(tmp_path, capsys):
     path = tmp_path / "s.yaml"
     path.write_text(json.dumps({**TINY, "grid": {"set.targets.count": [3]}}))
-    assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--quiet",
-                 "--no-validation"]) == 0  # fmt: skip
+    assert (
+        main(["sweep", str(path), "--out", str(tmp_path / "o"), "--quiet", "--no-validation"]) == 0
+    )
     assert "trained 1 trials (0 already finished, 1 in all)" in capsys.readouterr().out
     assert main(["sweep", "no_such_sweep", "--out", str(tmp_path / "p")]) == 2
     # every file a sweep reads, damaged: one line naming it, exit 2
@@ -145,8 +146,7 @@ def test_ray_tune_trains_the_same_trials(tmp_path):
     pytest.importorskip("ray")
     spec = {**TINY, "grid": {"set.targets.count": [3, 4]}}
     sweep(spec, tmp_path / "local", progress=False, validate=False)
-    result = sweep(spec, tmp_path / "ray", backend="ray", workers=2, progress=False,
-                   validate=False)  # fmt: skip
+    result = sweep(spec, tmp_path / "ray", backend="ray", workers=2, progress=False, validate=False)
     assert result["trained"] == 2
     assert table(tmp_path / "ray" / "trials.csv") == table(tmp_path / "local" / "trials.csv")
     assert (tmp_path / "ray" / "tune" / "trials").is_dir()

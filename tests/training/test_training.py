@@ -415,8 +415,7 @@ def test_a_model_observes_with_its_own_settings_whatever_the_scenario_observes(t
         batched = run_episodes(load_scenario(MASKING, other), sampled, scheme, [3, 4])
         for seed, (_, series) in zip((3, 4), batched, strict=True):
             alone = run_episode(load_scenario(MASKING, SMALL), sampled, scheme, seed)[1]
-            np.testing.assert_array_equal(series["mean_trace_pos_km2"],
-                                          alone["mean_trace_pos_km2"])  # fmt: skip
+            np.testing.assert_array_equal(series["mean_trace_pos_km2"], alone["mean_trace_pos_km2"])
 
 
 def test_sb3_errors_name_both_sides(trained, capsys, tmp_path):

@@ -57,8 +57,9 @@ def test_the_weights_make_the_decisions_of_the_pickled_model(name):
 
         metrics, _ = run_episode(scenario, f"sb3:zoo/{name}", scheme, seed=int(seed), on_step=keep)
         assert actions == episode["actions"], key
-        assert np.isclose(metrics["mean_trace_pos_final_km2"],
-                          episode["mean_trace_pos_final_km2"], rtol=1e-6)  # fmt: skip
+        assert np.isclose(
+            metrics["mean_trace_pos_final_km2"], episode["mean_trace_pos_final_km2"], rtol=1e-6
+        )
 
 
 @pytest.mark.parametrize("name", sorted(json.loads(DECISIONS.read_text())))
@@ -69,13 +70,16 @@ def test_on_the_bundled_scenario_a_model_observes_its_own_features(name):
     overrides = {k: v for k, v in recorded["overrides"].items() if not k.startswith("observation")}
     scenario = load_scenario(recorded["scenario"], overrides)
     for scheme in ("decentralised", "centralised"):
-        seeds = sorted(int(key.split("/")[1]) for key in recorded["episodes"]
-                       if key.startswith(scheme))  # fmt: skip
-        for seed, (metrics, _) in zip(seeds, run_episodes(scenario, f"sb3:zoo/{name}", scheme,
-                                                           seeds), strict=True):  # fmt: skip
+        seeds = sorted(
+            int(key.split("/")[1]) for key in recorded["episodes"] if key.startswith(scheme)
+        )
+        for seed, (metrics, _) in zip(
+            seeds, run_episodes(scenario, f"sb3:zoo/{name}", scheme, seeds), strict=True
+        ):
             episode = recorded["episodes"][f"{scheme}/{seed}"]
-            assert np.isclose(metrics["mean_trace_pos_final_km2"],
-                              episode["mean_trace_pos_final_km2"], rtol=1e-6)  # fmt: skip
+            assert np.isclose(
+                metrics["mean_trace_pos_final_km2"], episode["mean_trace_pos_final_km2"], rtol=1e-6
+            )
             assert metrics["steps"] == len(episode["actions"])
 
 

@@ -139,7 +139,8 @@ def _results_section(
     for group, records in by_group.items():
         cells = []
         for metric in columns:
-            row = stats[(*group, metric)]
+            key = (*group, metric)  # (a star inside the brackets reads as 3.11 syntax to mypy)
+            row = stats[key]
             cell = "n/a"
             if row["n"]:
                 cell = (
@@ -220,11 +221,8 @@ def _reading_section(
 ) -> list[str]:
     lines = ["## Reading", ""]
     unit = METRICS[PRIMARY].unit
-    medians = {
-        g: stats[(*g, PRIMARY)]["median"]
-        for g in by_group
-        if (*g, PRIMARY) in stats and stats[(*g, PRIMARY)]["median"] is not None
-    }
+    rows = {g: stats.get((*g, PRIMARY)) for g in by_group}
+    medians = {g: row["median"] for g, row in rows.items() if row and row["median"] is not None}
     if not medians:
         return [*lines, "No episode recorded a final mean trace P̄(T), so there is nothing to rank."]
     sentences = []
@@ -441,8 +439,9 @@ def _paired_sentences(best: Group, by_group: dict[Group, list[dict[str, Any]]]) 
             counts = _paired(keyed[group], keyed[best])
             parts.append(_pair_text(group, best, counts))
             if counts[0] > counts[1]:
-                parts.append(f"it wins most paired episodes against {_label(best)} despite "
-                             "the higher median")  # fmt: skip
+                parts.append(
+                    f"it wins most paired episodes against {_label(best)} despite the higher median"
+                )
         greedy = ("greedy", group[1])
         if greedy in by_group and greedy not in (group, best):
             counts = _paired(keyed[group], keyed[greedy])
