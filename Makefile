@@ -100,7 +100,7 @@ $(CORE)/.installed: pyproject.toml
 CORE_QUICK := tests --ignore=tests/physics --ignore=tests/estimation --ignore=tests/sim \
 	--ignore=tests/scenario --ignore=tests/envs --ignore=tests/policies \
 	--ignore=tests/experiments --ignore=tests/test_docs.py --ignore=tests/test_docs_figures.py \
-	--ignore=tests/test_release.py --ignore=tests/test_examples.py
+	--ignore=tests/test_release.py --ignore=tests/test_examples.py --ignore=tests/test_front_door.py
 
 test-core: $(CORE)/.installed
 	$(CORE)/bin/python -m pytest -n 2 -q --durations=15 tests ssa_marl

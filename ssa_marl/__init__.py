@@ -5,7 +5,8 @@ The front door: everything the README teaches is here.
 * Environments: :func:`parallel_env` (PettingZoo, one agent per sensor), :func:`env` (its AEC
   version), :class:`CentralisedTasker` (one ``MultiDiscrete`` action for every sensor),
   :func:`vector_env` (Stable-Baselines3 copies in one batched world; the ``train`` extra).
-* Scenarios: :func:`load_scenario`, :class:`Scenario`.
+* Scenarios: :func:`load_scenario`, :class:`Scenario`, :func:`scenario_names` (the bundled
+  ones).
 * Policies: :func:`make_policy` (``"greedy"``, ``"sb3:DIR"``, ``"module:Class"``, ...).
 * The world underneath: :func:`initial_world`, :func:`transition`.
 * The compiled kernels: :func:`set_kernel`.
@@ -21,7 +22,7 @@ The front door: everything the README teaches is here.
 
 The environments are imported when first used, so ``import ssa_marl.physics`` (or
 ``ssa_marl.estimation``) loads no RL library. After ``import ssa_marl``,
-``gymnasium.make("ssa_marl/CentralisedTasker-v0", scenario=..., overrides={...})`` builds the
+``gymnasium.make("ssa_marl/CentralisedTasker-v1", scenario=..., overrides={...})`` builds the
 centralised tasker. Everything else is reached through its folder (``ssa_marl.sim``,
 ``ssa_marl.envs``, ``ssa_marl.policies``, ``ssa_marl.experiments``, ``ssa_marl.training``, ...;
 ``ARCHITECTURE.md``).
@@ -31,7 +32,7 @@ from __future__ import annotations
 
 import importlib
 import warnings
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ssa_marl import _compat
 from ssa_marl.envs import registration as _registration
@@ -46,7 +47,14 @@ from ssa_marl.errors import (
     TrainingError,
 )
 from ssa_marl.physics.kernels import set_kernel
-from ssa_marl.scenario import Scenario, load_scenario
+from ssa_marl.scenario import Scenario, load_scenario, scenario_names
+
+if TYPE_CHECKING:  # what _LAZY serves, as type checkers and IDEs see it (imported on first use)
+    from ssa_marl.envs.parallel import SSAParallelEnv, env, parallel_env
+    from ssa_marl.envs.tasker import CentralisedTasker
+    from ssa_marl.policies.registry import make_policy
+    from ssa_marl.sim.world import initial_world, transition
+    from ssa_marl.training.vec_env import vector_env
 
 __version__ = "0.5.0"
 """The version of ssa_marl (the one place it is written; ``pyproject.toml`` reads it)."""
@@ -57,7 +65,7 @@ _LAZY = {
     "parallel_env": "ssa_marl.envs.parallel",
     "CentralisedTasker": "ssa_marl.envs.tasker",
     "vector_env": "ssa_marl.training.vec_env",  # the train extra (Stable-Baselines3)
-    "make_policy": "ssa_marl.policies",
+    "make_policy": "ssa_marl.policies.registry",
     "initial_world": "ssa_marl.sim.world",
     "transition": "ssa_marl.sim.world",
 }
@@ -73,6 +81,7 @@ __all__ = [
     "TrainingError",
     "__version__",
     "load_scenario",
+    "scenario_names",
     "set_kernel",
     *_LAZY,
 ]
@@ -81,7 +90,7 @@ _compat.install()
 _registration.install()
 
 
-def __getattr__(name: str) -> Any:
+def _lazy(name: str) -> Any:
     if name in _LAZY:
         return getattr(importlib.import_module(_LAZY[name]), name)
     if name == "centralised_tasker":  # 0.4's front door; ssa_marl.envs has it
@@ -97,3 +106,7 @@ def __getattr__(name: str) -> Any:
 
 def __dir__() -> list[str]:
     return sorted({*globals(), *_LAZY})
+
+
+if not TYPE_CHECKING:  # at run time only: a type checker sees the real names above, no Any
+    __getattr__ = _lazy

@@ -169,7 +169,7 @@ def test_keyword_overrides_warn_and_other_keywords_are_refused():
         with pytest.raises(TypeError, match="unexpected keyword argument 'frameskip'"):
             make(frameskip=1)
     with pytest.raises(TypeError, match="unexpected keyword argument 'frameskip'"):
-        gymnasium.make("ssa_marl/CentralisedTasker-v0", frameskip=1)
+        gymnasium.make("ssa_marl/CentralisedTasker-v1", frameskip=1)
 
 
 def test_a_0_4_pickle_runs_only_with_trust_models(v04_model, capsys):

@@ -22,8 +22,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 SCRIPT = REPO / "benchmarks" / "filter_consistency.py"
 DOC = REPO / "docs" / "performance.md"
-IN_THE_SUITE = ("corrected", "mixed_sensor_network (radar, optical)",
-                "action_masking_study (dissertation P0, Q, R = 0)")  # fmt: skip
+IN_THE_SUITE = ("corrected", "action_masking_study (dissertation P0, Q, R = 0)")
 ROUND_OFF = ("action_masking_study (dissertation P0, Q, R = 0)",)
 RELATIVE = 2e-3
 
@@ -64,7 +63,7 @@ def test_the_table_has_the_script_s_rows_in_its_order():
 @pytest.mark.parametrize("label", _configurations())
 def test_a_row_of_the_docs_is_what_the_script_computes(label):
     if label not in IN_THE_SUITE and os.environ.get("SSA_MARL_DOCS_FIGURES") != "all":
-        pytest.skip("re-run by make check-docs-figures (the suite re-runs three rows)")
+        pytest.skip("re-run by make check-docs-figures (the suite re-runs two rows)")
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     done = subprocess.run([sys.executable, str(SCRIPT), "--only", label], capture_output=True,
                           text=True, timeout=600, env=env)  # fmt: skip

@@ -57,6 +57,28 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} ({self.prog} --help lists the options)\n")
 
 
+def command(sub: argparse._SubParsersAction, name: str, *, help: str, description: str):
+    """A command's parser: ``sub.add_parser`` with the ``--help`` formatter that states every
+    default (:class:`Help`), as every ``ssa-marl`` command has it.
+
+    Args:
+        sub: the subcommands of the ``ssa-marl`` parser.
+        name: the command (``"run"``).
+        help: its line in ``ssa-marl --help``.
+        description: its ``--help`` text.
+
+    Returns:
+        The command's ``argparse.ArgumentParser``.
+
+    Example:
+        >>> sub = Parser(prog="ssa-marl").add_subparsers(dest="command")
+        >>> run = command(sub, "run", help="one episode", description="Run one episode.")
+        >>> run.prog, run.formatter_class is Help
+        ('ssa-marl run', True)
+    """
+    return sub.add_parser(name, formatter_class=Help, help=help, description=description)
+
+
 def common(p: argparse.ArgumentParser) -> None:
     """Add the arguments of every command taking a SCENARIO: ``scenario``, ``--seed``, ``--set``.
 

@@ -6,8 +6,8 @@ import argparse
 import sys
 
 from ssa_marl.cli.arguments import (
-    Help,
     backend_arguments,
+    command,
     policy_list,
     positive_int,
     trust_argument,
@@ -89,9 +89,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     Args:
         sub: the subcommands of the ``ssa-marl`` parser.
     """
-    p = sub.add_parser(
+    p = command(
+        sub,
         "benchmark",
-        formatter_class=Help,
         help="the benchmark tasks, paired, with a leaderboard",
         description="Run every task of --tasks (with --splits its held-out variants too) as a "
         "paired comparison of --policies in both schemes into DIR/<task>/ (the reports of "

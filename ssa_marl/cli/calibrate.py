@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ssa_marl.cli.arguments import Help, common, policy_list, positive_int, scenario_from_args
+from ssa_marl.cli.arguments import (
+    command,
+    common,
+    policy_list,
+    positive_int,
+    scenario_from_args,
+)
 from ssa_marl.errors import UsageError
 
 
@@ -73,9 +79,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     Args:
         sub: the subcommands of the ``ssa-marl`` parser.
     """
-    cal = sub.add_parser(
+    cal = command(
+        sub,
         "calibrate-reward",
-        formatter_class=Help,
         help="z-score coefficients of the reward components (Sec. 5.5.5)",
         description="Run greedy and random episodes and print the mean and std of each reward "
         "component of the scenario; --write saves a copy of the scenario using them.",

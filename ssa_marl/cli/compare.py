@@ -6,8 +6,8 @@ import argparse
 import sys
 
 from ssa_marl.cli.arguments import (
-    Help,
     backend_arguments,
+    command,
     common,
     policy_list,
     positive_int,
@@ -92,9 +92,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     Args:
         sub: the subcommands of the ``ssa-marl`` parser.
     """
-    cmp_ = sub.add_parser(
+    cmp_ = command(
+        sub,
         "compare",
-        formatter_class=Help,
         help="Monte Carlo comparison of policies and schemes, with report",
         description="Run every policy in the chosen schemes for --episodes episodes (episode k "
         "of every policy uses seed + k: a paired comparison), in --workers processes or as Ray "

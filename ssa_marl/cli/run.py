@@ -7,7 +7,7 @@ import argparse
 import numpy as np
 
 from ssa_marl.cli.arguments import (
-    Help,
+    command,
     common,
     non_negative_int,
     scenario_from_args,
@@ -104,9 +104,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     Args:
         sub: the subcommands of the ``ssa-marl`` parser.
     """
-    run = sub.add_parser(
+    run = command(
+        sub,
         "run",
-        formatter_class=Help,
         help="one episode of one policy with a per-step trace",
         description="Run one episode of --policy and print a per-step trace and its metrics.",
     )

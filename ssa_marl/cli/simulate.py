@@ -6,7 +6,7 @@ import argparse
 
 import numpy as np
 
-from ssa_marl.cli.arguments import Help, common, non_negative_int, scenario_from_args
+from ssa_marl.cli.arguments import command, common, non_negative_int, scenario_from_args
 
 
 def max_trace_visible_assignment(state) -> np.ndarray:
@@ -114,9 +114,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     Args:
         sub: the subcommands of the ``ssa-marl`` parser.
     """
-    sim = sub.add_parser(
+    sim = command(
+        sub,
         "simulate",
-        formatter_class=Help,
         help="run one seeded episode with the built-in max-trace rule",
         description="Run one seeded episode of SCENARIO: every sensor tasks its estimated-"
         "visible target with the largest trace of positional covariance.",

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ssa_marl.cli.arguments import Help, backend_arguments, positive_int
+from ssa_marl.cli.arguments import backend_arguments, command, positive_int
 from ssa_marl.errors import UsageError
 
 
@@ -70,9 +70,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     Args:
         sub: the subcommands of the ``ssa-marl`` parser.
     """
-    sw = sub.add_parser(
+    sw = command(
+        sub,
         "sweep",
-        formatter_class=Help,
         help="grid / random search of training runs, the best per group validated",
         description="Train every trial of SWEEP (a YAML file or a bundled sweep: "
         "dissertation_ch6, tiny) into DIR/trials/<id>/, then run the best trial of each group "

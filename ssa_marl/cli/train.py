@@ -7,7 +7,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
-from ssa_marl.cli.arguments import Help, common, key_values, positive_int
+from ssa_marl.cli.arguments import command, common, key_values, positive_int
 from ssa_marl.errors import UsageError
 from ssa_marl.scenario import parse_override
 
@@ -150,9 +150,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     Args:
         sub: the subcommands of the ``ssa-marl`` parser.
     """
-    tr = sub.add_parser(
+    tr = command(
+        sub,
         "train",
-        formatter_class=Help,
         help="train a policy with Stable-Baselines3 or BenchMARL",
         description="Train on SCENARIO with Stable-Baselines3 (PPO or MaskablePPO, in the "
         "centralised scheme, one joint action, or the decentralised one, a policy shared by "

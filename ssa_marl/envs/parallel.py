@@ -71,6 +71,8 @@ Episode end
     every target is out of custody. All agents leave together.
 
 Version history
+    * ``ssa_marl_v1`` (0.6): the version bumped for the breaking changes ``v0`` lived through
+      (below); the same env. A change of what an agent sees or gets bumps it again.
     * ``ssa_marl_v0`` (0.1): first release. 0.2: ``on_invalid_action`` defaults to ``null``
       (was ``raise``) and the default scenario is the corrected masking study (was the
       dissertation's, whose filter diverges). 0.5: overrides are passed as ``overrides=``
@@ -153,7 +155,7 @@ class SSAParallelEnv(ParallelEnv):
     """
 
     metadata: ClassVar[dict[str, Any]] = {
-        "name": "ssa_marl_v0",
+        "name": "ssa_marl_v1",
         "render_modes": ["human", "rgb_array"],
         "is_parallelizable": True,
         "render_fps": 4,

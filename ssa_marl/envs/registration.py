@@ -1,7 +1,7 @@
 """Gymnasium registration of the ssa_marl environments, without importing gymnasium.
 
 ``import ssa_marl`` must not import gymnasium (``ssa_marl.physics`` and ``ssa_marl.estimation``
-load no RL library), yet ``gymnasium.make("ssa_marl/CentralisedTasker-v0")`` must work after
+load no RL library), yet ``gymnasium.make("ssa_marl/CentralisedTasker-v1")`` must work after
 it. So the ids are registered at once if gymnasium is already imported, and otherwise as soon
 as gymnasium's own import has finished (a one-shot import hook).
 """
@@ -12,9 +12,20 @@ import importlib.abc
 import importlib.util
 import sys
 
-ENTRY_POINTS = {"ssa_marl/CentralisedTasker-v0": "ssa_marl.envs.tasker:centralised_tasker"}
-"""Registered ids and the functions that build them."""
-VECTOR_ENTRY_POINTS = {"ssa_marl/CentralisedTasker-v0": "ssa_marl.envs.vector:tasker_vector_env"}
+ENTRY_POINTS = {
+    "ssa_marl/CentralisedTasker-v1": "ssa_marl.envs.tasker:centralised_tasker",
+    "ssa_marl/CentralisedTasker-v0": "ssa_marl.envs.tasker:centralised_tasker",
+}
+"""Registered ids and the functions that build them. An id's version is bumped whenever what an
+agent sees or gets changes (``ARCHITECTURE.md``): ``-v1`` (0.6) for the breaking changes that
+``-v0`` lived through (0.2: a masked action is refused, not raised; the corrected default
+scenario. 0.5: numbers-only infos of the same keys after reset and step); ``-v0`` stays for
+one release, the same env, which Gymnasium builds with its own ``DeprecationWarning`` (an id
+of which a later version is registered is "out of date")."""
+VECTOR_ENTRY_POINTS = {
+    "ssa_marl/CentralisedTasker-v1": "ssa_marl.envs.vector:tasker_vector_env",
+    "ssa_marl/CentralisedTasker-v0": "ssa_marl.envs.vector:tasker_vector_env",
+}
 """Their batched versions (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``)."""
 
 
@@ -26,7 +37,7 @@ def register() -> None:
     Example:
         >>> import gymnasium
         >>> register()
-        >>> spec = gymnasium.spec("ssa_marl/CentralisedTasker-v0")
+        >>> spec = gymnasium.spec("ssa_marl/CentralisedTasker-v1")
         >>> spec.entry_point, spec.vector_entry_point
         ('ssa_marl.envs.tasker:centralised_tasker', 'ssa_marl.envs.vector:tasker_vector_env')
     """
@@ -69,7 +80,7 @@ def install() -> None:
     Example:
         >>> install()
         >>> import gymnasium
-        >>> "ssa_marl/CentralisedTasker-v0" in gymnasium.registry
+        >>> "ssa_marl/CentralisedTasker-v1" in gymnasium.registry
         True
     """
     if "gymnasium" in sys.modules:

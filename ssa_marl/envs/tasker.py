@@ -16,7 +16,7 @@ catalogue statistics, ``team_reward``, ``TimeLimit.truncated``) and its per-sens
 ``duplicate_tasking``, ``slewing``); ``view`` too with ``catalogue_view=True``.
 
 ``centralised_tasker(scenario, overrides=None, ...)`` builds one from a scenario; it is also
-``gymnasium.make("ssa_marl/CentralisedTasker-v0", scenario=..., overrides={...})``.
+``gymnasium.make("ssa_marl/CentralisedTasker-v1", scenario=..., overrides={...})``.
 
 Because it steps the very same world, driving it with ``a`` and the parallel env with
 ``{sensor_m: a[m]}`` from the same seed gives identical trajectories (tested).
@@ -195,7 +195,7 @@ def centralised_tasker(
     **more_overrides: Any,
 ) -> CentralisedTasker:
     """A :class:`CentralisedTasker` over a new parallel env of ``scenario``: the entry point of
-    ``gymnasium.make("ssa_marl/CentralisedTasker-v0", ...)``.
+    ``gymnasium.make("ssa_marl/CentralisedTasker-v1", ...)``.
 
     Args:
         scenario: a bundled name, a YAML path, a mapping or a
@@ -216,7 +216,7 @@ def centralised_tasker(
     Example:
         >>> import gymnasium
         >>> import ssa_marl
-        >>> tasker = gymnasium.make("ssa_marl/CentralisedTasker-v0",
+        >>> tasker = gymnasium.make("ssa_marl/CentralisedTasker-v1",
         ...                         overrides={"targets.count": 10})
         >>> tasker.action_space
         MultiDiscrete([11 11 11])

@@ -1,7 +1,7 @@
 """The centralised tasker as a Gymnasium vector env over the batched engine.
 
 :class:`TaskerVectorEnv` is a ``gymnasium.vector.VectorEnv`` of ``num_envs`` copies of the
-centralised tasker (``gymnasium.make_vec("ssa_marl/CentralisedTasker-v0", num_envs=E,
+centralised tasker (``gymnasium.make_vec("ssa_marl/CentralisedTasker-v1", num_envs=E,
 vectorization_mode="vector_entry_point")``: :func:`tasker_vector_env`), stepped together by
 :class:`~ssa_marl.envs.engine.BatchedTaskers`: copy ``i`` reproduces the tasker of the same
 seed step for step. The Stable-Baselines3 ``VecEnv`` of both schemes over the same engine is
@@ -162,7 +162,7 @@ def tasker_vector_env(
     **kwargs: Any,
 ) -> TaskerVectorEnv:
     """A :class:`TaskerVectorEnv`: the ``vector_entry_point`` of
-    ``ssa_marl/CentralisedTasker-v0`` (``gymnasium.make_vec(...,
+    ``ssa_marl/CentralisedTasker-v1`` (``gymnasium.make_vec(...,
     vectorization_mode="vector_entry_point")``).
 
     Args:
@@ -179,7 +179,7 @@ def tasker_vector_env(
     Example:
         >>> import gymnasium
         >>> import ssa_marl
-        >>> envs = gymnasium.make_vec("ssa_marl/CentralisedTasker-v0", num_envs=2,
+        >>> envs = gymnasium.make_vec("ssa_marl/CentralisedTasker-v1", num_envs=2,
         ...                           vectorization_mode="vector_entry_point",
         ...                           overrides={"targets.count": 5})
         >>> type(envs).__name__, envs.num_envs, envs.single_action_space

@@ -25,16 +25,8 @@ from ssa_marl.errors import ExperimentError
 from ssa_marl.experiments import rundir
 from ssa_marl.experiments.bounds import custody_upper_bound
 from ssa_marl.experiments.comparison import compare, plan
-from ssa_marl.experiments.report.statistics import (
-    METRICS,
-    _number,
-    format_number,
-    paired_bootstrap,
-)
-from ssa_marl.experiments.tasks import (
-    BenchmarkTask,
-    task_entries,
-)
+from ssa_marl.experiments.report.statistics import METRICS, _number, format_number, paired_bootstrap
+from ssa_marl.experiments.tasks import BenchmarkTask, task_entries
 from ssa_marl.types import SCHEMES
 
 if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)

@@ -22,11 +22,7 @@
 (6,)
 """
 
-from ssa_marl.physics.constants import (
-    EARTH_MU_KM3_S2,
-    EARTH_RADIUS_KM,
-    EARTH_ROTATION_RATE_RAD_S,
-)
+from ssa_marl.physics.constants import EARTH_MU_KM3_S2, EARTH_RADIUS_KM, EARTH_ROTATION_RATE_RAD_S
 from ssa_marl.physics.frames import (
     earth_rotation_angle_rad,
     ecef_to_eci,

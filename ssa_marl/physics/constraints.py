@@ -33,12 +33,7 @@ import numpy as np
 from ssa_marl._compat import moved_names
 from ssa_marl.physics.earth import EarthModel, gmst_rad
 from ssa_marl.physics.frames import rotate_z
-from ssa_marl.physics.sun import (
-    angle_between_rad,
-    elevation_rad,
-    illumination,
-    sun_position_km,
-)
+from ssa_marl.physics.sun import angle_between_rad, elevation_rad, illumination, sun_position_km
 
 if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
     __getattr__ = moved_names(__name__)

@@ -175,7 +175,7 @@ def _check_arguments(cls: type, spec: str, given: list[str], hidden: tuple[str, 
             )
 
 
-def make_policy(spec: str) -> Any:
+def make_policy(spec: str) -> Policy:
     """A fresh policy instance of a spec, with the spec's arguments.
 
     Args:

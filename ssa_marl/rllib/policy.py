@@ -21,11 +21,7 @@ import yaml
 from numpy.typing import ArrayLike
 
 from ssa_marl.errors import PolicyError, exception_line
-from ssa_marl.experiments.training_runs import (
-    check_record,
-    is_mapping_with,
-    unreadable,
-)
+from ssa_marl.experiments.training_runs import check_record, is_mapping_with, unreadable
 from ssa_marl.policies.base import Policy, masked_choice, observed_scenario
 from ssa_marl.policies.registry import PICKLE_NOTE
 from ssa_marl.scenario import Observation

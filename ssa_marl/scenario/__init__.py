@@ -10,7 +10,7 @@ models (``Sensors``, ``Targets``, ``Filter``, ...) are in :mod:`ssa_marl.scenari
 """
 
 from ssa_marl.errors import ScenarioError
-from ssa_marl.scenario.loader import bundled_scenarios, load_scenario
+from ssa_marl.scenario.loader import bundled_scenarios, load_scenario, scenario_names
 from ssa_marl.scenario.overrides import parse_override
 from ssa_marl.scenario.sampling import InitialConditions, sample_initial_conditions
 from ssa_marl.scenario.schema import Masks, Observation, Reward, Scenario
@@ -26,4 +26,5 @@ __all__ = [
     "load_scenario",
     "parse_override",
     "sample_initial_conditions",
+    "scenario_names",
 ]

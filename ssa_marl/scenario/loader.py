@@ -30,12 +30,7 @@ from pydantic import ValidationError
 from ssa_marl._compat import moved_names
 from ssa_marl.errors import Problem, ScenarioError
 from ssa_marl.scenario.files import bundled_folder
-from ssa_marl.scenario.messages import (
-    _attribute,
-    _check_keys,
-    _keys_text,
-    _translate,
-)
+from ssa_marl.scenario.messages import _attribute, _check_keys, _keys_text, _translate
 from ssa_marl.scenario.numeric import describe
 from ssa_marl.scenario.overrides import apply_overrides
 from ssa_marl.scenario.reading import _parse_yaml
@@ -72,6 +67,20 @@ def bundled_scenarios() -> dict[str, Path]:
     if not folder.is_dir():
         return {}
     return {p.stem: p for p in sorted(folder.iterdir()) if p.suffix in YAML_SUFFIXES}
+
+
+def scenario_names() -> list[str]:
+    """The names of the bundled scenarios (``ssa_marl.scenario_names()``), for
+    :func:`load_scenario`, ``ssa-marl ... SCENARIO`` and ``parallel_env(NAME)``.
+
+    Returns:
+        The names, sorted.
+
+    Example:
+        >>> "action_masking_study_corrected" in scenario_names()
+        True
+    """
+    return sorted(bundled_scenarios())
 
 
 def _label(source: str) -> str:

@@ -22,11 +22,7 @@ from __future__ import annotations
 import typing
 from typing import TYPE_CHECKING, Any
 
-from pydantic import (
-    Field,
-    PrivateAttr,
-    model_validator,
-)
+from pydantic import Field, PrivateAttr, model_validator
 
 from ssa_marl._compat import moved_names
 from ssa_marl.physics.constants import EARTH_RADIUS_KM
@@ -79,13 +75,7 @@ from ssa_marl.scenario.numeric import (
     _fail,
     _fmt_num,
 )
-from ssa_marl.scenario.specs import (
-    AngleSpec,
-    EccSpec,
-    ScaleSpec,
-    SmaSpec,
-    spec_bounds,
-)
+from ssa_marl.scenario.specs import AngleSpec, EccSpec, ScaleSpec, SmaSpec, spec_bounds
 
 if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
     __getattr__ = moved_names(__name__)

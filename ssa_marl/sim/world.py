@@ -55,18 +55,11 @@ from ssa_marl.estimation.ukf import UKFBank, information_gain_nats
 from ssa_marl.physics.tle import ephemeris
 from ssa_marl.scenario import Scenario, sample_initial_conditions
 from ssa_marl.scenario.sampling import check_propagated, scenario_epoch_jd
-from ssa_marl.sim.actions import (
-    duplicate_taskings,
-    validate_assignment,
-)
+from ssa_marl.sim.actions import duplicate_taskings, validate_assignment
 from ssa_marl.sim.config import WorldConfig
 from ssa_marl.sim.forecast import freeze
 from ssa_marl.sim.slew import Slews, initial_pointing, plan_slews
-from ssa_marl.sim.state import (
-    StepEvents,
-    WorldState,
-    trace_pos,
-)
+from ssa_marl.sim.state import StepEvents, WorldState, trace_pos
 from ssa_marl.types import IntArray
 
 if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)

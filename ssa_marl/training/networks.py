@@ -50,10 +50,7 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from torch import nn
 
 from ssa_marl._compat import moved_names
-from ssa_marl.training.extractors import (
-    StateCriticExtractor,
-    TargetScoringExtractor,
-)
+from ssa_marl.training.extractors import StateCriticExtractor, TargetScoringExtractor
 
 if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
     __getattr__ = moved_names(__name__)

@@ -49,10 +49,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from ssa_marl._compat import moved_names
 from ssa_marl.training.recurrent_buffer import MaskableRecurrentRolloutBuffer
-from ssa_marl.training.recurrent_policy import (
-    MaskableRecurrentActorCriticPolicy,
-    _pair,
-)
+from ssa_marl.training.recurrent_policy import MaskableRecurrentActorCriticPolicy, _pair
 
 if not TYPE_CHECKING:  # the names of 0.5 that live elsewhere now (deprecated; not typed)
     __getattr__ = moved_names(__name__)

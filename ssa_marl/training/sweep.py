@@ -56,12 +56,7 @@ from ssa_marl._compat import moved_names
 from ssa_marl.errors import SweepError, exception_line
 from ssa_marl.training.config import TrainConfig
 from ssa_marl.training.sweep_report import write_sweep_report
-from ssa_marl.training.sweep_runner import (
-    _finished,
-    _run_tune,
-    _trial_rows,
-    run_trial,
-)
+from ssa_marl.training.sweep_runner import _finished, _run_tune, _trial_rows, run_trial
 from ssa_marl.training.sweep_spec import (
     SWEEP_FILE,
     TRIALS_FILE,

@@ -239,7 +239,7 @@ def test_spaces_are_cached_and_shaped_as_documented():
     masking = ssa_marl.parallel_env("action_masking_study", overrides={"targets.count": 20})
     assert masking.state_space.shape == (20 * (6 + 3),)  # Table 3.2
     assert masking.observation_space("sensor_2")["observation"].shape == (20 * 6 + 20,)
-    assert masking.metadata["name"] == "ssa_marl_v0" and masking.metadata["is_parallelizable"]
+    assert masking.metadata["name"] == "ssa_marl_v1" and masking.metadata["is_parallelizable"]
     assert masking.site_names == ("s0", "s1", "s2")
 
 
@@ -382,9 +382,9 @@ warnings.simplefilter("error")
 import {first}
 import {second}
 import gymnasium
-env = gymnasium.make("ssa_marl/CentralisedTasker-v0", scenario="action_masking_study",
+env = gymnasium.make("ssa_marl/CentralisedTasker-v1", scenario="action_masking_study",
                      overrides={{"targets.count": 12, "horizon_steps": 4}})
-assert env.spec.id == "ssa_marl/CentralisedTasker-v0"
+assert env.spec.id == "ssa_marl/CentralisedTasker-v1"
 obs, info = env.reset(seed=0)
 assert env.action_space.nvec.tolist() == [13] * 3
 done = False
@@ -397,7 +397,7 @@ assert env.unwrapped.scenario.num_targets == 12 and trunc
 
 
 def test_gymnasium_make_defaults_to_the_corrected_masking_study():
-    env = gymnasium.make("ssa_marl/CentralisedTasker-v0")
+    env = gymnasium.make("ssa_marl/CentralisedTasker-v1")
     assert env.unwrapped.scenario.name == "action_masking_study_corrected"
     assert env.observation_space.shape == env.unwrapped.parallel_env.state_space.shape
 
@@ -422,3 +422,17 @@ def test_the_map_shows_custody_only_where_the_scenario_tracks_it(scenario, track
     env.render()
     assert ("custody" in env._renderer.ax.get_title()) is tracked
     env.close()
+
+
+def test_the_0_5_env_id_builds_the_same_env_with_a_deprecation_warning():
+    """``ssa_marl/CentralisedTasker-v1`` is the id now (the breaking changes v0 lived through);
+    ``-v0`` still builds the very same env for a release, Gymnasium warning it is out of date."""
+    overrides = {"targets.count": 4, "horizon_steps": 3}
+    now = gymnasium.make("ssa_marl/CentralisedTasker-v1", overrides=overrides)
+    with pytest.warns(DeprecationWarning, match="CentralisedTasker-v0 is out of date"):
+        old = gymnasium.make("ssa_marl/CentralisedTasker-v0", overrides=overrides)
+    assert old.spec.entry_point == now.spec.entry_point
+    a, _ = now.reset(seed=1)
+    b, _ = old.reset(seed=1)
+    np.testing.assert_array_equal(a, b)
+    assert ssa_marl.parallel_env().metadata["name"] == "ssa_marl_v1"

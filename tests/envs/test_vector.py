@@ -86,7 +86,7 @@ def test_batched_copies_are_the_copies_bit_for_bit(case, kwargs):
 
 def test_gymnasium_make_vec_gives_the_taskers():
     name, overrides = TERMINATING
-    vec = gymnasium.make_vec("ssa_marl/CentralisedTasker-v0", num_envs=3,
+    vec = gymnasium.make_vec("ssa_marl/CentralisedTasker-v1", num_envs=3,
                              vectorization_mode="vector_entry_point", scenario=name,
                              overrides=overrides)  # fmt: skip
     taskers = [

@@ -73,7 +73,7 @@ def test_pettingzoo_wrapper_is_seeded():
 
 @pytest.mark.parametrize("dict_observation", [False, True])
 def test_gym_env_on_the_centralised_tasker(dict_observation):
-    env = GymEnv("ssa_marl/CentralisedTasker-v0", dict_observation=dict_observation,
+    env = GymEnv("ssa_marl/CentralisedTasker-v1", dict_observation=dict_observation,
                  categorical_action_encoding=True)  # fmt: skip
     check_env_specs(env)
     horizon = env._env.unwrapped.parallel_env.scenario.horizon_steps

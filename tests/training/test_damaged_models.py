@@ -92,9 +92,9 @@ def test_a_damaged_run_of_0_5_without_checksums_is_never_a_traceback(
     run, form, kind, tmp_path, capsys
 ):
     """Without ``SHA256SUMS`` a flipped weight may load (nothing can tell); everything else is
-    one line naming the spec."""
+    one line naming the spec (at a file's start and middle: the property test goes anywhere)."""
     for file in READ[form][2]:
-        for offset in offsets((run / file).stat().st_size):
+        for offset in offsets((run / file).stat().st_size)[1:3]:
             folder = damaged_copy(run, tmp_path, file, kind, offset, manifest=False)
             spec, flags = _spec(folder, form)
             code, out, err = run_spec(capsys, SCENARIO, spec, *flags)
